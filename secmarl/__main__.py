@@ -1,0 +1,3 @@
+from secmarl.cli import main
+import sys
+sys.exit(main())

@@ -1,0 +1,5 @@
+import sys
+
+from secmarl.cli import main
+
+sys.exit(main())

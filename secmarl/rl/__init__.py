@@ -1,0 +1,1 @@
+"""Reinforcement-learning comparisons (stable-baselines3, extra `rl`)."""

@@ -1,0 +1,1 @@
+"""Rollout verifier: LTL acceptance and Type-A/B security of logged runs."""
