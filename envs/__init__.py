@@ -1,1 +1,36 @@
-"""PettingZoo environments of secmarl."""
+"""PettingZoo environments of secmarl (paper Section 5).
+
+* :mod:`secmarl.envs.secure_drones_v0`: the multi-drone ``ParallelEnv`` over any geometric
+  scenario (default: the two-drone case study);
+* :class:`~secmarl.envs.intruder.IntruderObservationWrapper`: the intruder's view and online
+  Type-A/B estimator;
+* :class:`~secmarl.envs.reference.SecurePlannerPolicy`: the synthesized secure planner as a policy;
+* :mod:`secmarl.envs.recorder`: episodes in the verifier's rollout format.
+
+The environment is registered with PettingZoo's new-style registry on import::
+
+    import pettingzoo, secmarl.envs
+    env = pettingzoo.make("parallel", "secmarl/secure_drones-v0", scenario="two_drones")
+"""
+
+from __future__ import annotations
+
+import pettingzoo
+
+from secmarl.envs import secure_drones_v0
+
+__all__ = ["secure_drones_v0", "ENV_ID"]
+
+ENV_ID = "secmarl/secure_drones-v0"
+
+
+def _register() -> None:
+    if ENV_ID not in pettingzoo.parallel_registry:
+        pettingzoo.register(
+            "parallel", ENV_ID, entry_point="secmarl.envs.secure_drones:parallel_env"
+        )
+    if ENV_ID not in pettingzoo.aec_registry:
+        pettingzoo.register("aec", ENV_ID, entry_point="secmarl.envs.secure_drones:env")
+
+
+_register()

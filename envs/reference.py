@@ -1,0 +1,243 @@
+"""The synthesized secure planner as a policy of the drone environment (paper Algorithm 1).
+
+:class:`SecurePlannerPolicy` plans once (:func:`secmarl.plan.plan`, the optimal Type-A/B secure
+prefix-suffix plan), turns the plan into its continuous trajectory
+(:func:`secmarl.trajectory.plan_trajectory`, the concatenated QP segments) and then, at every
+control period, applies the planned input with a feedback correction, looping the suffix forever.
+
+Feedback (per drone, with the exact ZOH map ``x+ = A_d x + B_d u + c_d`` of the environment):
+
+* when the drone is on its planned state (``|x - x_ref| <= 1e-6``), the planned input plus the
+  exact one-step correction ``u = u_ref - B_d^+ A_d (x - x_ref)`` (which cancels rounding drift);
+  without noise this reproduces the planned trajectory to rounding error;
+* otherwise a small tracking QP (piqp) over ``u`` in the input box: minimise
+  ``|x+(u) - x_ref+|^2 + lambda |u - u_ref|^2`` subject to the planned next region's facets with
+  a margin, ``A_R x+(u) <= b_R - delta`` (softened by a heavily penalised slack, so the QP is
+  always feasible).  This is the discrete-time form of the plan's region-invariance (CBF)
+  constraints: the correction keeps a drone ``delta`` inside the region the plan has it in at the
+  next sample, so noise smaller than ``delta`` cannot make it switch region early or late; in
+  particular drones whose plan switches region at the same sample (as Type-B security needs)
+  still switch together.
+
+Examples
+--------
+>>> from secmarl.envs import secure_drones_v0
+>>> env = secure_drones_v0.parallel_env()
+>>> policy = SecurePlannerPolicy("two_drones")
+>>> obs, infos = env.reset(seed=0)
+>>> obs, rewards, terms, truncs, infos = env.step(policy(obs, infos))
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from secmarl.envs.dynamics import AffineZOH
+
+__all__ = ["SecurePlannerPolicy"]
+
+_ON_TRACK = 1e-6
+
+
+class SecurePlannerPolicy:
+    """Plan once, then track the plan's trajectory; ``actions = policy(observations, infos)``.
+
+    Parameters
+    ----------
+    scenario : str, path or Scenario
+        A geometric scenario (packaged name or file).
+    security : {"none", "A", "B", "AB"} or None
+        Security asked of the plan (``None``: the scenario's task).
+    algorithm : {"fast", "paper"}
+        Planner algorithm.
+    normalize_actions : bool
+        Return actions in ``[-1, 1]`` (for an environment built with ``normalize_actions=True``).
+    feedback : bool
+        Apply the feedback correction (``False``: pure feed-forward of the planned inputs).
+    delta : float
+        Largest margin kept from the planned region's facets by the tracking QP.
+    plan, wts, trajectory : optional
+        Precomputed plan, transition systems and trajectory (else computed here).
+
+    Attributes
+    ----------
+    plan : Plan
+    trajectory : Trajectory
+        One prefix and one lap of the suffix; ``trajectory.loop`` is the lap's first sample.
+    dt : float
+    """
+
+    def __init__(
+        self,
+        scenario: Any = "two_drones",
+        security: str | None = "AB",
+        *,
+        algorithm: str = "fast",
+        normalize_actions: bool = False,
+        feedback: bool = True,
+        delta: float = 0.05,
+        plan: Any = None,
+        wts: Sequence[Any] | None = None,
+        trajectory: Any = None,
+    ) -> None:
+        from secmarl.abstraction import build_wts
+        from secmarl.envs.secure_drones import _load, _Locator
+        from secmarl.partition import partition_of
+
+        self.scenario = sc = _load(scenario) if isinstance(scenario, str | os.PathLike) else scenario
+        self.wts = tuple(wts) if wts is not None else build_wts(sc)
+        if plan is None:
+            from secmarl.plan import plan as make_plan
+
+            plan = make_plan(sc, security=security, algorithm=algorithm, wts=self.wts)
+        self.plan = plan
+        if trajectory is None:
+            from secmarl.trajectory import plan_trajectory
+
+            trajectory = plan_trajectory(plan, self.wts, laps=1)
+        self.trajectory = trajectory
+        self.agents = tuple(a.name for a in sc.agents)
+        self.dt = float(sc.control.horizon) / int(sc.control.steps)
+        self.dynamics = AffineZOH.from_agents(sc.agents, self.dt)
+        self.u_min = np.stack([np.asarray(a.u_min, dtype=float) for a in sc.agents])
+        self.u_max = np.stack([np.asarray(a.u_max, dtype=float) for a in sc.agents])
+        self.normalize_actions = bool(normalize_actions)
+        self.feedback = bool(feedback)
+        self.delta = float(delta)
+        self._x = np.asarray(trajectory.x, dtype=float)
+        self._u = np.asarray(trajectory.u, dtype=float)
+        self.n_samples = self._x.shape[0]
+        loop = trajectory.loop
+        self.loop = int(loop) if loop is not None else None
+        self.partition = partition_of(sc)
+        locate = _Locator(self.partition)
+        regions = np.empty(self._x.shape[:2], dtype=np.int64)
+        prev = None
+        for k in range(self.n_samples):
+            prev = regions[k] = locate(self._x[k], prev)
+        self._regions = regions
+        self._K = np.stack(
+            [np.linalg.pinv(self.dynamics.Bd[i]) @ self.dynamics.Ad[i] for i in range(len(self.agents))]
+        )
+        self.k = 0
+        self.qp_calls = 0
+
+    # ------------------------------------------------------------------ schedule
+    @property
+    def prefix_samples(self) -> int:
+        """Samples before the suffix lap starts."""
+        return self.n_samples if self.loop is None else self.loop
+
+    @property
+    def lap_samples(self) -> int:
+        """Samples of one suffix lap (0 without a loop)."""
+        return 0 if self.loop is None else self.n_samples - self.loop
+
+    def index(self, k: int) -> int:
+        """Trajectory sample that environment step ``k`` tracks (the suffix repeats forever)."""
+        if k < self.n_samples:
+            return k
+        if self.loop is None:
+            return self.n_samples - 1
+        return self.loop + (k - self.loop) % self.lap_samples
+
+    def reference_states(self, n: int) -> np.ndarray:
+        """Planned states of the first ``n`` samples, shape ``(n, M, n_x)``."""
+        return self._x[[self.index(k) for k in range(n)]]
+
+    def episode_length(self, laps: int = 2) -> int:
+        """Control periods for the prefix and ``laps`` suffix laps."""
+        return self.prefix_samples + laps * self.lap_samples
+
+    def lasso_loop(self, n_records: int) -> int | None:
+        """Loop record of a rollout of ``n_records`` samples ``x_0 .. x_{n-1}`` of this policy.
+
+        The policy repeats its suffix lap forever, so the execution after the last record
+        continues like at record ``n_records - lap`` once that record lies in the suffix.
+        """
+        if self.loop is None or self.lap_samples == 0:
+            return None
+        k = n_records - self.lap_samples
+        return k if k >= self.prefix_samples else None
+
+    def reset(self, seed: int | None = None) -> None:
+        """Restart the plan from its first sample (call it with every ``env.reset``)."""
+        self.k = 0
+
+    # ------------------------------------------------------------------ acting
+    def __call__(
+        self, observations: Mapping[str, Any], infos: Mapping[str, Any] | None = None
+    ) -> dict[str, np.ndarray]:
+        """Actions of all drones for the current step, then advance the schedule."""
+        x = self._states(observations, infos or {})
+        j, j1 = self.index(self.k), self.index(self.k + 1)
+        u = np.empty_like(self._u[j])
+        for i in range(len(self.agents)):
+            u[i] = self._act(i, x[i], j, j1)
+        self.k += 1
+        if self.normalize_actions:
+            u = (2.0 * u - (self.u_max + self.u_min)) / (self.u_max - self.u_min)
+        return {a: u[i].astype(np.float32) for i, a in enumerate(self.agents) if a in observations}
+
+    def _states(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> np.ndarray:
+        n = self._x.shape[2]
+        rows = []
+        for i, a in enumerate(self.agents):
+            info = infos.get(a)
+            if info is not None and "x" in info:
+                rows.append(np.asarray(info["x"], dtype=float))
+            elif a in observations:
+                rows.append(np.asarray(observations[a], dtype=float)[:n])
+            else:
+                rows.append(self._x[self.index(self.k), i])
+        return np.stack(rows)
+
+    def _act(self, i: int, x: np.ndarray, j: int, j1: int) -> np.ndarray:
+        u_ref = self._u[j, i]
+        if not self.feedback:
+            return u_ref
+        err = x - self._x[j, i]
+        if np.max(np.abs(err)) <= _ON_TRACK:
+            u = u_ref - self._K[i] @ err
+            if np.all(u >= self.u_min[i]) and np.all(u <= self.u_max[i]):
+                return u
+        return self._tracking_qp(i, x, j, j1)
+
+    def _tracking_qp(self, i: int, x: np.ndarray, j: int, j1: int) -> np.ndarray:
+        import piqp
+
+        self.qp_calls += 1
+        dyn = self.dynamics
+        Ad, Bd, cd = dyn.Ad[i], dyn.Bd[i], dyn.cd[i]
+        m = Bd.shape[1]
+        x_next = self._x[j1, i]
+        u_ref = self._u[j, i]
+        region = self.partition.regions[int(self._regions[j1, i])]
+        A_R, b_R = np.asarray(region.A, dtype=float), np.asarray(region.b, dtype=float)
+        K = A_R.shape[0]
+        c0 = Ad @ x + cd
+        lam = 1e-2 * self.dt**2
+        rho, rho1 = 1e3, 1e2
+        P = np.zeros((m + K, m + K))
+        P[:m, :m] = 2.0 * (Bd.T @ Bd + lam * np.eye(m))
+        P[m:, m:] = 2.0 * rho * np.eye(K)
+        c = np.concatenate([2.0 * Bd.T @ (c0 - x_next) - 2.0 * lam * u_ref, np.full(K, rho1)])
+        margin = np.full(K, self.delta)
+        G = np.hstack([A_R @ Bd, -np.eye(K)])
+        h_u = b_R - margin - A_R @ c0
+        h_l = np.full(K, -1e30)
+        x_l = np.concatenate([self.u_min[i], np.zeros(K)])
+        x_u = np.concatenate([self.u_max[i], np.full(K, 1e30)])
+        solver = piqp.DenseSolver()
+        solver.settings.verbose = False
+        solver.setup(
+            np.asfortranarray(P), c, None, None, np.asfortranarray(G), h_l, h_u, x_l, x_u
+        )
+        status = solver.solve()
+        if status != piqp.PIQP_SOLVED:
+            return np.clip(u_ref - self._K[i] @ (x - self._x[j, i]), self.u_min[i], self.u_max[i])
+        return np.clip(np.asarray(solver.result.x[:m]), self.u_min[i], self.u_max[i])

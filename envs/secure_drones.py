@@ -1,0 +1,602 @@
+"""# Secure Drones
+
+| property | value |
+|---|---|
+| import | `from secmarl.envs import secure_drones_v0` |
+| registered ids | `pettingzoo.make("parallel", "secmarl/secure_drones-v0")`, `pettingzoo.make("aec", ...)` |
+| API | Parallel (`parallel_env`, `raw_env`) and AEC (`env`) |
+| agents | the scenario's `[[agents]]` (case study: `drone1`, `drone2`) |
+| action space | `Box(u_min, u_max, (m,), float32)` or `Box(-1, 1)` with `normalize_actions=True` |
+| observation space | `Box(float32)`, layout below |
+| control period | `dt = control.horizon / control.steps` of the scenario |
+| paper | Mitsos, Dimarogonas, Liu, Section 5 (case study), Eq. (1), Definition 4 |
+
+Drones fly in the partitioned workspace of a *geometric* scenario (default: the paper's two-drone
+case study) under the affine dynamics `x' = A x + B u + b`, integrated **exactly** under
+zero-order hold (matrix exponential, :mod:`secmarl.envs.dynamics`), so the planner's QP
+trajectories are reproduced to rounding error.  A pymunk layer (:mod:`secmarl.envs.physics`)
+carries the workspace walls and, as options, solid obstacle regions and drone-drone contact; with
+no contact a step lands exactly on the affine solution.
+
+## Observations
+
+`observation_space(agent)` is a `Box(float32)` of length `M n + p + L + S`, in this order:
+
+| slice | content |
+|---|---|
+| `[0, n)` | the agent's own state `x_i` |
+| `[n, M n)` | the other agents' states, in `possible_agents` order (the agent itself skipped) |
+| next `p` | one-hot region of the agent (all zero outside the workspace) |
+| next `L` | the region's labels, multi-hot over `env.label_names` (sorted label vocabulary) |
+| next `S` | the tracked states of the task automaton, multi-hot over its `S` states |
+
+State bounds are the workspace's bounding box (the walls keep drones inside it); everything else is
+in `[0, 1]`.  `env.observation_layout` gives the slices by name.
+
+**Automaton state.** The task formula is translated to a Büchi automaton (`secmarl.ltl`).  The
+environment tracks the *set* of automaton states reachable on the trace so far (the automaton is
+nondeterministic), reading the letter of the global state (`secmarl.labels.global_letter`) from
+the first sample on, as the planner's product does (docs/architecture.md, "Product convention").
+The trace is the one of Definition 4: the automaton reads a new letter only when some agent
+switches region, so staying in a region is stuttering, not a step.  Together with the positions
+this makes the task Markov.  An empty set means the task is violated for good.
+
+## Actions
+
+The input `u_i`, held over one period.  Out-of-box actions are clipped.  With
+`normalize_actions=True` an action `a in [-1, 1]^m` maps affinely onto `[u_min, u_max]`.
+
+## Rewards
+
+`reward="progress"` (default), per step and agent, shared by all agents except the obstacle term:
+
+    (d_prev - d_new) + acceptance_bonus * [an accepting automaton state was just entered]
+    - obstacle_penalty * [this agent just entered a region labelled `obs`]
+
+where `d` is the least distance (in automaton edges) from a tracked state to an accepting state
+that lies on a cycle (`S` when no such state is reachable or the set is empty).
+`reward="acceptance"` keeps only the last two terms.
+
+## Episode end
+
+`terminations` when any drone leaves the workspace or touches a solid obstacle (all agents end
+together: the task is global); `truncations` at `max_cycles` steps.  `infos[agent]` holds:
+
+| key | value |
+|---|---|
+| `region`, `region_index` | the agent's region name (`None` outside) and index (`-1` outside) |
+| `labels` | sorted list of the region's labels |
+| `nba_state` | sorted list of the tracked automaton states (the set representation) |
+| `nba_accepting`, `nba_distance` | whether a tracked state is accepting; `d` above |
+| `contacts`, `contacts_step` | contacts of this drone so far in the episode, and in this step |
+| `x`, `u`, `t` | state (list of floats), applied input (list, after clipping), time |
+| `path_step` | number of discrete steps (global region switches) so far |
+
+## Arguments
+
+`scenario` (path, packaged name or `Scenario`), `normalize_actions`, `max_cycles`,
+`process_noise` and `input_disturbance` (Gaussian standard deviations, see
+:mod:`secmarl.envs.dynamics`), `solid_obstacles`, `drone_contact`, `drone_radius`, `render_mode`
+(`"human"`, `"rgb_array"`), `reward`, `obstacle_penalty`, `acceptance_bonus`,
+`render_copies` (copy trajectories to draw, shape `(T, M, n)`, e.g. the reference plan's).
+`reset(seed=..., options={"initial": {agent: region}, "x": {agent: state}})` chooses where drones
+start (default: the centroid of an initial region drawn from `np_random`).
+
+## Version History
+
+* v0: initial release.
+
+Examples
+--------
+>>> from secmarl.envs import secure_drones_v0
+>>> env = secure_drones_v0.parallel_env()
+>>> obs, infos = env.reset(seed=0)
+>>> infos["drone1"]["region"]
+'q4'
+>>> obs, rewards, terms, truncs, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import gymnasium
+import numpy as np
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import parallel_to_aec, wrappers
+
+from secmarl.envs.dynamics import AffineZOH, NoiseModel
+from secmarl.envs.physics import PhysicsLayer
+from secmarl.errors import InputError
+from secmarl.labels import global_letter
+
+__all__ = ["raw_env", "env", "parallel_env", "TaskTracker", "OBSTACLE_LABEL"]
+
+OBSTACLE_LABEL = "obs"
+DEFAULT_MAX_CYCLES = 400
+REWARDS = ("progress", "acceptance")
+
+
+class TaskTracker:
+    """The set of Büchi states reachable on a trace, fed one global state at a time.
+
+    Parameters
+    ----------
+    automaton : BuchiAutomaton
+        From ``secmarl.ltl.translate``.
+
+    Notes
+    -----
+    ``distance[s]`` is the length of the shortest edge path from ``s`` to an accepting state
+    that lies on a cycle (so that it can be visited infinitely often), over edges whose guard has
+    a consistent cube; ``S`` (the number of states) stands for "unreachable".
+    """
+
+    def __init__(self, automaton: Any) -> None:
+        self.automaton = automaton
+        self.n_states = int(automaton.n_states)
+        self.accepting = frozenset(int(s) for s in automaton.accepting)
+        self.aps = frozenset(automaton.aps)
+        self.distance = _distances(automaton)
+        self._cache: dict[tuple[frozenset[int], frozenset[str]], frozenset[int]] = {}
+
+    def step(self, states: frozenset[int] | None, letter: frozenset[str]) -> frozenset[int]:
+        """States after reading ``letter``; ``None`` means "before the first letter"."""
+        src = frozenset(int(s) for s in self.automaton.initial) if states is None else states
+        key = (src, letter)
+        out = self._cache.get(key)
+        if out is None:
+            out = frozenset(int(s) for s in self.automaton.step(src, letter))
+            self._cache[key] = out
+        return out
+
+    def best_distance(self, states: frozenset[int]) -> int:
+        """Least ``distance`` over ``states`` (``S`` for the empty set)."""
+        return min((self.distance[s] for s in states), default=self.n_states)
+
+
+def _distances(automaton: Any) -> np.ndarray:
+    n = int(automaton.n_states)
+    succ: list[set[int]] = [set() for _ in range(n)]
+    for e in automaton.edges:
+        if any(not (c.pos & c.neg) for c in e.guard.cubes):
+            succ[e.source].add(e.target)
+    # accepting states on a cycle: reachable from one of their own successors
+    recurrent = set()
+    for f in automaton.accepting:
+        seen, stack = set(), list(succ[f])
+        while stack:
+            s = stack.pop()
+            if s == f:
+                recurrent.add(f)
+                break
+            if s not in seen:
+                seen.add(s)
+                stack.extend(succ[s])
+    pred: list[set[int]] = [set() for _ in range(n)]
+    for s in range(n):
+        for t in succ[s]:
+            pred[t].add(s)
+    dist = np.full(n, n, dtype=np.int64)
+    frontier = sorted(recurrent)
+    for f in frontier:
+        dist[f] = 0
+    while frontier:
+        nxt = []
+        for t in frontier:
+            for s in pred[t]:
+                if dist[s] > dist[t] + 1:
+                    dist[s] = dist[t] + 1
+                    nxt.append(s)
+        frontier = nxt
+    return dist
+
+
+class _Locator:
+    """Vectorised point location with the partition's facet rule (``Partition.locate``).
+
+    All regions' half-spaces are stacked into one matrix, so one product locates every drone.
+    """
+
+    def __init__(self, partition: Any, tol: float = 1e-9) -> None:
+        As = [np.asarray(r.A, dtype=float) for r in partition.regions]
+        self._H = np.vstack(As)
+        self._h = np.concatenate([np.asarray(r.b, dtype=float) for r in partition.regions])
+        self._starts = np.cumsum([0] + [len(A) for A in As[:-1]])
+        self._tol = tol
+        self._rows = None
+
+    def __call__(self, x: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+        viol = (x @ self._H.T - self._h) > self._tol
+        member = ~np.logical_or.reduceat(viol, self._starts, axis=1)
+        inside = member.any(axis=1)
+        out = np.where(inside, member.argmax(axis=1), -1)
+        if previous is not None:
+            rows = np.arange(len(x))
+            ok = previous >= 0
+            keep = ok & member[rows, np.where(ok, previous, 0)]
+            out = np.where(keep, previous, out)
+        return out
+
+
+def _load(scenario: Any) -> Any:
+    from secmarl.scenario import load_scenario
+
+    if isinstance(scenario, str | os.PathLike):
+        scenario = load_scenario(scenario)
+    if getattr(scenario, "kind", None) != "geometric":
+        raise InputError(
+            "the drone environment needs a geometric scenario (workspace, regions with geometry, "
+            f"agent dynamics); {getattr(scenario, 'name', scenario)!r} is "
+            f"{getattr(scenario, 'kind', 'not a scenario')}",
+            file=getattr(scenario, "path", None),
+            field="kind",
+        )
+    return scenario
+
+
+class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
+    """The bare parallel environment; see the module docstring for the documentation."""
+
+    metadata = {
+        "name": "secure_drones_v0",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 20,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scenario: Any = "two_drones",
+        *,
+        normalize_actions: bool = False,
+        max_cycles: int = DEFAULT_MAX_CYCLES,
+        process_noise: float = 0.0,
+        input_disturbance: float = 0.0,
+        solid_obstacles: bool = False,
+        drone_contact: bool = False,
+        drone_radius: float = 0.15,
+        render_mode: str | None = None,
+        reward: str | Callable[..., Mapping[str, float]] = "progress",
+        obstacle_penalty: float = 1.0,
+        acceptance_bonus: float = 1.0,
+        render_copies: np.ndarray | None = None,
+    ) -> None:
+        super().__init__()
+        from secmarl.ltl import translate
+        from secmarl.partition import partition_of
+
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InputError(
+                f"unknown render_mode {render_mode!r}; use one of {self.metadata['render_modes']}",
+                field="render_mode",
+            )
+        if not (isinstance(reward, str) and reward in REWARDS) and not callable(reward):
+            raise InputError(f"unknown reward {reward!r}; use one of {REWARDS}", field="reward")
+        if int(max_cycles) < 1:
+            raise InputError(f"max_cycles must be >= 1, got {max_cycles!r}", field="max_cycles")
+        self.scenario = sc = _load(scenario)
+        self.partition = partition_of(sc)
+        self._locate = _Locator(self.partition)
+        self.possible_agents = [a.name for a in sc.agents]
+        self.agents: list[str] = []
+        self.n_agents = len(sc.agents)
+        self.dt = float(sc.control.horizon) / int(sc.control.steps)
+        self.dynamics = AffineZOH.from_agents(sc.agents, self.dt)
+        self.noise = NoiseModel(float(process_noise), float(input_disturbance))
+        self.normalize_actions = bool(normalize_actions)
+        self.max_cycles = int(max_cycles)
+        self.render_mode = render_mode
+        self.reward_kind = reward
+        self.obstacle_penalty = float(obstacle_penalty)
+        self.acceptance_bonus = float(acceptance_bonus)
+        self.render_copies = None if render_copies is None else np.asarray(render_copies)
+
+        self.n = int(self.dynamics.Ad.shape[1])
+        self.m = int(self.dynamics.Bd.shape[2])
+        self.u_min = np.stack([np.asarray(a.u_min, dtype=float) for a in sc.agents])
+        self.u_max = np.stack([np.asarray(a.u_max, dtype=float) for a in sc.agents])
+        self.region_names = tuple(r.name for r in sc.regions)
+        self.p = len(self.region_names)
+        self.label_names = tuple(sorted({lab for r in sc.regions for lab in r.labels}))
+        self.region_labels = tuple(frozenset(r.labels) for r in sc.regions)
+        self._label_matrix = np.array(
+            [[lab in r.labels for lab in self.label_names] for r in sc.regions], dtype=np.float32
+        ).reshape(self.p, len(self.label_names))
+        self._is_obstacle = np.array([OBSTACLE_LABEL in r.labels for r in sc.regions])
+        self.centroids = np.stack([np.asarray(poly.centroid, dtype=float) for poly in self.partition.regions])
+
+        self.task = TaskTracker(translate(sc.task.ltl))
+        self._letters: dict[tuple[int, ...], frozenset[str]] = {}
+
+        verts = np.asarray(self.partition.workspace.vertices, dtype=float)
+        self.x_low = verts.min(axis=0)
+        self.x_high = verts.max(axis=0)
+        obstacles = [
+            np.asarray(self.partition.regions[i].vertices, dtype=float)
+            for i in np.flatnonzero(self._is_obstacle)
+        ]
+        if self.n != 2 and (solid_obstacles or drone_contact):
+            raise InputError(
+                f"solid obstacles and drone contact need a 2-D workspace, this one has n = {self.n}",
+                field="solid_obstacles" if solid_obstacles else "drone_contact",
+            )
+        self.solid_obstacles = bool(solid_obstacles)
+        self.drone_contact = bool(drone_contact)
+        self.physics = PhysicsLayer(
+            verts if self.n == 2 else None,
+            self.n_agents,
+            float(drone_radius),
+            obstacles,
+            solid_obstacles=self.solid_obstacles,
+            drone_contact=self.drone_contact,
+        )
+
+        self._build_spaces()
+        M, n = self.n_agents, self.n
+        self._perm = np.array([[i] + [j for j in range(M) if j != i] for i in range(M)])
+        self._eye_p = np.eye(self.p, dtype=np.float32)
+        self.x = np.tile(self.centroids[0], (M, 1))
+        self.regions = np.zeros(M, dtype=np.int64)
+        self.nba: frozenset[int] = frozenset()
+        self.t = 0.0
+        self.cycles = 0
+        self.path_step = 0
+        self.contacts = np.zeros(M, dtype=np.int64)
+        self.last_u = np.zeros((M, self.m))
+        self.trail: list[np.ndarray] = []
+        self._renderer = None
+        del n
+
+    # ------------------------------------------------------------------ spaces
+    def _build_spaces(self) -> None:
+        M, n, p, L, S = self.n_agents, self.n, self.p, len(self.label_names), self.task.n_states
+        margin = 1e-6 * max(1.0, float(np.max(self.x_high - self.x_low)))
+        lo_x = np.tile(self.x_low - margin, M)
+        hi_x = np.tile(self.x_high + margin, M)
+        low = np.concatenate([lo_x, np.zeros(p + L + S)]).astype(np.float32)
+        high = np.concatenate([hi_x, np.ones(p + L + S)]).astype(np.float32)
+        self._obs_low, self._obs_high = low, high
+        self._observation_spaces = {
+            a: gymnasium.spaces.Box(low, high, dtype=np.float32) for a in self.possible_agents
+        }
+        if self.normalize_actions:
+            self._action_spaces = {
+                a: gymnasium.spaces.Box(-1.0, 1.0, shape=(self.m,), dtype=np.float32)
+                for a in self.possible_agents
+            }
+        else:
+            self._action_spaces = {
+                a: gymnasium.spaces.Box(
+                    self.u_min[i].astype(np.float32), self.u_max[i].astype(np.float32),
+                    dtype=np.float32,
+                )
+                for i, a in enumerate(self.possible_agents)
+            }
+        self.observation_layout = {
+            "own_state": slice(0, n),
+            "other_states": slice(n, M * n),
+            "region": slice(M * n, M * n + p),
+            "labels": slice(M * n + p, M * n + p + L),
+            "nba": slice(M * n + p + L, M * n + p + L + S),
+        }
+        self.state_space = gymnasium.spaces.Box(
+            np.concatenate([lo_x, np.zeros(S)]).astype(np.float32),
+            np.concatenate([hi_x, np.ones(S)]).astype(np.float32),
+            dtype=np.float32,
+        )
+
+    def observation_space(self, agent: str) -> gymnasium.spaces.Box:
+        """The observation space of ``agent`` (the same object on every call)."""
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Box:
+        """The action space of ``agent`` (the same object on every call)."""
+        return self._action_spaces[agent]
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        """Start an episode; see the module docstring for ``options``."""
+        if seed is not None or not hasattr(self, "np_random"):
+            self.np_random, _ = gymnasium.utils.seeding.np_random(seed)
+        options = dict(options or {})  # keys other than "initial" and "x" are ignored
+        self.agents = list(self.possible_agents)
+        self.x = self._initial_states(options)
+        self.regions = self._locate(self.x)
+        self.t = 0.0
+        self.cycles = 0
+        self.path_step = 0
+        self.contacts[:] = 0
+        self.last_u = np.zeros((self.n_agents, self.m))
+        self.nba = self.task.step(None, self._letter(self.regions))
+        self.trail = [self.x.copy()]
+        contacts_step = np.zeros(self.n_agents, dtype=np.int64)
+        return self._observations(), self._infos(contacts_step, with_u=False)
+
+    def _initial_states(self, options: Mapping[str, Any]) -> np.ndarray:
+        x = np.empty((self.n_agents, self.n))
+        initial = options.get("initial") or {}
+        given = options.get("x") or {}
+        for i, agent in enumerate(self.scenario.agents):
+            if agent.name in given:
+                xi = np.asarray(given[agent.name], dtype=float).reshape(-1)
+                if xi.shape != (self.n,) or not np.all(np.isfinite(xi)):
+                    raise InputError(
+                        f"initial state of {agent.name} must be {self.n} finite numbers",
+                        field="options.x",
+                    )
+                x[i] = xi
+                continue
+            if agent.name in initial:
+                name = initial[agent.name]
+            else:
+                name = agent.initial[int(self.np_random.integers(len(agent.initial)))]
+            if name not in self.region_names:
+                raise InputError(f"unknown region {name!r}", field="options.initial")
+            x[i] = self.centroids[self.region_names.index(name)]
+        return x
+
+    def step(
+        self, actions: Mapping[str, Any]
+    ) -> tuple[
+        dict[str, np.ndarray],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """Apply one input per agent for one control period."""
+        if not self.agents:
+            return {}, {}, {}, {}, {}
+        u = np.zeros((self.n_agents, self.m))
+        for i, agent in enumerate(self.possible_agents):
+            a = actions.get(agent)
+            if a is not None:
+                u[i] = np.asarray(a, dtype=float).reshape(self.m)
+        if self.normalize_actions:
+            u = np.clip(u, -1.0, 1.0)
+            u = 0.5 * (self.u_max + self.u_min) + 0.5 * (self.u_max - self.u_min) * u
+        else:
+            u = np.clip(u, self.u_min, self.u_max)
+        rng = self.np_random
+        target = self.dynamics.step(self.x, self.noise.disturb_input(u, rng))
+        target = self.noise.perturb_state(target, rng)
+        moved = self.physics.move(self.x, target, self.dt)
+        self.x = moved.x
+        self.last_u = u
+        self.contacts += moved.contacts
+        self.cycles += 1
+        self.t = self.cycles * self.dt
+        previous = self.regions
+        self.regions = self._locate(self.x, previous)
+        outside = self.regions < 0
+
+        d_prev = self.task.best_distance(self.nba)
+        accepted = False
+        if not outside.any() and not np.array_equal(self.regions, previous):
+            self.nba = self.task.step(self.nba, self._letter(self.regions))
+            self.path_step += 1
+            accepted = bool(self.nba & self.task.accepting)
+        d_new = self.task.best_distance(self.nba)
+        entered_obs = (~outside) & self._is_obstacle[np.maximum(self.regions, 0)]
+        entered_obs &= self.regions != previous
+        if callable(self.reward_kind):
+            rewards = {a: float(r) for a, r in self.reward_kind(self).items()}
+        else:
+            shared = self.acceptance_bonus * accepted
+            if self.reward_kind == "progress":
+                shared += float(d_prev - d_new)
+            rewards = {
+                a: float(shared - self.obstacle_penalty * entered_obs[i])
+                for i, a in enumerate(self.possible_agents)
+            }
+        end = bool(outside.any() or moved.hit_obstacle.any())
+        trunc = self.cycles >= self.max_cycles
+        terminations = dict.fromkeys(self.possible_agents, end)
+        truncations = dict.fromkeys(self.possible_agents, trunc and not end)
+        self.trail.append(self.x.copy())
+        observations = self._observations()
+        infos = self._infos(moved.contacts, with_u=True)
+        if end or trunc:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    # ------------------------------------------------------------------ helpers
+    def _letter(self, regions: np.ndarray) -> frozenset[str]:
+        key = tuple(int(r) for r in regions)
+        letter = self._letters.get(key)
+        if letter is None:
+            labels = [self.region_labels[r] if r >= 0 else frozenset() for r in key]
+            letter = global_letter(labels, restrict=self.task.aps)
+            self._letters[key] = letter
+        return letter
+
+    def _nba_vector(self) -> np.ndarray:
+        v = np.zeros(self.task.n_states, dtype=np.float32)
+        if self.nba:
+            v[list(self.nba)] = 1.0
+        return v
+
+    def _observations(self) -> dict[str, np.ndarray]:
+        M, lay = self.n_agents, self.observation_layout
+        rows = np.zeros((M, self._obs_low.shape[0]), dtype=np.float32)
+        rows[:, : lay["other_states"].stop] = np.clip(self.x, self.x_low, self.x_high)[
+            self._perm
+        ].reshape(M, -1)
+        inside = self.regions >= 0
+        r = self.regions[inside]
+        rows[inside, lay["region"]] = self._eye_p[r]
+        rows[inside, lay["labels"]] = self._label_matrix[r]
+        rows[:, lay["nba"]] = self._nba_vector()
+        return {a: rows[i] for i, a in enumerate(self.possible_agents)}
+
+    def _infos(self, contacts_step: np.ndarray, *, with_u: bool) -> dict[str, dict[str, Any]]:
+        nba = sorted(self.nba)
+        acc = bool(self.nba & self.task.accepting)
+        dist = int(self.task.best_distance(self.nba))
+        out = {}
+        for i, agent in enumerate(self.possible_agents):
+            r = int(self.regions[i])
+            info = {
+                "region": self.region_names[r] if r >= 0 else None,
+                "region_index": r,
+                "labels": sorted(self.region_labels[r]) if r >= 0 else [],
+                "nba_state": nba,
+                "nba_accepting": acc,
+                "nba_distance": dist,
+                "contacts": int(self.contacts[i]),
+                "contacts_step": int(contacts_step[i]),
+                "x": [float(v) for v in self.x[i]],
+                "t": float(self.t),
+                "path_step": int(self.path_step),
+            }
+            if with_u:
+                info["u"] = [float(v) for v in self.last_u[i]]
+            out[agent] = info
+        return out
+
+    def state(self) -> np.ndarray:
+        """Global state: all positions (agent order) and the automaton vector, float32."""
+        pos = np.clip(self.x, self.x_low, self.x_high).reshape(-1)
+        return np.concatenate([pos, self._nba_vector()]).astype(np.float32)
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        """Draw the workspace (``rgb_array``: an ``(H, W, 3)`` uint8 image; ``human``: a window)."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; nothing drawn")
+            return None
+        if self._renderer is None:
+            from secmarl.envs.render import Renderer
+
+            self._renderer = Renderer(self, human=self.render_mode == "human")
+        return self._renderer.draw(self)
+
+    def close(self) -> None:
+        """Release the renderer's figure."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+def parallel_env(**kwargs: Any) -> raw_env:
+    """The parallel environment (actions are clipped to the box inside ``raw_env``)."""
+    return raw_env(**kwargs)
+
+
+def env(**kwargs: Any):
+    """The AEC form: ``parallel_to_aec`` with PettingZoo's out-of-bounds clipping wrapper."""
+    aec = parallel_to_aec(raw_env(**kwargs))
+    aec = wrappers.ClipOutOfBoundsWrapper(aec)
+    return aec

@@ -1,0 +1,78 @@
+"""``secmarl ltl``: translate LTL formulas to Büchi automata and check lasso words.
+
+``secmarl ltl translate FORMULA [--backend builtin|spot] [--dot | --json]`` prints the automaton
+(states, edges with guards, accepting states); ``secmarl ltl check FORMULA --word W
+[--method automaton|direct]`` prints ``satisfied`` (exit 0) or ``violated`` (exit 1) for the lasso
+word ``W`` in Spot's syntax (``'a; b; cycle{c}'``).  Bad formulas or words exit with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from secmarl.ltl import accepts_lasso, evaluate_lasso, parse, parse_word, translate
+from secmarl.ltl.backends import BACKENDS
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    """Add the ``ltl`` sub-command and its ``translate`` / ``check`` actions."""
+    p = subparsers.add_parser(
+        "ltl",
+        help="translate LTL to Büchi automata, check lasso words",
+        description="LTL tools: translation to a Büchi automaton and lasso-word checking.",
+    )
+    sub = p.add_subparsers(dest="ltl_command", metavar="ACTION")
+    sub.required = True
+
+    t = sub.add_parser("translate", help="print the Büchi automaton of a formula")
+    t.add_argument("formula", metavar="FORMULA", help="LTL formula in Spot's syntax")
+    t.add_argument("--backend", choices=sorted(BACKENDS), default="builtin")
+    fmt = t.add_mutually_exclusive_group()
+    fmt.add_argument("--dot", action="store_true", help="Graphviz output")
+    fmt.add_argument("--json", action="store_true", help="JSON output")
+    t.set_defaults(func=_translate)
+
+    c = sub.add_parser("check", help="does a lasso word satisfy a formula?")
+    c.add_argument("formula", metavar="FORMULA", help="LTL formula in Spot's syntax")
+    c.add_argument(
+        "--word",
+        required=True,
+        help="lasso word in Spot's syntax, e.g. 'a & !b; b; cycle{c}' (unmentioned "
+        "propositions are false)",
+    )
+    c.add_argument(
+        "--method",
+        choices=("automaton", "direct"),
+        default="automaton",
+        help="automaton acceptance (default) or direct evaluation of the semantics",
+    )
+    c.add_argument("--backend", choices=sorted(BACKENDS), default="builtin")
+    c.set_defaults(func=_check)
+
+
+def _translate(args: argparse.Namespace) -> int:
+    formula = parse(args.formula, field="FORMULA")
+    aut = translate(formula, backend=args.backend)
+    if args.dot:
+        print(aut.to_dot(), end="")
+    elif args.json:
+        doc = {"formula": str(formula), "backend": args.backend, **aut.to_json()}
+        print(json.dumps(doc, indent=2))
+    else:
+        print(f"formula: {formula}")
+        print(aut.to_text(), end="")
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    formula = parse(args.formula, field="FORMULA")
+    prefix, cycle = parse_word(args.word, field="--word")
+    if args.method == "direct":
+        ok = evaluate_lasso(formula, prefix, cycle)
+    else:
+        ok = accepts_lasso(translate(formula, backend=args.backend), prefix, cycle)
+    print("satisfied" if ok else "violated")
+    return 0 if ok else 1

@@ -1,0 +1,265 @@
+"""``secmarl rl train|eval|compare``: stable-baselines3 baselines against the secure planner.
+
+``train`` and ``compare`` need the ``rl`` extra (stable-baselines3, CPU torch); ``eval`` of the
+reference and random policies works without it.  Exit codes: 0 done (``eval`` measures, it does
+not judge: a policy that violates the task still exits 0), 2 bad input or missing extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from secmarl.errors import InputError
+
+__all__ = ["register"]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _nonneg_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
+    return value
+
+
+def register(subparsers: Any) -> None:
+    """Add ``rl`` with its ``train``, ``eval`` and ``compare`` sub-commands."""
+    from secmarl.rl.compare import DEFAULT_EPISODES, DEFAULT_PENALTY, DEFAULT_STEPS
+
+    rl = subparsers.add_parser(
+        "rl",
+        help="train / evaluate / compare RL policies (extra `rl`)",
+        description="Stable-baselines3 baselines against the synthesized secure planner, "
+        "scored by the verifier.",
+    )
+    sub = rl.add_subparsers(dest="rl_command", metavar="ACTION")
+    sub.required = True
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--scenario",
+            default="two_drones",
+            metavar="FILE",
+            help="scenario file or packaged name (default: two_drones, the case study)",
+        )
+        p.add_argument("--seed", type=int, default=0, metavar="S", help="seed (default 0)")
+        p.add_argument(
+            "--max-cycles",
+            type=_positive_int,
+            default=400,
+            metavar="N",
+            help="episode length in control periods (default 400)",
+        )
+
+    tr = sub.add_parser("train", help="train PPO, SAC or TD3 as a centralized controller")
+    common(tr)
+    tr.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
+    tr.add_argument("--steps", type=_positive_int, required=True, metavar="N")
+    tr.add_argument(
+        "--security-penalty",
+        type=_nonneg_float,
+        default=0.0,
+        metavar="W",
+        help="weight of the intruder wrapper's security penalty (default 0)",
+    )
+    tr.add_argument("--out", default=None, metavar="DIR", help="default: rl_runs/<algo>")
+    tr.add_argument(
+        "--eval-freq",
+        type=int,
+        default=None,
+        metavar="N",
+        help="steps between learning-curve points (default steps/5, 0: none)",
+    )
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.set_defaults(func=_train)
+
+    ev = sub.add_parser("eval", help="score policies with the verifier")
+    common(ev)
+    ev.add_argument(
+        "--policy",
+        action="append",
+        required=True,
+        metavar="reference|random|PATH",
+        help="policy to score (repeatable); PATH is a model zip from `secmarl rl train`",
+    )
+    ev.add_argument("--episodes", type=_positive_int, required=True, metavar="K")
+    ev.add_argument(
+        "--security",
+        choices=("none", "A", "B", "AB"),
+        default=None,
+        help="security requirement checked (default: the scenario's task)",
+    )
+    ev.add_argument(
+        "--security-penalty",
+        type=_nonneg_float,
+        default=0.0,
+        metavar="W",
+        help="security penalty in the reported return (default 0)",
+    )
+    ev.add_argument(
+        "--rollouts",
+        default=None,
+        metavar="DIR",
+        help="keep every episode's rollout log in DIR/<policy>/",
+    )
+    ev.add_argument("--json", action="store_true", help='print {"policies": {...}} as JSON')
+    ev.set_defaults(func=_eval)
+
+    cp = sub.add_parser("compare", help="reference vs random vs PPO without/with penalty")
+    common(cp)
+    cp.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=DEFAULT_STEPS,
+        metavar="N",
+        help=f"PPO steps per run (default {DEFAULT_STEPS})",
+    )
+    cp.add_argument(
+        "--episodes",
+        type=_positive_int,
+        default=DEFAULT_EPISODES,
+        metavar="K",
+        help=f"evaluation episodes per policy (default {DEFAULT_EPISODES})",
+    )
+    cp.add_argument(
+        "--security-penalty",
+        type=_nonneg_float,
+        default=DEFAULT_PENALTY,
+        metavar="W",
+        help=f"penalty of the second PPO run (default {DEFAULT_PENALTY})",
+    )
+    cp.add_argument("--out", default="rl_compare", metavar="DIR", help="default: rl_compare")
+    cp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cp.set_defaults(func=_compare)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from secmarl.rl.factory import EnvConfig
+    from secmarl.rl.train import train
+
+    config = EnvConfig(
+        scenario=args.scenario,
+        max_cycles=args.max_cycles,
+        security_penalty=args.security_penalty,
+    )
+    out = args.out or f"rl_runs/{args.algo}"
+    result = train(
+        config,
+        algo=args.algo,
+        steps=args.steps,
+        seed=args.seed,
+        out=out,
+        progress_bar=not args.no_progress,
+        eval_freq=args.eval_freq,
+    )
+    print(f"model: {result.model_path}")
+    print(f"record: {result.out / 'train.json'}")
+    print(f"logs: {result.out / 'logs'}  ({result.seconds:.1f} s)")
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from secmarl.rl.compare import evaluate_specs, format_table
+    from secmarl.rl.factory import EnvConfig
+
+    specs: list[tuple[str, str]] = []
+    for spec in args.policy:
+        if spec in ("reference", "random"):
+            name = spec
+        else:
+            if not Path(spec).is_file():
+                raise InputError("no such model file", file=spec, field="--policy")
+            name = _model_label(spec)
+        base, k = name, 2
+        while name in dict(specs):
+            name, k = f"{base}-{k}", k + 1
+        specs.append((name, spec))
+    config = EnvConfig(
+        scenario=args.scenario,
+        max_cycles=args.max_cycles,
+        security_penalty=args.security_penalty,
+    )
+    policies = evaluate_specs(
+        specs,
+        config,
+        episodes=args.episodes,
+        seed=args.seed,
+        security=args.security,
+        rollout_dir=args.rollouts,
+    )
+    if args.json:
+        json.dump(
+            _finite({"policies": policies}),
+            sys.stdout,
+            indent=2,
+            default=_json_default,
+            allow_nan=False,
+        )
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(format_table(policies))
+    return 0
+
+
+def _model_label(path: str) -> str:
+    from secmarl.rl.policies import read_train_record
+
+    record = read_train_record(path) or {}
+    return str(record.get("label") or record.get("algo") or path)
+
+
+def _finite(obj: Any) -> Any:
+    """``nan`` (an undefined mean, e.g. path cost of runs outside the abstraction) -> ``null``."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _json_default(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from secmarl.rl.compare import compare
+
+    argv = " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("secmarl") else None
+    result = compare(
+        args.scenario,
+        steps=args.steps,
+        episodes=args.episodes,
+        seed=args.seed,
+        security_penalty=args.security_penalty,
+        max_cycles=args.max_cycles,
+        out=args.out,
+        progress_bar=not args.no_progress,
+        command=None if argv is None else f"secmarl {argv}",
+    )
+    sys.stdout.write(result.markdown.read_text())
+    print(f"\nwritten: {result.markdown}, {result.figure}, {result.json}")
+    return 0

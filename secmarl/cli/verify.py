@@ -1,0 +1,131 @@
+"""``secmarl verify ROLLOUT...``: check logged rollouts for the LTL task and Type-A/B security.
+
+Prints a summary table (or, with ``--json``, the ``secmarl.verdict/1`` object for one log and a
+JSON list of them for several).  Every log is verified even when some are bad; a bad log's
+error goes to stderr as ``secmarl verify: error: file:line: field: message`` and, with
+``--json``, appears as ``{"format": "secmarl.verdict/1", "rollout": ..., "ok": false, "error":
+{...}}``.  Exit code: 2 if any log is bad input, else 1 if any property fails, else 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+from secmarl.errors import InputError
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``verify`` sub-command."""
+    p = subparsers.add_parser(
+        "verify",
+        help="verify logged rollouts (LTL task, Type-A/B security)",
+        description="Check rollout logs (secmarl.rollout/1: .jsonl, .jsonl.gz, .npz) for the "
+        "scenario's LTL task and Type-A/B security (paper Definitions 4-6).",
+    )
+    p.add_argument("rollouts", nargs="+", metavar="ROLLOUT", help="rollout log files")
+    p.add_argument(
+        "--scenario", metavar="FILE", help="scenario file or packaged name (default: the header's)"
+    )
+    p.add_argument(
+        "--security",
+        choices=("none", "A", "B", "AB"),
+        help="security to check (default: the scenario's task.security)",
+    )
+    p.add_argument(
+        "--semantics",
+        choices=("stutter", "finite"),
+        default="stutter",
+        help="finite logs: repeat the last state forever (stutter, default) or three-valued "
+        "LTL on the finite path (finite); lasso logs are always exact",
+    )
+    p.add_argument("--json", action="store_true", help="print secmarl.verdict/1 JSON")
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel worker processes")
+    p.set_defaults(func=run)
+
+
+def _one(job: tuple[str, str | None, str | None, str]) -> dict[str, Any]:
+    """Verify one log; returns ``{"verdict": dict}`` or ``{"error": dict}`` (picklable)."""
+    from secmarl.verify import verify
+
+    path, scenario, security, semantics = job
+    try:
+        v = verify(path, scenario, security=security, semantics=semantics)
+    except InputError as err:
+        return {
+            "error": {
+                "message": str(err),
+                "file": err.file,
+                "line": err.line,
+                "field": err.field,
+                "type": type(err).__name__,
+            }
+        }
+    return {"verdict": v.to_dict()}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``secmarl verify``."""
+    if args.jobs < 1:
+        raise InputError("must be >= 1", field="--jobs")
+    jobs = [(p, args.scenario, args.security, args.semantics) for p in args.rollouts]
+    if args.jobs > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=min(args.jobs, len(jobs))) as pool:
+            results = list(pool.map(_one, jobs))
+    else:
+        results = [_one(j) for j in jobs]
+    code = 0
+    objects = []
+    for path, res in zip(args.rollouts, results, strict=True):
+        if "error" in res:
+            print(f"secmarl verify: error: {res['error']['message']}", file=sys.stderr)
+            objects.append({"format": "secmarl.verdict/1", "rollout": path, "ok": False, **res})
+            code = 2
+        else:
+            objects.append(res["verdict"])
+            if not res["verdict"]["ok"] and code == 0:
+                code = 1
+    if args.json:
+        out = objects[0] if len(objects) == 1 else objects
+        print(json.dumps(out, indent=2))
+    else:
+        print(_table(args.rollouts, objects))
+    return code
+
+
+def _table(paths: list[str], objects: list[dict[str, Any]]) -> str:
+    rows = [("rollout", "steps", "semantics", "ltl", "type_a", "type_b", "result")]
+    for path, o in zip(paths, objects, strict=True):
+        if "error" in o:
+            rows.append((path, "-", "-", "-", "-", "-", "ERROR (bad input)"))
+            continue
+        ta, tb = o["type_a"], o["type_b"]
+        a = ta["verdict"] + (f" ({ta['agent']} @{ta['step']})" if "agent" in ta else "")
+        b = tb["verdict"] + (f" ({tb['agent']} @{tb['step']})" if tb["agent"] else "")
+        rows.append(
+            (
+                path,
+                str(len(o["path"])),
+                o["semantics"],
+                o["ltl"]["verdict"],
+                a,
+                b,
+                "ok" if o["ok"] else "FAIL",
+            )
+        )
+    widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
+    lines = [
+        "  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip() for r in rows
+    ]
+    n_ok = sum(1 for o in objects if o.get("ok"))
+    n_err = sum(1 for o in objects if "error" in o)
+    lines.append(
+        f"{len(objects)} rollout(s): {n_ok} ok, {len(objects) - n_ok - n_err} failed, "
+        f"{n_err} bad input"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,472 @@
+"""Transition feasibility: the paper's sampled-data CBF QP (Sec. 4.2, Problem 2, Lemma 1, Remarks 4-5).
+
+For one agent ``x' = A x + B u + b`` and one candidate transition ``(q, q')`` (adjacent regions, or
+a self-loop ``q = q'``) the QP finds inputs ``u_0 .. u_{N-1}`` held constant on
+``[k dt, (k+1) dt)`` (zero-order hold), ``dt = t_f / N``, such that
+
+* the states follow the *exact* ZOH discretisation ``x_{k+1} = Ad x_k + Bd u_k + cd``
+  (matrix exponential of the augmented matrix, :func:`zoh`), so a QP trajectory is the
+  trajectory the environment produces;
+* ``x_0`` and ``x_N`` are the centroids of ``q`` and ``q'``; ``u_min <= u_k <= u_max``;
+* ``x_{k_c}`` lies on the exit facet ``h_c(x) = 0``, ``k_c = round(crossing * N)``;
+* on every facet ``j`` of ``q`` for ``k < k_c`` (of ``q'`` for ``k >= k_c``) the discrete-time
+  CBF condition ``h_j(x_{k+1}) - eps >= (1 - gamma dt) (h_j(x_k) - eps)`` holds (the sampled
+  form of the paper's ``p_j^T (A x + B u + b) >= -gamma (h_j(x) - eps)``), except on the exit
+  facet of ``q``, where a CBF would forbid reaching ``h_c = 0``; there the plain state constraint
+  below and a transversality condition at ``t_c`` are used instead;
+* sampled-data closure: every sample satisfies ``h_j(x_k) >= delta`` with
+  ``delta = D dt^2 / 8``, where ``D`` bounds ``|p^T x''(t)|``; together with the slope conditions
+  ``|dh_c/dt| >= D dt / 2`` on both sides of ``t_c`` this proves the continuous trajectory stays
+  in ``q`` on ``[0, t_c]`` and in ``q'`` on ``[t_c, t_f]`` (``docs/feasibility.md``).
+
+The objective is ``sum_k |u_k|^2 dt``.  The paper's centralized QP over real and copy agents has
+no coupling, so it separates; :func:`solve_centralized` stacks the moves into one piqp problem
+(tests check it equals the sum of the per-agent optima).
+
+Examples
+--------
+>>> from secmarl.scenario import load_scenario
+>>> from secmarl.partition import partition_of
+>>> sc = load_scenario("two_drones")
+>>> part = partition_of(sc)
+>>> res = solve_transition(sc, part, 0, sc.region_index("q4"), sc.region_index("q6"))
+>>> res.feasible, res.segment.crossing_index == sc.control.crossing_index
+(True, True)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import piqp
+import scipy.sparse as sp
+from scipy.linalg import expm
+
+from secmarl.errors import SolverError
+from secmarl.partition import Partition
+from secmarl.scenario import Agent, Control, Scenario
+from secmarl.wts import Segment
+
+__all__ = [
+    "WEIGHT_FLOOR",
+    "LocalResult",
+    "CentralizedResult",
+    "TransitionQP",
+    "zoh",
+    "simulate",
+    "curvature_bound",
+    "solve_transition",
+    "agent_transitions",
+    "solve_centralized",
+]
+
+WEIGHT_FLOOR = 1e-3
+"""Smallest transition weight: keeps self-loops (zero distance, possibly zero energy) positive."""
+
+_CHECK_TOL = 1e-6
+
+
+# ---------------------------------------------------------------------------------- dynamics
+def zoh(A: np.ndarray, B: np.ndarray, b: np.ndarray, dt: float):
+    """Exact zero-order-hold discretisation of ``x' = A x + B u + b`` over ``dt``.
+
+    Returns ``(Ad, Bd, cd)`` with ``x(t + dt) = Ad x(t) + Bd u + cd`` for constant ``u``,
+    from the matrix exponential of ``[[A, B, b], [0, 0, 0]] dt``.
+
+    Examples
+    --------
+    >>> Ad, Bd, cd = zoh(np.zeros((1, 1)), np.ones((1, 1)), np.array([0.5]), 2.0)
+    >>> Ad.item(), Bd.item(), cd.item()
+    (1.0, 2.0, 1.0)
+    """
+    n, m = B.shape
+    M = np.zeros((n + m + 1, n + m + 1))
+    M[:n, :n] = A
+    M[:n, n:n + m] = B
+    M[:n, -1] = b
+    E = expm(M * dt)
+    return E[:n, :n], E[:n, n:n + m], E[:n, -1]
+
+
+def simulate(A, B, b, x0, u, dt: float, substeps: int = 1):
+    """Exact ZOH simulation; returns states at ``substeps`` points per input interval.
+
+    Parameters
+    ----------
+    u : ndarray, shape (N, m)
+        Inputs held on each interval of length ``dt``.
+
+    Returns
+    -------
+    ndarray, shape (N * substeps + 1, n)
+    """
+    Ad, Bd, cd = zoh(np.asarray(A, float), np.asarray(B, float), np.asarray(b, float),
+                     dt / substeps)
+    x = np.asarray(x0, dtype=float).copy()
+    out = [x]
+    for uk in np.asarray(u, dtype=float):
+        drive = Bd @ uk + cd
+        for _ in range(substeps):
+            x = Ad @ x + drive
+            out.append(x)
+    return np.array(out)
+
+
+def curvature_bound(agent: Agent, workspace_vertices: np.ndarray, dt: float) -> float:
+    """``D`` with ``|p^T x''(t)| <= D`` for unit ``p`` on any sampling interval.
+
+    With ``u`` constant, ``x'' = A x'`` and ``|x'(t)| <= |x'(t_k)| e^{|A| dt}`` (Gronwall), where
+    ``x(t_k)`` is a sample, hence in the workspace; ``|x'(t_k)|`` is maximal at a vertex of
+    workspace x input box (a convex function on a polytope).
+    """
+    A, B, b = agent.A, agent.B, agent.b
+    normA = float(np.linalg.norm(A, 2))
+    if normA == 0.0:
+        return 0.0
+    m = B.shape[1]
+    corners = np.array(np.meshgrid(*[(lo, hi) for lo, hi in zip(agent.u_min, agent.u_max,
+                                                                 strict=True)],
+                                   indexing="ij")).reshape(m, -1).T
+    vel = workspace_vertices @ A.T + b  # (v, n)
+    speeds = np.linalg.norm(vel[:, None, :] + (corners @ B.T)[None, :, :], axis=2)
+    return normA * float(speeds.max()) * float(np.exp(normA * dt))
+
+
+# ---------------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class LocalResult:
+    """Outcome of one local QP (one agent, one candidate transition)."""
+
+    source: int
+    target: int
+    feasible: bool
+    cost: float  # QP objective sum |u|^2 dt (nan if infeasible)
+    weight: float  # WTS weight per control.weight (nan if infeasible)
+    segment: Segment | None
+    reason: str  # "" if feasible
+
+
+@dataclass(frozen=True)
+class CentralizedResult:
+    """Outcome of the stacked QP of :func:`solve_centralized`."""
+
+    feasible: bool
+    cost: float
+    segments: tuple[Segment | None, ...]
+    status: str
+
+
+@dataclass(frozen=True)
+class _QPData:
+    P: sp.csc_matrix
+    c: np.ndarray
+    Aeq: sp.csc_matrix
+    beq: np.ndarray
+    G: sp.csc_matrix
+    hu: np.ndarray
+    xl: np.ndarray
+    xu: np.ndarray
+
+
+# ---------------------------------------------------------------------------------- the QP
+class TransitionQP:
+    """The local QPs of one agent's dynamics on one partition (matrices built once, reused).
+
+    Parameters
+    ----------
+    partition, agent, control
+        The workspace partition, the agent (dynamics and input box) and ``[control]``.
+    exit_facet : {"state", "cbf"}
+        Treatment of the exit facet of ``q`` on ``[0, t_c]``: ``"state"`` (default) imposes
+        ``h_c(x_k) >= delta`` plus the transversality condition; ``"cbf"`` imposes the paper's
+        shifted CBF literally, which keeps ``h_c >= eps`` and so makes every crossing
+        infeasible (kept to demonstrate that, see ``docs/feasibility.md``).
+    """
+
+    def __init__(self, partition: Partition, agent: Agent, control: Control,
+                 exit_facet: str = "state") -> None:
+        if exit_facet not in ("state", "cbf"):
+            raise ValueError(f"exit_facet must be 'state' or 'cbf', got {exit_facet!r}")
+        self.exit_facet = exit_facet
+        if agent.A is None:
+            raise ValueError("TransitionQP needs a geometric agent (with dynamics)")
+        self.partition, self.agent, self.control = partition, agent, control
+        A, B = agent.A, agent.B
+        self.n, self.m = B.shape
+        N = self.N = control.steps
+        self.dt = control.dt
+        self.kc = control.crossing_index
+        self.Ad, self.Bd, self.cd = zoh(A, B, agent.b, self.dt)
+        self.D = curvature_bound(agent, partition.workspace.vertices, self.dt)
+        self.delta = self.D * self.dt**2 / 8.0
+        self.slope = self.D * self.dt / 2.0
+        self.decay = 1.0 - control.gamma * self.dt
+        n, m = self.n, self.m
+        self.nx, self.nz = (N + 1) * n, (N + 1) * n + N * m
+        # objective dt * sum |u|^2 = 1/2 z^T P z
+        diag = np.concatenate([np.zeros(self.nx), np.full(N * m, 2.0 * self.dt)])
+        self.P = sp.diags(diag, format="csc")
+        # equalities: dynamics (N n rows) + x_0 (n) + x_N (n)
+        rows, cols, vals = [], [], []
+        eye = np.eye(n)
+        for k in range(N):
+            r0 = k * n
+            _block(rows, cols, vals, r0, (k + 1) * n, eye)
+            _block(rows, cols, vals, r0, k * n, -self.Ad)
+            _block(rows, cols, vals, r0, self.nx + k * m, -self.Bd)
+        _block(rows, cols, vals, N * n, 0, eye)
+        _block(rows, cols, vals, N * n + n, N * n, eye)
+        self._eq = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+        self._eq_rows = N * n + 2 * n
+        self._beq_dyn = np.tile(self.cd, N)
+        self.xl = np.concatenate([np.full(self.nx, -np.inf), np.tile(agent.u_min, N)])
+        self.xu = np.concatenate([np.full(self.nx, np.inf), np.tile(agent.u_max, N)])
+        self.t = np.linspace(0.0, control.horizon, N + 1)
+
+    # -------------------------------------------------------------- building
+    def build(self, source: int, target: int) -> _QPData:
+        """The QP matrices of the candidate ``source -> target``."""
+        regions = self.partition.regions
+        q, q2 = regions[source], regions[target]
+        N, n, m = self.N, self.n, self.m
+        loop = source == target
+        eps, delta = self.control.epsilon, self.delta
+        G_parts: list[tuple] = []
+        hu_parts: list[np.ndarray] = []
+        eq_rows, eq_cols, eq_vals = (list(a) for a in ([self._eq[0]], [self._eq[1]],
+                                                       [self._eq[2]]))
+        beq = [self._beq_dyn, q.centroid, q2.centroid]
+        if loop:
+            self._plain(G_parts, hu_parts, q.A, q.b, range(0, N + 1), delta)
+            self._cbf(G_parts, hu_parts, q.A, q.b, range(0, N), eps)
+        else:
+            kc = self.kc
+            jc = self.partition.shared_facet(source, target)
+            keep = np.arange(q.n_facets) != jc
+            # region q on [0, t_c]
+            self._plain(G_parts, hu_parts, q.A[keep], q.b[keep], range(0, kc + 1), delta)
+            self._plain(G_parts, hu_parts, q.A[jc:jc + 1], q.b[jc:jc + 1], range(0, kc), delta)
+            self._cbf(G_parts, hu_parts, q.A if self.exit_facet == "cbf" else q.A[keep],
+                      q.b if self.exit_facet == "cbf" else q.b[keep], range(0, kc), eps)
+            # region q' on [t_c, t_f]
+            je = self.partition.shared_facet(target, source)
+            keep2 = np.arange(q2.n_facets) != je
+            self._plain(G_parts, hu_parts, q2.A[keep2], q2.b[keep2], range(kc, N + 1), delta)
+            self._plain(G_parts, hu_parts, q2.A[je:je + 1], q2.b[je:je + 1],
+                        range(kc + 1, N + 1), delta)
+            self._cbf(G_parts, hu_parts, q2.A, q2.b, range(kc, N), eps)
+            # crossing: h_c(x_kc) = 0, and transversal crossing on both sides of t_c
+            a = q.A[jc]
+            eq_rows.append(np.full(n, self._eq_rows))
+            eq_cols.append(kc * n + np.arange(n))
+            eq_vals.append(a)
+            beq.append(np.array([q.b[jc]]))
+            for ku in (kc - 1, kc):  # a^T (A x_kc + B u_ku + b) >= slope
+                G_parts.append((np.zeros(n + m, int), np.concatenate(
+                    [kc * n + np.arange(n), self.nx + ku * m + np.arange(m)]),
+                    -np.concatenate([a @ self.agent.A, a @ self.agent.B]), 1))
+                hu_parts.append(np.array([a @ self.agent.b - self.slope]))
+        n_eq = self._eq_rows + (0 if loop else 1)
+        Aeq = sp.csc_matrix((np.concatenate(eq_vals), (np.concatenate(eq_rows),
+                                                       np.concatenate(eq_cols))),
+                            shape=(n_eq, self.nz))
+        G = _stack_rows(G_parts, self.nz)
+        return _QPData(self.P, np.zeros(self.nz), Aeq, np.concatenate(beq), G,
+                       np.concatenate(hu_parts), self.xl, self.xu)
+
+    def _plain(self, G_parts, hu_parts, A_R, b_R, ks, lo) -> None:
+        """``A_R x_k <= b_R - lo`` for every sample ``k`` in ``ks`` (i.e. ``h(x_k) >= lo``)."""
+        ks = np.asarray(list(ks), dtype=int)
+        if len(ks) == 0 or len(A_R) == 0:
+            return
+        n = self.n
+        J = len(A_R)
+        rows = np.repeat(np.arange(len(ks) * J), n)
+        cols = (np.repeat(ks, J)[:, None] * n + np.arange(n)).ravel()
+        vals = np.tile(A_R, (len(ks), 1)).ravel()
+        G_parts.append((rows, cols, vals, len(ks) * J))
+        hu_parts.append(np.tile(b_R - lo, len(ks)))
+
+    def _cbf(self, G_parts, hu_parts, A_R, b_R, ks, eps) -> None:
+        """``h(x_{k+1}) - eps >= decay (h(x_k) - eps)`` for ``k`` in ``ks``."""
+        ks = np.asarray(list(ks), dtype=int)
+        if len(ks) == 0 or len(A_R) == 0:
+            return
+        n, J, c = self.n, len(A_R), self.decay
+        R = len(ks) * J
+        rows = np.repeat(np.arange(R), 2 * n)
+        k_rep = np.repeat(ks, J)
+        cols = np.concatenate([(k_rep + 1)[:, None] * n + np.arange(n),
+                               k_rep[:, None] * n + np.arange(n)], axis=1).ravel()
+        A_t = np.tile(A_R, (len(ks), 1))
+        vals = np.concatenate([A_t, -c * A_t], axis=1).ravel()
+        G_parts.append((rows, cols, vals, R))
+        hu_parts.append(np.tile((1.0 - c) * (b_R - eps), len(ks)))
+
+    # -------------------------------------------------------------- solving
+    def solve(self, source: int, target: int) -> LocalResult:
+        """Solve the QP of ``source -> target`` and check the solution."""
+        q = self.partition.regions[source]
+        q2 = self.partition.regions[target]
+        need = max(self.control.epsilon, self.delta)
+        for r, name in ((q, "source"), (q2, "target")):
+            if float(r.h(r.centroid).min()) < need:
+                return self._reject(source, target, f"the {name} centroid is closer than "
+                                    f"epsilon={need:.3g} to a facet")
+        data = self.build(source, target)
+        ok, x, status = _run_piqp(data)
+        if not ok:
+            return self._reject(source, target, f"QP infeasible (piqp: {status})")
+        return self._result(source, target, x[self.nx:].reshape(self.N, self.m))
+
+    def _reject(self, source, target, reason) -> LocalResult:
+        return LocalResult(source, target, False, float("nan"), float("nan"), None, reason)
+
+    def _result(self, source: int, target: int, u: np.ndarray) -> LocalResult:
+        """Re-simulate the clipped inputs exactly and check every constraint of the QP."""
+        agent = self.agent
+        u = np.clip(u, agent.u_min, agent.u_max)
+        q = self.partition.regions[source]
+        q2 = self.partition.regions[target]
+        x = [q.centroid]
+        for uk in u:
+            x.append(self.Ad @ x[-1] + self.Bd @ uk + self.cd)
+        x = np.array(x)
+        kc = 0 if source == target else self.kc
+        problems = []
+        if np.linalg.norm(x[-1] - q2.centroid) > _CHECK_TOL:
+            problems.append("end point off the target centroid")
+        hq = q.h(x[: (self.N + 1 if source == target else kc + 1)])
+        hq2 = q2.h(x[kc:])
+        if hq.min() < -_CHECK_TOL or hq2.min() < -_CHECK_TOL:
+            problems.append("samples leave the regions")
+        if problems:
+            return self._reject(source, target, "QP solution failed the check: "
+                                + ", ".join(problems))
+        cost = float(self.dt * np.sum(u**2))
+        if self.control.weight == "energy":
+            weight = cost
+        else:
+            weight = float(np.linalg.norm(q2.centroid - q.centroid))
+        seg = Segment(t=_ro(self.t.copy()), x=_ro(x), u=_ro(u), cost=cost, crossing_index=kc)
+        return LocalResult(source, target, True, cost, max(weight, WEIGHT_FLOOR), seg, "")
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def _block(rows, cols, vals, r0, c0, M) -> None:
+    M = np.atleast_2d(M)
+    rr, cc = np.nonzero(np.ones_like(M, dtype=bool))
+    rows.append(r0 + rr)
+    cols.append(c0 + cc)
+    vals.append(M[rr, cc])
+
+
+def _stack_rows(parts, nz) -> sp.csc_matrix:
+    rows, cols, vals = [], [], []
+    off = 0
+    for r, c, v, count in parts:
+        rows.append(r + off)
+        cols.append(c)
+        vals.append(v)
+        off += count
+    if off == 0:
+        return sp.csc_matrix((0, nz))
+    return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(off, nz))
+
+
+def _run_piqp(d: _QPData) -> tuple[bool, np.ndarray | None, str]:
+    solver = piqp.SparseSolver()
+    solver.settings.verbose = False
+    solver.settings.max_iter = 400
+    solver.setup(sp.triu(d.P, format="csc"), d.c, d.Aeq, d.beq, d.G,
+                 np.full(d.G.shape[0], -np.inf), d.hu, d.xl, d.xu)
+    status = solver.solve()
+    name = getattr(status, "name", str(status)).removeprefix("PIQP_").lower().replace("_", " ")
+    if status == piqp.PIQP_SOLVED:
+        return True, np.array(solver.result.x), name
+    if status in (piqp.PIQP_PRIMAL_INFEASIBLE, piqp.PIQP_DUAL_INFEASIBLE,
+                  piqp.PIQP_MAX_ITER_REACHED, piqp.PIQP_NUMERICS):
+        return False, None, name
+    raise SolverError(f"piqp returned {name}")
+
+
+# ---------------------------------------------------------------------------------- public
+def _candidates(partition: Partition) -> list[tuple[int, int]]:
+    pairs = [(i, i) for i in range(len(partition))]
+    for i, j in partition.adjacency:
+        pairs += [(i, j), (j, i)]
+    return sorted(pairs)
+
+
+def agent_transitions(scenario: Scenario, partition: Partition, agent: Agent
+                      ) -> list[LocalResult]:
+    """Solve every candidate of ``agent``: all self-loops and all adjacent ordered pairs."""
+    qp = TransitionQP(partition, agent, scenario.control)
+    return [qp.solve(i, j) for i, j in _candidates(partition)]
+
+
+def solve_transition(scenario: Scenario, partition: Partition, agent_index: int, source: int,
+                     target: int) -> LocalResult:
+    """Solve one local QP (``source == target`` for a self-loop, else they must be adjacent)."""
+    if source != target and not partition.adjacent(source, target):
+        raise ValueError(f"regions {source} and {target} are not adjacent")
+    qp = TransitionQP(partition, scenario.agents[agent_index], scenario.control)
+    return qp.solve(source, target)
+
+
+def solve_centralized(scenario: Scenario, partition: Partition,
+                      moves: Sequence[tuple[int, int, int]]) -> CentralizedResult:
+    """The paper's centralized QP (Problem 2): all ``moves`` stacked into one piqp problem.
+
+    Parameters
+    ----------
+    moves
+        ``(agent_index, source_region, target_region)`` per real or copy agent.
+
+    Returns
+    -------
+    CentralizedResult
+        ``cost`` is the summed objective ``sum_i sum_k |u_i,k|^2 dt``; the problem has no
+        coupling, so it equals the sum of the local optima (``nan`` if infeasible).
+    """
+    qps: dict[int, TransitionQP] = {}
+    datas, owners = [], []
+    for agent_index, source, target in moves:
+        if source != target and not partition.adjacent(source, target):
+            return CentralizedResult(False, float("nan"), (), f"regions {source} and {target} "
+                                     "are not adjacent")
+        if agent_index not in qps:
+            qps[agent_index] = TransitionQP(partition, scenario.agents[agent_index],
+                                            scenario.control)
+        datas.append(qps[agent_index].build(source, target))
+        owners.append(qps[agent_index])
+    if not datas:
+        return CentralizedResult(True, 0.0, (), "solved")
+    stacked = _QPData(
+        sp.block_diag([d.P for d in datas], format="csc"),
+        np.concatenate([d.c for d in datas]),
+        sp.block_diag([d.Aeq for d in datas], format="csc"),
+        np.concatenate([d.beq for d in datas]),
+        sp.block_diag([d.G for d in datas], format="csc"),
+        np.concatenate([d.hu for d in datas]),
+        np.concatenate([d.xl for d in datas]),
+        np.concatenate([d.xu for d in datas]),
+    )
+    ok, z, status = _run_piqp(stacked)
+    if not ok:
+        return CentralizedResult(False, float("nan"), (), status)
+    segments, cost, off = [], 0.0, 0
+    for (_, source, target), qp in zip(moves, owners, strict=True):
+        u = z[off + qp.nx: off + qp.nz].reshape(qp.N, qp.m)
+        off += qp.nz
+        res = qp._result(source, target, u)
+        segments.append(res.segment)
+        cost += float(qp.dt * np.sum(np.clip(u, qp.agent.u_min, qp.agent.u_max) ** 2))
+    return CentralizedResult(True, cost, tuple(segments), status)

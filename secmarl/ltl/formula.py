@@ -1,0 +1,507 @@
+"""Immutable, hash-consed LTL formulas (paper Sec. 2.5), negation normal form and a printer.
+
+Every :class:`Formula` is interned: two structurally equal formulas are the same Python object,
+so equality is identity, hashing is O(1) and a formula is a DAG in memory.  Build formulas with
+the constructors of this module (:func:`ap`, :func:`land`, :func:`until`, ...) or with
+:func:`secmarl.ltl.parse`.  ``str(f)`` prints Spot's infix syntax with the fewest parentheses
+that parse back to the same tree (``parse(str(f)) is f``).
+
+Operators (``Formula.op``): ``true false ap not and or xor implies equiv X F G U R W M``.
+
+Examples
+--------
+>>> f = until(ap("a"), lnot(ap("b")))
+>>> str(f)
+'a U !b'
+>>> str(nnf(lnot(f)))
+'!a R b'
+>>> land(ap("a"), ap("a")) is land(ap("a"), ap("a"))
+True
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+
+__all__ = [
+    "Formula",
+    "TRUE",
+    "FALSE",
+    "ap",
+    "lnot",
+    "land",
+    "lor",
+    "lxor",
+    "implies",
+    "equiv",
+    "next_",
+    "eventually",
+    "always",
+    "until",
+    "release",
+    "weak_until",
+    "strong_release",
+    "nnf",
+    "simplify",
+    "conjunction",
+    "disjunction",
+    "needs_quotes",
+]
+
+UNARY = ("not", "X", "F", "G")
+BINARY = ("and", "or", "xor", "implies", "equiv", "U", "R", "W", "M")
+TEMPORAL = ("X", "F", "G", "U", "R", "W", "M")
+
+# Spot's precedence, loosest first (parsetl.yy): -> <-> (right); | ; xor ; & ; U R W M (right);
+# unary operators bind tightest.
+LEVEL = {"implies": 0, "equiv": 0, "or": 1, "xor": 2, "and": 3, "U": 4, "R": 4, "W": 4, "M": 4}
+RIGHT_ASSOC = frozenset({"implies", "equiv", "U", "R", "W", "M"})
+_SYMBOL = {
+    "and": "&",
+    "or": "|",
+    "xor": "xor",
+    "implies": "->",
+    "equiv": "<->",
+    "U": "U",
+    "R": "R",
+    "W": "W",
+    "M": "M",
+}
+_UNARY_LEVEL = 5
+_ATOM_LEVEL = 6
+
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_RESERVED = frozenset({"xor", "U", "R", "V", "W", "M"})
+
+
+class Formula:
+    """An LTL formula node; interned, immutable.  Use the module constructors to build one.
+
+    Attributes
+    ----------
+    op : str
+        The operator (see the module docstring).
+    args : tuple[Formula, ...]
+        The operands (empty for ``true``, ``false`` and ``ap``).
+    name : str | None
+        The proposition's name when ``op == "ap"``.
+    """
+
+    __slots__ = ("op", "args", "name", "_hash", "_aps", "__weakref__")
+    _table: dict[tuple, Formula] = {}
+
+    op: str
+    args: tuple[Formula, ...]
+    name: str | None
+
+    def __new__(cls, op: str, args: tuple[Formula, ...] = (), name: str | None = None) -> Formula:
+        key = (op, name, *map(id, args))
+        node = cls._table.get(key)
+        if node is not None:
+            return node
+        node = object.__new__(cls)
+        object.__setattr__(node, "op", op)
+        object.__setattr__(node, "args", args)
+        object.__setattr__(node, "name", name)
+        object.__setattr__(node, "_hash", hash((op, name, *(hash(a) for a in args))))
+        object.__setattr__(node, "_aps", None)
+        cls._table[key] = node
+        return node
+
+    def __setattr__(self, key, value):  # immutability
+        raise AttributeError("Formula is immutable")
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __eq__(self, other: object) -> bool:
+        return self is other
+
+    def __reduce__(self):  # re-intern on unpickling
+        return (Formula, (self.op, self.args, self.name))
+
+    def __repr__(self) -> str:
+        return f"Formula({str(self)!r})"
+
+    def __str__(self) -> str:
+        return _print(self)
+
+    # convenience operators -------------------------------------------------------------
+    def __and__(self, other: Formula) -> Formula:
+        return land(self, other)
+
+    def __or__(self, other: Formula) -> Formula:
+        return lor(self, other)
+
+    def __invert__(self) -> Formula:
+        return lnot(self)
+
+    @property
+    def aps(self) -> frozenset[str]:
+        """The atomic propositions occurring in the formula."""
+        if self._aps is None:
+            if self.op == "ap":
+                out = frozenset((self.name,))
+            else:
+                out = frozenset().union(*(a.aps for a in self.args))
+            object.__setattr__(self, "_aps", out)
+        return self._aps
+
+    def subformulas(self) -> Iterator[Formula]:
+        """Every distinct subformula, children before parents (post-order)."""
+        seen: set[int] = set()
+        stack: list[tuple[Formula, bool]] = [(self, False)]
+        while stack:
+            node, done = stack.pop()
+            if done:
+                yield node
+                continue
+            if id(node) in seen:
+                continue
+            seen.add(id(node))
+            stack.append((node, True))
+            stack.extend((a, False) for a in reversed(node.args) if id(a) not in seen)
+
+    @property
+    def size(self) -> int:
+        """Number of distinct subformulas (DAG size)."""
+        return sum(1 for _ in self.subformulas())
+
+    @property
+    def is_boolean(self) -> bool:
+        """Whether the formula has no temporal operator."""
+        return all(n.op not in TEMPORAL for n in self.subformulas())
+
+    @property
+    def is_literal(self) -> bool:
+        """An atomic proposition or its negation."""
+        return self.op == "ap" or (self.op == "not" and self.args[0].op == "ap")
+
+
+TRUE = Formula("true")
+FALSE = Formula("false")
+
+
+def ap(name: str) -> Formula:
+    """The atomic proposition ``name``."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"an atomic proposition needs a non-empty name, got {name!r}")
+    return Formula("ap", (), name)
+
+
+def lnot(f: Formula) -> Formula:
+    """``!f`` (no simplification)."""
+    return Formula("not", (f,))
+
+
+def land(f: Formula, g: Formula) -> Formula:
+    """``f & g``."""
+    return Formula("and", (f, g))
+
+
+def lor(f: Formula, g: Formula) -> Formula:
+    """``f | g``."""
+    return Formula("or", (f, g))
+
+
+def lxor(f: Formula, g: Formula) -> Formula:
+    """``f xor g``."""
+    return Formula("xor", (f, g))
+
+
+def implies(f: Formula, g: Formula) -> Formula:
+    """``f -> g``."""
+    return Formula("implies", (f, g))
+
+
+def equiv(f: Formula, g: Formula) -> Formula:
+    """``f <-> g``."""
+    return Formula("equiv", (f, g))
+
+
+def next_(f: Formula) -> Formula:
+    """``X f``."""
+    return Formula("X", (f,))
+
+
+def eventually(f: Formula) -> Formula:
+    """``F f``."""
+    return Formula("F", (f,))
+
+
+def always(f: Formula) -> Formula:
+    """``G f``."""
+    return Formula("G", (f,))
+
+
+def until(f: Formula, g: Formula) -> Formula:
+    """``f U g``."""
+    return Formula("U", (f, g))
+
+
+def release(f: Formula, g: Formula) -> Formula:
+    """``f R g`` (= ``!(!f U !g)``)."""
+    return Formula("R", (f, g))
+
+
+def weak_until(f: Formula, g: Formula) -> Formula:
+    """``f W g`` (= ``f U g | G f``)."""
+    return Formula("W", (f, g))
+
+
+def strong_release(f: Formula, g: Formula) -> Formula:
+    """``f M g`` (= ``f R g & F f``)."""
+    return Formula("M", (f, g))
+
+
+_BUILD = {
+    "not": lnot,
+    "and": land,
+    "or": lor,
+    "xor": lxor,
+    "implies": implies,
+    "equiv": equiv,
+    "X": next_,
+    "F": eventually,
+    "G": always,
+    "U": until,
+    "R": release,
+    "W": weak_until,
+    "M": strong_release,
+}
+
+
+def conjunction(parts) -> Formula:
+    """Left-nested conjunction of ``parts`` (``true`` if empty)."""
+    out = None
+    for p in parts:
+        out = p if out is None else land(out, p)
+    return TRUE if out is None else out
+
+
+def disjunction(parts) -> Formula:
+    """Left-nested disjunction of ``parts`` (``false`` if empty)."""
+    out = None
+    for p in parts:
+        out = p if out is None else lor(out, p)
+    return FALSE if out is None else out
+
+
+# ---------------------------------------------------------------------------------------------
+# negation normal form
+# ---------------------------------------------------------------------------------------------
+
+_DUAL = {"and": "or", "or": "and", "U": "R", "R": "U", "W": "M", "M": "W", "F": "G", "G": "F"}
+
+
+def nnf(f: Formula) -> Formula:
+    """Negation normal form: negations only on propositions; ``xor -> <->`` expanded.
+
+    The result uses ``true false ap not(ap) and or X F G U R W M``.
+    """
+    memo: dict[tuple[int, bool], Formula] = {}
+
+    def go(g: Formula, neg: bool) -> Formula:
+        key = (id(g), neg)
+        hit = memo.get(key)
+        if hit is not None:
+            return hit
+        op = g.op
+        if op == "true":
+            out = FALSE if neg else TRUE
+        elif op == "false":
+            out = TRUE if neg else FALSE
+        elif op == "ap":
+            out = lnot(g) if neg else g
+        elif op == "not":
+            out = go(g.args[0], not neg)
+        elif op in ("and", "or", "U", "R", "W", "M"):
+            a, b = (go(x, neg) for x in g.args)
+            out = Formula(_DUAL[op] if neg else op, (a, b))
+        elif op in ("F", "G"):
+            out = Formula(_DUAL[op] if neg else op, (go(g.args[0], neg),))
+        elif op == "X":
+            out = next_(go(g.args[0], neg))
+        elif op == "implies":  # a -> b  ==  !a | b
+            a, b = g.args
+            out = land(go(a, False), go(b, True)) if neg else lor(go(a, True), go(b, False))
+        elif op in ("equiv", "xor"):
+            a, b = g.args
+            positive = (op == "equiv") != neg  # equivalence wanted
+            if positive:
+                out = lor(land(go(a, False), go(b, False)), land(go(a, True), go(b, True)))
+            else:
+                out = lor(land(go(a, False), go(b, True)), land(go(a, True), go(b, False)))
+        else:  # pragma: no cover - all operators handled
+            raise ValueError(f"unknown operator {op!r}")
+        memo[key] = out
+        return out
+
+    return go(f, False)
+
+
+def simplify(f: Formula) -> Formula:
+    """Cheap, language-preserving rewrites of an NNF formula (bottom-up).
+
+    Constant folding, idempotence (``a & a``), complementary literals (``a & !a``),
+    ``X true = true``, ``F F a = F a``, ``G G a = G a``, ``F G F a = G F a``,
+    ``G F G a = F G a``, ``true U b = F b``, ``false R b = G b``, ``a U a = a`` and similar.
+    """
+    memo: dict[int, Formula] = {}
+
+    def neg_lit(x: Formula) -> Formula | None:
+        if x.op == "ap":
+            return lnot(x)
+        if x.op == "not" and x.args[0].op == "ap":
+            return x.args[0]
+        return None
+
+    def go(g: Formula) -> Formula:
+        hit = memo.get(id(g))
+        if hit is not None:
+            return hit
+        op = g.op
+        args = tuple(go(a) for a in g.args)
+        out = Formula(op, args, g.name) if args else g
+        if op == "and":
+            a, b = args
+            if a is FALSE or b is FALSE or neg_lit(a) is b:
+                out = FALSE
+            elif a is TRUE:
+                out = b
+            elif b is TRUE or a is b:
+                out = a
+        elif op == "or":
+            a, b = args
+            if a is TRUE or b is TRUE or neg_lit(a) is b:
+                out = TRUE
+            elif a is FALSE:
+                out = b
+            elif b is FALSE or a is b:
+                out = a
+        elif op == "X":
+            (a,) = args
+            if a is TRUE or a is FALSE:
+                out = a
+        elif op == "F":
+            (a,) = args
+            if a is TRUE or a is FALSE or a.op == "F":
+                out = a
+            elif a.op == "G" and a.args[0].op == "F":  # F G F a = G F a
+                out = a
+        elif op == "G":
+            (a,) = args
+            if a is TRUE or a is FALSE or a.op == "G":
+                out = a
+            elif a.op == "F" and a.args[0].op == "G":  # G F G a = F G a
+                out = a
+        elif op in ("U", "M"):
+            a, b = args
+            if b is FALSE:
+                out = FALSE
+            elif b is TRUE and op == "U":
+                out = TRUE
+            elif a is b:
+                out = a
+            elif op == "U" and a is TRUE:
+                out = go(eventually(b))
+            elif op == "U" and a is FALSE:
+                out = b
+            elif op == "M" and a is TRUE:
+                out = b
+            elif op == "M" and b is TRUE:
+                out = go(eventually(a))
+        elif op in ("R", "W"):
+            a, b = args
+            if b is TRUE and op == "R":
+                out = TRUE
+            elif a is b:
+                out = a
+            elif op == "R" and a is FALSE:
+                out = go(always(b))
+            elif op == "R" and a is TRUE:
+                out = b
+            elif op == "R" and b is FALSE:
+                out = FALSE
+            elif op == "W" and b is TRUE:
+                out = TRUE
+            elif op == "W" and a is TRUE:
+                out = TRUE
+            elif op == "W" and a is FALSE:
+                out = b
+            elif op == "W" and b is FALSE:
+                out = go(always(a))
+        memo[id(g)] = out
+        return out
+
+    return go(f)
+
+
+# ---------------------------------------------------------------------------------------------
+# printing
+# ---------------------------------------------------------------------------------------------
+
+
+def needs_quotes(name: str) -> bool:
+    """Whether proposition ``name`` must be double-quoted to parse back as itself."""
+    if not _IDENT.match(name):
+        return True
+    if name.lower() in ("true", "false") or name in _RESERVED:
+        return True
+    return name[0] in "FGX" and (len(name) == 1 or not name[1].isdigit())
+
+
+def _print_ap(name: str) -> str:
+    if needs_quotes(name):
+        return '"' + name.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return name
+
+
+def _level(f: Formula) -> int:
+    if f.op in LEVEL:
+        return LEVEL[f.op]
+    if f.op in UNARY:
+        return _UNARY_LEVEL
+    return _ATOM_LEVEL
+
+
+def _print(f: Formula) -> str:
+    memo: dict[int, str] = {}
+
+    def wrap(child: Formula, need: bool) -> str:
+        s = go(child)
+        return f"({s})" if need else s
+
+    def go(g: Formula) -> str:
+        hit = memo.get(id(g))
+        if hit is not None:
+            return hit
+        op = g.op
+        if op == "true":
+            out = "true"
+        elif op == "false":
+            out = "false"
+        elif op == "ap":
+            out = _print_ap(g.name)
+        elif op in UNARY:
+            (a,) = g.args
+            body = wrap(a, _level(a) < _UNARY_LEVEL)
+            out = ("!" + body) if op == "not" else f"{op} {body}"
+        else:
+            lvl = LEVEL[op]
+            a, b = g.args
+            la, lb = _level(a), _level(b)
+            right = op in RIGHT_ASSOC
+            left_s = wrap(a, la < lvl or (la == lvl and right))
+            right_s = wrap(b, lb < lvl or (lb == lvl and not right))
+            out = f"{left_s} {_SYMBOL[op]} {right_s}"
+        memo[id(g)] = out
+        return out
+
+    return go(f)
+
+
+def rebuild(op: str, args: tuple[Formula, ...]) -> Formula:
+    """Construct ``op(args)`` through the public constructors (used by the parser)."""
+    return _BUILD[op](*args)

@@ -1,0 +1,256 @@
+"""Parser for Spot's infix LTL syntax.
+
+Grammar (Spot's ``parsetl.yy``; loosest binding first):
+
+======================================  ======================  =============
+operators                               meaning                 associativity
+======================================  ======================  =============
+``->  =>  <->  <=>``                    implies, equivalent     right
+``|  ||``                               or                      left
+``xor  ^``                              exclusive or            left
+``&  &&``                               and                     left
+``U  R  V  W  M``                       until, release, ...     right
+``!  ~  X  F  G  []  <>``               unary prefix            (tightest)
+======================================  ======================  =============
+
+So ``!a U b`` is ``(!a) U b``, ``F a U b`` is ``(F a) U b``, ``a U b U c`` is
+``a U (b U c)`` and ``a -> b -> c`` is ``a -> (b -> c)``.  Constants: ``true false 1 0``
+(the words case-insensitive).  Propositions: identifiers ``[A-Za-z_][A-Za-z0-9_]*`` or
+double-quoted names (``"x-1"``; ``\\"`` and ``\\\\`` escape).  As in Spot, an identifier that
+starts with ``F``, ``G`` or ``X`` not followed by a digit is that operator applied to the rest
+(``GFa`` is ``G F a``; ``X1`` is a proposition); ``aUb`` is one proposition.
+
+Examples
+--------
+>>> str(parse("[]<>a -> GF b"))
+'G F a -> G F b'
+>>> str(parse("!a U b U c"))
+'!a U b U c'
+>>> parse("a & (b")
+Traceback (most recent call last):
+...
+secmarl.errors.LTLSyntaxError: expected ')' to close the '(' at position 4, got end of formula at position 6
+  a & (b
+        ^
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from secmarl.errors import LTLSyntaxError
+from secmarl.ltl.formula import (
+    FALSE,
+    LEVEL,
+    RIGHT_ASSOC,
+    TRUE,
+    Formula,
+    ap,
+    rebuild,
+)
+
+__all__ = ["parse", "tokenize", "Token"]
+
+
+@dataclass(frozen=True)
+class Token:
+    """A lexical token: ``kind`` is ``binop``, ``unop``, ``const``, ``ap``, ``(``, ``)``, ``end``."""
+
+    kind: str
+    value: str
+    pos: int
+
+
+_PUNCT = (  # longest first
+    ("<->", "binop", "equiv"),
+    ("<=>", "binop", "equiv"),
+    ("->", "binop", "implies"),
+    ("=>", "binop", "implies"),
+    ("&&", "binop", "and"),
+    ("||", "binop", "or"),
+    ("/\\", "binop", "and"),
+    ("\\/", "binop", "or"),
+    ("[]", "unop", "G"),
+    ("<>", "unop", "F"),
+    ("&", "binop", "and"),
+    ("|", "binop", "or"),
+    ("^", "binop", "xor"),
+    ("!", "unop", "not"),
+    ("~", "unop", "not"),
+    ("(", "(", "("),
+    (")", ")", ")"),
+)
+_WORD_OPS = {"U": "U", "R": "R", "V": "R", "W": "W", "M": "M", "xor": "xor"}
+
+
+def _ident_char(c: str) -> bool:
+    return c.isascii() and (c.isalnum() or c == "_")
+
+
+def tokenize(text: str, *, field: str | None = None) -> list[Token]:
+    """Split ``text`` into tokens; raises :class:`LTLSyntaxError` on a bad character."""
+    out: list[Token] = []
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c.isspace():
+            i += 1
+            continue
+        for sym, kind, value in _PUNCT:
+            if text.startswith(sym, i):
+                out.append(Token(kind, value, i))
+                i += len(sym)
+                break
+        else:
+            if c == '"':
+                j, buf = i + 1, []
+                while j < n and text[j] != '"':
+                    if text[j] == "\\" and j + 1 < n:
+                        j += 1
+                    buf.append(text[j])
+                    j += 1
+                if j >= n:
+                    raise LTLSyntaxError(
+                        "unterminated double-quoted proposition", text, i, field=field
+                    )
+                if not buf:
+                    raise LTLSyntaxError("empty proposition name", text, i, field=field)
+                out.append(Token("ap", "".join(buf), i))
+                i = j + 1
+            elif c.isdigit():
+                j = i
+                while j < n and _ident_char(text[j]):
+                    j += 1
+                word = text[i:j]
+                if word not in ("0", "1"):
+                    raise LTLSyntaxError(
+                        f"unexpected {word!r}: only the constants 0 and 1 may start with a digit",
+                        text,
+                        i,
+                        field=field,
+                    )
+                out.append(Token("const", "true" if word == "1" else "false", i))
+                i = j
+            elif c.isascii() and (c.isalpha() or c == "_"):
+                j = i
+                while j < n and _ident_char(text[j]):
+                    j += 1
+                word = text[i:j]
+                if word.lower() in ("true", "false"):
+                    out.append(Token("const", word.lower(), i))
+                    i = j
+                elif word in _WORD_OPS:
+                    out.append(Token("binop", _WORD_OPS[word], i))
+                    i = j
+                elif word[0] in "FGX" and (len(word) == 1 or not word[1].isdigit()):
+                    out.append(Token("unop", word[0], i))  # GFa = G F a
+                    i += 1
+                else:
+                    out.append(Token("ap", word, i))
+                    i = j
+            else:
+                raise LTLSyntaxError(f"unexpected character {c!r}", text, i, field=field)
+    out.append(Token("end", "", n))
+    return out
+
+
+def _describe(tok: Token) -> str:
+    if tok.kind == "end":
+        return "end of formula"
+    if tok.kind == "ap":
+        return f"proposition {tok.value!r}"
+    if tok.kind == "const":
+        return f"constant {tok.value}"
+    return f"operator {tok.value!r}" if tok.kind in ("binop", "unop") else f"{tok.kind!r}"
+
+
+class _Parser:
+    def __init__(self, text: str, field: str | None) -> None:
+        self.text = text
+        self.field = field
+        self.toks = tokenize(text, field=field)
+        self.i = 0
+
+    def error(self, message: str, pos: int) -> LTLSyntaxError:
+        return LTLSyntaxError(message, self.text, pos, field=self.field)
+
+    def peek(self) -> Token:
+        return self.toks[self.i]
+
+    def take(self) -> Token:
+        tok = self.toks[self.i]
+        self.i += 1
+        return tok
+
+    def formula(self, min_level: int) -> Formula:
+        left = self.unary()
+        while True:
+            tok = self.peek()
+            if tok.kind != "binop" or LEVEL[tok.value] < min_level:
+                return left
+            self.take()
+            lvl = LEVEL[tok.value]
+            right = self.formula(lvl if tok.value in RIGHT_ASSOC else lvl + 1)
+            left = rebuild(tok.value, (left, right))
+
+    def unary(self) -> Formula:
+        tok = self.take()
+        if tok.kind == "unop":
+            return rebuild(tok.value, (self.unary(),))
+        if tok.kind == "ap":
+            return ap(tok.value)
+        if tok.kind == "const":
+            return TRUE if tok.value == "true" else FALSE
+        if tok.kind == "(":
+            inner = self.formula(0)
+            close = self.take()
+            if close.kind != ")":
+                raise self.error(
+                    f"expected ')' to close the '(' at position {tok.pos}, got {_describe(close)}",
+                    close.pos,
+                )
+            return inner
+        if not self.text.strip():
+            raise self.error("empty formula", 0)
+        raise self.error(f"expected a formula, got {_describe(tok)}", tok.pos)
+
+    def parse(self) -> Formula:
+        f = self.formula(0)
+        tok = self.peek()
+        if tok.kind != "end":
+            if tok.kind == ")":
+                raise self.error("unmatched ')'", tok.pos)
+            raise self.error(f"expected a binary operator, got {_describe(tok)}", tok.pos)
+        return f
+
+
+def parse(text: str, *, field: str | None = None) -> Formula:
+    """Parse an LTL formula written in Spot's infix syntax.
+
+    Parameters
+    ----------
+    text
+        The formula, e.g. ``"G F (scan_1 & F encode_1) & G !obs"``.
+    field
+        Optional field name used in error messages (e.g. ``"task.ltl"``).
+
+    Returns
+    -------
+    Formula
+        The interned formula tree (no simplification is applied).
+
+    Raises
+    ------
+    LTLSyntaxError
+        With the 0-based position of the offending character and a caret line.
+
+    Examples
+    --------
+    >>> str(parse("a -> b -> c"))
+    'a -> b -> c'
+    >>> str(parse("(a -> b) -> c"))
+    '(a -> b) -> c'
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"parse() needs a str, got {type(text).__name__}")
+    return _Parser(text, field).parse()

@@ -1,0 +1,260 @@
+"""Language-preserving reductions of automata whose guards are bitmask cubes.
+
+* :func:`blake` - the Blake canonical form (all prime implicants) of a DNF; two DNFs denote
+  the same Boolean function iff their Blake forms are equal, which makes the bisimulation
+  signatures below exact.
+* :func:`minimal_cover` - the Blake form with redundant cubes removed (the printed guard).
+* :func:`bisimulation_quotient` - coarsest bisimulation (partition refinement), for the GBA
+  (acceptance marks on transitions) and the BA (acceptance on states).
+* :func:`trim` - keeps states that are reachable and from which an accepting cycle is
+  reachable (all other states accept nothing).
+* :func:`simulation_reduce` - direct simulation (Somenzi-Bloem, Etessami-Holzmann): merge
+  simulation-equivalent states, and drop a transition to ``t1`` when the same source has, for
+  the same letters, a transition to a state strictly simulating ``t1`` ("little brothers").
+
+Cubes are ``(pos, neg)`` integer masks over proposition indices.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from secmarl.ltl.automaton import strongly_connected_components
+
+__all__ = [
+    "blake",
+    "minimal_cover",
+    "covers",
+    "bisimulation_quotient",
+    "trim",
+    "simulation_reduce",
+]
+
+CubeM = tuple[int, int]
+
+
+def _absorb(cubes: set[CubeM]) -> set[CubeM]:
+    out = set()
+    for p, n in sorted(cubes, key=lambda c: (c[0].bit_count() + c[1].bit_count(), c)):
+        if not any(qp & ~p == 0 and qn & ~n == 0 for qp, qn in out):
+            out.add((p, n))
+    return out
+
+
+def blake(cubes) -> tuple[CubeM, ...]:
+    """All prime implicants of the DNF ``cubes`` (iterated consensus), sorted."""
+    cur = _absorb({(p, n) for p, n in cubes if p & n == 0})
+    if (0, 0) in cur:
+        return ((0, 0),)
+    changed = True
+    while changed:
+        changed = False
+        items = sorted(cur)
+        new = set()
+        for i, (p1, n1) in enumerate(items):
+            for p2, n2 in items[i + 1 :]:
+                clash = (p1 & n2) | (n1 & p2)
+                if clash and clash & (clash - 1) == 0:
+                    p, n = (p1 | p2) & ~clash, (n1 | n2) & ~clash
+                    if p & n == 0 and not any(qp & ~p == 0 and qn & ~n == 0 for qp, qn in cur):
+                        new.add((p, n))
+        if new:
+            cur = _absorb(cur | new)
+            changed = True
+    return tuple(sorted(cur))
+
+
+def covers(cubes, p: int, n: int) -> bool:
+    """Whether the cube ``(p, n)`` implies the DNF ``cubes`` (Shannon expansion)."""
+    live = [(cp, cn) for cp, cn in cubes if cp & n == 0 and cn & p == 0]
+    if not live:
+        return False
+    for cp, cn in live:
+        if cp & ~p == 0 and cn & ~n == 0:
+            return True
+    free = 0
+    for cp, cn in live:
+        free |= (cp | cn) & ~(p | n)
+    v = free & -free
+    return covers(live, p | v, n) and covers(live, p, n | v)
+
+
+def minimal_cover(cubes) -> tuple[CubeM, ...]:
+    """An irredundant DNF of the same function (prime cubes, each needed)."""
+    primes = list(blake(cubes))
+    # drop the most specific redundant primes first
+    primes.sort(key=lambda c: (-(c[0].bit_count() + c[1].bit_count()), c))
+    keep = list(primes)
+    for c in primes:
+        rest = [d for d in keep if d != c]
+        if rest and covers(rest, *c):
+            keep = rest
+    return tuple(sorted(keep))
+
+
+# an automaton here: trans[s] = [(pos, neg, target, tag)], initial states, state labels
+
+
+def _relabel(keys: list) -> list[int]:
+    ids: dict = {}
+    return [ids.setdefault(k, len(ids)) for k in keys]
+
+
+def bisimulation_quotient(trans, initial, label):
+    """Quotient by the coarsest bisimulation respecting ``label`` (states) and tags (edges).
+
+    Returns ``(trans, initial, label, cls)`` with ``cls[s]`` the new state of old state ``s``.
+    """
+    n = len(trans)
+    cls = _relabel(list(label))
+    count = max(cls, default=-1) + 1
+    while True:
+        sigs = []
+        for s in range(n):
+            groups: dict[tuple[int, int], list[CubeM]] = {}
+            for p, q, t, tag in trans[s]:
+                groups.setdefault((cls[t], tag), []).append((p, q))
+            sigs.append((cls[s], frozenset((k, blake(v)) for k, v in groups.items())))
+        new = _relabel(sigs)
+        new_count = max(new, default=-1) + 1
+        cls = new
+        if new_count == count:
+            break
+        count = new_count
+    rep: dict[int, int] = {}
+    for s in range(n):
+        rep.setdefault(cls[s], s)
+    out_trans = []
+    out_label = []
+    for c in range(count):
+        s = rep[c]
+        merged: dict[tuple[int, int], list[CubeM]] = {}
+        for p, q, t, tag in trans[s]:
+            merged.setdefault((cls[t], tag), []).append((p, q))
+        out_trans.append([(p, q, t, tag) for (t, tag), cs in merged.items() for p, q in blake(cs)])
+        out_label.append(label[s])
+    out_initial = list(dict.fromkeys(cls[s] for s in initial))
+    return out_trans, out_initial, out_label, cls
+
+
+def trim(trans, initial, accepting: set[int]):
+    """Keep reachable states that can reach an accepting cycle; renumber in BFS order.
+
+    Returns ``(trans, initial, accepting)``; an empty language gives zero states.
+    """
+    n = len(trans)
+    succ = [sorted({t for _, _, t, *_ in trans[s]}) for s in range(n)]
+    on_cycle = [False] * n
+    for comp in strongly_connected_components(n, succ.__getitem__):
+        if len(comp) > 1 or comp[0] in succ[comp[0]]:
+            for s in comp:
+                on_cycle[s] = True
+    pred: list[list[int]] = [[] for _ in range(n)]
+    for s in range(n):
+        for t in succ[s]:
+            pred[t].append(s)
+    live = [False] * n
+    queue = deque(s for s in range(n) if s in accepting and on_cycle[s])
+    for s in queue:
+        live[s] = True
+    while queue:
+        t = queue.popleft()
+        for s in pred[t]:
+            if not live[s]:
+                live[s] = True
+                queue.append(s)
+    order: dict[int, int] = {}
+    queue = deque(s for s in initial if live[s])
+    for s in queue:
+        order.setdefault(s, len(order))
+    while queue:
+        s = queue.popleft()
+        for t in succ[s]:
+            if live[t] and t not in order:
+                order[t] = len(order)
+                queue.append(t)
+    new_trans: list = [None] * len(order)
+    for s, i in order.items():
+        new_trans[i] = [(p, q, order[t], *rest) for p, q, t, *rest in trans[s] if t in order]
+    new_init = [order[s] for s in dict.fromkeys(initial) if s in order]
+    new_acc = {order[s] for s in accepting if s in order}
+    return new_trans, new_init, new_acc
+
+
+def _guards(trans_s) -> dict[int, list[CubeM]]:
+    g: dict[int, list[CubeM]] = {}
+    for p, q, t, *_ in trans_s:
+        g.setdefault(t, []).append((p, q))
+    return g
+
+
+def direct_simulation(trans, accepting: set[int]) -> list[set[int]]:
+    """``sim[q]`` = the states that directly simulate ``q`` (reflexive)."""
+    n = len(trans)
+    guards = [_guards(trans[s]) for s in range(n)]
+    sim = [{r for r in range(n) if q not in accepting or r in accepting} for q in range(n)]
+    changed = True
+    while changed:
+        changed = False
+        for q in range(n):
+            for r in list(sim[q]):
+                if r == q:
+                    continue
+                ok = True
+                for t, cubes in guards[q].items():
+                    answer = [c for t2, cs in guards[r].items() if t2 in sim[t] for c in cs]
+                    if not all(covers(answer, p, m) for p, m in cubes):
+                        ok = False
+                        break
+                if not ok:
+                    sim[q].discard(r)
+                    changed = True
+    return sim
+
+
+def simulation_reduce(trans, initial, accepting: set[int], max_states: int = 300):
+    """Merge direct-simulation-equivalent states and prune little brothers (see module doc).
+
+    ``trans[s]`` lists ``(pos, neg, target)``.  Returns ``(trans, initial, accepting)``.
+    """
+    n = len(trans)
+    if n == 0 or n > max_states:
+        return trans, initial, accepting
+    sim = direct_simulation(trans, accepting)
+    # 1. quotient by simulation equivalence
+    cls = list(range(n))
+    for q in range(n):
+        for r in range(q):
+            if cls[r] == r and r in sim[q] and q in sim[r]:
+                cls[q] = r
+                break
+    reps = sorted(set(cls))
+    renum = {r: i for i, r in enumerate(reps)}
+    merged = []
+    for r in reps:
+        g: dict[int, list[CubeM]] = {}
+        for p, q, t in trans[r]:
+            g.setdefault(renum[cls[t]], []).append((p, q))
+        merged.append(g)
+    m = len(reps)
+    acc = {renum[cls[s]] for s in accepting if cls[s] == s}
+    init = list(dict.fromkeys(renum[cls[s]] for s in initial))
+    rsim = [{renum[cls[r]] for r in sim[reps[i]]} for i in range(m)]
+
+    def strictly(a: int, b: int) -> bool:  # b strictly simulates a
+        return b in rsim[a] and a not in rsim[b]
+
+    # 2. little brothers: drop cubes to t1 covered by the guard to a strict simulator t2
+    out = []
+    for s in range(m):
+        g = merged[s]
+        new_g: dict[int, list[CubeM]] = {}
+        for t1, cubes in g.items():
+            bigger = [c for t2, cs in g.items() if strictly(t1, t2) for c in cs]
+            keep = [c for c in cubes if not (bigger and covers(bigger, *c))]
+            if keep:
+                new_g[t1] = keep
+        out.append([(p, q, t) for t, cs in new_g.items() for p, q in cs])
+    # 3. initial states simulated strictly by another initial state
+    init = [i for i in init if not any(strictly(i, j) for j in init if j != i)]
+    return out, init, acc

@@ -1,0 +1,106 @@
+"""The built-in LTL -> NBA translator: Gastin-Oddoux's LTL2BA pipeline plus reductions.
+
+Pipeline (each step language-preserving):
+
+1. negation normal form and cheap rewrites (:func:`secmarl.ltl.formula.simplify`);
+2. very weak alternating automaton with dominated transitions removed
+   (:mod:`secmarl.ltl.vwaa`);
+3. transition-based generalized Büchi automaton, with Gastin-Oddoux's on-the-fly removal of
+   dominated transitions, then merged by bisimulation (:mod:`secmarl.ltl.gba`);
+4. counter degeneralization to a state-based Büchi automaton;
+5. reductions beyond LTL2BA's: useless states removed, bisimulation quotient, direct-
+   simulation quotient and little-brother pruning, repeated until nothing changes
+   (:mod:`secmarl.ltl.reduce`).  Each can only remove states or edges, so the result is never
+   larger than the plain LTL2BA construction of steps 1-4.
+
+Guards stay symbolic (cubes of literals over bitmasks); ``2^AP`` is never enumerated.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from secmarl.ltl.automaton import BuchiAutomaton, Cube, Edge, Guard
+from secmarl.ltl.formula import Formula, nnf, simplify
+from secmarl.ltl.gba import build_gba, degeneralize
+from secmarl.ltl.parser import parse
+from secmarl.ltl.reduce import bisimulation_quotient, minimal_cover, simulation_reduce, trim
+from secmarl.ltl.vwaa import build_vwaa
+
+__all__ = ["translate_builtin", "ba_from_masks"]
+
+
+def ba_from_masks(
+    trans, initial, accepting, aps: tuple[str, ...], all_aps: frozenset[str]
+) -> BuchiAutomaton:
+    """Build a :class:`BuchiAutomaton` from bitmask transitions ``(pos, neg, target)``."""
+    n = len(trans)
+    if n == 0:  # empty language: one rejecting state, no edges
+        return BuchiAutomaton(1, (0,), frozenset(), (), all_aps)
+    edges = []
+    for s in range(n):
+        by_target: dict[int, list[tuple[int, int]]] = {}
+        for p, q, t, *_ in trans[s]:
+            by_target.setdefault(t, []).append((p, q))
+        for t in sorted(by_target):
+            cubes = tuple(
+                Cube(
+                    frozenset(a for i, a in enumerate(aps) if p >> i & 1),
+                    frozenset(a for i, a in enumerate(aps) if q >> i & 1),
+                )
+                for p, q in minimal_cover(by_target[t])
+            )
+            edges.append(Edge(s, t, Guard(cubes)))
+    return BuchiAutomaton(n, tuple(sorted(initial)), frozenset(accepting), tuple(edges), all_aps)
+
+
+def _reduce_ba(trans, initial, accepting):
+    trans4 = [[(p, q, t, 0) for p, q, t in ts] for ts in trans]
+    trans4, initial, accepting = trim(trans4, initial, accepting)
+    size = None
+    while True:
+        label = [s in accepting for s in range(len(trans4))]
+        trans4, initial, label, _ = bisimulation_quotient(trans4, initial, label)
+        accepting = {s for s, a in enumerate(label) if a}
+        trans3 = [[(p, q, t) for p, q, t, _ in ts] for ts in trans4]
+        trans3, initial, accepting = simulation_reduce(trans3, initial, accepting)
+        trans4 = [[(p, q, t, 0) for p, q, t in ts] for ts in trans3]
+        trans4, initial, accepting = trim(trans4, initial, accepting)
+        new_size = (len(trans4), sum(len(ts) for ts in trans4))
+        if new_size == size:
+            break
+        size = new_size
+    return [[(p, q, t) for p, q, t, _ in ts] for ts in trans4], initial, accepting
+
+
+def translate_builtin(formula: Formula | str) -> BuchiAutomaton:
+    """Translate ``formula`` with the built-in LTL2BA-style pipeline (cached per formula).
+
+    Examples
+    --------
+    >>> aut = translate_builtin("G F a")
+    >>> aut.n_states, len(aut.edges), sorted(aut.accepting)
+    (2, 4, [1])
+    """
+    f = parse(formula) if isinstance(formula, str) else formula
+    return _translate_cached(f)
+
+
+@lru_cache(maxsize=512)
+def _translate_cached(f: Formula) -> BuchiAutomaton:
+    g = simplify(nnf(f))
+    aps = tuple(sorted(f.aps))
+    vwaa = build_vwaa(g, aps)
+    gba = build_gba(vwaa)
+    trans, initial, label, _ = bisimulation_quotient(
+        [list(ts) for ts in gba.trans], list(gba.initial), [0] * len(gba.trans)
+    )
+    best = None
+    for start in dict.fromkeys((0, gba.n_acc)):  # try both initial levels, keep the smaller
+        ba, ba_init, ba_acc = degeneralize(trans, initial, gba.n_acc, start)
+        cand = _reduce_ba(ba, ba_init, ba_acc)
+        size = (len(cand[0]), sum(len(ts) for ts in cand[0]))
+        if best is None or size < best[0]:
+            best = (size, cand)
+    ba, ba_init, ba_acc = best[1]
+    return ba_from_masks(ba, ba_init, ba_acc, aps, frozenset(f.aps))

@@ -1,0 +1,474 @@
+"""Convex polytopes and polytopic partitions of a workspace (paper Sections 2.1 and 2.3).
+
+A :class:`Polytope` is the bounded set ``{x : A x <= b}`` with every row of ``A`` scaled to unit
+length, so ``h_j(x) = b_j - A_j x`` is the Euclidean distance of ``x`` to the facet hyperplane
+``j`` (positive inside).  The paper writes facets as ``p_j^T x + g_j >= 0``; here
+``p_j = -A_j`` and ``g_j = b_j``.  Redundant rows are dropped, so every row is a facet.
+
+A :class:`Partition` is a workspace split into full-dimensional convex regions with disjoint
+interiors.  Two regions are *adjacent* when they share an ``(n-1)``-dimensional facet piece;
+:meth:`Partition.locate` maps points to regions with the facet rule of ``docs/architecture.md``.
+
+Examples
+--------
+>>> square = Polytope.from_bounds([[0, 1], [0, 1]])
+>>> square.centroid.round(6).tolist(), round(square.volume, 6)
+([0.5, 0.5], 1.0)
+>>> left, right = Polytope.from_bounds([[0, 1], [0, 1]]), Polytope.from_bounds([[1, 2], [0, 1]])
+>>> part = Partition(Polytope.from_bounds([[0, 2], [0, 1]]), (left, right))
+>>> part.adjacent(0, 1), part.locate(np.array([[0.5, 0.5], [1.0, 0.5], [3.0, 0.0]])).tolist()
+(True, [0, 0, -1])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, Delaunay, HalfspaceIntersection, QhullError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from secmarl.scenario import Scenario
+
+__all__ = ["Polytope", "Partition", "PartitionIssue", "partition_of", "chebyshev_ball"]
+
+TOL = 1e-7  # geometric tolerance (distances)
+
+
+def chebyshev_ball(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, float]:
+    """Centre and radius of the largest ball in ``{x : A x <= b}`` (rows of ``A`` unit length).
+
+    Returns ``(None, -inf)`` for an empty set and ``(centre, inf)`` for an unbounded one.
+    The radius is capped at ``1e9``.
+    """
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    b = np.asarray(b, dtype=float).reshape(-1)
+    n = A.shape[1]
+    norms = np.linalg.norm(A, axis=1)
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    res = linprog(
+        c,
+        A_ub=np.hstack([A, norms[:, None]]),
+        b_ub=b,
+        bounds=[(None, None)] * n + [(None, 1e9)],
+        method="highs",
+    )
+    if res.status == 2:
+        return None, -np.inf
+    if res.status != 0:
+        return None, -np.inf
+    r = float(res.x[-1])
+    return res.x[:n], (np.inf if r >= 1e9 - 1 else r)
+
+
+@dataclass(frozen=True, eq=False)
+class Polytope:
+    """A bounded convex polytope ``{x : A x <= b}`` with unit-length, non-redundant rows.
+
+    Build one with :meth:`from_halfspaces`, :meth:`from_vertices` or :meth:`from_bounds`; the
+    constructors check that the set is bounded and full-dimensional and raise ``ValueError``
+    otherwise (the scenario loader turns that into a :class:`~secmarl.errors.ScenarioError`).
+
+    Attributes
+    ----------
+    A : ndarray, shape (k, n)
+        Facet normals (outward, unit length).
+    b : ndarray, shape (k,)
+        Offsets: ``A_j x = b_j`` is facet ``j``.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    _vertices: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_halfspaces(cls, A, b) -> Polytope:
+        """Polytope ``{x : A x <= b}``; normalises rows and drops redundant ones."""
+        A = np.atleast_2d(np.asarray(A, dtype=float))
+        b = np.asarray(b, dtype=float).reshape(-1)
+        if A.ndim != 2 or A.shape[0] != b.shape[0] or A.shape[1] < 1:
+            raise ValueError(f"halfspaces need A of shape (k, n) and b of shape (k,), got "
+                             f"{A.shape} and {b.shape}")
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+            raise ValueError("halfspaces contain non-finite numbers")
+        norms = np.linalg.norm(A, axis=1)
+        if np.any(norms < 1e-12):
+            raise ValueError("a halfspace row of A is zero")
+        A, b = A / norms[:, None], b / norms
+        centre, radius = chebyshev_ball(A, b)
+        if centre is None:
+            raise ValueError("the halfspaces have an empty intersection")
+        if not np.isfinite(radius):
+            raise ValueError("the halfspaces do not bound a polytope (unbounded)")
+        if radius <= 1e3 * TOL:
+            raise ValueError("the polytope is degenerate (no interior)")
+        n = A.shape[1]
+        if n == 1:
+            lo = max((b[i] / A[i, 0] for i in range(len(b)) if A[i, 0] < 0), default=-np.inf)
+            hi = min((b[i] / A[i, 0] for i in range(len(b)) if A[i, 0] > 0), default=np.inf)
+            verts = np.array([[lo], [hi]])
+        else:
+            try:
+                hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), centre)
+            except QhullError as err:  # pragma: no cover - guarded by the radius test
+                raise ValueError(f"halfspace intersection failed: {err}") from None
+            verts = _unique_rows(hs.intersections)
+        keep = _facet_rows(A, b, verts)
+        return cls(A[keep], b[keep], verts)
+
+    @classmethod
+    def from_vertices(cls, vertices) -> Polytope:
+        """Convex hull of ``vertices`` (shape ``(v, n)``).
+
+        For 2-D input the vertices must be the corners of a convex polygon listed in order
+        (either orientation); ``ValueError`` if the polygon is not convex or degenerate.
+        """
+        V = np.atleast_2d(np.asarray(vertices, dtype=float))
+        if V.ndim != 2 or V.shape[0] < V.shape[1] + 1:
+            raise ValueError(f"need at least n+1 vertices of dimension n, got shape {V.shape}")
+        if not np.all(np.isfinite(V)):
+            raise ValueError("vertices contain non-finite numbers")
+        n = V.shape[1]
+        if n == 2:
+            _check_convex_polygon(V)
+        try:
+            hull = ConvexHull(V)
+        except QhullError:
+            raise ValueError("the polytope is degenerate (its vertices do not span it)") from None
+        if hull.volume <= 1e3 * TOL:
+            raise ValueError("the polytope is degenerate (zero volume)")
+        if n > 2 and len(hull.vertices) != len(_unique_rows(V)):
+            raise ValueError("some vertices lie inside the convex hull (not a convex polytope)")
+        A, b = hull.equations[:, :-1], -hull.equations[:, -1]
+        A, b = _dedupe_rows(A, b)
+        return cls.from_halfspaces(A, b)
+
+    @classmethod
+    def from_bounds(cls, bounds) -> Polytope:
+        """Axis-aligned box ``[[lo_1, hi_1], ..., [lo_n, hi_n]]``."""
+        B = np.asarray(bounds, dtype=float)
+        if B.ndim != 2 or B.shape[1] != 2:
+            raise ValueError(f"bounds must have shape (n, 2), got {B.shape}")
+        if np.any(B[:, 0] >= B[:, 1]):
+            raise ValueError("every bound needs lo < hi")
+        n = B.shape[0]
+        eye = np.eye(n)
+        return cls.from_halfspaces(np.vstack([eye, -eye]), np.concatenate([B[:, 1], -B[:, 0]]))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def dim(self) -> int:
+        """Dimension ``n`` of the ambient space."""
+        return int(self.A.shape[1])
+
+    @property
+    def n_facets(self) -> int:
+        """Number of facets (rows)."""
+        return int(self.A.shape[0])
+
+    @cached_property
+    def vertices(self) -> np.ndarray:
+        """Vertices, shape ``(v, n)``; for 2-D in counter-clockwise order."""
+        if self._vertices is not None:
+            V = self._vertices
+        else:
+            V = Polytope.from_halfspaces(self.A, self.b)._vertices
+        if self.dim == 2:
+            c = V.mean(axis=0)
+            V = V[np.argsort(np.arctan2(V[:, 1] - c[1], V[:, 0] - c[0]))]
+        return V
+
+    @cached_property
+    def _mass(self) -> tuple[float, np.ndarray]:
+        V = self.vertices
+        if self.dim == 1:
+            lo, hi = float(V.min()), float(V.max())
+            return hi - lo, np.array([(lo + hi) / 2])
+        tri = Delaunay(V)
+        simplices = V[tri.simplices]  # (s, n+1, n)
+        edges = simplices[:, 1:, :] - simplices[:, :1, :]
+        vols = np.abs(np.linalg.det(edges)) / float(np.prod(np.arange(1, self.dim + 1)))
+        cents = simplices.mean(axis=1)
+        total = float(vols.sum())
+        return total, (vols[:, None] * cents).sum(axis=0) / total
+
+    @property
+    def volume(self) -> float:
+        """Lebesgue measure (area in 2-D)."""
+        return self._mass[0]
+
+    @property
+    def centroid(self) -> np.ndarray:
+        """Centre of mass (uniform density), shape ``(n,)``."""
+        return self._mass[1].copy()
+
+    @cached_property
+    def bbox(self) -> np.ndarray:
+        """Bounding box, shape ``(n, 2)`` with columns lo, hi."""
+        V = self.vertices
+        return np.stack([V.min(axis=0), V.max(axis=0)], axis=1)
+
+    def h(self, points) -> np.ndarray:
+        """Facet distances ``h_j(x) = b_j - A_j x``, shape ``(..., k)`` (positive inside)."""
+        X = np.asarray(points, dtype=float)
+        return self.b - X @ self.A.T
+
+    def contains(self, points, tol: float = 1e-9) -> np.ndarray:
+        """Whether each point (shape ``(..., n)``) lies in the closed polytope (within ``tol``)."""
+        return np.all(self.h(points) >= -tol, axis=-1)
+
+    def facet_vertices(self, j: int) -> np.ndarray:
+        """Vertices lying on facet ``j``."""
+        V = self.vertices
+        return V[np.abs(V @ self.A[j] - self.b[j]) <= 1e-6 * max(1.0, np.abs(V).max())]
+
+
+def _unique_rows(X: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    out: list[np.ndarray] = []
+    for x in X:
+        if not any(np.linalg.norm(x - y) <= tol * max(1.0, np.abs(x).max()) for y in out):
+            out.append(x)
+    return np.array(out)
+
+
+def _dedupe_rows(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    keepA: list[np.ndarray] = []
+    keepb: list[float] = []
+    for a, beta in zip(A, b, strict=True):
+        if not any(np.allclose(a, a2, atol=1e-9) and abs(beta - b2) <= 1e-9 * max(1, abs(beta))
+                   for a2, b2 in zip(keepA, keepb, strict=True)):
+            keepA.append(a)
+            keepb.append(float(beta))
+    return np.array(keepA), np.array(keepb)
+
+
+def _facet_rows(A: np.ndarray, b: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Indices of the rows that support an (n-1)-dimensional facet (first of duplicates)."""
+    n = A.shape[1]
+    scale = max(1.0, float(np.abs(V).max()))
+    keep: list[int] = []
+    for j in range(A.shape[0]):
+        on = V[np.abs(V @ A[j] - b[j]) <= 1e-7 * scale]
+        if len(on) < n:
+            continue
+        if n > 1 and np.linalg.matrix_rank(on[1:] - on[0], tol=1e-7 * scale) < n - 1:
+            continue
+        if any(np.allclose(A[j], A[i], atol=1e-9) and abs(b[j] - b[i]) <= 1e-9 * scale
+               for i in keep):
+            continue
+        keep.append(j)
+    return np.array(keep, dtype=int)
+
+
+def _check_convex_polygon(V: np.ndarray) -> None:
+    """Raise ``ValueError`` unless ``V`` lists a strictly convex polygon in cyclic order."""
+    k = len(V)
+    e = np.roll(V, -1, axis=0) - V
+    if np.any(np.linalg.norm(e, axis=1) <= 1e3 * TOL):
+        raise ValueError("the polygon repeats a vertex (degenerate)")
+    cross = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+    scale = float(np.max(np.linalg.norm(e, axis=1))) ** 2
+    area = 0.5 * float(np.sum(V[:, 0] * np.roll(V, -1, axis=0)[:, 1]
+                              - np.roll(V, -1, axis=0)[:, 0] * V[:, 1]))
+    if np.any(cross > 1e-9 * scale) and np.any(cross < -1e-9 * scale):
+        raise ValueError("the polygon is not convex (or its vertices are not in cyclic order)")
+    if abs(area) <= 1e3 * TOL:
+        raise ValueError("the polygon is degenerate (zero area)")
+    # a convex turn everywhere can still wind around twice (a star); the angles must sum to 2pi
+    ang = np.arctan2(e[:, 1], e[:, 0])
+    turn = np.angle(np.exp(1j * (np.roll(ang, -1) - ang)))
+    if abs(abs(turn.sum()) - 2 * np.pi) > 1e-6 or k < 3:
+        raise ValueError("the polygon is self-intersecting (not convex)")
+
+
+@dataclass(frozen=True)
+class PartitionIssue:
+    """One problem found by :meth:`Partition.issues`: ``kind`` and the regions involved."""
+
+    kind: str  # "overlap" | "outside" | "gap"
+    regions: tuple[int, ...]
+    message: str
+
+
+class Partition:
+    """A workspace partitioned into convex regions (paper Sec. 2.3: ``P = U q_j``).
+
+    Parameters
+    ----------
+    workspace
+        The workspace polytope ``P``.
+    regions
+        The regions ``q_0 .. q_{p-1}`` (scenario order).
+
+    Notes
+    -----
+    The constructor does not validate; :meth:`issues` lists overlaps, regions outside the
+    workspace and gaps (the scenario loader reports them as errors).
+    """
+
+    def __init__(self, workspace: Polytope, regions: Sequence[Polytope]) -> None:
+        self.workspace = workspace
+        self.regions: tuple[Polytope, ...] = tuple(regions)
+        dims = {r.dim for r in self.regions} | {workspace.dim}
+        if len(dims) != 1:
+            raise ValueError(f"regions and workspace have different dimensions {sorted(dims)}")
+        self.dim = workspace.dim
+        self._facets: dict[tuple[int, int], int] = {}
+        self._adjacency_done = False
+
+    def __len__(self) -> int:
+        return len(self.regions)
+
+    # ------------------------------------------------------------------ validation
+    def issues(self, tol: float = 1e-6) -> list[PartitionIssue]:
+        """Overlaps, regions outside the workspace and gaps (empty list: a valid partition)."""
+        out: list[PartitionIssue] = []
+        ws = self.workspace
+        for i, r in enumerate(self.regions):
+            if not np.all(ws.contains(r.vertices, tol=tol)):
+                worst = float(-ws.h(r.vertices).min())
+                out.append(PartitionIssue("outside", (i,), f"extends {worst:.3g} outside the "
+                                          "workspace"))
+        boxes = np.array([r.bbox for r in self.regions])
+        for i in range(len(self.regions)):
+            for j in range(i + 1, len(self.regions)):
+                lo = np.maximum(boxes[i, :, 0], boxes[j, :, 0])
+                hi = np.minimum(boxes[i, :, 1], boxes[j, :, 1])
+                if np.any(hi - lo <= tol):
+                    continue
+                ri, rj = self.regions[i], self.regions[j]
+                _, radius = chebyshev_ball(np.vstack([ri.A, rj.A]), np.concatenate([ri.b, rj.b]))
+                if radius > tol:
+                    out.append(PartitionIssue("overlap", (i, j), f"overlaps with radius "
+                                              f"{radius:.3g}"))
+        if not any(p.kind in ("overlap", "outside") for p in out):
+            total = sum(r.volume for r in self.regions)
+            if total < ws.volume * (1 - 1e-7) - tol:
+                out.append(PartitionIssue("gap", (), f"regions cover {total:.6g} of the "
+                                          f"workspace's {ws.volume:.6g}: there are gaps"))
+        return out
+
+    # ------------------------------------------------------------------ adjacency
+    def _compute_adjacency(self) -> None:
+        if self._adjacency_done:
+            return
+        R = self.regions
+        boxes = np.array([r.bbox for r in R]) if R else np.zeros((0, self.dim, 2))
+        for i in range(len(R)):
+            for j in range(i + 1, len(R)):
+                lo = np.maximum(boxes[i, :, 0], boxes[j, :, 0])
+                hi = np.minimum(boxes[i, :, 1], boxes[j, :, 1])
+                if np.any(hi - lo < -1e-6):
+                    continue
+                pair = _shared_facet_rows(R[i], R[j])
+                if pair is not None:
+                    self._facets[(i, j)] = pair[0]
+                    self._facets[(j, i)] = pair[1]
+        self._adjacency_done = True
+
+    def adjacent(self, i: int, j: int) -> bool:
+        """Whether regions ``i != j`` share an ``(n-1)``-dimensional facet piece."""
+        self._compute_adjacency()
+        return (i, j) in self._facets
+
+    def shared_facet(self, i: int, j: int) -> int:
+        """Row of region ``i``'s H-representation whose facet touches region ``j``."""
+        self._compute_adjacency()
+        try:
+            return self._facets[(i, j)]
+        except KeyError:
+            raise ValueError(f"regions {i} and {j} are not adjacent") from None
+
+    def neighbours(self, i: int) -> tuple[int, ...]:
+        """Regions adjacent to region ``i`` (sorted)."""
+        self._compute_adjacency()
+        return tuple(sorted(j for (a, j) in self._facets if a == i))
+
+    @property
+    def adjacency(self) -> tuple[tuple[int, int], ...]:
+        """All adjacent pairs ``(i, j)`` with ``i < j``."""
+        self._compute_adjacency()
+        return tuple(sorted((i, j) for (i, j) in self._facets if i < j))
+
+    # ------------------------------------------------------------------ point location
+    def locate(self, points, previous=None, tol: float = 1e-9) -> np.ndarray:
+        """Region index of every point (``-1`` outside every region).
+
+        Parameters
+        ----------
+        points : array_like, shape (..., n)
+        previous : array_like of int, shape (...), optional
+            Region of the previous sample per point (``-1``: none).  A point in several closed
+            regions keeps ``previous`` if it is among them, else gets the lowest index.
+        tol : float
+            Distance tolerance of the closed regions.
+
+        Returns
+        -------
+        ndarray of int, shape (...)
+        """
+        X = np.asarray(points, dtype=float)
+        if X.shape[-1] != self.dim:
+            raise ValueError(f"points must have last dimension {self.dim}, got {X.shape}")
+        flat = X.reshape(-1, self.dim)
+        member = np.stack([r.contains(flat, tol) for r in self.regions], axis=1) \
+            if self.regions else np.zeros((len(flat), 0), bool)
+        first = np.where(member.any(axis=1), member.argmax(axis=1), -1)
+        if previous is not None:
+            prev = np.broadcast_to(np.asarray(previous, dtype=int), X.shape[:-1]).reshape(-1)
+            ok = (prev >= 0) & (prev < len(self.regions))
+            keep = np.zeros(len(flat), bool)
+            keep[ok] = member[np.nonzero(ok)[0], prev[ok]]
+            first = np.where(keep, prev, first)
+        return first.reshape(X.shape[:-1])
+
+
+def _shared_facet_rows(p: Polytope, q: Polytope) -> tuple[int, int] | None:
+    """Facet rows ``(j_p, j_q)`` on a common hyperplane whose pieces overlap in dim ``n-1``."""
+    n = p.dim
+    scale = max(1.0, float(np.abs(p.b).max()), float(np.abs(q.b).max()))
+    for jp in range(p.n_facets):
+        for jq in range(q.n_facets):
+            if not (np.allclose(p.A[jp], -q.A[jq], atol=1e-7)
+                    and abs(p.b[jp] + q.b[jq]) <= 1e-7 * scale):
+                continue
+            a, beta = p.A[jp], p.b[jp]
+            x0 = a * beta  # a point of the hyperplane (|a| = 1)
+            A_rest = np.vstack([np.delete(p.A, jp, 0), np.delete(q.A, jq, 0)])
+            b_rest = np.concatenate([np.delete(p.b, jp), np.delete(q.b, jq)])
+            if n == 1:
+                if np.all(A_rest @ x0 <= b_rest + 1e-9):
+                    return jp, jq
+                continue
+            # orthonormal basis of the hyperplane
+            _, _, vt = np.linalg.svd(a[None, :])
+            basis = vt[1:].T  # (n, n-1)
+            Ah = A_rest @ basis
+            bh = b_rest - A_rest @ x0
+            norms = np.linalg.norm(Ah, axis=1)
+            parallel = norms < 1e-12
+            if np.any(bh[parallel] < -1e-9):
+                continue
+            Ah, bh = Ah[~parallel] / norms[~parallel, None], bh[~parallel] / norms[~parallel]
+            if len(Ah) == 0:
+                return jp, jq
+            _, radius = chebyshev_ball(Ah, bh)
+            if radius > 1e-6:
+                return jp, jq
+    return None
+
+
+def partition_of(scenario: Scenario) -> Partition:
+    """The :class:`Partition` of a geometric scenario (cached on the scenario)."""
+    cached = getattr(scenario, "_partition", None)
+    if cached is not None:
+        return cached
+    if scenario.workspace is None:
+        raise ValueError(f"scenario {scenario.name!r} is abstract: it has no partition")
+    return Partition(scenario.workspace, tuple(r.polytope for r in scenario.regions))

@@ -1,0 +1,448 @@
+"""Secure optimal plans: Algorithm 1 of the paper, as written and fast (Sec. 4.3-4.4).
+
+:func:`plan` computes the cheapest prefix-suffix run (lasso) of the product of the secure gWTS
+(none: ``T_g``; B: ``T_g^B``; A: Secure Twin-gWTS ``V_s``; AB: ``V_s`` on top of ``T_g^B``) with
+the Büchi automaton of the task, under ``J = beta J_prefix + (1 - beta) J_suffix`` with the
+weights of the real agents (copy moves cost nothing, Def. 7).  Two algorithms return the same
+optimum:
+
+* ``"paper"`` (:mod:`secmarl._paper`): explicit product, one centralized QP per transition of the
+  secure graph, a Dijkstra per accepting state -- the baseline;
+* ``"fast"`` (default, :mod:`secmarl._fast`): on-the-fly product with per-agent micro-moves,
+  one bounded multi-source search, the QPs solved once per local transition by the abstraction.
+
+:func:`evaluate` gives the cost of a given lasso under the same objective (the cheapest product
+run whose real -- and, if given, copy -- projection is that lasso), or says why it is no run.
+
+Examples
+--------
+>>> from secmarl.wts import WTS, Transition
+>>> from secmarl.plan import _translate as translate
+>>> w = WTS(agent="a1", states=("A", "B"), initial=(0,),
+...         transitions=(Transition(0, 1, 1.0), Transition(1, 0, 1.0), Transition(0, 0, 0.5)),
+...         labels=(frozenset(), frozenset({"goal"})), observations=("y", "y"),
+...         secret=(False, False))
+>>> p = plan(None, security="none", wts=[w], automaton=translate("G F goal"), beta=0.5)
+>>> p.prefix, p.suffix, p.cost
+(((0,),), ((1,), (0,)), 1.5)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+
+from secmarl.errors import InputError, NoPlanError
+from secmarl.product import GlobalState, is_type_b, letter_of, observation
+from secmarl.twin import SECURITY_KINDS
+from secmarl.wts import WTS
+
+__all__ = ["Plan", "PlanStats", "Evaluation", "plan", "evaluate", "lasso_costs", "ALGORITHMS"]
+
+ALGORITHMS = ("fast", "paper")
+
+
+@dataclass(frozen=True)
+class PlanStats:
+    """What a planner call explored and where its time went.
+
+    Attributes
+    ----------
+    product_states : int
+        Product states reached (fast: level-0 nodes of the micro-move graph; paper: nodes of the
+        explicit product).
+    product_edges : int
+        Edges generated (fast: micro-edges; paper: edges of the explicit product).
+    qps : int
+        QPs solved inside the call (fast: one per local candidate transition, by the abstraction;
+        paper: that plus one centralized QP per transition of the secure graph).
+    seconds : mapping
+        ``qp``, ``product``, ``search``, ``total`` (and ``ltl``), measured in the process.
+    nodes : int
+        Fast only: all nodes of the micro-move graph reached (intermediate levels included).
+    """
+
+    product_states: int
+    product_edges: int
+    qps: int
+    seconds: Mapping[str, float]
+    algorithm: str = "fast"
+    nodes: int = 0
+
+
+@dataclass(frozen=True)
+class Plan:
+    """An optimal secure plan ``prefix + suffix^omega``.
+
+    Attributes
+    ----------
+    prefix, suffix : tuple of GlobalState
+        The real run; ``prefix`` may be empty when the optimal cycle starts at an initial state
+        (then ``suffix[0]`` is initial), otherwise ``prefix[0]`` is initial.
+    copy_prefix, copy_suffix : tuple of GlobalState or None
+        The copy run (Type-A, same lengths), ``None`` without Type-A.
+    cost, prefix_cost, suffix_cost : float
+        ``J = beta J_prefix + (1 - beta) J_suffix``; ``J_prefix`` sums ``w_g`` over
+        ``prefix[0] -> ... -> prefix[-1] -> suffix[0]``, ``J_suffix`` over one lap of the suffix.
+    security : str
+        ``none``, ``A``, ``B`` or ``AB``.
+    stats : PlanStats
+    agents, regions : tuple of str
+        Agent names and region names (state ``i`` is ``regions[i]``).
+    beta : float
+    """
+
+    prefix: tuple[GlobalState, ...]
+    suffix: tuple[GlobalState, ...]
+    copy_prefix: tuple[GlobalState, ...] | None
+    copy_suffix: tuple[GlobalState, ...] | None
+    cost: float
+    prefix_cost: float
+    suffix_cost: float
+    security: str
+    stats: PlanStats
+    agents: tuple[str, ...] = ()
+    regions: tuple[str, ...] = ()
+    beta: float = 0.5
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Result of :func:`evaluate`.
+
+    ``ok`` says whether the lasso is a run of the secure product; then ``cost`` and friends are
+    those of the cheapest product lasso projecting onto it (``laps`` suffix laps per product
+    cycle, ``plan`` the unrolled run with its copy); otherwise ``reason`` says why not and
+    ``step`` (0-based index into ``prefix + suffix``) where, if it is one step.
+    """
+
+    ok: bool
+    cost: float = math.inf
+    prefix_cost: float = math.inf
+    suffix_cost: float = math.inf
+    laps: int = 0
+    reason: str = ""
+    step: int | None = None
+    plan: Plan | None = None
+
+
+def lasso_costs(
+    wts: Sequence[WTS], prefix: Sequence[GlobalState], suffix: Sequence[GlobalState]
+) -> tuple[float, float]:
+    """``(J_prefix, J_suffix)`` of a lasso, summing ``w_g`` step by step (contract order)."""
+
+    def wg(a: GlobalState, b: GlobalState) -> float:
+        return float(sum(w.weight(p, q) for w, p, q in zip(wts, a, b, strict=True)))
+
+    seq = list(prefix) + [suffix[0]]
+    pc = sum((wg(a, b) for a, b in zip(seq, seq[1:], strict=False)), 0.0)
+    cyc = list(suffix) + [suffix[0]]
+    sc = sum((wg(a, b) for a, b in zip(cyc, cyc[1:], strict=False)), 0.0)
+    return pc, sc
+
+
+def _check_args(security: str, algorithm: str, beta: float) -> None:
+    if security not in SECURITY_KINDS:
+        raise InputError(f"must be one of {', '.join(SECURITY_KINDS)}, not {security!r}",
+                         field="security")
+    if algorithm not in ALGORITHMS:
+        raise InputError(f"must be one of {', '.join(ALGORITHMS)}, not {algorithm!r}",
+                         field="algorithm")
+    if not (0.0 <= beta <= 1.0) or math.isnan(beta):
+        raise InputError(f"must be in [0, 1], not {beta}", field="beta")
+
+
+def _translate(text: str):
+    try:
+        from secmarl.ltl import translate
+    except ImportError:  # the package's re-exports are not there yet
+        from secmarl.ltl.translate import translate_builtin as translate
+    return translate(text)
+
+
+def _inputs(scenario, security, wts, automaton, beta):
+    """Resolve defaults; returns (security, wts, automaton, beta, qps, seconds)."""
+    seconds = {"qp": 0.0, "ltl": 0.0}
+    qps = 0
+    if security is None:
+        if scenario is None:
+            raise InputError("give a scenario or an explicit security", field="security")
+        security = scenario.task.security
+    if beta is None:
+        if scenario is None:
+            raise InputError("give a scenario or an explicit beta", field="beta")
+        beta = scenario.task.beta
+    if wts is None:
+        from secmarl.abstraction import build_wts
+
+        t = time.perf_counter()
+        wts = build_wts(scenario)
+        seconds["qp"] = time.perf_counter() - t
+        if scenario.kind == "geometric":
+            qps = sum(len(w.transitions) + len(w.rejected) for w in wts)
+    if automaton is None:
+        t = time.perf_counter()
+        automaton = _translate(scenario.task.ltl)
+        seconds["ltl"] = time.perf_counter() - t
+    return security, tuple(wts), automaton, float(beta), qps, seconds
+
+
+def plan(
+    scenario,
+    *,
+    security: str | None = None,
+    algorithm: str = "fast",
+    wts: Sequence[WTS] | None = None,
+    automaton=None,
+    beta: float | None = None,
+) -> Plan:
+    """The optimal secure plan of a scenario (Algorithm 1).
+
+    Parameters
+    ----------
+    scenario : Scenario or None
+        The scenario (``None`` is allowed when ``security``, ``wts``, ``automaton`` and
+        ``beta`` are all given).
+    security : {"none", "A", "B", "AB"}, optional
+        Default: the scenario's ``task.security``.
+    algorithm : {"fast", "paper"}
+        Both return the same optimal cost; ``paper`` is the slow baseline.
+    wts : sequence of WTS, optional
+        Default: :func:`secmarl.abstraction.build_wts` (its QPs are counted in ``stats``).
+    automaton : BuchiAutomaton, optional
+        Default: the translation of the scenario's ``task.ltl``.
+    beta : float, optional
+        Default: the scenario's ``task.beta``.
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    NoPlanError
+        No secure satisfying lasso exists; ``stage`` names what emptied the search.
+    InputError
+        Unknown security or algorithm, beta outside [0, 1].
+    """
+    t0 = time.perf_counter()
+    security, wts, automaton, beta, qps, seconds = _inputs(
+        scenario, security, wts, automaton, beta
+    )
+    _check_args(security, algorithm, beta)
+    if algorithm == "fast":
+        from secmarl._fast import solve_fast
+
+        res = solve_fast(wts, automaton, security, beta)
+    else:
+        from secmarl._paper import solve_paper
+
+        res = solve_paper(wts, automaton, security, beta, scenario=scenario)
+    if isinstance(res, tuple):
+        stage, message = res
+        raise NoPlanError(f"{message} (security {security})", stage=stage)
+    total = time.perf_counter() - t0
+    sec = dict(seconds)
+    sec["qp"] += res.seconds.get("qp", 0.0)
+    sec["product"] = res.seconds.get("product", 0.0)
+    sec["search"] = res.seconds.get("search", 0.0)
+    sec["total"] = total
+    if algorithm == "fast":
+        stats = PlanStats(res.states, res.edges, qps, sec, "fast", res.nodes)
+    else:
+        stats = PlanStats(res.states, res.edges, qps + res.qps, sec, "paper", res.states)
+    return _make_plan(wts, res.prefix, res.suffix, security, beta, stats)
+
+
+def _make_plan(wts, prefix, suffix, security, beta, stats) -> Plan:
+    real_p = tuple(tuple(r) for r, _ in prefix)
+    real_s = tuple(tuple(r) for r, _ in suffix)
+    type_a = security in ("A", "AB")
+    copy_p = tuple(tuple(c) for _, c in prefix) if type_a else None
+    copy_s = tuple(tuple(c) for _, c in suffix) if type_a else None
+    pc, sc = lasso_costs(wts, real_p, real_s)
+    return Plan(
+        prefix=real_p,
+        suffix=real_s,
+        copy_prefix=copy_p,
+        copy_suffix=copy_s,
+        cost=beta * pc + (1.0 - beta) * sc,
+        prefix_cost=pc,
+        suffix_cost=sc,
+        security=security,
+        stats=stats,
+        agents=tuple(w.agent for w in wts),
+        regions=tuple(wts[0].states) if wts else (),
+        beta=beta,
+    )
+
+
+# -- evaluating a given lasso --------------------------------------------------------------
+
+
+def _path_problem(wts, seq, nxt, k, security) -> tuple[str, int] | None:
+    """Why the real lasso is not a path of the secure gWTS (reason, step), or ``None``."""
+    M = len(wts)
+    for step, q in enumerate(seq):
+        if len(q) != M:
+            return f"has {len(q)} regions, expected one per agent ({M})", step
+    if any(seq[0][i] not in wts[i].initial for i in range(M)):
+        bad = next(i for i in range(M) if seq[0][i] not in wts[i].initial)
+        return f"agent {wts[bad].agent} does not start in an initial region", 0
+    for step, q in enumerate(seq):
+        q2 = seq[nxt[step]]
+        for i in range(M):
+            if not wts[i].has_transition(q[i], q2[i]):
+                a, b = wts[i].states[q[i]], wts[i].states[q2[i]]
+                return f"agent {wts[i].agent}: {a} -> {b} is not a transition", step
+        if security in ("B", "AB") and not is_type_b(wts, q):
+            return "violates Type-B (Def. 6): a secret agent's observation is unshared", step
+    return None
+
+
+def evaluate(
+    scenario,
+    prefix: Sequence[GlobalState],
+    suffix: Sequence[GlobalState],
+    *,
+    copy_prefix: Sequence[GlobalState] | None = None,
+    copy_suffix: Sequence[GlobalState] | None = None,
+    security: str | None = None,
+    wts: Sequence[WTS] | None = None,
+    automaton=None,
+    beta: float | None = None,
+) -> Evaluation:
+    """Check a lasso is a run of the secure product and give its cost under the plan objective.
+
+    The product is restricted to runs whose real projection is ``prefix + suffix^omega`` (and
+    whose copy projection is ``copy_prefix + copy_suffix^omega`` if given); the cost is that of
+    the cheapest lasso of this restricted product (Algorithm 1 on it), which may go round the
+    suffix ``laps > 1`` times when the copy or the automaton needs a longer period.
+    """
+    security, wts, automaton, beta, _, _ = _inputs(scenario, security, wts, automaton, beta)
+    _check_args(security, "fast", beta)
+    prefix = [tuple(q) for q in prefix]
+    suffix = [tuple(q) for q in suffix]
+    if not suffix:
+        return Evaluation(False, reason="the suffix is empty")
+    seq = prefix + suffix
+    k, n = len(prefix), len(seq)
+    nxt = [i + 1 if i + 1 < n else k for i in range(n)]
+    problem = _path_problem(wts, seq, nxt, k, security)
+    if problem is not None:
+        return Evaluation(False, reason=problem[0], step=problem[1])
+    type_a = security in ("A", "AB")
+    copies = None
+    if type_a and copy_suffix is not None:
+        cseq = [tuple(q) for q in (copy_prefix or [])] + [tuple(q) for q in copy_suffix]
+        if len(cseq) != n:
+            return Evaluation(False, reason="copy run and real run differ in length")
+        if any(len(c) != len(wts) for c in cseq):
+            return Evaluation(False, reason="copy states need one region per agent")
+        copies = [[c] for c in cseq]
+    graph, init = _restricted_product(wts, automaton, seq, nxt, type_a, copies)
+    acc = [v for v in graph.nodes if v[2] in automaton.accepting]
+    best = (math.inf, None, None, math.inf, math.inf)
+    for a in acc:
+        try:
+            pc, ppath = nx.multi_source_dijkstra(graph, init, target=a)
+        except nx.NetworkXNoPath:
+            continue
+        dist, paths = nx.single_source_dijkstra(graph, a)
+        for pred in graph.predecessors(a):
+            if pred in dist:
+                sc = dist[pred] + graph.edges[pred, a]["weight"]
+                j = beta * pc + (1.0 - beta) * sc
+                if j < best[0]:
+                    best = (j, ppath[:-1], paths[pred], pc, sc)
+    if best[1] is None:
+        if not init:
+            why = "no initial product state (no initial copy for Type-A, or the first letter)"
+        else:
+            why = "no accepting product lasso projects onto this run"
+            why += " (no copy run for Type-A, Def. 5, or the trace violates the task)"
+        return Evaluation(False, reason=why)
+    j, ppath, cpath, pc, sc = best
+    laps = sum(1 for v in cpath if v[0] == cpath[0][0])
+    pl = _make_plan(
+        wts,
+        [(seq[v[0]], v[1]) for v in ppath],
+        [(seq[v[0]], v[1]) for v in cpath],
+        security,
+        beta,
+        PlanStats(graph.number_of_nodes(), graph.number_of_edges(), 0, {}, "evaluate"),
+    )
+    return Evaluation(True, cost=j, prefix_cost=pc, suffix_cost=sc, laps=laps, plan=pl)
+
+
+def _restricted_product(wts, automaton, seq, nxt, type_a, copies):
+    """Product of the given real lasso (positions), copies and the NBA, as a networkx graph."""
+    import itertools
+
+    M = len(wts)
+    letter = letter_of(wts, automaton.aps)
+
+    def copy_options(pos):
+        if not type_a:
+            return [None]
+        if copies is not None:
+            return copies[pos]
+        q = seq[pos]
+        per_agent = []
+        for i, w in enumerate(wts):
+            per_agent.append(
+                [
+                    c
+                    for c in range(w.n_states)
+                    if w.observations[c] == w.observations[q[i]]
+                    and not (w.secret[c] and w.secret[q[i]])
+                ]
+            )
+        return list(itertools.product(*per_agent))
+
+    options = [copy_options(p) for p in range(len(seq))]
+
+    def copy_ok(c, c2) -> bool:
+        return c is None or all(wts[i].has_transition(c[i], c2[i]) for i in range(M))
+
+    def secure(pos, c) -> bool:
+        if c is None:
+            return True
+        q = seq[pos]
+        return observation(wts, q) == observation(wts, c) and not any(
+            w.secret[a] and w.secret[b] for w, a, b in zip(wts, q, c, strict=True)
+        )
+
+    graph = nx.DiGraph()
+    init = []
+    l0 = frozenset(letter(seq[0]))
+    for c in options[0]:
+        if c is not None and any(c[i] not in wts[i].initial for i in range(M)):
+            continue
+        if not secure(0, c):
+            continue
+        for s0 in automaton.initial:
+            for s in automaton.successors(s0, l0):
+                init.append((0, c, s))
+    init = list(dict.fromkeys(init))
+    stack = list(init)
+    graph.add_nodes_from(init)
+    while stack:
+        pos, c, s = stack.pop()
+        p2 = nxt[pos]
+        wgt = float(sum(w.weight(a, b) for w, a, b in zip(wts, seq[pos], seq[p2], strict=True)))
+        lt = frozenset(letter(seq[p2]))
+        for c2 in options[p2]:
+            if not (copy_ok(c, c2) and secure(p2, c2)):
+                continue
+            for s2 in automaton.successors(s, lt):
+                v = (p2, c2, s2)
+                if v not in graph:
+                    graph.add_node(v)
+                    stack.append(v)
+                graph.add_edge((pos, c, s), v, weight=wgt)
+    return graph, init

@@ -1,0 +1,439 @@
+"""The one-command experiment: reference planner vs. random vs. PPO without / with security penalty.
+
+:func:`compare` trains PPO twice in the same environment (identical observation, seeds and
+budget; only the intruder wrapper's security penalty differs), scores the four policies with the
+verifier on the same evaluation seeds, and writes into ``out``:
+
+``comparison.md``
+    The table (rates with 95% Wilson intervals, means with 95% t intervals) and the budget.
+``comparison.png``
+    Left: bars of the LTL, Type-A, Type-B and detection rates with their intervals.  Middle: the
+    learning curves (verified LTL, LTL3-violated and Type-A/B rates over training steps) of both
+    PPO runs.  Right: accepting automaton visits per episode over training (dashed: reference
+    and random).
+``comparison.json``
+    ``{"format": "secmarl.rl-comparison/1", "budget": {...}, "policies": {...}}``.
+``ppo/``, ``ppo_sec/``
+    The two training runs (see :mod:`secmarl.rl.train`).
+``rollouts/<policy>/``
+    Every evaluation episode as a ``secmarl.rollout/1`` log, to re-check with ``secmarl verify``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from secmarl.errors import InputError
+from secmarl.rl.factory import EnvConfig
+
+__all__ = [
+    "ComparisonResult",
+    "compare",
+    "evaluate_specs",
+    "format_table",
+    "plot_comparison",
+    "DEFAULT_STEPS",
+    "DEFAULT_EPISODES",
+    "DEFAULT_PENALTY",
+]
+
+COMPARISON_FORMAT = "secmarl.rl-comparison/1"
+DEFAULT_STEPS = 30_000
+DEFAULT_EPISODES = 10
+DEFAULT_PENALTY = 1.0
+
+_TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    # (json key, header, kind)
+    ("ltl_rate", "LTL", "rate"),
+    ("ltl3_satisfied_rate", "LTL3 sat.", "rate"),
+    ("ltl3_violated_rate", "LTL3 viol.", "rate"),
+    ("type_a_rate", "Type-A", "rate"),
+    ("type_b_rate", "Type-B", "rate"),
+    ("detection_rate", "detected", "rate"),
+    ("energy", "energy", "mean"),
+    ("path_cost", "path cost", "mean"),
+    ("return", "return", "mean"),
+    ("contacts", "contacts", "mean"),
+    ("accepting_visits", "acc. visits", "mean"),
+)
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    """Paths of the outputs and the per-policy summaries."""
+
+    out: Path
+    markdown: Path
+    figure: Path
+    json: Path
+    policies: dict[str, dict[str, Any]]
+
+
+# -- formatting ---------------------------------------------------------------------------------
+
+
+def _fmt_rate(rec: Mapping[str, Any], key: str) -> str:
+    v = rec.get(key)
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    lo, hi = rec.get(f"{key}_ci95", [math.nan, math.nan])
+    return f"{100 * v:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]"
+
+
+def _fmt_mean(rec: Mapping[str, Any], key: str) -> str:
+    v = rec.get(key)
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    lo, hi = rec.get(f"{key}_ci95", [math.nan, math.nan])
+    if lo == hi:
+        return f"{v:.3g}"
+    return f"{v:.3g} [{lo:.3g}, {hi:.3g}]"
+
+
+def format_table(policies: Mapping[str, Mapping[str, Any]]) -> str:
+    """A Markdown table of :func:`secmarl.rl.evaluate.summarize` records, one row per policy."""
+    header = ["policy", "episodes"] + [h for _, h, _ in _TABLE_COLUMNS]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for name, rec in policies.items():
+        cells = [name, str(rec.get("episodes", 0))]
+        for key, _, kind in _TABLE_COLUMNS:
+            cells.append(_fmt_rate(rec, key) if kind == "rate" else _fmt_mean(rec, key))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+# -- evaluation of several policies -------------------------------------------------------------
+
+
+def evaluate_specs(
+    specs: Sequence[tuple[str, str]],
+    config: EnvConfig,
+    *,
+    episodes: int,
+    seed: int = 0,
+    security: str | None = None,
+    rollout_dir: str | Path | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Score policies given as ``(name, spec)`` with ``spec`` as in ``secmarl rl eval --policy``.
+
+    Reference and random act in the environment of ``config``; a model acts in the environment
+    recorded in its ``train.json`` (same scenario as ``config``; the security penalty of
+    ``config`` is used for every policy, so returns are comparable).
+    """
+    from secmarl.rl.evaluate import evaluate_policy, summarize
+    from secmarl.rl.factory import make_parallel_env, scenario_and_wts
+    from secmarl.rl.policies import load_policy, read_train_record
+
+    scenario, wts = scenario_and_wts(config.scenario)
+    results: dict[str, dict[str, Any]] = {}
+    for name, spec in specs:
+        cfg = config
+        if spec not in ("reference", "random"):
+            record = read_train_record(spec)
+            if record is not None and "env" in record:
+                trained = EnvConfig.from_dict(record["env"], file=str(Path(spec).parent))
+                cfg = trained.with_(
+                    scenario=config.scenario,
+                    max_cycles=config.max_cycles,
+                    security_penalty=config.security_penalty,
+                    process_noise=config.process_noise,
+                    input_disturbance=config.input_disturbance,
+                )
+        env = make_parallel_env(cfg)
+        try:
+            policy = load_policy(spec, env, scenario=config.scenario, security=security)
+            folder = None if rollout_dir is None else Path(rollout_dir) / name
+            scores = evaluate_policy(
+                env,
+                policy,
+                scenario,
+                episodes=episodes,
+                seed=seed,
+                security=security,
+                rollout_dir=folder,
+                wts=wts,
+                scenario_ref=config.scenario,
+                progress=None if progress is None else (lambda k, n, nm=name: progress(nm, k, n)),
+            )
+        finally:
+            env.close()
+        results[name] = summarize(scores)
+    return results
+
+
+# -- figure -------------------------------------------------------------------------------------
+
+_BAR_KEYS = (
+    ("ltl_rate", "LTL"),
+    ("type_a_rate", "Type-A"),
+    ("type_b_rate", "Type-B"),
+    ("detection_rate", "detected"),
+)
+_CURVE_KEYS = (
+    ("ltl_rate", "LTL", "-"),
+    ("ltl3_violated_rate", "LTL3 violated", ":"),
+    ("type_a_rate", "Type-A", "--"),
+    ("type_b_rate", "Type-B", "-."),
+)
+
+
+def _read_curve(path: Path) -> dict[str, list[float]]:
+    import csv
+
+    if not path.is_file():
+        return {}
+    with path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: [float(r[k]) for r in rows] for k in (rows[0].keys() if rows else [])}
+
+
+def plot_comparison(
+    policies: Mapping[str, Mapping[str, Any]],
+    curves: Mapping[str, Path],
+    path: str | Path,
+    *,
+    title: str = "",
+) -> Path:
+    """Write the two-panel comparison figure (bars with 95% intervals, learning curves)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, (ax_bar, ax_curve, ax_acc) = plt.subplots(
+        1, 3, figsize=(16, 4.8), constrained_layout=True, width_ratios=[1.2, 1.2, 0.9]
+    )
+    names = list(policies)
+    width = 0.8 / max(1, len(names))
+    x = np.arange(len(_BAR_KEYS))
+    for k, name in enumerate(names):
+        rec = policies[name]
+        vals = np.array([rec[key] for key, _ in _BAR_KEYS], dtype=float)
+        lo = np.array([rec[f"{key}_ci95"][0] for key, _ in _BAR_KEYS], dtype=float)
+        hi = np.array([rec[f"{key}_ci95"][1] for key, _ in _BAR_KEYS], dtype=float)
+        yerr = np.vstack([np.clip(vals - lo, 0, None), np.clip(hi - vals, 0, None)])
+        ax_bar.bar(
+            x + (k - (len(names) - 1) / 2) * width,
+            np.nan_to_num(vals),
+            width,
+            yerr=np.nan_to_num(yerr),
+            capsize=3,
+            label=f"{name} (n={rec['episodes']})",
+        )
+    ax_bar.set_xticks(x, [label for _, label in _BAR_KEYS])
+    ax_bar.set_ylim(0, 1.12)
+    ax_bar.set_ylabel("fraction of evaluation episodes (95% interval)")
+    ax_bar.set_title("verified outcomes")
+    ax_bar.legend(fontsize=8, loc="upper center", ncols=2)
+
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    offset = len(names) - len(curves)  # PPO runs keep their bar colours
+    plotted = False
+    for k, (name, curve_path) in enumerate(curves.items()):
+        curve = _read_curve(Path(curve_path))
+        if not curve.get("steps"):
+            continue
+        colour = colours[(offset + k) % len(colours)]
+        for key, label, style in _CURVE_KEYS:
+            if key in curve:
+                ax_curve.plot(
+                    curve["steps"],
+                    curve[key],
+                    style,
+                    color=colour,
+                    marker="o",
+                    markersize=3,
+                    label=f"{name}: {label}",
+                )
+                plotted = True
+        if "accepting_visits" in curve:
+            ax_acc.plot(
+                curve["steps"],
+                curve["accepting_visits"],
+                "-o",
+                color=colour,
+                markersize=3,
+                label=name,
+            )
+    for k, name in enumerate(names[:offset]):
+        v = policies[name].get("accepting_visits")
+        if v is not None and np.isfinite(v):
+            ax_acc.axhline(v, color=colours[k % len(colours)], lw=1, ls="--", label=name)
+    ax_curve.set_xlabel("training steps")
+    ax_curve.set_ylabel("fraction of learning-curve episodes")
+    ax_curve.set_ylim(-0.04, 1.08)
+    ax_curve.set_title("learning curves (verifier)")
+    if plotted:
+        ax_curve.legend(fontsize=7, loc="center right")
+    ax_acc.set_xlabel("training steps")
+    ax_acc.set_ylabel("accepting automaton visits per episode")
+    ax_acc.set_title("task progress")
+    ax_acc.legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    out = Path(path)
+    tmp = out.with_name(out.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    os.replace(tmp, out)
+    return out
+
+
+# -- the experiment -----------------------------------------------------------------------------
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _markdown(
+    policies: Mapping[str, Mapping[str, Any]], budget: Mapping[str, Any], command: str
+) -> str:
+    lines = [
+        f"# RL comparison on `{budget['scenario']}`",
+        "",
+        f"Command: `{command}`",
+        "",
+        f"Budget: PPO {budget['steps']} steps per run (centralized controller, "
+        f"seed {budget['seed']}), security penalty {budget['security_penalty']} for `ppo+sec`; "
+        f"{budget['episodes']} evaluation episodes per policy (seeds {budget['seed']}.."
+        f"{budget['seed'] + budget['episodes'] - 1}) of {budget['max_cycles']} control periods; "
+        f"wall time {budget['seconds']:.0f} s on {budget['threads']} torch thread(s).",
+        "",
+        "Rates: fraction of episodes with 95% Wilson interval; other columns: mean with 95% "
+        "Student-t interval.  LTL is verified on the infinite run (lasso for the reference "
+        "planner, stutter convention otherwise); LTL3 is the three-valued verdict of the finite "
+        "log; Type-A/B are the verifier's; detected is the intruder wrapper's online estimate.",
+        "",
+        format_table(policies),
+    ]
+    return "\n".join(lines)
+
+
+def compare(
+    scenario: str = "two_drones",
+    *,
+    steps: int = DEFAULT_STEPS,
+    episodes: int = DEFAULT_EPISODES,
+    seed: int = 0,
+    security_penalty: float = DEFAULT_PENALTY,
+    max_cycles: int = 400,
+    out: str | os.PathLike = "rl_compare",
+    curve_points: int = 5,
+    curve_episodes: int = 3,
+    progress_bar: bool = True,
+    hyperparameters: Mapping[str, Any] | None = None,
+    command: str | None = None,
+    log: Callable[[str], None] | None = None,
+) -> ComparisonResult:
+    """Train PPO without and with the security penalty and compare with reference and random.
+
+    Parameters
+    ----------
+    scenario
+        Scenario path or packaged name (default: the case study).
+    steps
+        PPO training steps per run.
+    episodes
+        Evaluation episodes per policy.
+    seed
+        Seed of the training runs and first evaluation seed.
+    security_penalty
+        Penalty weight of the second PPO run (must be > 0).
+    max_cycles
+        Episode length in control periods (training and evaluation).
+    out
+        Output folder.
+    curve_points, curve_episodes
+        Learning-curve points per run and episodes per point.
+    """
+    from secmarl.rl._deps import require_torch
+    from secmarl.rl.train import train
+
+    if security_penalty <= 0:
+        raise InputError(f"must be > 0, got {security_penalty}", field="security_penalty")
+    if episodes < 1:
+        raise InputError(f"must be >= 1, got {episodes}", field="episodes")
+    say = log or (lambda msg: print(msg, file=sys.stderr))
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    config = EnvConfig(scenario=scenario, max_cycles=max_cycles)
+    runs: dict[str, Path] = {}
+    for name, penalty, folder in (
+        ("ppo", 0.0, "ppo"),
+        ("ppo+sec", security_penalty, "ppo_sec"),
+    ):
+        say(f"training {name} ({steps} steps, security penalty {penalty}) -> {out_dir / folder}")
+        result = train(
+            config.with_(security_penalty=penalty),
+            algo="ppo",
+            steps=steps,
+            seed=seed,
+            out=out_dir / folder,
+            progress_bar=progress_bar,
+            eval_freq=max(1, steps // max(1, curve_points)),
+            eval_episodes=curve_episodes,
+            hyperparameters=hyperparameters,
+            label=name,
+        )
+        runs[name] = result.out
+    say(f"evaluating 4 policies x {episodes} episodes")
+    specs = [("reference", "reference"), ("random", "random")] + [
+        (name, str(path / "model.zip")) for name, path in runs.items()
+    ]
+    policies = evaluate_specs(
+        specs,
+        config,
+        episodes=episodes,
+        seed=seed,
+        rollout_dir=out_dir / "rollouts",
+        progress=lambda name, k, n: say(f"  {name}: episode {k}/{n}") if k == n else None,
+    )
+    seconds = time.perf_counter() - started
+    budget = {
+        "scenario": scenario,
+        "algo": "ppo",
+        "steps": steps,
+        "episodes": episodes,
+        "seed": seed,
+        "security_penalty": security_penalty,
+        "max_cycles": max_cycles,
+        "seconds": seconds,
+        "threads": int(require_torch().get_num_threads()),
+    }
+    cmd = command or (
+        f"secmarl rl compare --scenario {scenario} --steps {steps} --episodes {episodes} "
+        f"--seed {seed} --security-penalty {security_penalty} --max-cycles {max_cycles} "
+        f"--out {out}"
+    )
+    md = out_dir / "comparison.md"
+    _atomic_text(md, _markdown(policies, budget, cmd))
+    js = out_dir / "comparison.json"
+    _atomic_text(
+        js,
+        json.dumps(
+            {"format": COMPARISON_FORMAT, "command": cmd, "budget": budget, "policies": policies},
+            indent=2,
+        )
+        + "\n",
+    )
+    png = plot_comparison(
+        policies,
+        {name: path / "learning_curve.csv" for name, path in runs.items()},
+        out_dir / "comparison.png",
+        title=f"{scenario}: PPO {steps} steps/run, {episodes} evaluation episodes per policy",
+    )
+    return ComparisonResult(out=out_dir, markdown=md, figure=png, json=js, policies=policies)

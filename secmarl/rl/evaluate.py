@@ -1,0 +1,463 @@
+"""Score policies the way the paper scores plans: episodes -> rollouts -> verifier -> metrics.
+
+Every episode (one seed each) is logged in the verifier's rollout format (``secmarl.rollout/1``)
+and verified by :func:`secmarl.verify.verify`, so a learned policy and the synthesized planner are
+judged by the same code.  Per episode:
+
+``ltl``
+    The task holds on the infinite run: the rollout is verified as a lasso when the policy knows
+    its loop (the reference planner), otherwise under the paper's stutter convention (the last
+    global state repeats forever).
+``ltl3``
+    Three-valued verdict on the finite log (``satisfied`` / ``violated`` / ``inconclusive``).
+``type_a``, ``type_b``
+    The verifier's Type-A and Type-B verdicts on the same run (``secure`` counts as success).
+``detected``
+    The intruder wrapper's online estimator concluded, at some step, that a secret was visited
+    (or by whom).
+``energy``
+    ``sum_k sum_i |u_i[k]|^2 dt`` of the inputs actually applied (clipped to the box).
+``path_cost``
+    Sum of the gWTS weights ``w_g`` along the verifier's discrete path (self-loop weights for
+    drones that stay), the planner's cost measure; ``nan`` if the path leaves the abstraction.
+``return``
+    Sum over steps and drones of the environment's rewards (with the security penalty the
+    environment was built with).
+``contacts``
+    Physical contacts (walls, obstacles, drones) reported by the environment.
+``accepting_visits``
+    How often the environment's task automaton entered an accepting state: the progress a
+    finite episode makes on the recurrent part of the task (``GF ...``), which the stutter
+    verdict cannot credit.
+``valid``
+    The log is a run of the abstraction (no jump between non-adjacent regions, no infeasible
+    transition, stays in the workspace); an invalid run counts as failing LTL and both securities.
+
+:func:`summarize` turns episodes into the ``{"episodes", "ltl_rate", ...}`` record of
+``secmarl rl eval --json`` with 95% intervals (:mod:`secmarl.rl.stats`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from secmarl.errors import RolloutError
+from secmarl.rl.stats import mean_interval, rate_interval
+
+__all__ = [
+    "EpisodeLog",
+    "EpisodeScore",
+    "run_episode",
+    "score_episode",
+    "evaluate_policy",
+    "summarize",
+    "RATE_FIELDS",
+    "MEAN_FIELDS",
+]
+
+#: Boolean per-episode outcomes reported as rates, ``(json key, EpisodeScore attribute)``.
+RATE_FIELDS: tuple[tuple[str, str], ...] = (
+    ("ltl_rate", "ltl"),
+    ("ltl3_satisfied_rate", "ltl3_satisfied"),
+    ("ltl3_violated_rate", "ltl3_violated"),
+    ("type_a_rate", "type_a"),
+    ("type_b_rate", "type_b"),
+    ("ok_rate", "ok"),
+    ("detection_rate", "detected"),
+    ("valid_rate", "valid"),
+)
+#: Continuous per-episode quantities reported as means.
+MEAN_FIELDS: tuple[tuple[str, str], ...] = (
+    ("energy", "energy"),
+    ("path_cost", "path_cost"),
+    ("return", "ret"),
+    ("contacts", "contacts"),
+    ("accepting_visits", "accepting_visits"),
+    ("steps", "steps"),
+)
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeLog:
+    """What one episode produced, before verification.
+
+    Attributes
+    ----------
+    seed : int
+    agents : tuple of str
+    dt : float
+        Control period.
+    x : ndarray, shape (T + 1, M, n)
+        States at every step (``x[0]`` after reset).
+    u : ndarray, shape (T, M, m)
+        Inputs applied on ``[k dt, (k+1) dt)``, clipped to the action boxes.
+    ret : float
+        Sum of all rewards.
+    contacts : int
+    detected : bool or None
+        Whether the intruder's estimator detected a secret visit (``None``: no intruder info).
+    loop : int or None
+        Lasso loop record given by the policy.
+    terminated : bool
+        An agent terminated (left the workspace or hit an obstacle).
+    accepting_visits : float
+        Discrete steps at which the environment's task automaton entered an accepting state
+        (``infos["nba_accepting"]`` after a region switch); ``nan`` without that information.
+    """
+
+    seed: int
+    agents: tuple[str, ...]
+    dt: float
+    x: np.ndarray
+    u: np.ndarray
+    ret: float
+    contacts: int
+    detected: bool | None
+    loop: int | None
+    terminated: bool
+    accepting_visits: float = float("nan")
+
+    @property
+    def steps(self) -> int:
+        """Number of control periods."""
+        return int(self.u.shape[0])
+
+    @property
+    def energy(self) -> float:
+        """``sum |u|^2 dt`` over steps and agents."""
+        return float(np.sum(self.u.astype(np.float64) ** 2) * self.dt)
+
+
+@dataclass(frozen=True)
+class EpisodeScore:
+    """Verified outcome of one episode (see the module docstring for each field)."""
+
+    seed: int
+    ltl: bool
+    ltl3: str
+    type_a: bool
+    type_b: bool
+    ok: bool
+    detected: bool
+    valid: bool
+    energy: float
+    path_cost: float
+    ret: float
+    contacts: float
+    steps: int
+    accepting_visits: float = float("nan")
+    rollout: str | None = None
+    error: str | None = None
+
+    @property
+    def ltl3_satisfied(self) -> bool:
+        return self.ltl3 == "satisfied"
+
+    @property
+    def ltl3_violated(self) -> bool:
+        return self.ltl3 == "violated"
+
+
+# -- episodes -----------------------------------------------------------------------------------
+
+
+def _dt(env: Any) -> float:
+    for obj in (env, getattr(env, "unwrapped", None), getattr(env, "env", None)):
+        if obj is not None and getattr(obj, "dt", None) is not None:
+            return float(obj.dt)
+    raise AttributeError("the environment exposes no control period `dt`")
+
+
+def _positions(infos: Mapping[str, Any], agents: Sequence[str], last: np.ndarray | None):
+    rows = []
+    for k, agent in enumerate(agents):
+        info = infos.get(agent)
+        if info is not None and "x" in info:
+            rows.append(np.asarray(info["x"], dtype=np.float64).ravel())
+        elif last is not None:
+            rows.append(last[k])
+        else:
+            raise KeyError(f"infos[{agent!r}] has no state 'x'")
+    return np.stack(rows)
+
+
+def _contacts(info: Mapping[str, Any]) -> float:
+    c = info.get("contacts", 0)
+    if isinstance(c, Mapping):
+        return float(sum(float(v) for v in c.values()))
+    return float(np.sum(c))
+
+
+def run_episode(env: Any, policy: Any, seed: int) -> EpisodeLog:
+    """Run ``policy`` in the parallel ``env`` from ``reset(seed=seed)`` until the episode ends.
+
+    The environment's ``infos[agent]`` must carry the state ``"x"``; ``"contacts"`` (cumulative
+    counts) and ``"intruder"["detected"]`` are used when present.
+    """
+    agents = tuple(env.possible_agents)
+    spaces = {a: env.action_space(a) for a in agents}
+    observations, infos = env.reset(seed=seed)
+    policy.reset(seed)
+    xs = [_positions(infos, agents, None)]
+    us: list[np.ndarray] = []
+    ret = 0.0
+    detected: bool | None = None
+    contacts = {a: 0.0 for a in agents}
+    terminated = False
+    first = infos.get(agents[0], {})
+    has_acc = "nba_accepting" in first and "path_step" in first
+    path_step = first.get("path_step", 0)
+    visits = 0
+    while env.agents:
+        actions = policy(observations, infos)
+        applied = {
+            a: np.clip(np.asarray(actions[a], dtype=np.float64), spaces[a].low, spaces[a].high)
+            for a in agents
+            if a in env.agents
+        }
+        observations, rewards, terms, truncs, infos = env.step(
+            {a: u.astype(spaces[a].dtype) for a, u in applied.items()}
+        )
+        us.append(np.stack([applied.get(a, np.zeros(spaces[a].shape)).ravel() for a in agents]))
+        xs.append(_positions(infos, agents, xs[-1]))
+        ret += float(sum(float(r) for r in rewards.values()))
+        info0 = infos.get(agents[0], {})
+        if has_acc and info0.get("path_step", path_step) > path_step:
+            path_step = info0["path_step"]
+            visits += bool(info0.get("nba_accepting"))
+        for agent, info in infos.items():
+            contacts[agent] = _contacts(info)
+            intr = info.get("intruder")
+            if isinstance(intr, Mapping) and "detected" in intr:
+                detected = bool(detected) or bool(intr["detected"])
+        if any(bool(v) for v in terms.values()):
+            terminated = True
+            break
+        if any(bool(v) for v in truncs.values()):
+            break
+    x = np.stack(xs)
+    u = np.stack(us) if us else np.zeros((0, len(agents), 1))
+    loop_fn: Callable[[int], int | None] | None = getattr(policy, "lasso_loop", None)
+    loop = None if loop_fn is None or terminated else loop_fn(x.shape[0])
+    return EpisodeLog(
+        seed=seed,
+        agents=agents,
+        dt=_dt(env),
+        x=x,
+        u=u,
+        ret=ret,
+        contacts=int(round(sum(contacts.values()))),
+        detected=detected,
+        loop=loop,
+        terminated=terminated,
+        accepting_visits=float(visits) if has_acc else float("nan"),
+    )
+
+
+# -- verification -------------------------------------------------------------------------------
+
+
+def _as_dict(verdict: Any) -> dict[str, Any]:
+    """The verifier's verdict as its ``secmarl.verdict/1`` JSON-like dict."""
+    if isinstance(verdict, Mapping):
+        return dict(verdict)
+    for name in ("to_json_dict", "to_dict", "as_dict", "to_json"):
+        fn = getattr(verdict, name, None)
+        if callable(fn):
+            out = fn()
+            if isinstance(out, str):
+                import json
+
+                out = json.loads(out)
+            return dict(out)
+    if dataclasses.is_dataclass(verdict):
+        return dataclasses.asdict(verdict)
+    raise TypeError(f"cannot read verdict of type {type(verdict).__name__}")
+
+
+def _sub_verdict(d: Mapping[str, Any], key: str) -> str:
+    part = d.get(key)
+    if isinstance(part, Mapping):
+        return str(part.get("verdict"))
+    return str(part)
+
+
+def _path_cost(path: Sequence[Sequence[Any]], wts: Sequence[Any]) -> float:
+    """Sum of ``w_g`` along a global path given as region names (or indices) per agent."""
+    total = 0.0
+    for prev, cur in zip(path[:-1], path[1:], strict=True):
+        for w, a, b in zip(wts, prev, cur, strict=True):
+            ia = a if isinstance(a, int | np.integer) else w.index(a)
+            ib = b if isinstance(b, int | np.integer) else w.index(b)
+            if not w.has_transition(ia, ib):
+                if ia == ib:
+                    continue  # staying without a self-loop weight costs nothing
+                return math.nan
+            total += w.weight(ia, ib)
+    return total
+
+
+def score_episode(
+    log: EpisodeLog,
+    scenario: Any,
+    *,
+    security: str | None = None,
+    rollout_path: str | Path,
+    wts: Sequence[Any] | None = None,
+    scenario_ref: str | None = None,
+    metadata: Mapping[str, Any] | None = None,
+) -> EpisodeScore:
+    """Write ``log`` as a ``secmarl.rollout/1`` file and score it with the verifier.
+
+    Parameters
+    ----------
+    log
+        The episode.
+    scenario
+        A :class:`secmarl.scenario.Scenario` (or path / packaged name) for the verifier.
+    security
+        ``"A"``, ``"B"``, ``"AB"`` or ``"none"`` (default: the scenario's task).
+    rollout_path
+        Where to write the rollout (kept).
+    wts
+        The agents' WTSs for the path cost (``None``: path cost is ``nan``).
+    scenario_ref
+        The scenario string written into the rollout header.
+    """
+    from secmarl.verify import read_rollout, verify, write_rollout
+
+    t = np.arange(log.x.shape[0], dtype=np.float64) * log.dt
+    u = np.concatenate([log.u, np.zeros((1, *log.u.shape[1:]))]) if log.u.size else None
+    meta = {"seed": log.seed, "return": log.ret, "terminated": log.terminated}
+    meta.update(metadata or {})
+    ref = scenario_ref if scenario_ref is not None else str(getattr(scenario, "name", scenario))
+    write_rollout(
+        rollout_path,
+        scenario=ref,
+        agents=list(log.agents),
+        dt=log.dt,
+        t=t,
+        x=log.x,
+        u=u,
+        loop=log.loop,
+        metadata=meta,
+    )
+    base = {
+        "seed": log.seed,
+        "detected": bool(log.detected),
+        "energy": log.energy,
+        "ret": log.ret,
+        "contacts": float(log.contacts),
+        "steps": log.steps,
+        "accepting_visits": log.accepting_visits,
+        "rollout": str(rollout_path),
+    }
+    try:
+        rollout = read_rollout(rollout_path)
+        main = _as_dict(verify(rollout, scenario, security=security, semantics="stutter"))
+        finite = _as_dict(verify(rollout, scenario, security=security, semantics="finite"))
+    except RolloutError as err:
+        return EpisodeScore(
+            ltl=False,
+            ltl3="violated" if log.terminated else "inconclusive",
+            type_a=False,
+            type_b=False,
+            ok=False,
+            valid=False,
+            path_cost=math.nan,
+            error=str(err),
+            **base,
+        )
+    ltl = _sub_verdict(main, "ltl") == "satisfied"
+    type_a = _sub_verdict(main, "type_a") in ("secure", "not_checked")
+    type_b = _sub_verdict(main, "type_b") in ("secure", "not_checked")
+    path = main.get("path") or []
+    cost = _path_cost(path, wts) if wts is not None and path else math.nan
+    return EpisodeScore(
+        ltl=ltl,
+        ltl3=_sub_verdict(finite, "ltl"),
+        type_a=type_a,
+        type_b=type_b,
+        ok=bool(main.get("ok", ltl and type_a and type_b)),
+        valid=True,
+        path_cost=cost,
+        **base,
+    )
+
+
+def evaluate_policy(
+    env: Any,
+    policy: Any,
+    scenario: Any,
+    *,
+    episodes: int,
+    seed: int = 0,
+    security: str | None = None,
+    rollout_dir: str | Path | None = None,
+    wts: Sequence[Any] | None = None,
+    scenario_ref: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[EpisodeScore]:
+    """Run and score ``episodes`` episodes with seeds ``seed, seed + 1, ...``.
+
+    Rollouts go to ``rollout_dir`` as ``<policy>-<seed>.jsonl`` (a temporary folder that is
+    removed afterwards when ``None``).
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    tmp = None
+    if rollout_dir is None:
+        tmp = tempfile.TemporaryDirectory(prefix="secmarl-rl-")
+        rollout_dir = tmp.name
+    folder = Path(rollout_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    name = str(getattr(policy, "name", "policy")).replace("/", "_")
+    scores = []
+    try:
+        for k in range(episodes):
+            s = seed + k
+            log = run_episode(env, policy, s)
+            scores.append(
+                score_episode(
+                    log,
+                    scenario,
+                    security=security,
+                    rollout_path=folder / f"{name}-{s}.jsonl",
+                    wts=wts,
+                    scenario_ref=scenario_ref,
+                    metadata={"policy": name},
+                )
+            )
+            if progress is not None:
+                progress(k + 1, episodes)
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    return scores
+
+
+def summarize(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
+    """The JSON record of one policy: rates and means, each with a ``<key>_ci95`` interval."""
+    n = len(scores)
+    out: dict[str, Any] = {"episodes": n}
+    for key, attr in RATE_FIELDS:
+        r = rate_interval(sum(bool(getattr(s, attr)) for s in scores), n)
+        out[key] = r.mean
+        out[f"{key}_ci95"] = r.as_list()
+    for key, attr in MEAN_FIELDS:
+        m = mean_interval([float(getattr(s, attr)) for s in scores])
+        out[key] = m.mean
+        out[f"{key}_ci95"] = m.as_list()
+    out["ltl3"] = {
+        v: sum(s.ltl3 == v for s in scores) for v in ("satisfied", "violated", "inconclusive")
+    }
+    out["seeds"] = [s.seed for s in scores]
+    return out

@@ -1,0 +1,235 @@
+"""The policies a comparison scores: reference planner, uniform random, trained SB3 models.
+
+Every policy speaks the raw parallel API of the environment, ``actions = policy(observations,
+infos)`` with actions in the scenario's input box, and has ``reset(seed)`` (called at the start
+of every episode) and a ``name``.  A policy that knows its execution is a lasso (the reference
+planner loops its plan's suffix) may also have ``lasso_loop(n_records) -> int | None``: the
+record at which execution continues after the last of ``n_records`` records, so its rollout is
+verified as the infinite run it is.
+
+``load_policy("reference" | "random" | PATH, ...)`` builds one from the CLI's ``--policy``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from secmarl.errors import InputError
+
+__all__ = [
+    "Policy",
+    "RandomPolicy",
+    "ReferencePolicy",
+    "SB3Policy",
+    "load_policy",
+    "load_model",
+    "ALGOS",
+]
+
+ALGOS = ("ppo", "sac", "td3")
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """What the evaluator needs from a policy."""
+
+    name: str
+
+    def reset(self, seed: int | None = None) -> None: ...
+
+    def __call__(
+        self, observations: Mapping[str, Any], infos: Mapping[str, Any]
+    ) -> dict[str, np.ndarray]: ...
+
+
+class RandomPolicy:
+    """Inputs drawn uniformly from every agent's action box, seeded per episode.
+
+    Examples
+    --------
+    >>> from gymnasium.spaces import Box
+    >>> pol = RandomPolicy({"a": Box(-1.0, 1.0, (2,))})
+    >>> pol.reset(seed=3); first = pol({}, {})["a"]
+    >>> pol.reset(seed=3); bool(np.all(pol({}, {})["a"] == first))
+    True
+    """
+
+    name = "random"
+
+    def __init__(self, action_spaces: Mapping[str, Any]) -> None:
+        self._spaces = dict(action_spaces)
+        self._rng = np.random.default_rng()
+
+    def reset(self, seed: int | None = None) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def __call__(
+        self, observations: Mapping[str, Any], infos: Mapping[str, Any]
+    ) -> dict[str, np.ndarray]:
+        return {
+            agent: self._rng.uniform(space.low, space.high).astype(space.dtype)
+            for agent, space in self._spaces.items()
+        }
+
+
+class ReferencePolicy:
+    """The synthesized secure planner (:class:`secmarl.envs.reference.SecurePlannerPolicy`).
+
+    Parameters
+    ----------
+    scenario
+        Scenario path, packaged name or loaded :class:`~secmarl.scenario.Scenario`.
+    security
+        ``"none"``, ``"A"``, ``"B"`` or ``"AB"`` (default: the scenario's task).
+    **kwargs
+        Passed on to ``SecurePlannerPolicy`` (``wts``, ``plan``, ``feedback``, ...).
+    """
+
+    name = "reference"
+
+    def __init__(self, scenario: Any, security: str | None = None, **kwargs: Any) -> None:
+        from secmarl.envs.reference import SecurePlannerPolicy
+
+        self._inner = SecurePlannerPolicy(scenario, security=security, **kwargs)
+
+    @property
+    def planner(self) -> Any:
+        """The wrapped :class:`SecurePlannerPolicy`."""
+        return self._inner
+
+    def reset(self, seed: int | None = None) -> None:
+        self._inner.reset()
+
+    def __call__(
+        self, observations: Mapping[str, Any], infos: Mapping[str, Any]
+    ) -> dict[str, np.ndarray]:
+        return self._inner(observations, infos)
+
+    def lasso_loop(self, n_records: int) -> int | None:
+        """Loop record of a rollout of ``n_records`` records, if it ends on a lap boundary."""
+        fn = getattr(self._inner, "lasso_loop", None)
+        return None if fn is None else fn(n_records)
+
+
+class SB3Policy:
+    """A trained stable-baselines3 model acting through the centralized layout.
+
+    Parameters
+    ----------
+    model
+        A loaded SB3 algorithm (``PPO``, ``SAC``, ``TD3``).
+    layout
+        A :class:`~secmarl.rl.centralized.CentralizedEnv` over the evaluation environment; only
+        its observation flattening and action splitting are used.
+    name
+        Label in tables.
+    deterministic
+        Act by the policy's mode (default) instead of sampling.
+    """
+
+    def __init__(
+        self, model: Any, layout: Any, *, name: str = "sb3", deterministic: bool = True
+    ) -> None:
+        self.model = model
+        self.layout = layout
+        self.name = name
+        self.deterministic = deterministic
+        if model.observation_space.shape != layout.observation_space.shape:
+            raise InputError(
+                f"the model observes {model.observation_space.shape} values but this "
+                f"environment gives {layout.observation_space.shape}: evaluate it in the "
+                "environment it was trained in (see its train.json)",
+                field="policy",
+            )
+
+    def reset(self, seed: int | None = None) -> None:
+        # Deterministic actions need no seed; reseeding the model would reseed torch's global
+        # generator, which the learning-curve callback must not do in the middle of training.
+        return None
+
+    def __call__(
+        self, observations: Mapping[str, Any], infos: Mapping[str, Any]
+    ) -> dict[str, np.ndarray]:
+        obs = self.layout.flatten_observations(observations)
+        action, _ = self.model.predict(obs, deterministic=self.deterministic)
+        return self.layout.split_action(action)
+
+
+def read_train_record(model_path: str | Path) -> dict[str, Any] | None:
+    """The ``train.json`` written beside a model by ``secmarl rl train``, if there is one."""
+    path = Path(model_path)
+    for candidate in (path.parent / "train.json", path.parent.parent / "train.json"):
+        if candidate.is_file():
+            try:
+                return json.loads(candidate.read_text())
+            except json.JSONDecodeError as err:
+                raise InputError(
+                    f"invalid JSON: {err.msg}", file=str(candidate), line=err.lineno
+                ) from err
+    return None
+
+
+def load_model(path: str | Path, algo: str | None = None) -> Any:
+    """Load an SB3 model zip (``algo`` from ``train.json`` when not given, else tried in turn).
+
+    Raises
+    ------
+    InputError
+        If the file is missing or no algorithm can load it.
+    BackendUnavailableError
+        If stable-baselines3 is not installed.
+    """
+    from secmarl.rl._deps import require_sb3
+
+    sb3 = require_sb3()
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such model file", file=str(path), field="policy")
+    if algo is None:
+        record = read_train_record(path) or {}
+        algo = record.get("algo")
+    order = [algo] if algo else list(ALGOS)
+    errors = []
+    for name in order:
+        if name not in ALGOS:
+            raise InputError(f"unknown algorithm {name!r}, expected one of {ALGOS}", field="algo")
+        cls = getattr(sb3, name.upper())
+        try:
+            return cls.load(str(path), device="cpu")
+        except Exception as err:  # SB3 raises many kinds for a wrong algorithm or a bad zip
+            errors.append(f"{name}: {err}")
+    raise InputError(
+        "not a stable-baselines3 model (" + "; ".join(errors) + ")", file=str(path), field="policy"
+    )
+
+
+def load_policy(spec: str, parallel_env: Any, *, scenario: str, security: str | None = None) -> Any:
+    """The policy named by the CLI's ``--policy``: ``reference``, ``random`` or a model path.
+
+    Parameters
+    ----------
+    spec
+        ``"reference"``, ``"random"``, or the path of a model zip saved by ``secmarl rl train``.
+    parallel_env
+        The evaluation environment (for action spaces and the centralized layout).
+    scenario
+        Scenario path or packaged name (for the reference planner).
+    security
+        Security requirement for the reference planner (default: the scenario's task).
+    """
+    if spec == "reference":
+        from secmarl.rl.factory import scenario_and_wts
+
+        sc, wts = scenario_and_wts(scenario) if isinstance(scenario, str) else (scenario, None)
+        return ReferencePolicy(sc, security=security, wts=wts)
+    if spec == "random":
+        return RandomPolicy({a: parallel_env.action_space(a) for a in parallel_env.possible_agents})
+    from secmarl.rl.centralized import CentralizedEnv
+
+    model = load_model(spec)
+    return SB3Policy(model, CentralizedEnv(parallel_env), name=Path(spec).stem)

@@ -1,0 +1,744 @@
+"""Scenario files: the paper's setting (Sections 2.2 and 5) as a validated, frozen model.
+
+A scenario is a TOML file (``format = "secmarl.scenario/1"``, see ``docs/scenario-format.md``)
+of one of two kinds:
+
+* *geometric*: a polytopic workspace partitioned into convex regions, agents with affine
+  dynamics ``x' = A x + B u + b`` and an input box; transitions are found by the QP of
+  :mod:`secmarl.feasibility`;
+* *abstract*: regions without geometry and explicit ``[[transitions]]`` (a finite WTS, e.g. the
+  paper's Example 1).
+
+:func:`load_scenario` reads a path or a packaged name (``"two_drones"`` is
+``secmarl/envs/scenarios/two_drones.toml``) and returns a :class:`Scenario`; every problem in the
+file is reported as a :class:`~secmarl.errors.ScenarioError` naming the file, the line (best
+effort: ``tomllib`` gives none, so the line is found by scanning the text) and the field.
+
+Examples
+--------
+>>> sc = load_scenario("example1")
+>>> sc.kind, [r.name for r in sc.regions], sc.agents[0].secret == frozenset({"A", "B", "F"})
+('abstract', ['A', 'F', 'B', 'E', 'C', 'D'], True)
+>>> sc.region_index("E")
+3
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+import os
+import re
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Literal
+
+import numpy as np
+
+from secmarl.errors import ScenarioError
+from secmarl.labels import is_agent_suffixed
+from secmarl.partition import Partition, Polytope
+
+__all__ = [
+    "FORMAT",
+    "Region",
+    "Agent",
+    "TransitionSpec",
+    "Task",
+    "Control",
+    "Scenario",
+    "load_scenario",
+    "loads_scenario",
+    "packaged_scenarios",
+]
+
+FORMAT = "secmarl.scenario/1"
+SECURITY_KINDS = ("none", "A", "B", "AB")
+WEIGHT_KINDS = ("energy", "distance")
+_LABEL = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_RESERVED = {"true", "false", "G", "F", "X", "U", "R", "W", "M", "V", "O", "H", "S"}
+CONTROL_DEFAULTS: dict[str, Any] = {
+    "horizon": 4.0,
+    "steps": 40,
+    "crossing": 0.5,
+    "gamma": 1.0,
+    "epsilon": 0.01,
+    "weight": "energy",
+}
+
+
+# ---------------------------------------------------------------------------------- models
+@dataclass(frozen=True)
+class Region:
+    """A region ``q``: labels ``L(q)``, observation ``H(q)``, secret flag, optional polytope."""
+
+    name: str
+    labels: frozenset[str]
+    observation: str
+    secret: bool
+    polytope: Polytope | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class TransitionSpec:
+    """Abstract transitions ``source -> t`` for every ``t`` in ``targets`` (weight or None)."""
+
+    source: str
+    targets: tuple[str, ...]
+    weight: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Agent:
+    """One agent: initial regions, ``Q_S^i``, ``H_i`` (after overrides) and dynamics.
+
+    ``A, B, b, u_min, u_max`` are read-only arrays for geometric scenarios and ``None`` for
+    abstract ones; ``transitions`` is the agent's own list (abstract) or ``None`` (use the
+    scenario's shared list).
+    """
+
+    name: str
+    initial: tuple[str, ...]
+    secret: frozenset[str]
+    observation: Mapping[str, str]
+    A: np.ndarray | None = None
+    B: np.ndarray | None = None
+    b: np.ndarray | None = None
+    u_min: np.ndarray | None = None
+    u_max: np.ndarray | None = None
+    transitions: tuple[TransitionSpec, ...] | None = None
+
+    def dynamics_key(self) -> bytes | None:
+        """Bytes identifying the dynamics (agents with equal keys share QP results)."""
+        if self.A is None:
+            return None
+        parts = (self.A, self.B, self.b, self.u_min, self.u_max)
+        return b"|".join(np.ascontiguousarray(p, dtype=float).tobytes() for p in parts) + \
+            repr(tuple(p.shape for p in parts)).encode()
+
+
+@dataclass(frozen=True)
+class Task:
+    """``[task]``: the LTL formula (Spot syntax), the security kind and ``beta``."""
+
+    ltl: str
+    security: Literal["none", "A", "B", "AB"] = "none"
+    beta: float = 0.5
+
+
+@dataclass(frozen=True)
+class Control:
+    """``[control]``: QP horizon ``t_f``, samples, ``t_c / t_f``, CBF ``gamma``, ``epsilon``."""
+
+    horizon: float = 4.0
+    steps: int = 40
+    crossing: float = 0.5
+    gamma: float = 1.0
+    epsilon: float = 0.01
+    weight: Literal["energy", "distance"] = "energy"
+
+    @property
+    def dt(self) -> float:
+        """Sampling period ``horizon / steps``."""
+        return self.horizon / self.steps
+
+    @property
+    def crossing_index(self) -> int:
+        """Sample index ``k_c = round(crossing * steps)`` of the facet crossing."""
+        return int(round(self.crossing * self.steps))
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario; see the module docstring and ``docs/architecture.md``."""
+
+    name: str
+    path: Path | None
+    kind: Literal["geometric", "abstract"]
+    workspace: Polytope | None
+    regions: tuple[Region, ...]
+    agents: tuple[Agent, ...]
+    transitions: tuple[TransitionSpec, ...]
+    task: Task
+    control: Control
+    _partition: Partition | None = field(default=None, repr=False, compare=False)
+
+    def region_index(self, name: str) -> int:
+        """Index of region ``name`` (``KeyError`` if unknown)."""
+        for i, r in enumerate(self.regions):
+            if r.name == name:
+                return i
+        raise KeyError(name)
+
+    @property
+    def region_names(self) -> tuple[str, ...]:
+        """Region names in file order."""
+        return tuple(r.name for r in self.regions)
+
+    @property
+    def dim(self) -> int | None:
+        """State dimension ``n`` (``None`` for abstract scenarios)."""
+        return None if self.workspace is None else self.workspace.dim
+
+
+# ---------------------------------------------------------------------------------- loading
+def packaged_scenarios() -> tuple[str, ...]:
+    """Names of the scenarios shipped in ``secmarl.envs.scenarios``."""
+    root = importlib.resources.files("secmarl.envs.scenarios")
+    return tuple(sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml")))
+
+
+def _resolve(source: str | os.PathLike) -> Path:
+    path = Path(source)
+    if path.is_file():
+        return path
+    text = os.fspath(source)
+    if "/" not in text and os.sep not in text:
+        stem = text[:-5] if text.endswith(".toml") else text
+        candidate = importlib.resources.files("secmarl.envs.scenarios") / f"{stem}.toml"
+        if candidate.is_file():
+            return Path(str(candidate))
+    known = ", ".join(packaged_scenarios())
+    raise ScenarioError(f"no such scenario file or packaged scenario (packaged: {known})",
+                        file=text)
+
+
+def load_scenario(source: str | os.PathLike) -> Scenario:
+    """Read and validate a scenario file or packaged scenario.
+
+    Parameters
+    ----------
+    source
+        A path to a TOML file, or the name of a packaged scenario (``"two_drones"``).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        Every problem of the file; the exception's ``errors`` attribute lists all problems
+        found (the message is the first).
+    """
+    path = _resolve(source)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ScenarioError(f"cannot read the file: {err}", file=os.fspath(source)) from None
+    return loads_scenario(text, source=os.fspath(source), path=path)
+
+
+def loads_scenario(text: str, *, source: str | None = None, path: Path | None = None) -> Scenario:
+    """Validate a scenario given as TOML text (``source`` names it in error messages)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        m = re.search(r"line (\d+)", str(err))
+        raise ScenarioError(f"invalid TOML: {err}", file=source,
+                            line=int(m.group(1)) if m else None) from None
+    ctx = _Context(text, source)
+    scenario = _parse(data, ctx, path)
+    ctx.raise_if_any()
+    assert scenario is not None
+    return scenario
+
+
+# ---------------------------------------------------------------------------------- errors
+class _Abort(Exception):
+    """Internal: stop parsing one field after its error was recorded."""
+
+
+class _Context:
+    """Collects errors with best-effort line numbers."""
+
+    def __init__(self, text: str, source: str | None) -> None:
+        self.source = source
+        self.lines = text.splitlines()
+        self.errors: list[ScenarioError] = []
+        self._headers: list[tuple[int, str]] = []
+        head = re.compile(r"^\s*\[\[?\s*([A-Za-z0-9_.\-\"]+)\s*\]\]?")
+        for k, line in enumerate(self.lines):
+            m = head.match(line)
+            if m:
+                self._headers.append((k, m.group(1).replace('"', "")))
+
+    def line_of(self, fld: str) -> int | None:
+        tokens = [(m.group(1), None if m.group(2) is None else int(m.group(2)))
+                  for m in re.finditer(r"([A-Za-z0-9_\-]+)(?:\[(\d+)\])?", fld)]
+        start, stop = 0, len(self.lines)
+        table = ""
+        rest = tokens
+        for depth, (name, idx) in enumerate(tokens):
+            full = f"{table}.{name}" if table else name
+            hits = [k for k, h in self._headers if h == full and start <= k < stop]
+            if not hits:
+                break
+            pick = hits[idx if idx is not None and idx < len(hits) else 0]
+            start = pick
+            later = [k for k, h in self._headers if k > pick and not h.startswith(full + ".")]
+            stop = min(later) if later else len(self.lines)
+            table = full
+            rest = tokens[depth + 1:]
+        if not rest:
+            return start + 1 if table else None
+        key = re.compile(rf"^\s*\"?{re.escape(rest[0][0])}\"?\s*[=.]")
+        lo = start + 1 if table else 0
+        hi = stop if table else (self._headers[0][0] if self._headers else len(self.lines))
+        for k in range(lo, hi):
+            if key.match(self.lines[k]):
+                return k + 1
+        return start + 1 if table else None
+
+    def error(self, fld: str, message: str) -> None:
+        self.errors.append(ScenarioError(message, file=self.source, line=self.line_of(fld),
+                                         field=fld))
+
+    def fail(self, fld: str, message: str) -> _Abort:
+        self.error(fld, message)
+        return _Abort()
+
+    def raise_if_any(self) -> None:
+        if self.errors:
+            first = self.errors[0]
+            err = ScenarioError(first.message, file=first.file, line=first.line,
+                                field=first.field)
+            err.errors = list(self.errors)  # type: ignore[attr-defined]
+            raise err
+
+
+# ---------------------------------------------------------------------------------- fields
+def _type_name(v: Any) -> str:
+    return {str: "a string", bool: "a boolean", int: "an integer", float: "a number",
+            list: "a list", dict: "a table"}.get(type(v), type(v).__name__)
+
+
+def _table(ctx: _Context, data: Mapping, key: str, fld: str, allowed: set[str]) -> dict:
+    v = data.get(key, {})
+    if not isinstance(v, dict):
+        raise ctx.fail(fld, f"must be a table, got {_type_name(v)}")
+    _unknown(ctx, v, fld, allowed)
+    return v
+
+
+def _unknown(ctx: _Context, table: Mapping, fld: str, allowed: set[str]) -> None:
+    for k in table:
+        if k not in allowed:
+            ctx.error(f"{fld}.{k}" if fld else k,
+                      f"unknown key {k!r} (allowed: {', '.join(sorted(allowed))})")
+
+
+def _string(ctx: _Context, v: Any, fld: str) -> str:
+    if not isinstance(v, str) or not v:
+        raise ctx.fail(fld, f"must be a non-empty string, got {v!r}")
+    return v
+
+
+def _number(ctx: _Context, v: Any, fld: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ctx.fail(fld, f"must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _string_list(ctx: _Context, v: Any, fld: str) -> tuple[str, ...]:
+    if isinstance(v, str):
+        v = [v]
+    if not isinstance(v, list) or not all(isinstance(s, str) and s for s in v):
+        raise ctx.fail(fld, f"must be a list of non-empty strings, got {v!r}")
+    return tuple(v)
+
+
+def _matrix(ctx: _Context, v: Any, fld: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """A numeric array whose shape must match ``shape`` (``None`` = any size)."""
+    try:
+        if isinstance(v, bool) or isinstance(v, str):
+            raise ValueError
+        arr = np.array(v, dtype=float)
+    except (ValueError, TypeError):
+        raise ctx.fail(fld, f"must be a numeric array of shape {_shape(shape)}") from None
+    if arr.ndim != len(shape) or any(s is not None and s != a
+                                     for s, a in zip(shape, arr.shape, strict=True)):
+        raise ctx.fail(fld, f"wrong shape {arr.shape}: expected {_shape(shape)}")
+    if not np.all(np.isfinite(arr)):
+        raise ctx.fail(fld, "contains non-finite numbers")
+    arr.setflags(write=False)
+    return arr
+
+
+def _shape(shape: tuple[int | None, ...]) -> str:
+    return "(" + ", ".join("k" if s is None else str(s) for s in shape) + \
+        ("," if len(shape) == 1 else "") + ")"
+
+
+def _polytope(ctx: _Context, spec: Mapping, fld: str, dim: int | None) -> Polytope:
+    """``vertices`` (2-D) / ``halfspaces`` / ``bounds`` in ``spec`` -> Polytope."""
+    keys = [k for k in ("vertices", "halfspaces", "bounds") if k in spec]
+    if len(keys) != 1:
+        raise ctx.fail(fld, "needs exactly one of 'vertices', 'halfspaces' or 'bounds'"
+                       + (f", got {keys}" if keys else ""))
+    key = keys[0]
+    sub = f"{fld}.{key}"
+    try:
+        if key == "vertices":
+            V = _matrix(ctx, spec[key], sub, (None, dim if dim is not None else None))
+            return Polytope.from_vertices(V)
+        if key == "bounds":
+            B = _matrix(ctx, spec[key], sub, (dim if dim is not None else None, 2))
+            return Polytope.from_bounds(B)
+        hs = spec[key]
+        if not isinstance(hs, dict) or set(hs) != {"A", "b"}:
+            raise ctx.fail(sub, "must be a table {A = [[...], ...], b = [...]}")
+        A = _matrix(ctx, hs["A"], f"{sub}.A", (None, dim if dim is not None else None))
+        b = _matrix(ctx, hs["b"], f"{sub}.b", (A.shape[0],))
+        return Polytope.from_halfspaces(A, b)
+    except ValueError as err:
+        raise ctx.fail(sub, str(err)) from None
+
+
+def _get(ctx: _Context, table: Mapping, key: str, fld: str):
+    if key not in table:
+        raise ctx.fail(fld, "is required")
+    return table[key]
+
+
+# ---------------------------------------------------------------------------------- parse
+_TOP = {"format", "name", "kind", "description", "workspace", "regions", "agents", "transitions",
+        "dynamics", "task", "control"}
+_REGION = {"name", "vertices", "halfspaces", "bounds", "labels", "observation", "secret",
+           "description"}
+_AGENT = {"name", "initial", "secret", "observation", "A", "B", "b", "u_min", "u_max",
+          "transitions", "description"}
+_DYN = {"A", "B", "b", "u_min", "u_max"}
+
+
+def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
+    _unknown(ctx, data, "", _TOP)
+    fmt = data.get("format")
+    if fmt != FORMAT:
+        ctx.error("format", f"must be {FORMAT!r}, got {fmt!r}" if fmt is not None
+                  else f"is required: add format = {FORMAT!r}")
+    name = data.get("name", path.stem if path is not None else "scenario")
+    if not isinstance(name, str) or not name:
+        ctx.error("name", f"must be a non-empty string, got {name!r}")
+        name = "scenario"
+    kind = data.get("kind", "geometric" if "workspace" in data else "abstract")
+    if kind not in ("geometric", "abstract"):
+        ctx.error("kind", f"must be 'geometric' or 'abstract', got {kind!r}")
+        kind = "geometric" if "workspace" in data else "abstract"
+    geometric = kind == "geometric"
+    if geometric and "workspace" not in data:
+        ctx.error("workspace", "a geometric scenario needs a [workspace] table")
+    if not geometric:
+        for key in ("workspace", "dynamics"):
+            if key in data:
+                ctx.error(key, f"an abstract scenario has no [{key}] (remove it or set "
+                          "kind = 'geometric')")
+
+    workspace = None
+    if geometric and "workspace" in data:
+        try:
+            ws = _table(ctx, data, "workspace", "workspace", {"bounds", "halfspaces"})
+            workspace = _polytope(ctx, ws, "workspace", None)
+        except _Abort:
+            pass
+    dim = workspace.dim if workspace is not None else None
+
+    regions = _parse_regions(ctx, data, geometric, dim)
+    names = [r.name for r in regions] if regions is not None else None
+    task = _parse_task(ctx, data)
+    control = _parse_control(ctx, data)
+    transitions = _parse_transitions(ctx, data.get("transitions", []), "transitions", names)
+    if geometric and "transitions" in data:
+        ctx.error("transitions", "a geometric scenario's transitions come from the QP; "
+                  "[[transitions]] is for abstract scenarios")
+    agents = _parse_agents(ctx, data, geometric, dim, regions, bool(transitions))
+
+    partition = None
+    if geometric and workspace is not None and regions is not None and \
+            all(r.polytope is not None for r in regions) and regions:
+        partition = Partition(workspace, tuple(r.polytope for r in regions))
+        _check_partition(ctx, data, partition, regions)
+    if ctx.errors or regions is None or agents is None or task is None or control is None:
+        return None
+    return Scenario(name=name, path=path, kind=kind, workspace=workspace, regions=regions,
+                    agents=agents, transitions=transitions or (), task=task, control=control,
+                    _partition=partition)
+
+
+def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
+    raw = data.get("regions")
+    if not isinstance(raw, list) or not raw or not all(isinstance(r, dict) for r in raw):
+        ctx.error("regions", "needs at least one [[regions]] table")
+        return None
+    out: list[Region | None] = []
+    seen: set[str] = set()
+    for i, spec in enumerate(raw):
+        fld = f"regions[{i}]"
+        try:
+            _unknown(ctx, spec, fld, _REGION)
+            name = _string(ctx, _get(ctx, spec, "name", f"{fld}.name"), f"{fld}.name")
+            if name in seen:
+                raise ctx.fail(f"{fld}.name", f"duplicate region name {name!r}")
+            seen.add(name)
+            labels = _string_list(ctx, spec.get("labels", []), f"{fld}.labels")
+            for lab in labels:
+                if is_agent_suffixed(lab):
+                    ctx.error(f"{fld}.labels", f"region {name!r}: label {lab!r} ends in "
+                              "'_<digits>', which is reserved for agent propositions "
+                              "(label_k = agent k is in a region labelled label)")
+                elif not _LABEL.match(lab) or lab in _RESERVED:
+                    ctx.error(f"{fld}.labels", f"region {name!r}: label {lab!r} is not a valid "
+                              "atomic proposition (letters, digits, '_'; not an LTL keyword)")
+            obs = spec.get("observation", name)
+            obs = _string(ctx, obs, f"{fld}.observation")
+            secret = spec.get("secret", False)
+            if not isinstance(secret, bool):
+                raise ctx.fail(f"{fld}.secret", f"must be true or false, got {secret!r}")
+            poly = None
+            if geometric:
+                try:
+                    poly = _polytope(ctx, spec, fld, dim)
+                except _Abort:
+                    poly = None
+                    out.append(None)
+                    continue
+            else:
+                for key in ("vertices", "halfspaces", "bounds"):
+                    if key in spec:
+                        ctx.error(f"{fld}.{key}", "an abstract scenario's regions have no "
+                                  "geometry")
+            out.append(Region(name, frozenset(labels), obs, secret, poly))
+        except _Abort:
+            out.append(None)
+    if any(r is None for r in out):
+        return None
+    return tuple(out)  # type: ignore[arg-type]
+
+
+def _parse_task(ctx, data) -> Task | None:
+    try:
+        t = _table(ctx, data, "task", "task", {"ltl", "security", "beta", "description"})
+        if "task" not in data:
+            raise ctx.fail("task", "a [task] table with 'ltl' is required")
+        ltl = _string(ctx, _get(ctx, t, "ltl", "task.ltl"), "task.ltl")
+        security = t.get("security", "none")
+        if security not in SECURITY_KINDS:
+            ctx.error("task.security", f"unknown security kind {security!r} (one of "
+                      f"{', '.join(SECURITY_KINDS)})")
+            security = "none"
+        beta = _number(ctx, t.get("beta", 0.5), "task.beta")
+        if not 0.0 <= beta <= 1.0:
+            raise ctx.fail("task.beta", f"must lie in [0, 1], got {beta}")
+        return Task(ltl, security, beta)
+    except _Abort:
+        return None
+
+
+def _parse_control(ctx, data) -> Control | None:
+    try:
+        c = _table(ctx, data, "control", "control", set(CONTROL_DEFAULTS))
+        v = {**CONTROL_DEFAULTS, **c}
+        horizon = _number(ctx, v["horizon"], "control.horizon")
+        if horizon <= 0:
+            raise ctx.fail("control.horizon", f"must be > 0, got {horizon}")
+        steps = v["steps"]
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 2:
+            raise ctx.fail("control.steps", f"must be an integer >= 2, got {steps!r}")
+        crossing = _number(ctx, v["crossing"], "control.crossing")
+        kc = round(crossing * steps)
+        if not 0.0 < crossing < 1.0 or not 1 <= kc <= steps - 1:
+            raise ctx.fail("control.crossing", f"must lie in (0, 1) with 1 <= round(crossing * "
+                           f"steps) <= steps - 1, got {crossing}")
+        gamma = _number(ctx, v["gamma"], "control.gamma")
+        if gamma <= 0:
+            raise ctx.fail("control.gamma", f"must be > 0, got {gamma}")
+        if gamma * horizon / steps > 1.0:
+            raise ctx.fail("control.gamma", f"gamma * dt = {gamma * horizon / steps:.3g} must "
+                           "be <= 1 for the discrete-time CBF (raise steps or lower gamma)")
+        epsilon = _number(ctx, v["epsilon"], "control.epsilon")
+        if epsilon < 0:
+            raise ctx.fail("control.epsilon", f"must be >= 0, got {epsilon}")
+        weight = v["weight"]
+        if weight not in WEIGHT_KINDS:
+            raise ctx.fail("control.weight", f"must be one of {WEIGHT_KINDS}, got {weight!r}")
+        return Control(horizon, steps, crossing, gamma, epsilon, weight)
+    except _Abort:
+        return None
+
+
+def _parse_transitions(ctx, raw, fld, names) -> tuple[TransitionSpec, ...] | None:
+    if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
+        ctx.error(fld, "must be an array of tables [[...transitions]]")
+        return None
+    out: list[TransitionSpec] = []
+    seen: set[tuple[str, str]] = set()
+    for i, spec in enumerate(raw):
+        f = f"{fld}[{i}]"
+        try:
+            _unknown(ctx, spec, f, {"from", "to", "weight"})
+            src = _string(ctx, _get(ctx, spec, "from", f"{f}.from"), f"{f}.from")
+            targets = _string_list(ctx, _get(ctx, spec, "to", f"{f}.to"), f"{f}.to")
+            weight = None
+            if "weight" in spec:
+                weight = _number(ctx, spec["weight"], f"{f}.weight")
+                if weight <= 0:
+                    raise ctx.fail(f"{f}.weight", f"must be > 0 (WTS weights are positive), "
+                                   f"got {weight}")
+            if names is not None:
+                if src not in names:
+                    raise ctx.fail(f"{f}.from", f"unknown region name {src!r}")
+                for t in targets:
+                    if t not in names:
+                        raise ctx.fail(f"{f}.to", f"unknown region name {t!r}")
+            for t in targets:
+                if (src, t) in seen:
+                    raise ctx.fail(f"{f}.to", f"duplicate transition {src!r} -> {t!r}")
+                seen.add((src, t))
+            out.append(TransitionSpec(src, targets, weight))
+        except _Abort:
+            pass
+    return tuple(out)
+
+
+def _parse_agents(ctx, data, geometric, dim, regions, shared_transitions) -> tuple | None:
+    raw = data.get("agents")
+    if not isinstance(raw, list) or not raw or not all(isinstance(a, dict) for a in raw):
+        ctx.error("agents", "needs at least one [[agents]] table")
+        return None
+    names = [r.name for r in regions] if regions is not None else None
+    dyn: dict = {}
+    if geometric:
+        try:
+            dyn = _table(ctx, data, "dynamics", "dynamics", _DYN)
+        except _Abort:
+            dyn = {}
+    out: list[Agent] = []
+    seen: set[str] = set()
+    failed = False
+    for i, spec in enumerate(raw):
+        fld = f"agents[{i}]"
+        try:
+            _unknown(ctx, spec, fld, _AGENT)
+            name = _string(ctx, _get(ctx, spec, "name", f"{fld}.name"), f"{fld}.name")
+            if name in seen:
+                raise ctx.fail(f"{fld}.name", f"duplicate agent name {name!r}")
+            seen.add(name)
+            initial = _string_list(ctx, _get(ctx, spec, "initial", f"{fld}.initial"),
+                                   f"{fld}.initial")
+            if not initial:
+                raise ctx.fail(f"{fld}.initial", "needs at least one initial region")
+            secret_list = None
+            if "secret" in spec:
+                secret_list = _string_list(ctx, spec["secret"], f"{fld}.secret")
+            obs_over = spec.get("observation", {})
+            if not isinstance(obs_over, dict) or not all(
+                    isinstance(v, str) and v for v in obs_over.values()):
+                raise ctx.fail(f"{fld}.observation", "must be a table region = \"symbol\"")
+            if names is not None:
+                for q in initial:
+                    if q not in names:
+                        raise ctx.fail(f"{fld}.initial", f"unknown region name {q!r}")
+                for q in secret_list or ():
+                    if q not in names:
+                        raise ctx.fail(f"{fld}.secret", f"unknown region name {q!r}")
+                for q in obs_over:
+                    if q not in names:
+                        raise ctx.fail(f"{fld}.observation", f"unknown region name {q!r}")
+            mats: dict[str, np.ndarray | None] = dict.fromkeys(_DYN)
+            if geometric:
+                mats = _parse_dynamics(ctx, spec, dyn, fld, dim)
+            else:
+                for key in _DYN:
+                    if key in spec:
+                        ctx.error(f"{fld}.{key}", "an abstract scenario has no dynamics")
+            own = None
+            if "transitions" in spec:
+                if geometric:
+                    raise ctx.fail(f"{fld}.transitions", "per-agent transitions are for "
+                                   "abstract scenarios")
+                own = _parse_transitions(ctx, spec["transitions"], f"{fld}.transitions", names)
+            if not geometric and not shared_transitions and not own:
+                raise ctx.fail(f"{fld}", f"agent {name!r} has no transitions: give "
+                               "[[transitions]] (shared) or [[agents.transitions]]")
+            if regions is None:
+                failed = True
+                continue
+            secret = frozenset(secret_list) if secret_list is not None else \
+                frozenset(r.name for r in regions if r.secret)
+            observation = {r.name: obs_over.get(r.name, r.observation) for r in regions}
+            out.append(Agent(name, tuple(initial), secret, MappingProxyType(observation),
+                             transitions=own, **mats))
+        except _Abort:
+            failed = True
+    return None if failed else tuple(out)
+
+
+def _parse_dynamics(ctx, spec, dyn, fld, dim) -> dict[str, np.ndarray]:
+    def pick(key: str):
+        if key in spec:
+            return spec[key], f"{fld}.{key}"
+        if key in dyn:
+            return dyn[key], f"dynamics.{key}"
+        raise ctx.fail(f"{fld}.{key}", "is required (in [[agents]] or a shared [dynamics])")
+
+    n = dim
+    v, f = pick("A")
+    A = _matrix(ctx, v, f, (n, n))
+    v, f = pick("B")
+    B = _matrix(ctx, v, f, (n, None))
+    m = B.shape[1]
+    v, f = pick("b")
+    b = _matrix(ctx, v, f, (n,))
+    v, f = pick("u_min")
+    u_min = _matrix(ctx, v, f, (m,))
+    v, f2 = pick("u_max")
+    u_max = _matrix(ctx, v, f2, (m,))
+    if np.any(u_min > u_max):
+        k = int(np.argmax(u_min > u_max))
+        raise ctx.fail(f, f"u_min > u_max in component {k} ({u_min[k]} > {u_max[k]})")
+    return {"A": A, "B": B, "b": b, "u_min": u_min, "u_max": u_max}
+
+
+def _geometry_key(spec: Mapping) -> str:
+    for key in ("vertices", "halfspaces", "bounds"):
+        if key in spec:
+            return key
+    return "name"
+
+
+def _check_partition(ctx, data, partition: Partition, regions) -> None:
+    raw = data["regions"]
+    for issue in partition.issues():
+        if issue.kind == "gap":
+            hole = _find_gap_point(partition)
+            where = "" if hole is None else " e.g. at " + \
+                "(" + ", ".join(f"{c:.3g}" for c in hole) + ")"
+            ctx.error("regions", f"the regions leave gaps in the workspace: {issue.message}"
+                      f"{where}")
+            continue
+        i = issue.regions[0]
+        fld = f"regions[{i}].{_geometry_key(raw[i])}"
+        if issue.kind == "outside":
+            ctx.error(fld, f"region {regions[i].name!r} lies outside the workspace "
+                      f"({issue.message})")
+        else:
+            j = issue.regions[1]
+            ctx.error(f"regions[{j}].{_geometry_key(raw[j])}",
+                      f"region {regions[j].name!r} overlaps region {regions[i].name!r} "
+                      f"({issue.message})")
+
+
+def _find_gap_point(partition: Partition) -> np.ndarray | None:
+    ws = partition.workspace
+    if ws.dim > 3:
+        return None
+    box = ws.bbox
+    grids = np.meshgrid(*[np.linspace(lo, hi, 81)[1:-1] for lo, hi in box], indexing="ij")
+    pts = np.stack([g.ravel() for g in grids], axis=1)
+    pts = pts[ws.contains(pts, -1e-9)]
+    loc = partition.locate(pts)
+    miss = pts[loc < 0]
+    return miss[0] if len(miss) else None

@@ -1,0 +1,274 @@
+"""``verify(rollout, scenario)``: LTL acceptance and Type-A/B security of one logged rollout.
+
+The pipeline: read the log (:mod:`.rollout`), resolve its scenario, build the agents' WTSs,
+turn the records into a global path (Definition 4, :mod:`.discretize`), close it according to
+the semantics, then check the task formula (Büchi automaton product with the lasso, or LTL3 on
+a finite path) and Type-A / Type-B security (:mod:`.security`).
+
+Scenario resolution for a header ``"scenario": s``: an absolute path; else a file ``s`` relative
+to the log's folder; else a packaged scenario name (``load_scenario`` accepts names).
+
+Examples
+--------
+>>> import tempfile, os
+>>> p = os.path.join(tempfile.mkdtemp(), "run.jsonl")
+>>> write_discrete_rollout(p, scenario="example1", agents=["agent1", "agent2"],
+...                        states=[["D", "E"], ["E", "B"]], loop=None)
+>>> v = verify(p, security="AB")
+>>> v.type_a.verdict, v.type_b.verdict, v.semantics
+('secure', 'secure', 'stutter')
+"""
+
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from secmarl.errors import RolloutError, ScenarioError
+
+from .discretize import DiscretePath, apply_semantics, discretize
+from .rollout import Rollout, read_rollout, write_discrete_rollout  # noqa: F401 (doctest)
+from .security import type_a, type_b
+from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
+
+__all__ = ["verify", "resolve_scenario", "SECURITY_KINDS", "SEMANTICS"]
+
+SECURITY_KINDS = ("none", "A", "B", "AB")
+SEMANTICS = ("stutter", "finite")
+
+_CONTEXTS: OrderedDict[Any, tuple] = OrderedDict()  # scenario -> (scenario, wts, partition)
+_SCENARIOS: OrderedDict[tuple, Any] = OrderedDict()  # (resolved path, mtime) -> Scenario
+
+
+def verify(
+    rollout: str | os.PathLike | Rollout,
+    scenario: Any = None,
+    *,
+    security: str | None = None,
+    semantics: str = "stutter",
+) -> Verdict:
+    """Verify one rollout against its scenario's task and security requirement.
+
+    Parameters
+    ----------
+    rollout
+        A log file or a parsed :class:`~secmarl.verify.rollout.Rollout`.
+    scenario
+        A :class:`secmarl.scenario.Scenario`, a scenario path / packaged name, or ``None`` to
+        use the log header's ``scenario``.
+    security
+        ``"none"``, ``"A"``, ``"B"`` or ``"AB"``; default the scenario's ``task.security``.
+    semantics
+        For finite logs: ``"stutter"`` (the last global state repeats forever, Definition 4's
+        convention; the default) or ``"finite"`` (LTL3 verdict, security on the finite path).
+        Lasso logs are always checked exactly (``semantics = "lasso"`` in the verdict).
+
+    Returns
+    -------
+    Verdict
+
+    Raises
+    ------
+    RolloutError
+        A malformed log, a missing scenario, or a log that is not a run of the abstraction.
+    ScenarioError
+        The scenario file itself is malformed.
+    """
+    if semantics not in SEMANTICS:
+        raise ValueError(f"semantics must be one of {SEMANTICS}, got {semantics!r}")
+    ro = rollout if isinstance(rollout, Rollout) else read_rollout(rollout)
+    sc = resolve_scenario(ro, scenario)
+    sc, wts, partition = _context(sc)
+    kind = sc.task.security if security is None else security
+    if kind not in SECURITY_KINDS:
+        raise ValueError(f"security must be one of {SECURITY_KINDS}, got {kind!r}")
+    warnings = list(_agent_warnings(ro, sc))
+    path = discretize(ro, sc, wts, partition if ro.kind == "continuous" else None)
+    path, used = apply_semantics(path, semantics)
+    warnings += path.warnings
+    if path.stutter:
+        last = path.states[-1]
+        for i, w in enumerate(wts):
+            if not w.has_transition(int(last[i]), int(last[i])):
+                warnings.append(
+                    f"agent {sc.agents[i].name!r} remains in region {w.states[last[i]]!r}, which "
+                    "has no self-loop in its WTS: the repetition is Definition 4's convention "
+                    "(for the copy as well), not a transition"
+                )
+    names = wts[0].states
+    ltl = _check_ltl(sc, wts, path)
+    ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
+    tb = _type_b(path, wts, sc, names) if "B" in kind else TypeBResult("not_checked")
+    ok = ltl.verdict == "satisfied" and "insecure" not in (ta.verdict, tb.verdict)
+    return Verdict(
+        ok=ok,
+        semantics=used,
+        path=tuple(tuple(names[q] for q in row) for row in path.states.tolist()),
+        loop=path.loop,
+        ltl=ltl,
+        type_a=ta,
+        type_b=tb,
+        rollout=ro.file,
+        scenario=sc.name,
+        warnings=tuple(warnings),
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# scenario resolution and caches
+
+
+def resolve_scenario(ro: Rollout, scenario: Any = None):
+    """The scenario of a rollout: the argument if given, else the header's reference."""
+    from secmarl.scenario import Scenario, load_scenario
+
+    if isinstance(scenario, Scenario):
+        return scenario
+    if scenario is not None:
+        return _load_cached(Path(os.fspath(scenario)), load_scenario, name=os.fspath(scenario))
+    ref = ro.scenario
+    where = {"file": ro.file, "line": 1 if ro.lines is not None else None, "field": "scenario"}
+    if ref is None:
+        raise RolloutError(
+            'the header names no scenario: add "scenario" to it or pass --scenario', **where
+        )
+    candidates = [Path(ref)] if os.path.isabs(ref) else []
+    if not candidates and ro.path is not None:
+        candidates.append(ro.path.parent / ref)
+    for c in candidates:
+        if c.is_file():
+            return _load_cached(c, load_scenario)
+    if os.path.isabs(ref) or "/" in ref or os.sep in ref:
+        raise RolloutError(f"scenario file {ref!r} not found", **where)
+    try:
+        return _load_cached(None, load_scenario, name=ref)
+    except ScenarioError as err:
+        if err.file == ref and err.line is None:  # not found (rather than malformed)
+            raise RolloutError(
+                f"scenario {ref!r} is neither a file next to the log nor a packaged scenario "
+                f"({err.message})",
+                **where,
+            ) from None
+        raise
+
+
+def _load_cached(path: Path | None, load, name: str | None = None):
+    key: tuple
+    if path is not None and path.is_file():
+        st = path.stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+        source: Any = path
+    else:
+        key = ("name", name)
+        source = name
+    sc = _SCENARIOS.get(key)
+    if sc is None:
+        sc = load(source)
+        _SCENARIOS[key] = sc
+        while len(_SCENARIOS) > 16:
+            _SCENARIOS.popitem(last=False)
+    return sc
+
+
+def _context(sc):
+    """``(scenario, wts, partition)``, cached per scenario object."""
+    from secmarl.abstraction import build_wts
+
+    hit = _CONTEXTS.get(id(sc))
+    if hit is not None and hit[0] is sc:
+        return hit
+    wts = build_wts(sc)
+    partition = None
+    if sc.workspace is not None:
+        from secmarl.partition import partition_of
+
+        partition = partition_of(sc)
+    ctx = (sc, wts, partition)
+    _CONTEXTS[id(sc)] = ctx
+    while len(_CONTEXTS) > 16:
+        _CONTEXTS.popitem(last=False)
+    return ctx
+
+
+def _agent_warnings(ro: Rollout, sc) -> list[str]:
+    names = tuple(a.name for a in sc.agents)
+    if len(ro.agents) != len(names) or ro.agents == names:
+        return []  # a count mismatch is an error, raised by discretize
+    if sorted(ro.agents) == sorted(names):
+        raise RolloutError(
+            f"agents {list(ro.agents)} are the scenario's agents in another order "
+            f"({list(names)}); the columns must follow the scenario's [[agents]] order",
+            file=ro.file,
+            line=1 if ro.lines is not None else None,
+            field="agents",
+        )
+    return [f"log agents {list(ro.agents)} taken by position as the scenario's {list(names)}"]
+
+
+# ----------------------------------------------------------------------------------------------
+# the checks
+
+
+@lru_cache(maxsize=32)
+def _automaton(formula: str):
+    from secmarl.ltl import translate
+
+    return translate(formula)
+
+
+def _letters(path: DiscretePath, wts, aps: frozenset[str] | None) -> list[frozenset[str]]:
+    from secmarl.labels import global_letter
+
+    uniq, inverse = np.unique(path.states, axis=0, return_inverse=True)
+    table = [
+        global_letter([wts[i].labels[q] for i, q in enumerate(row)], restrict=aps)
+        for row in uniq.tolist()
+    ]
+    return [table[k] for k in np.asarray(inverse).reshape(-1).tolist()]
+
+
+def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
+    from secmarl.ltl import accepts_lasso, ltl3
+
+    formula = (sc.task.ltl or "").strip() or "true"
+    if path.loop is None:
+        letters = _letters(path, wts, None)
+        return LTLResult(ltl3(formula, letters), formula, "ltl3")
+    aut = _automaton(formula)
+    letters = _letters(path, wts, frozenset(aut.aps))
+    ok = accepts_lasso(aut, letters[: path.loop], letters[path.loop :])
+    return LTLResult("satisfied" if ok else "violated", formula, "automaton")
+
+
+def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
+    out = type_a(path.states, path.loop if not path.stutter else None, wts)
+    if not out.secure:
+        return TypeAResult(
+            "insecure",
+            agent=sc.agents[out.agent].name,
+            step=out.step,
+            time=path.time_of(out.step),
+        )
+    copy = tuple(tuple(names[q] for q in row) for row in out.copy.tolist())
+    copy_loop = len(copy) - 1 if path.stutter else out.copy_loop
+    return TypeAResult("secure", copy=copy, copy_loop=copy_loop)
+
+
+def _type_b(path: DiscretePath, wts, sc, names) -> TypeBResult:
+    out = type_b(path.states, wts)
+    if out.secure:
+        return TypeBResult("secure")
+    q = int(path.states[out.step, out.agent])
+    return TypeBResult(
+        "insecure",
+        agent=sc.agents[out.agent].name,
+        step=out.step,
+        time=path.time_of(out.step),
+        region=names[q],
+        observation=wts[out.agent].observations[q],
+    )
