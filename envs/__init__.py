@@ -16,7 +16,6 @@ The environment is registered with PettingZoo's new-style registry on import::
 from __future__ import annotations
 
 import pettingzoo
-
 from secmarl.envs import secure_drones_v0
 
 __all__ = ["secure_drones_v0", "ENV_ID"]

@@ -105,9 +105,7 @@ class AffineZOH:
     dt: float
 
     @classmethod
-    def from_continuous(
-        cls, A: np.ndarray, B: np.ndarray, b: np.ndarray, dt: float
-    ) -> AffineZOH:
+    def from_continuous(cls, A: np.ndarray, B: np.ndarray, b: np.ndarray, dt: float) -> AffineZOH:
         """One agent's exact ZOH map (shapes get a leading agent axis of length 1)."""
         Ad, Bd, cd = zoh(A, B, b, dt)
         return cls(Ad[None], Bd[None], cd[None], float(dt))
@@ -143,9 +141,7 @@ class AffineZOH:
         -------
         ndarray, shape (M, n)
         """
-        return (
-            np.einsum("aij,aj->ai", self.Ad, x) + np.einsum("aij,aj->ai", self.Bd, u) + self.cd
-        )
+        return np.einsum("aij,aj->ai", self.Ad, x) + np.einsum("aij,aj->ai", self.Bd, u) + self.cd
 
     def rollout(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
         """States ``x_0 .. x_K`` under inputs ``u_0 .. u_{K-1}`` (shape ``(K, M, m)``)."""

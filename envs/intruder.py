@@ -96,7 +96,9 @@ class IntruderObservationWrapper(BaseParallelWrapper):
         self._symbols = []
         self._secret = []
         self._initial = []
-        symbol_ids = {s: k for k, s in enumerate(sorted({o for w in self.wts for o in w.observations}))}
+        symbol_ids = {
+            s: k for k, s in enumerate(sorted({o for w in self.wts for o in w.observations}))
+        }
         for w in self.wts:
             if tuple(w.states) != names:
                 raise ValueError(f"WTS of {w.agent} has states {w.states}, expected {names}")
@@ -184,7 +186,13 @@ class IntruderObservationWrapper(BaseParallelWrapper):
                     pen = float(not b_ok[i]) + float(newly_empty[i])
                     rewards[a] = float(rewards[a]) - self.security_penalty * pen
         self._log(infos, regions)
-        return self._observations(observations, b_ok), rewards, terms, truncs, self._infos(infos, b_ok)
+        return (
+            self._observations(observations, b_ok),
+            rewards,
+            terms,
+            truncs,
+            self._infos(infos, b_ok),
+        )
 
     # ----------------------------------------------------------------- kernels
     def _regions_of(self, infos: dict[str, dict[str, Any]]) -> np.ndarray:
@@ -210,8 +218,7 @@ class IntruderObservationWrapper(BaseParallelWrapper):
                 continue
             sym = self._symbols[i][r]
             ok[i] = any(
-                k != i and regions[k] >= 0 and self._symbols[k][regions[k]] == sym
-                for k in range(M)
+                k != i and regions[k] >= 0 and self._symbols[k][regions[k]] == sym for k in range(M)
             )
         return ok
 
@@ -239,10 +246,11 @@ class IntruderObservationWrapper(BaseParallelWrapper):
 
     def _infos(self, infos: dict[str, dict[str, Any]], b_ok: np.ndarray) -> dict[str, dict]:
         out = {}
+        regions = self._regions_of(infos).tolist()
         for i, a in enumerate(self._agents):
             if a not in infos:
                 continue
-            r = int(self._regions_of(infos)[i])
+            r = regions[i]
             info = dict(infos[a])
             a_ok = bool(self._copies[i].any())
             info["intruder"] = {
@@ -254,6 +262,7 @@ class IntruderObservationWrapper(BaseParallelWrapper):
                 "detected": bool(not a_ok or self._b_failed[i]),
             }
             out[a] = info
+        self.env.unwrapped.intruder_view = {a: info["intruder"] for a, info in out.items()}
         return out
 
     def _observations(self, observations: dict[str, np.ndarray], b_ok: np.ndarray):

@@ -180,9 +180,7 @@ class PhysicsLayer:
         static = space.static_body
         poly = convex_polygon(workspace)
         self._ws_A, self._ws_b = _halfspaces(poly)
-        self._obstacle_h = (
-            [_halfspaces(convex_polygon(v)) for v in obstacles] if solid else []
-        )
+        self._obstacle_h = [_halfspaces(convex_polygon(v)) for v in obstacles] if solid else []
         offset = radius + _WALL_THICKNESS
         for k in range(len(poly)):
             a, b = poly[k], poly[(k + 1) % len(poly)]

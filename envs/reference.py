@@ -35,7 +35,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-
 from secmarl.envs.dynamics import AffineZOH
 
 __all__ = ["SecurePlannerPolicy"]
@@ -62,6 +61,11 @@ class SecurePlannerPolicy:
         Largest margin kept from the planned region's facets by the tracking QP.
     plan, wts, trajectory : optional
         Precomputed plan, transition systems and trajectory (else computed here).
+    dtype : numpy dtype
+        dtype of the returned actions.  The default ``float64`` applies the planned inputs
+        exactly (the environment computes in float64), so a noise-free rollout reproduces the plan
+        to rounding error; ``float32`` actions (the action space's dtype) round the inputs to
+        ~1e-7 relative, which moves the states by ~1e-8.
 
     Attributes
     ----------
@@ -79,16 +83,20 @@ class SecurePlannerPolicy:
         algorithm: str = "fast",
         normalize_actions: bool = False,
         feedback: bool = True,
-        delta: float = 0.05,
+        delta: float = 0.1,
         plan: Any = None,
         wts: Sequence[Any] | None = None,
         trajectory: Any = None,
+        dtype: Any = np.float64,
     ) -> None:
-        from secmarl.abstraction import build_wts
         from secmarl.envs.secure_drones import _load, _Locator
+
+        from secmarl.abstraction import build_wts
         from secmarl.partition import partition_of
 
-        self.scenario = sc = _load(scenario) if isinstance(scenario, str | os.PathLike) else scenario
+        self.scenario = sc = (
+            _load(scenario) if isinstance(scenario, str | os.PathLike) else scenario
+        )
         self.wts = tuple(wts) if wts is not None else build_wts(sc)
         if plan is None:
             from secmarl.plan import plan as make_plan
@@ -108,6 +116,7 @@ class SecurePlannerPolicy:
         self.normalize_actions = bool(normalize_actions)
         self.feedback = bool(feedback)
         self.delta = float(delta)
+        self.dtype = np.dtype(dtype)
         self._x = np.asarray(trajectory.x, dtype=float)
         self._u = np.asarray(trajectory.u, dtype=float)
         self.n_samples = self._x.shape[0]
@@ -121,7 +130,10 @@ class SecurePlannerPolicy:
             prev = regions[k] = locate(self._x[k], prev)
         self._regions = regions
         self._K = np.stack(
-            [np.linalg.pinv(self.dynamics.Bd[i]) @ self.dynamics.Ad[i] for i in range(len(self.agents))]
+            [
+                np.linalg.pinv(self.dynamics.Bd[i]) @ self.dynamics.Ad[i]
+                for i in range(len(self.agents))
+            ]
         )
         self.k = 0
         self.qp_calls = 0
@@ -181,7 +193,7 @@ class SecurePlannerPolicy:
         self.k += 1
         if self.normalize_actions:
             u = (2.0 * u - (self.u_max + self.u_min)) / (self.u_max - self.u_min)
-        return {a: u[i].astype(np.float32) for i, a in enumerate(self.agents) if a in observations}
+        return {a: u[i].astype(self.dtype) for i, a in enumerate(self.agents) if a in observations}
 
     def _states(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> np.ndarray:
         n = self._x.shape[2]
@@ -234,9 +246,7 @@ class SecurePlannerPolicy:
         x_u = np.concatenate([self.u_max[i], np.full(K, 1e30)])
         solver = piqp.DenseSolver()
         solver.settings.verbose = False
-        solver.setup(
-            np.asfortranarray(P), c, None, None, np.asfortranarray(G), h_l, h_u, x_l, x_u
-        )
+        solver.setup(np.asfortranarray(P), c, None, None, np.asfortranarray(G), h_l, h_u, x_l, x_u)
         status = solver.solve()
         if status != piqp.PIQP_SOLVED:
             return np.clip(u_ref - self._K[i] @ (x - self._x[j, i]), self.u_min[i], self.u_max[i])

@@ -3,7 +3,7 @@
 | property | value |
 |---|---|
 | import | `from secmarl.envs import secure_drones_v0` |
-| registered ids | `pettingzoo.make("parallel", "secmarl/secure_drones-v0")`, `pettingzoo.make("aec", ...)` |
+| registered id | `secmarl/secure_drones-v0` (`pettingzoo.make("parallel" or "aec", ...)`) |
 | API | Parallel (`parallel_env`, `raw_env`) and AEC (`env`) |
 | agents | the scenario's `[[agents]]` (case study: `drone1`, `drone2`) |
 | action space | `Box(u_min, u_max, (m,), float32)` or `Box(-1, 1)` with `normalize_actions=True` |
@@ -93,22 +93,25 @@ Examples
 >>> obs, infos = env.reset(seed=0)
 >>> infos["drone1"]["region"]
 'q4'
->>> obs, rewards, terms, truncs, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
+>>> actions = {a: env.action_space(a).sample() for a in env.agents}
+>>> obs, rewards, terms, truncs, infos = env.step(actions)
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Callable, Mapping
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium
 import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec, wrappers
-
 from secmarl.envs.dynamics import AffineZOH, NoiseModel
 from secmarl.envs.physics import PhysicsLayer
+
 from secmarl.errors import InputError
 from secmarl.labels import global_letter
 
@@ -130,8 +133,9 @@ class TaskTracker:
     Notes
     -----
     ``distance[s]`` is the length of the shortest edge path from ``s`` to an accepting state
-    that lies on a cycle (so that it can be visited infinitely often), over edges whose guard has
-    a consistent cube; ``S`` (the number of states) stands for "unreachable".
+    that lies on a cycle (so that it can be visited infinitely often), from
+    ``BuchiAutomaton.distance_to_accepting``; ``S`` (the number of states) stands for
+    "unreachable".
     """
 
     def __init__(self, automaton: Any) -> None:
@@ -139,8 +143,12 @@ class TaskTracker:
         self.n_states = int(automaton.n_states)
         self.accepting = frozenset(int(s) for s in automaton.accepting)
         self.aps = frozenset(automaton.aps)
-        self.distance = _distances(automaton)
+        self.distance = np.array(
+            [d if np.isfinite(d) else self.n_states for d in automaton.distance_to_accepting()],
+            dtype=np.int64,
+        )
         self._cache: dict[tuple[frozenset[int], frozenset[str]], frozenset[int]] = {}
+        self._best: dict[frozenset[int], int] = {}
 
     def step(self, states: frozenset[int] | None, letter: frozenset[str]) -> frozenset[int]:
         """States after reading ``letter``; ``None`` means "before the first letter"."""
@@ -154,44 +162,12 @@ class TaskTracker:
 
     def best_distance(self, states: frozenset[int]) -> int:
         """Least ``distance`` over ``states`` (``S`` for the empty set)."""
-        return min((self.distance[s] for s in states), default=self.n_states)
-
-
-def _distances(automaton: Any) -> np.ndarray:
-    n = int(automaton.n_states)
-    succ: list[set[int]] = [set() for _ in range(n)]
-    for e in automaton.edges:
-        if any(not (c.pos & c.neg) for c in e.guard.cubes):
-            succ[e.source].add(e.target)
-    # accepting states on a cycle: reachable from one of their own successors
-    recurrent = set()
-    for f in automaton.accepting:
-        seen, stack = set(), list(succ[f])
-        while stack:
-            s = stack.pop()
-            if s == f:
-                recurrent.add(f)
-                break
-            if s not in seen:
-                seen.add(s)
-                stack.extend(succ[s])
-    pred: list[set[int]] = [set() for _ in range(n)]
-    for s in range(n):
-        for t in succ[s]:
-            pred[t].add(s)
-    dist = np.full(n, n, dtype=np.int64)
-    frontier = sorted(recurrent)
-    for f in frontier:
-        dist[f] = 0
-    while frontier:
-        nxt = []
-        for t in frontier:
-            for s in pred[t]:
-                if dist[s] > dist[t] + 1:
-                    dist[s] = dist[t] + 1
-                    nxt.append(s)
-        frontier = nxt
-    return dist
+        d = self._best.get(states)
+        if d is None:
+            d = self._best[states] = int(
+                min((self.distance[s] for s in states), default=self.n_states)
+            )
+        return d
 
 
 class _Locator:
@@ -298,6 +274,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.m = int(self.dynamics.Bd.shape[2])
         self.u_min = np.stack([np.asarray(a.u_min, dtype=float) for a in sc.agents])
         self.u_max = np.stack([np.asarray(a.u_max, dtype=float) for a in sc.agents])
+        self._u_mid = 0.5 * (self.u_max + self.u_min)
+        self._u_half = 0.5 * (self.u_max - self.u_min)
         self.region_names = tuple(r.name for r in sc.regions)
         self.p = len(self.region_names)
         self.label_names = tuple(sorted({lab for r in sc.regions for lab in r.labels}))
@@ -306,10 +284,13 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             [[lab in r.labels for lab in self.label_names] for r in sc.regions], dtype=np.float32
         ).reshape(self.p, len(self.label_names))
         self._is_obstacle = np.array([OBSTACLE_LABEL in r.labels for r in sc.regions])
-        self.centroids = np.stack([np.asarray(poly.centroid, dtype=float) for poly in self.partition.regions])
+        self.centroids = np.stack(
+            [np.asarray(poly.centroid, dtype=float) for poly in self.partition.regions]
+        )
 
         self.task = TaskTracker(translate(sc.task.ltl))
         self._letters: dict[tuple[int, ...], frozenset[str]] = {}
+        self._nba_vectors: dict[frozenset[int], np.ndarray] = {}
 
         verts = np.asarray(self.partition.workspace.vertices, dtype=float)
         self.x_low = verts.min(axis=0)
@@ -320,7 +301,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         ]
         if self.n != 2 and (solid_obstacles or drone_contact):
             raise InputError(
-                f"solid obstacles and drone contact need a 2-D workspace, this one has n = {self.n}",
+                f"solid obstacles and drone contact need a 2-D workspace, not n = {self.n}",
                 field="solid_obstacles" if solid_obstacles else "drone_contact",
             )
         self.solid_obstacles = bool(solid_obstacles)
@@ -348,6 +329,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.last_u = np.zeros((M, self.m))
         self.trail: list[np.ndarray] = []
         self._renderer = None
+        self.intruder_view: dict[str, dict[str, Any]] | None = None  # set by the intruder wrapper
         del n
 
     # ------------------------------------------------------------------ spaces
@@ -370,7 +352,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         else:
             self._action_spaces = {
                 a: gymnasium.spaces.Box(
-                    self.u_min[i].astype(np.float32), self.u_max[i].astype(np.float32),
+                    self.u_min[i].astype(np.float32),
+                    self.u_max[i].astype(np.float32),
                     dtype=np.float32,
                 )
                 for i, a in enumerate(self.possible_agents)
@@ -452,16 +435,20 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         """Apply one input per agent for one control period."""
         if not self.agents:
             return {}, {}, {}, {}, {}
-        u = np.zeros((self.n_agents, self.m))
-        for i, agent in enumerate(self.possible_agents):
-            a = actions.get(agent)
-            if a is not None:
-                u[i] = np.asarray(a, dtype=float).reshape(self.m)
+        try:
+            u = np.array([actions[a] for a in self.possible_agents], dtype=float)
+            u = u.reshape(self.n_agents, self.m)
+        except (KeyError, ValueError):  # missing agents act with zero input
+            u = np.zeros((self.n_agents, self.m))
+            for i, agent in enumerate(self.possible_agents):
+                a = actions.get(agent)
+                if a is not None:
+                    u[i] = np.asarray(a, dtype=float).reshape(self.m)
         if self.normalize_actions:
-            u = np.clip(u, -1.0, 1.0)
-            u = 0.5 * (self.u_max + self.u_min) + 0.5 * (self.u_max - self.u_min) * u
+            u = np.minimum(np.maximum(u, -1.0), 1.0)
+            u = self._u_mid + self._u_half * u
         else:
-            u = np.clip(u, self.u_min, self.u_max)
+            u = np.minimum(np.maximum(u, self.u_min), self.u_max)
         rng = self.np_random
         target = self.dynamics.step(self.x, self.noise.disturb_input(u, rng))
         target = self.noise.perturb_state(target, rng)
@@ -490,10 +477,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             shared = self.acceptance_bonus * accepted
             if self.reward_kind == "progress":
                 shared += float(d_prev - d_new)
-            rewards = {
-                a: float(shared - self.obstacle_penalty * entered_obs[i])
-                for i, a in enumerate(self.possible_agents)
-            }
+            pen = (shared - self.obstacle_penalty * entered_obs).tolist()
+            rewards = dict(zip(self.possible_agents, pen, strict=True))
         end = bool(outside.any() or moved.hit_obstacle.any())
         trunc = self.cycles >= self.max_cycles
         terminations = dict.fromkeys(self.possible_agents, end)
@@ -518,31 +503,43 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         return letter
 
     def _nba_vector(self) -> np.ndarray:
-        v = np.zeros(self.task.n_states, dtype=np.float32)
-        if self.nba:
-            v[list(self.nba)] = 1.0
+        v = self._nba_vectors.get(self.nba)
+        if v is None:
+            v = np.zeros(self.task.n_states, dtype=np.float32)
+            if self.nba:
+                v[list(self.nba)] = 1.0
+            self._nba_vectors[self.nba] = v
         return v
 
     def _observations(self) -> dict[str, np.ndarray]:
         M, lay = self.n_agents, self.observation_layout
         rows = np.zeros((M, self._obs_low.shape[0]), dtype=np.float32)
-        rows[:, : lay["other_states"].stop] = np.clip(self.x, self.x_low, self.x_high)[
-            self._perm
-        ].reshape(M, -1)
-        inside = self.regions >= 0
-        r = self.regions[inside]
-        rows[inside, lay["region"]] = self._eye_p[r]
-        rows[inside, lay["labels"]] = self._label_matrix[r]
+        rows[:, : lay["other_states"].stop] = np.minimum(
+            np.maximum(self.x, self.x_low), self.x_high
+        )[self._perm].reshape(M, -1)
+        r = self.regions
+        if r.min() >= 0:
+            rows[:, lay["region"]] = self._eye_p[r]
+            rows[:, lay["labels"]] = self._label_matrix[r]
+        else:
+            inside = r >= 0
+            rows[inside, lay["region"]] = self._eye_p[r[inside]]
+            rows[inside, lay["labels"]] = self._label_matrix[r[inside]]
         rows[:, lay["nba"]] = self._nba_vector()
         return {a: rows[i] for i, a in enumerate(self.possible_agents)}
 
     def _infos(self, contacts_step: np.ndarray, *, with_u: bool) -> dict[str, dict[str, Any]]:
         nba = sorted(self.nba)
         acc = bool(self.nba & self.task.accepting)
-        dist = int(self.task.best_distance(self.nba))
+        dist = self.task.best_distance(self.nba)
+        xs = self.x.tolist()
+        us = self.last_u.tolist()
+        regions = self.regions.tolist()
+        contacts = self.contacts.tolist()
+        step_contacts = contacts_step.tolist()
         out = {}
         for i, agent in enumerate(self.possible_agents):
-            r = int(self.regions[i])
+            r = regions[i]
             info = {
                 "region": self.region_names[r] if r >= 0 else None,
                 "region_index": r,
@@ -550,14 +547,14 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
                 "nba_state": nba,
                 "nba_accepting": acc,
                 "nba_distance": dist,
-                "contacts": int(self.contacts[i]),
-                "contacts_step": int(contacts_step[i]),
-                "x": [float(v) for v in self.x[i]],
+                "contacts": contacts[i],
+                "contacts_step": step_contacts[i],
+                "x": xs[i],
                 "t": float(self.t),
                 "path_step": int(self.path_step),
             }
             if with_u:
-                info["u"] = [float(v) for v in self.last_u[i]]
+                info["u"] = us[i]
             out[agent] = info
         return out
 
@@ -587,16 +584,35 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None
+        state["scenario"] = _scenario_state(self.scenario)
         return state
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state["scenario"] = _scenario_from_state(state["scenario"])
+        self.__dict__.update(state)
 
-def parallel_env(**kwargs: Any) -> raw_env:
+
+def _scenario_state(scenario: Any) -> Any:
+    """The scenario with its read-only mapping views as dicts (``mappingproxy`` cannot pickle)."""
+    agents = tuple(dataclasses.replace(a, observation=dict(a.observation)) for a in scenario.agents)
+    return dataclasses.replace(scenario, agents=agents)
+
+
+def _scenario_from_state(scenario: Any) -> Any:
+    agents = tuple(
+        dataclasses.replace(a, observation=MappingProxyType(dict(a.observation)))
+        for a in scenario.agents
+    )
+    return dataclasses.replace(scenario, agents=agents)
+
+
+def parallel_env(scenario: Any = "two_drones", **kwargs: Any) -> raw_env:
     """The parallel environment (actions are clipped to the box inside ``raw_env``)."""
-    return raw_env(**kwargs)
+    return raw_env(scenario, **kwargs)
 
 
-def env(**kwargs: Any):
+def env(scenario: Any = "two_drones", **kwargs: Any):
     """The AEC form: ``parallel_to_aec`` with PettingZoo's out-of-bounds clipping wrapper."""
-    aec = parallel_to_aec(raw_env(**kwargs))
+    aec = parallel_to_aec(raw_env(scenario, **kwargs))
     aec = wrappers.ClipOutOfBoundsWrapper(aec)
     return aec

@@ -34,6 +34,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from secmarl.labels import global_letter, split_proposition
+from secmarl.twin import initial_problem
 from secmarl.wts import WTS
 
 __all__ = ["FastResult", "solve_fast"]
@@ -277,18 +278,14 @@ def solve_fast(
     Returns a :class:`FastResult`, or ``(stage, message)`` when no lasso exists.
     """
     t0 = time.perf_counter()
+    problem = initial_problem(wts, security)
+    if problem is not None:
+        return problem
     model = _Model(wts, automaton, type_a=security in ("A", "AB"), type_b=security in ("B", "AB"))
-    if any(not p for p in model.init_pairs):
-        i = next(i for i, p in enumerate(model.init_pairs) if not p)
-        return ("twin", f"agent {wts[i].agent} has no initial (real, copy) pair (Def. 8)")
     init = model.initial_nodes()
     t1 = time.perf_counter()
     if not init:
-        stage = "type_b" if model.type_b else "automaton"
-        why = "Type-B leaves no initial state" if model.type_b else "the NBA rejects every"
-        if not model.type_b:
-            why += " initial letter"
-        return (stage, why)
+        return ("prefix", "the automaton rejects the first letter of every initial state")
     dist: dict[int, float] = dict.fromkeys(init, 0.0)
     parent: dict[int, int] = dict.fromkeys(init, -1)
     heap = [(0.0, v) for v in init]

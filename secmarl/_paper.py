@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 
 from secmarl.product import GlobalWTS, letter_of, product
-from secmarl.twin import TwinWTS, secure_system
+from secmarl.twin import TwinWTS, initial_problem, secure_system
 from secmarl.wts import WTS, Transition
 
 __all__ = ["PaperResult", "solve_paper"]
@@ -116,6 +116,9 @@ def solve_paper(
 ) -> PaperResult | tuple[str, str]:
     """Algorithm 1 on the explicit product; returns a result or ``(stage, message)``."""
     t0 = time.perf_counter()
+    problem = initial_problem(wts, security)
+    if problem is not None:
+        return problem
     geometric = scenario is not None and getattr(scenario, "kind", "abstract") == "geometric"
     qps = 0
     if geometric:
@@ -126,11 +129,10 @@ def solve_paper(
         system = secure_system(wts, security)
         t_build = time.perf_counter()
     t1 = time.perf_counter()
-    if not system.initial:
-        stage = {"B": "type_b", "AB": "type_b", "A": "twin"}.get(security, "prefix")
-        return (stage, f"the secure gWTS ({security}) has no initial state")
     graph, initial, accepting = product(system, automaton, letter_of(wts, automaton.aps))
     t2 = time.perf_counter()
+    if not initial:
+        return ("prefix", "the automaton rejects the first letter of every initial state")
     best = math.inf
     best_prefix: list = []
     best_cycle: list = []

@@ -32,13 +32,16 @@ DEFAULT_WEIGHT = 1.0
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def build_wts(scenario: Scenario) -> tuple[WTS, ...]:
+def build_wts(scenario: Scenario, *, cache: bool = True) -> tuple[WTS, ...]:
     """One WTS per agent, in ``[[agents]]`` order (cached per scenario object).
 
     Parameters
     ----------
     scenario
         A scenario from :func:`secmarl.scenario.load_scenario`.
+    cache
+        Reuse (and store) the result for this scenario object; ``False`` rebuilds (solving
+        every QP again), e.g. for timing.
 
     Returns
     -------
@@ -46,7 +49,7 @@ def build_wts(scenario: Scenario) -> tuple[WTS, ...]:
         ``states`` are the region names in file order; labels, observations and secrets are
         the agent's (after per-agent overrides).
     """
-    cached = _CACHE.get(scenario)
+    cached = _CACHE.get(scenario) if cache else None
     if cached is not None:
         return cached
     if scenario.kind == "abstract":
@@ -94,8 +97,7 @@ def _geometric_wts(scenario: Scenario) -> tuple[WTS, ...]:
         if key not in shared:
             shared[key] = agent_transitions(scenario, partition, agent)
         results = shared[key]
-        trans = [Transition(r.source, r.target, r.weight, r.segment) for r in results
-                 if r.feasible]
+        trans = [Transition(r.source, r.target, r.weight, r.segment) for r in results if r.feasible]
         rejected = [Rejected(r.source, r.target, r.reason) for r in results if not r.feasible]
         out.append(_frame(scenario, agent, trans, rejected))
     return tuple(out)

@@ -1,4 +1,4 @@
-"""Transition feasibility: the paper's sampled-data CBF QP (Sec. 4.2, Problem 2, Lemma 1, Remarks 4-5).
+"""Transition feasibility: the paper's sampled-data CBF QP (Sec. 4.2, Problem 2, Lemma 1, Rem. 4-5).
 
 For one agent ``x' = A x + B u + b`` and one candidate transition ``(q, q')`` (adjacent regions, or
 a self-loop ``q = q'``) the QP finds inputs ``u_0 .. u_{N-1}`` held constant on
@@ -36,6 +36,7 @@ Examples
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -54,11 +55,13 @@ __all__ = [
     "LocalResult",
     "CentralizedResult",
     "TransitionQP",
+    "transition_qp",
     "zoh",
     "simulate",
     "curvature_bound",
     "solve_transition",
     "agent_transitions",
+    "candidates",
     "solve_centralized",
 ]
 
@@ -84,10 +87,10 @@ def zoh(A: np.ndarray, B: np.ndarray, b: np.ndarray, dt: float):
     n, m = B.shape
     M = np.zeros((n + m + 1, n + m + 1))
     M[:n, :n] = A
-    M[:n, n:n + m] = B
+    M[:n, n : n + m] = B
     M[:n, -1] = b
     E = expm(M * dt)
-    return E[:n, :n], E[:n, n:n + m], E[:n, -1]
+    return E[:n, :n], E[:n, n : n + m], E[:n, -1]
 
 
 def simulate(A, B, b, x0, u, dt: float, substeps: int = 1):
@@ -102,8 +105,9 @@ def simulate(A, B, b, x0, u, dt: float, substeps: int = 1):
     -------
     ndarray, shape (N * substeps + 1, n)
     """
-    Ad, Bd, cd = zoh(np.asarray(A, float), np.asarray(B, float), np.asarray(b, float),
-                     dt / substeps)
+    Ad, Bd, cd = zoh(
+        np.asarray(A, float), np.asarray(B, float), np.asarray(b, float), dt / substeps
+    )
     x = np.asarray(x0, dtype=float).copy()
     out = [x]
     for uk in np.asarray(u, dtype=float):
@@ -126,9 +130,15 @@ def curvature_bound(agent: Agent, workspace_vertices: np.ndarray, dt: float) -> 
     if normA == 0.0:
         return 0.0
     m = B.shape[1]
-    corners = np.array(np.meshgrid(*[(lo, hi) for lo, hi in zip(agent.u_min, agent.u_max,
-                                                                 strict=True)],
-                                   indexing="ij")).reshape(m, -1).T
+    corners = (
+        np.array(
+            np.meshgrid(
+                *[(lo, hi) for lo, hi in zip(agent.u_min, agent.u_max, strict=True)], indexing="ij"
+            )
+        )
+        .reshape(m, -1)
+        .T
+    )
     vel = workspace_vertices @ A.T + b  # (v, n)
     speeds = np.linalg.norm(vel[:, None, :] + (corners @ B.T)[None, :, :], axis=2)
     return normA * float(speeds.max()) * float(np.exp(normA * dt))
@@ -185,8 +195,9 @@ class TransitionQP:
         infeasible (kept to demonstrate that, see ``docs/feasibility.md``).
     """
 
-    def __init__(self, partition: Partition, agent: Agent, control: Control,
-                 exit_facet: str = "state") -> None:
+    def __init__(
+        self, partition: Partition, agent: Agent, control: Control, exit_facet: str = "state"
+    ) -> None:
         if exit_facet not in ("state", "cbf"):
             raise ValueError(f"exit_facet must be 'state' or 'cbf', got {exit_facet!r}")
         self.exit_facet = exit_facet
@@ -205,105 +216,114 @@ class TransitionQP:
         self.decay = 1.0 - control.gamma * self.dt
         n, m = self.n, self.m
         self.nx, self.nz = (N + 1) * n, (N + 1) * n + N * m
-        # objective dt * sum |u|^2 = 1/2 z^T P z
+        # objective dt * sum |u|^2 = 1/2 z^T P z (diagonal: P is its own upper triangle)
         diag = np.concatenate([np.zeros(self.nx), np.full(N * m, 2.0 * self.dt)])
         self.P = sp.diags(diag, format="csc")
-        # equalities: dynamics (N n rows) + x_0 (n) + x_N (n)
-        rows, cols, vals = [], [], []
-        eye = np.eye(n)
-        for k in range(N):
-            r0 = k * n
-            _block(rows, cols, vals, r0, (k + 1) * n, eye)
-            _block(rows, cols, vals, r0, k * n, -self.Ad)
-            _block(rows, cols, vals, r0, self.nx + k * m, -self.Bd)
-        _block(rows, cols, vals, N * n, 0, eye)
-        _block(rows, cols, vals, N * n + n, N * n, eye)
-        self._eq = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
-        self._eq_rows = N * n + 2 * n
+        # equalities: dynamics x_{k+1} - Ad x_k - Bd u_k = cd (N n rows), x_0 (n), x_N (n)
+        eq = _Rows()
+        k = np.repeat(np.arange(N), n)  # row -> step
+        r = np.tile(np.arange(n), N)  # row -> component
+        cols = np.concatenate(
+            [
+                ((k + 1) * n + r)[:, None],
+                k[:, None] * n + np.arange(n),
+                self.nx + k[:, None] * m + np.arange(m),
+            ],
+            axis=1,
+        )
+        vals = np.concatenate([np.ones((N * n, 1)), -self.Ad[r], -self.Bd[r]], axis=1)
+        eq.add(cols, vals)
+        eq.add(np.arange(n)[:, None], np.ones((n, 1)))
+        eq.add(N * n + np.arange(n)[:, None], np.ones((n, 1)))
+        self._eq = eq
         self._beq_dyn = np.tile(self.cd, N)
         self.xl = np.concatenate([np.full(self.nx, -np.inf), np.tile(agent.u_min, N)])
         self.xu = np.concatenate([np.full(self.nx, np.inf), np.tile(agent.u_max, N)])
         self.t = np.linspace(0.0, control.horizon, N + 1)
+        self._built: dict[tuple[int, int], _QPData] = {}
 
     # -------------------------------------------------------------- building
     def build(self, source: int, target: int) -> _QPData:
-        """The QP matrices of the candidate ``source -> target``."""
+        """The QP matrices of the candidate ``source -> target`` (built once, then reused)."""
+        data = self._built.get((source, target))
+        if data is None:
+            data = self._built[(source, target)] = self._build(source, target)
+        return data
+
+    def _build(self, source: int, target: int) -> _QPData:
         regions = self.partition.regions
         q, q2 = regions[source], regions[target]
         N, n, m = self.N, self.n, self.m
         loop = source == target
         eps, delta = self.control.epsilon, self.delta
-        G_parts: list[tuple] = []
-        hu_parts: list[np.ndarray] = []
-        eq_rows, eq_cols, eq_vals = (list(a) for a in ([self._eq[0]], [self._eq[1]],
-                                                       [self._eq[2]]))
+        G = _Rows()
         beq = [self._beq_dyn, q.centroid, q2.centroid]
+        eq = self._eq
         if loop:
-            self._plain(G_parts, hu_parts, q.A, q.b, range(0, N + 1), delta)
-            self._cbf(G_parts, hu_parts, q.A, q.b, range(0, N), eps)
+            self._plain(G, q.A, q.b, np.arange(0, N + 1), delta)
+            self._cbf(G, q.A, q.b, np.arange(0, N), eps)
         else:
             kc = self.kc
             jc = self.partition.shared_facet(source, target)
             keep = np.arange(q.n_facets) != jc
-            # region q on [0, t_c]
-            self._plain(G_parts, hu_parts, q.A[keep], q.b[keep], range(0, kc + 1), delta)
-            self._plain(G_parts, hu_parts, q.A[jc:jc + 1], q.b[jc:jc + 1], range(0, kc), delta)
-            self._cbf(G_parts, hu_parts, q.A if self.exit_facet == "cbf" else q.A[keep],
-                      q.b if self.exit_facet == "cbf" else q.b[keep], range(0, kc), eps)
-            # region q' on [t_c, t_f]
+            # region q on [0, t_c]: exit facet by a plain state constraint, the others by CBF
+            self._plain(G, q.A[keep], q.b[keep], np.arange(0, kc + 1), delta)
+            self._plain(G, q.A[jc : jc + 1], q.b[jc : jc + 1], np.arange(0, kc), delta)
+            cbf = slice(None) if self.exit_facet == "cbf" else keep
+            self._cbf(G, q.A[cbf], q.b[cbf], np.arange(0, kc), eps)
+            # region q' on [t_c, t_f]: every facet by CBF (the entry facet starts at h = 0)
             je = self.partition.shared_facet(target, source)
             keep2 = np.arange(q2.n_facets) != je
-            self._plain(G_parts, hu_parts, q2.A[keep2], q2.b[keep2], range(kc, N + 1), delta)
-            self._plain(G_parts, hu_parts, q2.A[je:je + 1], q2.b[je:je + 1],
-                        range(kc + 1, N + 1), delta)
-            self._cbf(G_parts, hu_parts, q2.A, q2.b, range(kc, N), eps)
-            # crossing: h_c(x_kc) = 0, and transversal crossing on both sides of t_c
+            self._plain(G, q2.A[keep2], q2.b[keep2], np.arange(kc, N + 1), delta)
+            self._plain(G, q2.A[je : je + 1], q2.b[je : je + 1], np.arange(kc + 1, N + 1), delta)
+            self._cbf(G, q2.A, q2.b, np.arange(kc, N), eps)
+            # crossing: h_c(x_kc) = 0, and transversal crossing on both sides of t_c:
+            # a^T (A x_kc + B u_ku + b) >= slope for ku = kc - 1 and kc
             a = q.A[jc]
-            eq_rows.append(np.full(n, self._eq_rows))
-            eq_cols.append(kc * n + np.arange(n))
-            eq_vals.append(a)
+            eq = eq.copy()
+            eq.add((kc * n + np.arange(n))[None, :], a[None, :])
             beq.append(np.array([q.b[jc]]))
-            for ku in (kc - 1, kc):  # a^T (A x_kc + B u_ku + b) >= slope
-                G_parts.append((np.zeros(n + m, int), np.concatenate(
-                    [kc * n + np.arange(n), self.nx + ku * m + np.arange(m)]),
-                    -np.concatenate([a @ self.agent.A, a @ self.agent.B]), 1))
-                hu_parts.append(np.array([a @ self.agent.b - self.slope]))
-        n_eq = self._eq_rows + (0 if loop else 1)
-        Aeq = sp.csc_matrix((np.concatenate(eq_vals), (np.concatenate(eq_rows),
-                                                       np.concatenate(eq_cols))),
-                            shape=(n_eq, self.nz))
-        G = _stack_rows(G_parts, self.nz)
-        return _QPData(self.P, np.zeros(self.nz), Aeq, np.concatenate(beq), G,
-                       np.concatenate(hu_parts), self.xl, self.xu)
+            row = -np.concatenate([a @ self.agent.A, a @ self.agent.B])
+            for ku in (kc - 1, kc):
+                G.add(
+                    np.concatenate([kc * n + np.arange(n), self.nx + ku * m + np.arange(m)])[
+                        None, :
+                    ],
+                    row[None, :],
+                    np.array([a @ self.agent.b - self.slope]),
+                )
+        return _QPData(
+            self.P,
+            np.zeros(self.nz),
+            eq.matrix(self.nz),
+            np.concatenate(beq),
+            G.matrix(self.nz),
+            G.rhs(),
+            self.xl,
+            self.xu,
+        )
 
-    def _plain(self, G_parts, hu_parts, A_R, b_R, ks, lo) -> None:
+    def _plain(self, G: _Rows, A_R, b_R, ks: np.ndarray, lo: float) -> None:
         """``A_R x_k <= b_R - lo`` for every sample ``k`` in ``ks`` (i.e. ``h(x_k) >= lo``)."""
-        ks = np.asarray(list(ks), dtype=int)
         if len(ks) == 0 or len(A_R) == 0:
             return
-        n = self.n
-        J = len(A_R)
-        rows = np.repeat(np.arange(len(ks) * J), n)
-        cols = (np.repeat(ks, J)[:, None] * n + np.arange(n)).ravel()
-        vals = np.tile(A_R, (len(ks), 1)).ravel()
-        G_parts.append((rows, cols, vals, len(ks) * J))
-        hu_parts.append(np.tile(b_R - lo, len(ks)))
+        n, J = self.n, len(A_R)
+        k = np.repeat(ks, J)
+        G.add(k[:, None] * n + np.arange(n), np.tile(A_R, (len(ks), 1)), np.tile(b_R - lo, len(ks)))
 
-    def _cbf(self, G_parts, hu_parts, A_R, b_R, ks, eps) -> None:
+    def _cbf(self, G: _Rows, A_R, b_R, ks: np.ndarray, eps: float) -> None:
         """``h(x_{k+1}) - eps >= decay (h(x_k) - eps)`` for ``k`` in ``ks``."""
-        ks = np.asarray(list(ks), dtype=int)
         if len(ks) == 0 or len(A_R) == 0:
             return
         n, J, c = self.n, len(A_R), self.decay
-        R = len(ks) * J
-        rows = np.repeat(np.arange(R), 2 * n)
-        k_rep = np.repeat(ks, J)
-        cols = np.concatenate([(k_rep + 1)[:, None] * n + np.arange(n),
-                               k_rep[:, None] * n + np.arange(n)], axis=1).ravel()
+        k = np.repeat(ks, J)
+        cols = np.concatenate(
+            [k[:, None] * n + np.arange(n), (k + 1)[:, None] * n + np.arange(n)], axis=1
+        )
         A_t = np.tile(A_R, (len(ks), 1))
-        vals = np.concatenate([A_t, -c * A_t], axis=1).ravel()
-        G_parts.append((rows, cols, vals, R))
-        hu_parts.append(np.tile((1.0 - c) * (b_R - eps), len(ks)))
+        G.add(
+            cols, np.concatenate([-c * A_t, A_t], axis=1), np.tile((1.0 - c) * (b_R - eps), len(ks))
+        )
 
     # -------------------------------------------------------------- solving
     def solve(self, source: int, target: int) -> LocalResult:
@@ -313,13 +333,17 @@ class TransitionQP:
         need = max(self.control.epsilon, self.delta)
         for r, name in ((q, "source"), (q2, "target")):
             if float(r.h(r.centroid).min()) < need:
-                return self._reject(source, target, f"the {name} centroid is closer than "
-                                    f"epsilon={need:.3g} to a facet")
+                return self._reject(
+                    source,
+                    target,
+                    f"the {name} centroid is closer than epsilon={need:.3g} to a facet",
+                )
         data = self.build(source, target)
         ok, x, status = _run_piqp(data)
         if not ok:
-            return self._reject(source, target, f"QP infeasible (piqp: {status})")
-        return self._result(source, target, x[self.nx:].reshape(self.N, self.m))
+            verdict = "infeasible" if "infeasible" in status else "not solved"
+            return self._reject(source, target, f"QP {verdict} (piqp: {status})")
+        return self._result(source, target, x[self.nx :].reshape(self.N, self.m))
 
     def _reject(self, source, target, reason) -> LocalResult:
         return LocalResult(source, target, False, float("nan"), float("nan"), None, reason)
@@ -343,8 +367,9 @@ class TransitionQP:
         if hq.min() < -_CHECK_TOL or hq2.min() < -_CHECK_TOL:
             problems.append("samples leave the regions")
         if problems:
-            return self._reject(source, target, "QP solution failed the check: "
-                                + ", ".join(problems))
+            return self._reject(
+                source, target, "QP solution failed the check: " + ", ".join(problems)
+            )
         cost = float(self.dt * np.sum(u**2))
         if self.control.weight == "energy":
             weight = cost
@@ -359,70 +384,102 @@ def _ro(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _block(rows, cols, vals, r0, c0, M) -> None:
-    M = np.atleast_2d(M)
-    rr, cc = np.nonzero(np.ones_like(M, dtype=bool))
-    rows.append(r0 + rr)
-    cols.append(c0 + cc)
-    vals.append(M[rr, cc])
+class _Rows:
+    """Sparse rows collected block by block (each block: equal nonzeros per row), then CSC."""
 
+    def __init__(self) -> None:
+        self.cols: list[np.ndarray] = []
+        self.vals: list[np.ndarray] = []
+        self.counts: list[np.ndarray] = []
+        self.rhs_parts: list[np.ndarray] = []
 
-def _stack_rows(parts, nz) -> sp.csc_matrix:
-    rows, cols, vals = [], [], []
-    off = 0
-    for r, c, v, count in parts:
-        rows.append(r + off)
-        cols.append(c)
-        vals.append(v)
-        off += count
-    if off == 0:
-        return sp.csc_matrix((0, nz))
-    return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(off, nz))
+    def add(self, cols: np.ndarray, vals: np.ndarray, rhs: np.ndarray | None = None) -> None:
+        self.cols.append(np.asarray(cols, dtype=np.int64).ravel())
+        self.vals.append(np.asarray(vals, dtype=float).ravel())
+        self.counts.append(np.full(cols.shape[0], cols.shape[1], dtype=np.int64))
+        if rhs is not None:
+            self.rhs_parts.append(rhs)
+
+    def copy(self) -> _Rows:
+        out = _Rows()
+        out.cols, out.vals = list(self.cols), list(self.vals)
+        out.counts, out.rhs_parts = list(self.counts), list(self.rhs_parts)
+        return out
+
+    def rhs(self) -> np.ndarray:
+        return np.concatenate(self.rhs_parts) if self.rhs_parts else np.zeros(0)
+
+    def matrix(self, nz: int) -> sp.csc_matrix:
+        if not self.counts:
+            return sp.csc_matrix((0, nz))
+        counts = np.concatenate(self.counts)
+        indptr = np.concatenate([[0], np.cumsum(counts)])
+        csr = sp.csr_matrix(
+            (np.concatenate(self.vals), np.concatenate(self.cols), indptr), shape=(len(counts), nz)
+        )
+        return csr.tocsc()
 
 
 def _run_piqp(d: _QPData) -> tuple[bool, np.ndarray | None, str]:
     solver = piqp.SparseSolver()
     solver.settings.verbose = False
     solver.settings.max_iter = 400
-    solver.setup(sp.triu(d.P, format="csc"), d.c, d.Aeq, d.beq, d.G,
-                 np.full(d.G.shape[0], -np.inf), d.hu, d.xl, d.xu)
+    solver.setup(d.P, d.c, d.Aeq, d.beq, d.G, np.full(d.G.shape[0], -np.inf), d.hu, d.xl, d.xu)
     status = solver.solve()
     name = getattr(status, "name", str(status)).removeprefix("PIQP_").lower().replace("_", " ")
     if status == piqp.PIQP_SOLVED:
         return True, np.array(solver.result.x), name
-    if status in (piqp.PIQP_PRIMAL_INFEASIBLE, piqp.PIQP_DUAL_INFEASIBLE,
-                  piqp.PIQP_MAX_ITER_REACHED, piqp.PIQP_NUMERICS):
+    if status in (
+        piqp.PIQP_PRIMAL_INFEASIBLE,
+        piqp.PIQP_DUAL_INFEASIBLE,
+        piqp.PIQP_MAX_ITER_REACHED,
+        piqp.PIQP_NUMERICS,
+    ):
         return False, None, name
     raise SolverError(f"piqp returned {name}")
 
 
 # ---------------------------------------------------------------------------------- public
-def _candidates(partition: Partition) -> list[tuple[int, int]]:
+def candidates(partition: Partition) -> list[tuple[int, int]]:
+    """Candidate transitions: every self-loop and every ordered pair of adjacent regions."""
     pairs = [(i, i) for i in range(len(partition))]
     for i, j in partition.adjacency:
         pairs += [(i, j), (j, i)]
     return sorted(pairs)
 
 
-def agent_transitions(scenario: Scenario, partition: Partition, agent: Agent
-                      ) -> list[LocalResult]:
+_QP_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def transition_qp(partition: Partition, agent: Agent, control: Control) -> TransitionQP:
+    """The :class:`TransitionQP` of ``agent``'s dynamics on ``partition`` (cached)."""
+    per_partition = _QP_CACHE.setdefault(partition, {})
+    key = (agent.dynamics_key(), control)
+    qp = per_partition.get(key)
+    if qp is None:
+        qp = per_partition[key] = TransitionQP(partition, agent, control)
+    return qp
+
+
+def agent_transitions(scenario: Scenario, partition: Partition, agent: Agent) -> list[LocalResult]:
     """Solve every candidate of ``agent``: all self-loops and all adjacent ordered pairs."""
-    qp = TransitionQP(partition, agent, scenario.control)
-    return [qp.solve(i, j) for i, j in _candidates(partition)]
+    qp = transition_qp(partition, agent, scenario.control)
+    return [qp.solve(i, j) for i, j in candidates(partition)]
 
 
-def solve_transition(scenario: Scenario, partition: Partition, agent_index: int, source: int,
-                     target: int) -> LocalResult:
+def solve_transition(
+    scenario: Scenario, partition: Partition, agent_index: int, source: int, target: int
+) -> LocalResult:
     """Solve one local QP (``source == target`` for a self-loop, else they must be adjacent)."""
     if source != target and not partition.adjacent(source, target):
         raise ValueError(f"regions {source} and {target} are not adjacent")
-    qp = TransitionQP(partition, scenario.agents[agent_index], scenario.control)
+    qp = transition_qp(partition, scenario.agents[agent_index], scenario.control)
     return qp.solve(source, target)
 
 
-def solve_centralized(scenario: Scenario, partition: Partition,
-                      moves: Sequence[tuple[int, int, int]]) -> CentralizedResult:
+def solve_centralized(
+    scenario: Scenario, partition: Partition, moves: Sequence[tuple[int, int, int]]
+) -> CentralizedResult:
     """The paper's centralized QP (Problem 2): all ``moves`` stacked into one piqp problem.
 
     Parameters
@@ -440,11 +497,13 @@ def solve_centralized(scenario: Scenario, partition: Partition,
     datas, owners = [], []
     for agent_index, source, target in moves:
         if source != target and not partition.adjacent(source, target):
-            return CentralizedResult(False, float("nan"), (), f"regions {source} and {target} "
-                                     "are not adjacent")
+            return CentralizedResult(
+                False, float("nan"), (), f"regions {source} and {target} are not adjacent"
+            )
         if agent_index not in qps:
-            qps[agent_index] = TransitionQP(partition, scenario.agents[agent_index],
-                                            scenario.control)
+            qps[agent_index] = transition_qp(
+                partition, scenario.agents[agent_index], scenario.control
+            )
         datas.append(qps[agent_index].build(source, target))
         owners.append(qps[agent_index])
     if not datas:
@@ -464,7 +523,7 @@ def solve_centralized(scenario: Scenario, partition: Partition,
         return CentralizedResult(False, float("nan"), (), status)
     segments, cost, off = [], 0.0, 0
     for (_, source, target), qp in zip(moves, owners, strict=True):
-        u = z[off + qp.nx: off + qp.nz].reshape(qp.N, qp.m)
+        u = z[off + qp.nx : off + qp.nz].reshape(qp.N, qp.m)
         off += qp.nz
         res = qp._result(source, target, u)
         segments.append(res.segment)

@@ -42,8 +42,8 @@ TOL = 1e-7  # geometric tolerance (distances)
 def chebyshev_ball(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, float]:
     """Centre and radius of the largest ball in ``{x : A x <= b}`` (rows of ``A`` unit length).
 
-    Returns ``(None, -inf)`` for an empty set and ``(centre, inf)`` for an unbounded one.
-    The radius is capped at ``1e9``.
+    The radius is negative for an empty set (the LP lets it go below zero), ``inf`` for an
+    unbounded one (capped at ``1e9``); ``(None, -inf)`` if the LP fails.
     """
     A = np.atleast_2d(np.asarray(A, dtype=float))
     b = np.asarray(b, dtype=float).reshape(-1)
@@ -86,6 +86,21 @@ class Polytope:
     b: np.ndarray
     _vertices: np.ndarray | None = field(default=None, repr=False, compare=False)
 
+    def __post_init__(self) -> None:
+        A = np.atleast_2d(np.array(self.A, dtype=float))
+        b = np.array(self.b, dtype=float).reshape(-1)
+        if A.shape[0] != b.shape[0]:
+            raise ValueError(f"A has {A.shape[0]} rows but b has {b.shape[0]} entries")
+        norms = np.linalg.norm(A, axis=1)
+        if np.any(norms < 1e-12):
+            raise ValueError("a halfspace row of A is zero")
+        if not np.allclose(norms, 1.0, rtol=0, atol=1e-12):
+            A, b = A / norms[:, None], b / norms
+        A.setflags(write=False)
+        b.setflags(write=False)
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "b", b)
+
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_halfspaces(cls, A, b) -> Polytope:
@@ -93,8 +108,10 @@ class Polytope:
         A = np.atleast_2d(np.asarray(A, dtype=float))
         b = np.asarray(b, dtype=float).reshape(-1)
         if A.ndim != 2 or A.shape[0] != b.shape[0] or A.shape[1] < 1:
-            raise ValueError(f"halfspaces need A of shape (k, n) and b of shape (k,), got "
-                             f"{A.shape} and {b.shape}")
+            raise ValueError(
+                f"halfspaces need A of shape (k, n) and b of shape (k,), got "
+                f"{A.shape} and {b.shape}"
+            )
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
             raise ValueError("halfspaces contain non-finite numbers")
         norms = np.linalg.norm(A, axis=1)
@@ -102,7 +119,7 @@ class Polytope:
             raise ValueError("a halfspace row of A is zero")
         A, b = A / norms[:, None], b / norms
         centre, radius = chebyshev_ball(A, b)
-        if centre is None:
+        if centre is None or radius < -TOL:
             raise ValueError("the halfspaces have an empty intersection")
         if not np.isfinite(radius):
             raise ValueError("the halfspaces do not bound a polytope (unbounded)")
@@ -137,17 +154,37 @@ class Polytope:
         n = V.shape[1]
         if n == 2:
             _check_convex_polygon(V)
+            return cls._from_polygon(V)
         try:
             hull = ConvexHull(V)
         except QhullError:
             raise ValueError("the polytope is degenerate (its vertices do not span it)") from None
         if hull.volume <= 1e3 * TOL:
             raise ValueError("the polytope is degenerate (zero volume)")
-        if n > 2 and len(hull.vertices) != len(_unique_rows(V)):
-            raise ValueError("some vertices lie inside the convex hull (not a convex polytope)")
         A, b = hull.equations[:, :-1], -hull.equations[:, -1]
+        depth = (b[None, :] - V @ A.T).min(axis=1)  # distance of each point to the boundary
+        if np.any(depth > 1e-9 * max(1.0, float(np.abs(V).max()))):
+            raise ValueError("some vertices lie inside the convex hull (not a convex polytope)")
         A, b = _dedupe_rows(A, b)
         return cls.from_halfspaces(A, b)
+
+    @classmethod
+    def _from_polygon(cls, V: np.ndarray) -> Polytope:
+        """H-representation of a checked convex polygon (collinear corners dropped)."""
+        area2 = float(
+            np.sum(V[:, 0] * np.roll(V, -1, axis=0)[:, 1] - np.roll(V, -1, axis=0)[:, 0] * V[:, 1])
+        )
+        if area2 < 0:
+            V = V[::-1]
+        e_in = V - np.roll(V, 1, axis=0)
+        e_out = np.roll(V, -1, axis=0) - V
+        cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+        scale = float(np.max(np.linalg.norm(e_out, axis=1))) ** 2
+        V = V[cross > 1e-9 * scale]
+        e = np.roll(V, -1, axis=0) - V
+        normals = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
+        b = np.einsum("ij,ij->i", normals, V)
+        return cls(normals, b, V.copy())
 
     @classmethod
     def from_bounds(cls, bounds) -> Polytope:
@@ -159,7 +196,8 @@ class Polytope:
             raise ValueError("every bound needs lo < hi")
         n = B.shape[0]
         eye = np.eye(n)
-        return cls.from_halfspaces(np.vstack([eye, -eye]), np.concatenate([B[:, 1], -B[:, 0]]))
+        corners = np.array(np.meshgrid(*B, indexing="ij")).reshape(n, -1).T
+        return cls(np.vstack([eye, -eye]), np.concatenate([B[:, 1], -B[:, 0]]), corners)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -241,8 +279,10 @@ def _dedupe_rows(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     keepA: list[np.ndarray] = []
     keepb: list[float] = []
     for a, beta in zip(A, b, strict=True):
-        if not any(np.allclose(a, a2, atol=1e-9) and abs(beta - b2) <= 1e-9 * max(1, abs(beta))
-                   for a2, b2 in zip(keepA, keepb, strict=True)):
+        if not any(
+            np.allclose(a, a2, atol=1e-9) and abs(beta - b2) <= 1e-9 * max(1, abs(beta))
+            for a2, b2 in zip(keepA, keepb, strict=True)
+        ):
             keepA.append(a)
             keepb.append(float(beta))
     return np.array(keepA), np.array(keepb)
@@ -259,8 +299,9 @@ def _facet_rows(A: np.ndarray, b: np.ndarray, V: np.ndarray) -> np.ndarray:
             continue
         if n > 1 and np.linalg.matrix_rank(on[1:] - on[0], tol=1e-7 * scale) < n - 1:
             continue
-        if any(np.allclose(A[j], A[i], atol=1e-9) and abs(b[j] - b[i]) <= 1e-9 * scale
-               for i in keep):
+        if any(
+            np.allclose(A[j], A[i], atol=1e-9) and abs(b[j] - b[i]) <= 1e-9 * scale for i in keep
+        ):
             continue
         keep.append(j)
     return np.array(keep, dtype=int)
@@ -274,8 +315,9 @@ def _check_convex_polygon(V: np.ndarray) -> None:
         raise ValueError("the polygon repeats a vertex (degenerate)")
     cross = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
     scale = float(np.max(np.linalg.norm(e, axis=1))) ** 2
-    area = 0.5 * float(np.sum(V[:, 0] * np.roll(V, -1, axis=0)[:, 1]
-                              - np.roll(V, -1, axis=0)[:, 0] * V[:, 1]))
+    area = 0.5 * float(
+        np.sum(V[:, 0] * np.roll(V, -1, axis=0)[:, 1] - np.roll(V, -1, axis=0)[:, 0] * V[:, 1])
+    )
     if np.any(cross > 1e-9 * scale) and np.any(cross < -1e-9 * scale):
         raise ValueError("the polygon is not convex (or its vertices are not in cyclic order)")
     if abs(area) <= 1e3 * TOL:
@@ -333,8 +375,9 @@ class Partition:
         for i, r in enumerate(self.regions):
             if not np.all(ws.contains(r.vertices, tol=tol)):
                 worst = float(-ws.h(r.vertices).min())
-                out.append(PartitionIssue("outside", (i,), f"extends {worst:.3g} outside the "
-                                          "workspace"))
+                out.append(
+                    PartitionIssue("outside", (i,), f"extends {worst:.3g} outside the workspace")
+                )
         boxes = np.array([r.bbox for r in self.regions])
         for i in range(len(self.regions)):
             for j in range(i + 1, len(self.regions)):
@@ -345,13 +388,20 @@ class Partition:
                 ri, rj = self.regions[i], self.regions[j]
                 _, radius = chebyshev_ball(np.vstack([ri.A, rj.A]), np.concatenate([ri.b, rj.b]))
                 if radius > tol:
-                    out.append(PartitionIssue("overlap", (i, j), f"overlaps with radius "
-                                              f"{radius:.3g}"))
+                    out.append(
+                        PartitionIssue("overlap", (i, j), f"overlaps with radius {radius:.3g}")
+                    )
         if not any(p.kind in ("overlap", "outside") for p in out):
             total = sum(r.volume for r in self.regions)
             if total < ws.volume * (1 - 1e-7) - tol:
-                out.append(PartitionIssue("gap", (), f"regions cover {total:.6g} of the "
-                                          f"workspace's {ws.volume:.6g}: there are gaps"))
+                out.append(
+                    PartitionIssue(
+                        "gap",
+                        (),
+                        f"regions cover {total:.6g} of the "
+                        f"workspace's {ws.volume:.6g}: there are gaps",
+                    )
+                )
         return out
 
     # ------------------------------------------------------------------ adjacency
@@ -417,8 +467,11 @@ class Partition:
         if X.shape[-1] != self.dim:
             raise ValueError(f"points must have last dimension {self.dim}, got {X.shape}")
         flat = X.reshape(-1, self.dim)
-        member = np.stack([r.contains(flat, tol) for r in self.regions], axis=1) \
-            if self.regions else np.zeros((len(flat), 0), bool)
+        member = (
+            np.stack([r.contains(flat, tol) for r in self.regions], axis=1)
+            if self.regions
+            else np.zeros((len(flat), 0), bool)
+        )
         first = np.where(member.any(axis=1), member.argmax(axis=1), -1)
         if previous is not None:
             prev = np.broadcast_to(np.asarray(previous, dtype=int), X.shape[:-1]).reshape(-1)
@@ -435,10 +488,17 @@ def _shared_facet_rows(p: Polytope, q: Polytope) -> tuple[int, int] | None:
     scale = max(1.0, float(np.abs(p.b).max()), float(np.abs(q.b).max()))
     for jp in range(p.n_facets):
         for jq in range(q.n_facets):
-            if not (np.allclose(p.A[jp], -q.A[jq], atol=1e-7)
-                    and abs(p.b[jp] + q.b[jq]) <= 1e-7 * scale):
+            if not (
+                np.allclose(p.A[jp], -q.A[jq], atol=1e-7) and abs(p.b[jp] + q.b[jq]) <= 1e-7 * scale
+            ):
                 continue
             a, beta = p.A[jp], p.b[jp]
+            if n == 2:  # facets are segments: compare their extents along the common line
+                t = np.array([-a[1], a[0]])
+                sp_, sq = p.facet_vertices(jp) @ t, q.facet_vertices(jq) @ t
+                if min(sp_.max(), sq.max()) - max(sp_.min(), sq.min()) > 1e-6:
+                    return jp, jq
+                continue
             x0 = a * beta  # a point of the hyperplane (|a| = 1)
             A_rest = np.vstack([np.delete(p.A, jp, 0), np.delete(q.A, jq, 0)])
             b_rest = np.concatenate([np.delete(p.b, jp), np.delete(q.b, jq)])

@@ -182,8 +182,11 @@ def _inputs(scenario, security, wts, automaton, beta):
         t = time.perf_counter()
         wts = build_wts(scenario)
         seconds["qp"] = time.perf_counter() - t
-        if scenario.kind == "geometric":
-            qps = sum(len(w.transitions) + len(w.rejected) for w in wts)
+        if scenario.kind == "geometric":  # agents with equal dynamics share their QPs
+            per_key = {}
+            for agent, w in zip(scenario.agents, wts, strict=True):
+                per_key[agent.dynamics_key()] = len(w.transitions) + len(w.rejected)
+            qps = sum(per_key.values())
     if automaton is None:
         t = time.perf_counter()
         automaton = _translate(scenario.task.ltl)

@@ -1,7 +1,8 @@
 """Matplotlib drawings of a scenario's partition (reused by the CLI, the environment and demos).
 
 :func:`draw_partition` draws the regions on an ``Axes``: observation zones shaded with one tint
-per symbol, initial regions green, secret regions red, obstacles (label ``obs``) grey, region
+per symbol, initial regions green (hatched ``/``), secret regions red (hatched ``x``), obstacles
+(label ``obs``) grey, region
 names at the centroids and, if WTSs are given, the feasible transitions as arrows between
 centroids.  Abstract scenarios are drawn as a graph with the regions on a circle.
 Only ``matplotlib.figure.Figure`` is used (no pyplot), so no GUI backend is needed.
@@ -30,6 +31,7 @@ __all__ = ["draw_partition", "figure_of", "save_figure", "region_style", "OBSTAC
 
 OBSTACLE_LABEL = "obs"
 COLORS = {"initial": "#2ca02c", "secret": "#d62728", "obstacle": "#7f7f7f"}
+HATCH = {"initial": "/", "secret": "x", "obstacle": ""}
 _TINTS = ["#1f77b4", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22"]
 
 
@@ -58,8 +60,15 @@ def _positions(scenario: Scenario) -> np.ndarray:
     return np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
 
-def draw_partition(ax, scenario: Scenario, wts: Sequence[WTS] | None = None, *,
-                   agent: int | None = None, arrows: bool = True, names: bool = True):
+def draw_partition(
+    ax,
+    scenario: Scenario,
+    wts: Sequence[WTS] | None = None,
+    *,
+    agent: int | None = None,
+    arrows: bool = True,
+    names: bool = True,
+):
     """Draw ``scenario`` on the matplotlib ``ax``; returns ``ax``.
 
     Parameters
@@ -84,12 +93,29 @@ def draw_partition(ax, scenario: Scenario, wts: Sequence[WTS] | None = None, *,
     radius = 0.12
     for k, r in enumerate(scenario.regions):
         if geometric:
-            shape = lambda **kw: Polygon(r.polytope.vertices, closed=True, **kw)  # noqa: E731
+
+            def shape(r=r, **kw):
+                return Polygon(r.polytope.vertices, closed=True, **kw)
         else:
-            shape = lambda **kw: Circle(pos[k], radius, **kw)  # noqa: E731
-        ax.add_patch(shape(facecolor=tint[r.observation], alpha=0.18, edgecolor="none"))
-        if styles[k] is not None:
-            ax.add_patch(shape(facecolor=COLORS[styles[k]], alpha=0.45, edgecolor="none"))
+
+            def shape(k=k, **kw):
+                return Circle(pos[k], radius, **kw)
+
+        ax.add_patch(shape(facecolor=tint[r.observation], alpha=0.22, edgecolor="none"))
+        style = styles[k]
+        if style == "obstacle":
+            ax.add_patch(shape(facecolor=COLORS[style], alpha=0.7, edgecolor="none"))
+        elif style is not None:
+            ax.add_patch(shape(facecolor=COLORS[style], alpha=0.25, edgecolor="none"))
+            ax.add_patch(
+                shape(
+                    fill=False,
+                    hatch=HATCH[style],
+                    edgecolor=COLORS[style],
+                    linewidth=0.0,
+                    alpha=0.8,
+                )
+            )
         ax.add_patch(shape(fill=False, edgecolor="black", linewidth=1.0))
         if names:
             ax.text(*pos[k], r.name, ha="center", va="center", fontsize=9, weight="bold")
@@ -98,15 +124,26 @@ def draw_partition(ax, scenario: Scenario, wts: Sequence[WTS] | None = None, *,
         for i, w in enumerate(wts):
             if agent is None or agent == i:
                 pairs |= {(t.source, t.target) for t in w.transitions if t.source != t.target}
+        extent = float(np.ptp(pos, axis=0).max()) if len(pos) > 1 else 1.0
         for s, t in sorted(pairs):
             a, b = pos[s], pos[t]
-            d = b - a
-            shrink = 0.25 if geometric else radius
-            start, end = a + d * 0.0, b
-            ax.add_patch(FancyArrowPatch(start, end, arrowstyle="-|>", mutation_scale=8,
-                                         connectionstyle="arc3,rad=0.12", color="#333333",
-                                         linewidth=0.6, alpha=0.7, shrinkA=shrink * 20,
-                                         shrinkB=shrink * 20))
+            length = max(float(np.linalg.norm(b - a)), 1e-12)
+            d = (b - a) / length
+            gap = min(0.035 * extent, 0.2 * length) if geometric else radius * 1.05
+            ax.add_patch(
+                FancyArrowPatch(
+                    a + gap * d,
+                    b - gap * d,
+                    arrowstyle="-|>",
+                    mutation_scale=8,
+                    connectionstyle="arc3,rad=0.12",
+                    color="#333333",
+                    linewidth=0.6,
+                    alpha=0.7,
+                    shrinkA=0,
+                    shrinkB=0,
+                )
+            )
     if geometric:
         lo, hi = scenario.workspace.bbox[:, 0], scenario.workspace.bbox[:, 1]
         ax.set_xlim(lo[0], hi[0])
@@ -118,11 +155,11 @@ def draw_partition(ax, scenario: Scenario, wts: Sequence[WTS] | None = None, *,
         ax.set_ylim(-1.3, 1.3)
         ax.set_axis_off()
     ax.set_aspect("equal")
-    handles = [Patch(facecolor=COLORS[k], alpha=0.45, label=k) for k in COLORS
-               if k in styles]
+    handles = [Patch(facecolor=COLORS[k], alpha=0.45, label=k) for k in COLORS if k in styles]
     handles += [Patch(facecolor=tint[s], alpha=0.18, label=f"observation {s}") for s in symbols]
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
-              frameon=False)
+    ax.legend(
+        handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False
+    )
     ax.set_title(scenario.name)
     return ax
 

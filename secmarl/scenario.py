@@ -33,7 +33,6 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any, Literal
 
 import numpy as np
@@ -59,7 +58,20 @@ FORMAT = "secmarl.scenario/1"
 SECURITY_KINDS = ("none", "A", "B", "AB")
 WEIGHT_KINDS = ("energy", "distance")
 _LABEL = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_RESERVED = {"true", "false", "G", "F", "X", "U", "R", "W", "M", "V", "O", "H", "S"}
+_RESERVED = {"U", "R", "W", "M", "V", "xor"}
+
+
+def _valid_label(label: str) -> bool:
+    """Whether ``label`` reads as one proposition in Spot syntax (and in :mod:`secmarl.ltl`).
+
+    Identifiers only; not ``true``/``false`` (any case) nor a binary operator word; and not
+    starting with ``F``, ``G`` or ``X`` followed by a non-digit (``Fuel`` reads as ``F uel``).
+    """
+    if not _LABEL.match(label) or label in _RESERVED or label.lower() in ("true", "false"):
+        return False
+    return not (label[0] in "FGX" and (len(label) == 1 or not label[1].isdigit()))
+
+
 CONTROL_DEFAULTS: dict[str, Any] = {
     "horizon": 4.0,
     "steps": 40,
@@ -71,6 +83,36 @@ CONTROL_DEFAULTS: dict[str, Any] = {
 
 
 # ---------------------------------------------------------------------------------- models
+class FrozenMap(Mapping[str, str]):
+    """A read-only, hashable, picklable mapping (per-agent observation tables)."""
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[str, str]) -> None:
+        object.__setattr__(self, "_data", dict(data))
+
+    def __getitem__(self, key: str) -> str:
+        return self._data[key]
+
+    def __iter__(self):
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __hash__(self) -> int:
+        return hash(frozenset(self._data.items()))
+
+    def __setattr__(self, name, value):
+        raise AttributeError("FrozenMap is read-only")
+
+    def __reduce__(self):
+        return (FrozenMap, (self._data,))
+
+    def __repr__(self) -> str:
+        return f"FrozenMap({self._data!r})"
+
+
 @dataclass(frozen=True)
 class Region:
     """A region ``q``: labels ``L(q)``, observation ``H(q)``, secret flag, optional polytope."""
@@ -116,8 +158,10 @@ class Agent:
         if self.A is None:
             return None
         parts = (self.A, self.B, self.b, self.u_min, self.u_max)
-        return b"|".join(np.ascontiguousarray(p, dtype=float).tobytes() for p in parts) + \
-            repr(tuple(p.shape for p in parts)).encode()
+        return (
+            b"|".join(np.ascontiguousarray(p, dtype=float).tobytes() for p in parts)
+            + repr(tuple(p.shape for p in parts)).encode()
+        )
 
 
 @dataclass(frozen=True)
@@ -202,8 +246,9 @@ def _resolve(source: str | os.PathLike) -> Path:
         if candidate.is_file():
             return Path(str(candidate))
     known = ", ".join(packaged_scenarios())
-    raise ScenarioError(f"no such scenario file or packaged scenario (packaged: {known})",
-                        file=text)
+    raise ScenarioError(
+        f"no such scenario file or packaged scenario (packaged: {known})", file=text
+    )
 
 
 def load_scenario(source: str | os.PathLike) -> Scenario:
@@ -238,8 +283,9 @@ def loads_scenario(text: str, *, source: str | None = None, path: Path | None = 
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         m = re.search(r"line (\d+)", str(err))
-        raise ScenarioError(f"invalid TOML: {err}", file=source,
-                            line=int(m.group(1)) if m else None) from None
+        raise ScenarioError(
+            f"invalid TOML: {err}", file=source, line=int(m.group(1)) if m else None
+        ) from None
     ctx = _Context(text, source)
     scenario = _parse(data, ctx, path)
     ctx.raise_if_any()
@@ -267,8 +313,10 @@ class _Context:
                 self._headers.append((k, m.group(1).replace('"', "")))
 
     def line_of(self, fld: str) -> int | None:
-        tokens = [(m.group(1), None if m.group(2) is None else int(m.group(2)))
-                  for m in re.finditer(r"([A-Za-z0-9_\-]+)(?:\[(\d+)\])?", fld)]
+        tokens = [
+            (m.group(1), None if m.group(2) is None else int(m.group(2)))
+            for m in re.finditer(r"([A-Za-z0-9_\-]+)(?:\[(\d+)\])?", fld)
+        ]
         start, stop = 0, len(self.lines)
         table = ""
         rest = tokens
@@ -282,7 +330,7 @@ class _Context:
             later = [k for k, h in self._headers if k > pick and not h.startswith(full + ".")]
             stop = min(later) if later else len(self.lines)
             table = full
-            rest = tokens[depth + 1:]
+            rest = tokens[depth + 1 :]
         if not rest:
             return start + 1 if table else None
         key = re.compile(rf"^\s*\"?{re.escape(rest[0][0])}\"?\s*[=.]")
@@ -294,8 +342,9 @@ class _Context:
         return start + 1 if table else None
 
     def error(self, fld: str, message: str) -> None:
-        self.errors.append(ScenarioError(message, file=self.source, line=self.line_of(fld),
-                                         field=fld))
+        self.errors.append(
+            ScenarioError(message, file=self.source, line=self.line_of(fld), field=fld)
+        )
 
     def fail(self, fld: str, message: str) -> _Abort:
         self.error(fld, message)
@@ -304,16 +353,21 @@ class _Context:
     def raise_if_any(self) -> None:
         if self.errors:
             first = self.errors[0]
-            err = ScenarioError(first.message, file=first.file, line=first.line,
-                                field=first.field)
+            err = ScenarioError(first.message, file=first.file, line=first.line, field=first.field)
             err.errors = list(self.errors)  # type: ignore[attr-defined]
             raise err
 
 
 # ---------------------------------------------------------------------------------- fields
 def _type_name(v: Any) -> str:
-    return {str: "a string", bool: "a boolean", int: "an integer", float: "a number",
-            list: "a list", dict: "a table"}.get(type(v), type(v).__name__)
+    return {
+        str: "a string",
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        list: "a list",
+        dict: "a table",
+    }.get(type(v), type(v).__name__)
 
 
 def _table(ctx: _Context, data: Mapping, key: str, fld: str, allowed: set[str]) -> dict:
@@ -327,8 +381,10 @@ def _table(ctx: _Context, data: Mapping, key: str, fld: str, allowed: set[str]) 
 def _unknown(ctx: _Context, table: Mapping, fld: str, allowed: set[str]) -> None:
     for k in table:
         if k not in allowed:
-            ctx.error(f"{fld}.{k}" if fld else k,
-                      f"unknown key {k!r} (allowed: {', '.join(sorted(allowed))})")
+            ctx.error(
+                f"{fld}.{k}" if fld else k,
+                f"unknown key {k!r} (allowed: {', '.join(sorted(allowed))})",
+            )
 
 
 def _string(ctx: _Context, v: Any, fld: str) -> str:
@@ -354,13 +410,14 @@ def _string_list(ctx: _Context, v: Any, fld: str) -> tuple[str, ...]:
 def _matrix(ctx: _Context, v: Any, fld: str, shape: tuple[int | None, ...]) -> np.ndarray:
     """A numeric array whose shape must match ``shape`` (``None`` = any size)."""
     try:
-        if isinstance(v, bool) or isinstance(v, str):
+        if isinstance(v, bool | str):
             raise ValueError
         arr = np.array(v, dtype=float)
     except (ValueError, TypeError):
         raise ctx.fail(fld, f"must be a numeric array of shape {_shape(shape)}") from None
-    if arr.ndim != len(shape) or any(s is not None and s != a
-                                     for s, a in zip(shape, arr.shape, strict=True)):
+    if arr.ndim != len(shape) or any(
+        s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
+    ):
         raise ctx.fail(fld, f"wrong shape {arr.shape}: expected {_shape(shape)}")
     if not np.all(np.isfinite(arr)):
         raise ctx.fail(fld, "contains non-finite numbers")
@@ -369,16 +426,23 @@ def _matrix(ctx: _Context, v: Any, fld: str, shape: tuple[int | None, ...]) -> n
 
 
 def _shape(shape: tuple[int | None, ...]) -> str:
-    return "(" + ", ".join("k" if s is None else str(s) for s in shape) + \
-        ("," if len(shape) == 1 else "") + ")"
+    return (
+        "("
+        + ", ".join("k" if s is None else str(s) for s in shape)
+        + ("," if len(shape) == 1 else "")
+        + ")"
+    )
 
 
 def _polytope(ctx: _Context, spec: Mapping, fld: str, dim: int | None) -> Polytope:
     """``vertices`` (2-D) / ``halfspaces`` / ``bounds`` in ``spec`` -> Polytope."""
     keys = [k for k in ("vertices", "halfspaces", "bounds") if k in spec]
     if len(keys) != 1:
-        raise ctx.fail(fld, "needs exactly one of 'vertices', 'halfspaces' or 'bounds'"
-                       + (f", got {keys}" if keys else ""))
+        raise ctx.fail(
+            fld,
+            "needs exactly one of 'vertices', 'halfspaces' or 'bounds'"
+            + (f", got {keys}" if keys else ""),
+        )
     key = keys[0]
     sub = f"{fld}.{key}"
     try:
@@ -405,12 +469,42 @@ def _get(ctx: _Context, table: Mapping, key: str, fld: str):
 
 
 # ---------------------------------------------------------------------------------- parse
-_TOP = {"format", "name", "kind", "description", "workspace", "regions", "agents", "transitions",
-        "dynamics", "task", "control"}
-_REGION = {"name", "vertices", "halfspaces", "bounds", "labels", "observation", "secret",
-           "description"}
-_AGENT = {"name", "initial", "secret", "observation", "A", "B", "b", "u_min", "u_max",
-          "transitions", "description"}
+_TOP = {
+    "format",
+    "name",
+    "kind",
+    "description",
+    "workspace",
+    "regions",
+    "agents",
+    "transitions",
+    "dynamics",
+    "task",
+    "control",
+}
+_REGION = {
+    "name",
+    "vertices",
+    "halfspaces",
+    "bounds",
+    "labels",
+    "observation",
+    "secret",
+    "description",
+}
+_AGENT = {
+    "name",
+    "initial",
+    "secret",
+    "observation",
+    "A",
+    "B",
+    "b",
+    "u_min",
+    "u_max",
+    "transitions",
+    "description",
+}
 _DYN = {"A", "B", "b", "u_min", "u_max"}
 
 
@@ -418,8 +512,12 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     _unknown(ctx, data, "", _TOP)
     fmt = data.get("format")
     if fmt != FORMAT:
-        ctx.error("format", f"must be {FORMAT!r}, got {fmt!r}" if fmt is not None
-                  else f"is required: add format = {FORMAT!r}")
+        ctx.error(
+            "format",
+            f"must be {FORMAT!r}, got {fmt!r}"
+            if fmt is not None
+            else f"is required: add format = {FORMAT!r}",
+        )
     name = data.get("name", path.stem if path is not None else "scenario")
     if not isinstance(name, str) or not name:
         ctx.error("name", f"must be a non-empty string, got {name!r}")
@@ -434,8 +532,10 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     if not geometric:
         for key in ("workspace", "dynamics"):
             if key in data:
-                ctx.error(key, f"an abstract scenario has no [{key}] (remove it or set "
-                          "kind = 'geometric')")
+                ctx.error(
+                    key,
+                    f"an abstract scenario has no [{key}] (remove it or set kind = 'geometric')",
+                )
 
     workspace = None
     if geometric and "workspace" in data:
@@ -452,20 +552,37 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     control = _parse_control(ctx, data)
     transitions = _parse_transitions(ctx, data.get("transitions", []), "transitions", names)
     if geometric and "transitions" in data:
-        ctx.error("transitions", "a geometric scenario's transitions come from the QP; "
-                  "[[transitions]] is for abstract scenarios")
+        ctx.error(
+            "transitions",
+            "a geometric scenario's transitions come from the QP; "
+            "[[transitions]] is for abstract scenarios",
+        )
     agents = _parse_agents(ctx, data, geometric, dim, regions, bool(transitions))
 
     partition = None
-    if geometric and workspace is not None and regions is not None and \
-            all(r.polytope is not None for r in regions) and regions:
+    if (
+        geometric
+        and workspace is not None
+        and regions is not None
+        and all(r.polytope is not None for r in regions)
+        and regions
+    ):
         partition = Partition(workspace, tuple(r.polytope for r in regions))
         _check_partition(ctx, data, partition, regions)
     if ctx.errors or regions is None or agents is None or task is None or control is None:
         return None
-    return Scenario(name=name, path=path, kind=kind, workspace=workspace, regions=regions,
-                    agents=agents, transitions=transitions or (), task=task, control=control,
-                    _partition=partition)
+    return Scenario(
+        name=name,
+        path=path,
+        kind=kind,
+        workspace=workspace,
+        regions=regions,
+        agents=agents,
+        transitions=transitions or (),
+        task=task,
+        control=control,
+        _partition=partition,
+    )
 
 
 def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
@@ -486,12 +603,19 @@ def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
             labels = _string_list(ctx, spec.get("labels", []), f"{fld}.labels")
             for lab in labels:
                 if is_agent_suffixed(lab):
-                    ctx.error(f"{fld}.labels", f"region {name!r}: label {lab!r} ends in "
-                              "'_<digits>', which is reserved for agent propositions "
-                              "(label_k = agent k is in a region labelled label)")
-                elif not _LABEL.match(lab) or lab in _RESERVED:
-                    ctx.error(f"{fld}.labels", f"region {name!r}: label {lab!r} is not a valid "
-                              "atomic proposition (letters, digits, '_'; not an LTL keyword)")
+                    ctx.error(
+                        f"{fld}.labels",
+                        f"region {name!r}: label {lab!r} ends in "
+                        "'_<digits>', which is reserved for agent propositions "
+                        "(label_k = agent k is in a region labelled label)",
+                    )
+                elif not _valid_label(lab):
+                    ctx.error(
+                        f"{fld}.labels",
+                        f"region {name!r}: label {lab!r} is not a valid "
+                        "atomic proposition (letters, digits, '_'; not an LTL keyword; "
+                        "not F, G or X followed by a non-digit)",
+                    )
             obs = spec.get("observation", name)
             obs = _string(ctx, obs, f"{fld}.observation")
             secret = spec.get("secret", False)
@@ -508,8 +632,7 @@ def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
             else:
                 for key in ("vertices", "halfspaces", "bounds"):
                     if key in spec:
-                        ctx.error(f"{fld}.{key}", "an abstract scenario's regions have no "
-                                  "geometry")
+                        ctx.error(f"{fld}.{key}", "an abstract scenario's regions have no geometry")
             out.append(Region(name, frozenset(labels), obs, secret, poly))
         except _Abort:
             out.append(None)
@@ -526,8 +649,10 @@ def _parse_task(ctx, data) -> Task | None:
         ltl = _string(ctx, _get(ctx, t, "ltl", "task.ltl"), "task.ltl")
         security = t.get("security", "none")
         if security not in SECURITY_KINDS:
-            ctx.error("task.security", f"unknown security kind {security!r} (one of "
-                      f"{', '.join(SECURITY_KINDS)})")
+            ctx.error(
+                "task.security",
+                f"unknown security kind {security!r} (one of {', '.join(SECURITY_KINDS)})",
+            )
             security = "none"
         beta = _number(ctx, t.get("beta", 0.5), "task.beta")
         if not 0.0 <= beta <= 1.0:
@@ -550,14 +675,20 @@ def _parse_control(ctx, data) -> Control | None:
         crossing = _number(ctx, v["crossing"], "control.crossing")
         kc = round(crossing * steps)
         if not 0.0 < crossing < 1.0 or not 1 <= kc <= steps - 1:
-            raise ctx.fail("control.crossing", f"must lie in (0, 1) with 1 <= round(crossing * "
-                           f"steps) <= steps - 1, got {crossing}")
+            raise ctx.fail(
+                "control.crossing",
+                f"must lie in (0, 1) with 1 <= round(crossing * "
+                f"steps) <= steps - 1, got {crossing}",
+            )
         gamma = _number(ctx, v["gamma"], "control.gamma")
         if gamma <= 0:
             raise ctx.fail("control.gamma", f"must be > 0, got {gamma}")
         if gamma * horizon / steps > 1.0:
-            raise ctx.fail("control.gamma", f"gamma * dt = {gamma * horizon / steps:.3g} must "
-                           "be <= 1 for the discrete-time CBF (raise steps or lower gamma)")
+            raise ctx.fail(
+                "control.gamma",
+                f"gamma * dt = {gamma * horizon / steps:.3g} must "
+                "be <= 1 for the discrete-time CBF (raise steps or lower gamma)",
+            )
         epsilon = _number(ctx, v["epsilon"], "control.epsilon")
         if epsilon < 0:
             raise ctx.fail("control.epsilon", f"must be >= 0, got {epsilon}")
@@ -585,8 +716,9 @@ def _parse_transitions(ctx, raw, fld, names) -> tuple[TransitionSpec, ...] | Non
             if "weight" in spec:
                 weight = _number(ctx, spec["weight"], f"{f}.weight")
                 if weight <= 0:
-                    raise ctx.fail(f"{f}.weight", f"must be > 0 (WTS weights are positive), "
-                                   f"got {weight}")
+                    raise ctx.fail(
+                        f"{f}.weight", f"must be > 0 (WTS weights are positive), got {weight}"
+                    )
             if names is not None:
                 if src not in names:
                     raise ctx.fail(f"{f}.from", f"unknown region name {src!r}")
@@ -626,8 +758,9 @@ def _parse_agents(ctx, data, geometric, dim, regions, shared_transitions) -> tup
             if name in seen:
                 raise ctx.fail(f"{fld}.name", f"duplicate agent name {name!r}")
             seen.add(name)
-            initial = _string_list(ctx, _get(ctx, spec, "initial", f"{fld}.initial"),
-                                   f"{fld}.initial")
+            initial = _string_list(
+                ctx, _get(ctx, spec, "initial", f"{fld}.initial"), f"{fld}.initial"
+            )
             if not initial:
                 raise ctx.fail(f"{fld}.initial", "needs at least one initial region")
             secret_list = None
@@ -635,8 +768,9 @@ def _parse_agents(ctx, data, geometric, dim, regions, shared_transitions) -> tup
                 secret_list = _string_list(ctx, spec["secret"], f"{fld}.secret")
             obs_over = spec.get("observation", {})
             if not isinstance(obs_over, dict) or not all(
-                    isinstance(v, str) and v for v in obs_over.values()):
-                raise ctx.fail(f"{fld}.observation", "must be a table region = \"symbol\"")
+                isinstance(v, str) and v for v in obs_over.values()
+            ):
+                raise ctx.fail(f"{fld}.observation", 'must be a table region = "symbol"')
             if names is not None:
                 for q in initial:
                     if q not in names:
@@ -657,20 +791,35 @@ def _parse_agents(ctx, data, geometric, dim, regions, shared_transitions) -> tup
             own = None
             if "transitions" in spec:
                 if geometric:
-                    raise ctx.fail(f"{fld}.transitions", "per-agent transitions are for "
-                                   "abstract scenarios")
+                    raise ctx.fail(
+                        f"{fld}.transitions", "per-agent transitions are for abstract scenarios"
+                    )
                 own = _parse_transitions(ctx, spec["transitions"], f"{fld}.transitions", names)
             if not geometric and not shared_transitions and not own:
-                raise ctx.fail(f"{fld}", f"agent {name!r} has no transitions: give "
-                               "[[transitions]] (shared) or [[agents.transitions]]")
+                raise ctx.fail(
+                    f"{fld}",
+                    f"agent {name!r} has no transitions: give "
+                    "[[transitions]] (shared) or [[agents.transitions]]",
+                )
             if regions is None:
                 failed = True
                 continue
-            secret = frozenset(secret_list) if secret_list is not None else \
-                frozenset(r.name for r in regions if r.secret)
+            secret = (
+                frozenset(secret_list)
+                if secret_list is not None
+                else frozenset(r.name for r in regions if r.secret)
+            )
             observation = {r.name: obs_over.get(r.name, r.observation) for r in regions}
-            out.append(Agent(name, tuple(initial), secret, MappingProxyType(observation),
-                             transitions=own, **mats))
+            out.append(
+                Agent(
+                    name,
+                    tuple(initial),
+                    secret,
+                    FrozenMap(observation),
+                    transitions=own,
+                    **mats,
+                )
+            )
         except _Abort:
             failed = True
     return None if failed else tuple(out)
@@ -714,21 +863,25 @@ def _check_partition(ctx, data, partition: Partition, regions) -> None:
     for issue in partition.issues():
         if issue.kind == "gap":
             hole = _find_gap_point(partition)
-            where = "" if hole is None else " e.g. at " + \
-                "(" + ", ".join(f"{c:.3g}" for c in hole) + ")"
-            ctx.error("regions", f"the regions leave gaps in the workspace: {issue.message}"
-                      f"{where}")
+            where = (
+                ""
+                if hole is None
+                else " e.g. at " + "(" + ", ".join(f"{c:.3g}" for c in hole) + ")"
+            )
+            ctx.error("regions", f"the regions leave gaps in the workspace: {issue.message}{where}")
             continue
         i = issue.regions[0]
         fld = f"regions[{i}].{_geometry_key(raw[i])}"
         if issue.kind == "outside":
-            ctx.error(fld, f"region {regions[i].name!r} lies outside the workspace "
-                      f"({issue.message})")
+            ctx.error(
+                fld, f"region {regions[i].name!r} lies outside the workspace ({issue.message})"
+            )
         else:
             j = issue.regions[1]
-            ctx.error(f"regions[{j}].{_geometry_key(raw[j])}",
-                      f"region {regions[j].name!r} overlaps region {regions[i].name!r} "
-                      f"({issue.message})")
+            ctx.error(
+                f"regions[{j}].{_geometry_key(raw[j])}",
+                f"region {regions[j].name!r} overlaps region {regions[i].name!r} ({issue.message})",
+            )
 
 
 def _find_gap_point(partition: Partition) -> np.ndarray | None:

@@ -36,10 +36,27 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from secmarl.product import GlobalState, GlobalWTS, global_wts, observation, type_b_wts
+import itertools
+
+from secmarl.product import (
+    GlobalState,
+    GlobalWTS,
+    global_wts,
+    is_type_b,
+    observation,
+    type_b_wts,
+)
 from secmarl.wts import WTS
 
-__all__ = ["TwinState", "TwinWTS", "twin_wts", "secure_twin", "secure_system", "SECURITY_KINDS"]
+__all__ = [
+    "TwinState",
+    "TwinWTS",
+    "twin_wts",
+    "secure_twin",
+    "secure_system",
+    "initial_problem",
+    "SECURITY_KINDS",
+]
 
 TwinState = tuple[GlobalState, GlobalState]
 """``(real global state, copy global state)``."""
@@ -137,3 +154,33 @@ def secure_system(wts: tuple[WTS, ...] | list[WTS], security: str) -> GlobalWTS 
     if security == "A":
         return secure_twin(twin_wts(g))
     return secure_twin(twin_wts(type_b_wts(g), copy=g))
+
+
+def initial_problem(wts: tuple[WTS, ...] | list[WTS], security: str) -> tuple[str, str] | None:
+    """``(stage, message)`` if the secure graph of ``security`` has no initial state, else None.
+
+    Checked on the initial states only (cheap): Type-B first (Def. 9), then the secure twin
+    (Defs. 7-8: an initial copy with the same observation that is never secret where the real
+    agent is).
+    """
+    initial = list(itertools.product(*(w.initial for w in wts)))
+    if security in ("B", "AB"):
+        initial = [q for q in initial if is_type_b(wts, q)]
+        if not initial:
+            return ("type_b", "Type-B leaves no initial state")
+    if security in ("A", "AB"):
+
+        def has_copy(i: int, r: int) -> bool:
+            w = wts[i]
+            return any(
+                w.observations[r] == w.observations[c] and not (w.secret[r] and w.secret[c])
+                for c in w.initial
+            )
+
+        if not any(all(has_copy(i, r) for i, r in enumerate(q)) for q in initial):
+            return (
+                "twin",
+                "the Secure Twin-gWTS has no initial state: no initial copy with the same"
+                " observations that is never secret where the real agent is",
+            )
+    return None

@@ -37,8 +37,14 @@ def _integrate(agent, x0, u, dt, fine=FINE):
     """RK45 integration of x' = A x + B u + b, piecewise constant u, ``fine`` points per step."""
     xs, x = [np.asarray(x0, float)], np.asarray(x0, float)
     for uk in u:
-        sol = solve_ivp(lambda _t, y, uk=uk: agent.A @ y + agent.B @ uk + agent.b, (0.0, dt), x,
-                        t_eval=np.linspace(0.0, dt, fine + 1)[1:], rtol=1e-11, atol=1e-12)
+        sol = solve_ivp(
+            lambda _t, y, uk=uk: agent.A @ y + agent.B @ uk + agent.b,
+            (0.0, dt),
+            x,
+            t_eval=np.linspace(0.0, dt, fine + 1)[1:],
+            rtol=1e-11,
+            atol=1e-12,
+        )
         xs.extend(sol.y.T)
         x = sol.y[:, -1]
     return np.array(xs)
@@ -98,8 +104,9 @@ def test_zoh_matches_integration(drones):
     a = sc.agents[0]
     Ad, Bd, cd = zoh(a.A, a.B, a.b, 0.37)
     x0, u = np.array([1.0, -2.0]), np.array([0.5, 2.0])
-    ref = solve_ivp(lambda _t, y: a.A @ y + a.B @ u + a.b, (0, 0.37), x0, rtol=1e-12,
-                    atol=1e-12).y[:, -1]
+    ref = solve_ivp(lambda _t, y: a.A @ y + a.B @ u + a.b, (0, 0.37), x0, rtol=1e-12, atol=1e-12).y[
+        :, -1
+    ]
     assert np.allclose(Ad @ x0 + Bd @ u + cd, ref, atol=1e-9)
 
 
@@ -169,8 +176,12 @@ def test_centralized_equals_sum_of_local_optima(drones):
     sc, part, wts = drones
     i = sc.region_index
     # global twin transition (q4,q2) -> (q6,q3) with copy (q4,q6) -> (q6,q6): four moves
-    moves = [(0, i("q4"), i("q6")), (1, i("q2"), i("q3")), (0, i("q4"), i("q6")),
-             (1, i("q6"), i("q6"))]
+    moves = [
+        (0, i("q4"), i("q6")),
+        (1, i("q2"), i("q3")),
+        (0, i("q4"), i("q6")),
+        (1, i("q6"), i("q6")),
+    ]
     res = solve_centralized(sc, part, moves)
     assert res.feasible
     local = sum(solve_transition(sc, part, a, s, t).cost for a, s, t in moves)
@@ -178,3 +189,91 @@ def test_centralized_equals_sum_of_local_optima(drones):
     assert len(res.segments) == 4
     bad = solve_centralized(sc, part, [(0, i("q4"), i("q3"))])
     assert not bad.feasible
+
+
+def test_sampled_data_bounds_hold_on_random_intervals(drones):
+    """The two inequalities behind delta and the transversality constraints (feasibility.md)."""
+    sc, part, _ = drones
+    agent, dt = sc.agents[0], sc.control.dt
+    D = curvature_bound(agent, part.workspace.vertices, dt)
+    rng = np.random.default_rng(1)
+    s = np.linspace(0, 1, FINE + 1)
+    for _ in range(200):
+        x0 = rng.uniform([0, 0], [10, 5])
+        u = rng.uniform(agent.u_min, agent.u_max)
+        p = rng.normal(size=2)
+        p /= np.linalg.norm(p)
+        x = _integrate(agent, x0, [u], dt)
+        h = x @ p
+        # between samples: no lower than the chord minus D dt^2 / 8
+        chord = (1 - s) * h[0] + s * h[-1]
+        assert np.all(h >= chord - D * dt**2 / 8 - 1e-12)
+        # leaving through a facet: a linear h with h(end) = 0 and outward speed >= D dt / 2
+        # (h = c - p^T x decreasing) stays >= 0 on the interval
+        speed = p @ (agent.A @ x[-1] + agent.B @ u + agent.b)
+        if speed >= D * dt / 2:
+            g = h[-1] - h  # = c - p^T x(t) with c chosen so that g(end) = 0
+            assert np.all(g >= -1e-12)
+
+
+@pytest.mark.parametrize("crossing", [0.15, 0.85])
+def test_early_and_late_crossings_stay_inside(drones, crossing):
+    import dataclasses
+
+    sc, part, _ = drones
+    sc2 = dataclasses.replace(sc, control=dataclasses.replace(sc.control, crossing=crossing))
+    w = build_wts(sc2)[0]
+    agent, ctl = sc2.agents[0], sc2.control
+    assert w.transitions
+    for tr in w.transitions:
+        if tr.source == tr.target:
+            continue
+        seg = tr.segment
+        q, q2 = part.regions[tr.source], part.regions[tr.target]
+        x = _integrate(agent, q.centroid, seg.u, ctl.dt)
+        kc = seg.crossing_index * FINE
+        assert seg.crossing_index == round(crossing * ctl.steps)
+        assert q.h(x[: kc + 1]).min() >= -1e-9 and q2.h(x[kc:]).min() >= -1e-9
+    for r in w.rejected:
+        assert r.reason
+
+
+_CUBES = """
+format = "secmarl.scenario/1"
+[workspace.halfspaces]
+A = [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+b = [2, 0, 1, 0, 1, 0]
+[[regions]]
+name = "L"
+bounds = [[0, 1], [0, 1], [0, 1]]
+[[regions]]
+name = "R"
+[regions.halfspaces]
+A = [[-1, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+b = [-1, 2, 1, 0, 1, 0]
+[dynamics]
+A = [[0, 0, 0], [0, 0, 0], [0, 0, 0]]
+B = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+b = [0, 0, 0]
+u_min = [-3, -3, -3]
+u_max = [3, 3, 3]
+[[agents]]
+name = "a"
+initial = ["L"]
+[task]
+ltl = "G F true"
+[control]
+horizon = 2.0
+steps = 20
+"""
+
+
+def test_three_dimensional_scenario():
+    sc = loads_scenario(_CUBES)
+    assert sc.dim == 3
+    w = build_wts(sc)[0]
+    assert w.has_transition(0, 1) and w.has_transition(1, 0)
+    assert w.weight(0, 1) == pytest.approx(0.5, rel=1e-6)  # 1/T for a unit move, drift-free
+    seg = w.segment(0, 1)
+    assert np.allclose(seg.x[-1], [1.5, 0.5, 0.5], atol=1e-6)
+    assert np.allclose(seg.x[seg.crossing_index, 0], 1.0, atol=1e-6)

@@ -1,4 +1,4 @@
-"""The reconstructed case study admits the paper's plan, with the paper's claims checked directly."""
+"""The reconstructed case study admits the paper's plan; the paper's claims checked directly."""
 
 from __future__ import annotations
 
@@ -12,11 +12,27 @@ from secmarl.labels import global_letter
 from secmarl.partition import partition_of
 from secmarl.scenario import load_scenario
 
-REAL_PREFIX = [("q4", "q4"), ("q4", "q6"), ("q4", "q7"), ("q4", "q2"), ("q6", "q3"),
-               ("q6", "q2"), ("q7", "q7"), ("q2", "q6")]
+REAL_PREFIX = [
+    ("q4", "q4"),
+    ("q4", "q6"),
+    ("q4", "q7"),
+    ("q4", "q2"),
+    ("q6", "q3"),
+    ("q6", "q2"),
+    ("q7", "q7"),
+    ("q2", "q6"),
+]
 REAL_CYCLE = [("q1", "q4"), ("q2", "q6")]
-COPY_PREFIX = [("q4", "q4"), ("q4", "q6"), ("q4", "q6"), ("q4", "q6"), ("q6", "q6"),
-               ("q6", "q6"), ("q6", "q6"), ("q6", "q6")]
+COPY_PREFIX = [
+    ("q4", "q4"),
+    ("q4", "q6"),
+    ("q4", "q6"),
+    ("q4", "q6"),
+    ("q6", "q6"),
+    ("q6", "q6"),
+    ("q6", "q6"),
+    ("q6", "q6"),
+]
 COPY_CYCLE = [("q4", "q4"), ("q6", "q6")]
 
 
@@ -53,8 +69,9 @@ def test_paper_plan_is_type_a_and_type_b_secure(case):
         return wts[i].secret[wts[i].index(q)]
 
     for r, c in zip(real, copy, strict=True):
-        assert tuple(obs(i, q) for i, q in enumerate(r)) == tuple(obs(i, q)
-                                                                 for i, q in enumerate(c))
+        assert tuple(obs(i, q) for i, q in enumerate(r)) == tuple(
+            obs(i, q) for i, q in enumerate(c)
+        )
         for i in range(2):
             assert not (secret(i, r[i]) and secret(i, c[i]))
             if secret(i, r[i]):
@@ -79,8 +96,9 @@ def test_paper_trace_satisfies_phi(case):
         return any(pred(j) for j in range(k, len(word)))
 
     def psi(k):
-        return "scan_1" in word[k] and F(lambda j: "encode_1" in word[j]
-                                         and F(lambda m: "transmit_2" in word[m], j), k)
+        return "scan_1" in word[k] and F(
+            lambda j: "encode_1" in word[j] and F(lambda m: "transmit_2" in word[m], j), k
+        )
 
     first_lap = range(len(prefix), len(prefix) + len(cycle))
     assert any(psi(k) for k in first_lap)  # G F psi on a lasso: psi somewhere in the cycle
@@ -106,10 +124,8 @@ def test_case_study_facts(case):
     assert "obs" in by["q5"].labels
     assert all(a.initial == ("q4",) for a in sc.agents)
     # south (y1) below north (y2): every y1 region's centroid is lower than every y2 region's
-    south = [part.regions[i].centroid[1] for i, r in enumerate(sc.regions)
-             if r.observation == "y1"]
-    north = [part.regions[i].centroid[1] for i, r in enumerate(sc.regions)
-             if r.observation == "y2"]
+    south = [part.regions[i].centroid[1] for i, r in enumerate(sc.regions) if r.observation == "y1"]
+    north = [part.regions[i].centroid[1] for i, r in enumerate(sc.regions) if r.observation == "y2"]
     assert max(south) < min(north)
     a = sc.agents[0]
     assert np.allclose(a.A, [[0.1, -0.15], [-0.1, 0.2]]) and np.allclose(a.b, [0.2, 0.3])

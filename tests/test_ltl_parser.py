@@ -80,7 +80,9 @@ def random_formula(rng: random.Random, depth: int, props: list[str]) -> Formula:
     if rng.random() < 0.4:
         return rebuild(rng.choice(["not", "X", "F", "G"]), (random_formula(rng, depth - 1, props),))
     op = rng.choice(["and", "or", "xor", "implies", "equiv", "U", "R", "W", "M"])
-    return rebuild(op, (random_formula(rng, depth - 1, props), random_formula(rng, depth - 1, props)))
+    return rebuild(
+        op, (random_formula(rng, depth - 1, props), random_formula(rng, depth - 1, props))
+    )
 
 
 def test_round_trip_random() -> None:
@@ -123,4 +125,3 @@ def test_syntax_errors_point_at_the_character(text: str, position: int) -> None:
     assert lines[1] == "  " + text
     assert lines[2] == "  " + " " * position + "^"
     assert f"position {position}" in lines[0]
-

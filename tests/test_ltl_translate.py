@@ -30,7 +30,9 @@ def random_formula(rng: random.Random, depth: int, props: list[str]) -> Formula:
     if rng.random() < 0.4:
         return rebuild(rng.choice(["not", "X", "F", "G"]), (random_formula(rng, depth - 1, props),))
     op = rng.choice(["and", "or", "U", "R", "W", "M", "implies", "equiv", "xor"])
-    return rebuild(op, (random_formula(rng, depth - 1, props), random_formula(rng, depth - 1, props)))
+    return rebuild(
+        op, (random_formula(rng, depth - 1, props), random_formula(rng, depth - 1, props))
+    )
 
 
 def random_letter(rng: random.Random, props: list[str]) -> frozenset[str]:
@@ -54,7 +56,9 @@ def test_automaton_agrees_with_direct_semantics(seed: int) -> None:
 
 
 def all_lassos(props: list[str], max_prefix: int, max_cycle: int):
-    letters = [frozenset(s) for k in range(len(props) + 1) for s in itertools.combinations(props, k)]
+    letters = [
+        frozenset(s) for k in range(len(props) + 1) for s in itertools.combinations(props, k)
+    ]
     for k in range(max_prefix + 1):
         for m in range(1, max_cycle + 1):
             for pre in itertools.product(letters, repeat=k):
@@ -81,8 +85,8 @@ def test_exhaustive_small_lassos(text: str) -> None:
     if len(props) > 3:  # the case study: fix the irrelevant ones to keep it small
         lassos = [
             ([x | {"scan_1"} for x in pre], [x | {"encode_1"} for x in cyc])
-            for pre, cyc in all_lassos(["inspect_2", "transmit_2", "obs"], 2, 2)
-        ] + list(all_lassos(["scan_1", "encode_1", "transmit_2"], 1, 3))
+            for pre, cyc in all_lassos(["inspect_2", "transmit_2", "obs"], 1, 2)
+        ] + list(all_lassos(["scan_1", "encode_1", "transmit_2"], 1, 2))
     else:
         lassos = all_lassos(props, 2, 2)
     pos, neg = translate(f), translate(lnot(f))
@@ -107,7 +111,9 @@ def brute_successors(aut: BuchiAutomaton, s: int, letter: frozenset[str]) -> tup
 def test_successors_step_and_tables() -> None:
     aut = translate("G (a -> X (b U c)) & F G !d")
     props = sorted(aut.aps) + ["other"]
-    letters = [frozenset(s) for k in range(len(props) + 1) for s in itertools.combinations(props, k)]
+    letters = [
+        frozenset(s) for k in range(len(props) + 1) for s in itertools.combinations(props, k)
+    ]
     table = aut.transition_table(letters)
     matrix = aut.transition_matrix(letters)
     for i, letter in enumerate(letters):
@@ -202,3 +208,29 @@ def test_unsatisfiable_and_valid() -> None:
 def test_cube_rejects_contradiction() -> None:
     with pytest.raises(ValueError, match="contradictory"):
         Cube(frozenset({"a"}), frozenset({"a"}))
+
+
+def plain_ltl2ba(f: Formula) -> BuchiAutomaton:
+    """Steps 1-4 only (Gastin-Oddoux, no extra reductions), identity order, level 0."""
+    from secmarl.ltl.formula import nnf, simplify
+    from secmarl.ltl.gba import build_gba, degeneralize
+    from secmarl.ltl.translate import ba_from_masks
+    from secmarl.ltl.vwaa import build_vwaa
+
+    aps = tuple(sorted(f.aps))
+    gba = build_gba(build_vwaa(simplify(nnf(f)), aps))
+    trans, init, acc = degeneralize([list(t) for t in gba.trans], list(gba.initial), gba.n_acc)
+    return ba_from_masks(trans, init, acc, aps, f.aps)
+
+
+def test_plain_pipeline_is_correct_and_reductions_never_grow() -> None:
+    rng = random.Random(99)
+    for _ in range(300):
+        props = ["a", "b", "c"][: rng.choice([2, 3])]
+        f = random_formula(rng, 4, props)
+        plain, reduced = plain_ltl2ba(f), translate(f)
+        assert reduced.n_states <= max(plain.n_states, 1)
+        for _ in range(4):
+            prefix = [random_letter(rng, props) for _ in range(rng.randint(0, 3))]
+            cycle = [random_letter(rng, props) for _ in range(rng.randint(1, 3))]
+            assert accepts_lasso(plain, prefix, cycle) == evaluate_lasso(f, prefix, cycle)

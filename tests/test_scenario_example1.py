@@ -43,8 +43,11 @@ def _type_a_copies(wts, path):
             continue
         if any(_obs(wts, a) != _obs(wts, b) for a, b in zip(path, cand, strict=True)):
             continue
-        if all(not (_secret(wts, i, path[j][i]) and _secret(wts, i, cand[j][i]))
-               for j in range(len(path)) for i in range(len(wts))):
+        if all(
+            not (_secret(wts, i, path[j][i]) and _secret(wts, i, cand[j][i]))
+            for j in range(len(path))
+            for i in range(len(wts))
+        ):
             out.append(cand)
     return out
 
@@ -55,8 +58,9 @@ def _type_b_violations(wts, path):
     for j, state in enumerate(path, start=1):
         obs = _obs(wts, state)
         for i, q in enumerate(state):
-            if _secret(wts, i, q) and not any(obs[k] == obs[i] for k in range(len(state))
-                                              if k != i):
+            if _secret(wts, i, q) and not any(
+                obs[k] == obs[i] for k in range(len(state)) if k != i
+            ):
                 bad.append(j)
                 break
     return bad
@@ -65,7 +69,13 @@ def _type_b_violations(wts, path):
 def test_rows_are_observations(wts):
     for w in wts:
         assert dict(zip(w.states, w.observations, strict=True)) == {
-            "A": "y1", "F": "y1", "B": "y2", "E": "y2", "C": "y3", "D": "y3"}
+            "A": "y1",
+            "F": "y1",
+            "B": "y2",
+            "E": "y2",
+            "C": "y3",
+            "D": "y3",
+        }
         assert {q for q, s in zip(w.states, w.secret, strict=True) if s} == {"A", "B", "F"}
 
 

@@ -12,8 +12,8 @@ import random
 
 import numpy as np
 import pytest
-
 from secmarl.verify import type_a, type_a_agent, type_b
+
 from secmarl.wts import WTS, Transition
 
 # ----------------------------------------------------------------------------------------------
@@ -186,8 +186,9 @@ def test_example1_scenario_cli(tmp_path, capsys):
     """The packaged example1 scenario end to end through ``secmarl verify --json``."""
     import json
 
-    from secmarl.cli import main
     from secmarl.verify import write_discrete_rollout
+
+    from secmarl.cli import main
 
     good, bad = tmp_path / "good.jsonl", tmp_path / "bad.jsonl"
     agents = ["agent1", "agent2"]
@@ -240,23 +241,17 @@ def test_type_a_lasso_equals_brute_force(seed):
     K + L * |Q| + 1 exists (a longer path repeats a (position, copy) node of the loop part,
     which closes a cycle), decided by enumerating every WTS path of that length."""
     rng = random.Random(1000 + seed)
-    n = rng.randint(2, 3)
-    w = random_wts(rng, n)
-    # a real lasso of w: random walk until a state repeats
-    for _ in range(50):
-        walk = random_walk(rng, (w,), 8)
-        seq = [g[0] for g in walk]
-        seen = {}
-        lasso = None
+    lasso = None
+    while lasso is None:  # a random WTS with a real lasso: random walk until a state repeats
+        n = rng.randint(2, 3)
+        w = random_wts(rng, n)
+        seq = [g[0] for g in random_walk(rng, (w,), 8)]
+        firsts: dict[int, int] = {}
         for j, q in enumerate(seq):
-            if q in seen:
-                lasso = (seq[:j], seen[q])
+            if q in firsts:
+                lasso = (seq[:j], firsts[q])
                 break
-            seen[q] = j
-        if lasso is not None:
-            break
-    else:
-        pytest.skip("no lasso in this random WTS")
+            firsts[q] = j
     real, K = lasso
     L = len(real) - K
     horizon = K + L * n + 1
@@ -287,7 +282,7 @@ def test_type_a_lasso_global_copy_combines_periods():
             continue
         K = walk.index(walk[-1])
         real = walk[:-1]
-        if K >= len(real):
+        if len(real) <= K:
             continue
         out = type_a(np.array(real), K, wts)
         if out.secure:
@@ -357,10 +352,10 @@ def secure_twin(wts, type_b_states: bool):
 @pytest.mark.parametrize("seed", range(30))
 def test_prop1_twin_walks_are_secure(seed):
     rng = random.Random(9000 + seed)
-    wts = tuple(random_wts(rng, 3, f"a{i}") for i in range(2))
-    _, X0, succ_map = secure_twin(wts, type_b_states=True)
-    if not X0:
-        pytest.skip("empty Secure Twin-gWTS")
+    X0 = []
+    while not X0:
+        wts = tuple(random_wts(rng, 3, f"a{i}") for i in range(2))
+        _, X0, succ_map = secure_twin(wts, type_b_states=True)
     for _ in range(10):
         x = rng.choice(X0)
         walk = [x]

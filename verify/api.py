@@ -36,7 +36,7 @@ from .rollout import Rollout, read_rollout, write_discrete_rollout  # noqa: F401
 from .security import type_a, type_b
 from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
 
-__all__ = ["verify", "resolve_scenario", "SECURITY_KINDS", "SEMANTICS"]
+__all__ = ["verify", "resolve_scenario", "fold_lasso", "SECURITY_KINDS", "SEMANTICS"]
 
 SECURITY_KINDS = ("none", "A", "B", "AB")
 SEMANTICS = ("stutter", "finite")
@@ -138,8 +138,8 @@ def resolve_scenario(ro: Rollout, scenario: Any = None):
             'the header names no scenario: add "scenario" to it or pass --scenario', **where
         )
     candidates = [Path(ref)] if os.path.isabs(ref) else []
-    if not candidates and ro.path is not None:
-        candidates.append(ro.path.parent / ref)
+    if not candidates:  # relative: to the log's folder (to the working folder for in-memory logs)
+        candidates.append(ro.path.parent / ref if ro.path is not None else Path(ref))
     for c in candidates:
         if c.is_file():
             return _load_cached(c, load_scenario)
@@ -232,6 +232,30 @@ def _letters(path: DiscretePath, wts, aps: frozenset[str] | None) -> list[frozen
     return [table[k] for k in np.asarray(inverse).reshape(-1).tolist()]
 
 
+def fold_lasso(keys: np.ndarray, loop: int) -> tuple[int, int]:
+    """The shortest representation of the lasso ``keys[:loop] (keys[loop:])^omega``.
+
+    Returns ``(n, k)`` such that ``keys[:k] (keys[k:n])^omega`` is the same infinite sequence:
+    the cycle is cut to its primitive period, then the prefix's tail that already repeats the
+    cycle is folded into it.  Rows of a 2-D ``keys`` are compared as wholes.
+
+    >>> fold_lasso(np.array([5, 1, 2, 1, 2, 1, 2, 1, 2]), 5)
+    (3, 1)
+    """
+    if keys.ndim > 1:
+        keys = np.unique(keys, axis=0, return_inverse=True)[1].reshape(-1)
+    N = keys.shape[0]
+    cyc = keys[loop:]
+    L = N - loop
+    p = next(d for d in range(1, L + 1) if L % d == 0 and np.array_equal(cyc, np.roll(cyc, -d)))
+    f = 0
+    if loop > 0:
+        j = np.arange(loop)
+        match = keys[loop - 1 - j] == cyc[(p - 1 - j) % p]
+        f = loop if match.all() else int(np.argmin(match))
+    return loop - f + p, loop - f
+
+
 def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
     from secmarl.ltl import accepts_lasso, ltl3
 
@@ -241,12 +265,18 @@ def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
         return LTLResult(ltl3(formula, letters), formula, "ltl3")
     aut = _automaton(formula)
     letters = _letters(path, wts, frozenset(aut.aps))
-    ok = accepts_lasso(aut, letters[: path.loop], letters[path.loop :])
+    ids: dict[frozenset[str], int] = {}
+    n, k = fold_lasso(np.array([ids.setdefault(a, len(ids)) for a in letters]), path.loop)
+    ok = accepts_lasso(aut, letters[:k], letters[k:n])
     return LTLResult("satisfied" if ok else "violated", formula, "automaton")
 
 
 def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
-    out = type_a(path.states, path.loop if not path.stutter else None, wts)
+    if path.loop is None or path.stutter:
+        out = type_a(path.states, None, wts)
+    else:  # the same infinite real path, shortest form: steps and copy are unrolled-aligned
+        n, k = fold_lasso(path.states, path.loop)
+        out = type_a(path.states[:n], k, wts)
     if not out.secure:
         return TypeAResult(
             "insecure",
@@ -254,8 +284,15 @@ def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
             step=out.step,
             time=path.time_of(out.step),
         )
-    copy = tuple(tuple(names[q] for q in row) for row in out.copy.tolist())
-    copy_loop = len(copy) - 1 if path.stutter else out.copy_loop
+    rows = out.copy.tolist()
+    copy_loop = out.copy_loop
+    if path.stutter:
+        copy_loop = len(rows) - 1
+    elif copy_loop is not None:
+        while copy_loop < path.loop:  # rotate the cycle: same copy, loop aligned with the path
+            rows.append(rows[copy_loop])
+            copy_loop += 1
+    copy = tuple(tuple(names[q] for q in row) for row in rows)
     return TypeAResult("secure", copy=copy, copy_loop=copy_loop)
 
 

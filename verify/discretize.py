@@ -215,14 +215,50 @@ def _discrete(rollout: Rollout, wts: tuple[WTS, ...]) -> DiscretePath:
 # continuous samples
 
 
-def _locate_all(partition, x: np.ndarray) -> np.ndarray:
-    """Lowest-index region of every point of ``x`` (shape (T, M, n)), chunked."""
+_STRIDE = 16  # samples between full point locations in the first pass
+
+
+def _locate_all(partition, x: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """For every point of ``x`` (shape (T, M, n)) *a* region holding it, or -1 outside all.
+
+    Sample 0 gets ``partition.locate`` (the lowest-index region).  The others exploit that an
+    agent stays in one region for many samples: the samples are cut into windows of
+    ``_STRIDE``, the first sample of every window is located in full, every sample is then
+    tested against the region of its window's first sample, then of the next window's (one
+    region's facets instead of all, one matrix product per region), and only the samples
+    failing both tests are located in full.  The facet rule is applied afterwards by
+    :func:`_hysteresis`, which needs just this.
+    """
     T, M, n = x.shape
-    flat = x.reshape(T * M, n)
-    out = np.empty(T * M, dtype=np.int64)
-    for s in range(0, T * M, _CHUNK):
-        out[s : s + _CHUNK] = partition.locate(flat[s : s + _CHUNK])
-    return out.reshape(T, M)
+    S = _STRIDE
+    W = -(-T // S)  # windows of S samples per agent; window w starts at a located sample
+    pad = np.concatenate([x, np.repeat(x[-1:], W * S - T, axis=0)])  # (W*S, M, n)
+    X = np.ascontiguousarray(pad.transpose(1, 0, 2)).reshape(M * W, S, n)
+    coarse = np.asarray(partition.locate(X[:, 0]), dtype=np.int64).reshape(M, W)
+    nxt = np.concatenate([coarse[:, 1:], coarse[:, -1:]], axis=1).reshape(-1)
+    res = np.full((M * W, S), -1, dtype=np.int64)
+    for guess in (coarse.reshape(-1), nxt):  # the window's own / the next window's region
+        open_ = (res < 0).any(axis=1) & (guess >= 0)
+        for j in np.unique(guess[open_]).tolist():
+            sel = np.nonzero(open_ & (guess == j))[0]
+            reg = partition.regions[j]
+            for s in range(0, sel.size, max(1, _CHUNK // S)):
+                w = sel[s : s + _CHUNK // S]
+                d = X[w] @ reg.A.T - reg.b  # (len(w), S, k) facet violations
+                worst = d[..., 0]
+                for f in range(1, d.shape[2]):  # a max over a short axis, without ufunc.reduce
+                    worst = np.maximum(worst, d[..., f])
+                inside = worst <= tol
+                sub = res[w]
+                sub[(sub < 0) & inside] = j
+                res[w] = sub
+    r = res.reshape(M, W * S)[:, :T].T.copy()  # (T, M)
+    miss = np.argwhere(r < 0)
+    if miss.size:
+        r[miss[:, 0], miss[:, 1]] = partition.locate(x[miss[:, 0], miss[:, 1]])
+    r[0] = partition.locate(x[0])
+    out = r
+    return out
 
 
 def _hysteresis(partition, pts: np.ndarray, r: np.ndarray, prev0: int) -> np.ndarray:

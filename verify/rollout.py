@@ -178,12 +178,13 @@ def _parse_jsonl(text: str, path: Path) -> Rollout:
     records = _fast_records(joined, len(body))
     # JSON booleans would be silently read as 0/1 by numpy: let the slow path reject them
     typed = records is not None and "true" not in joined and "false" not in joined
+    u_count = joined.count('"u"') if typed else None
     if records is None:
         records = [
             _loads_line(s, file, k + 2, last=(k == len(body) - 1 and not ends_with_newline))
             for k, s in enumerate(body)
         ]
-    return _build_from_records(header, records, path, first_line=2, fast=typed)
+    return _build_from_records(header, records, path, first_line=2, u_count=u_count)
 
 
 def _loads_line(s: str, file: str, line: int, *, last: bool) -> Any:
@@ -263,8 +264,14 @@ def _check_header(h: Any, file: str, line: int) -> dict[str, Any]:
 
 
 def _build_from_records(
-    header: dict[str, Any], records: list[Any], path: Path, *, first_line: int, fast: bool
+    header: dict[str, Any],
+    records: list[Any],
+    path: Path,
+    *,
+    first_line: int,
+    u_count: int | None,
 ) -> Rollout:
+    """Records -> Rollout; ``u_count`` (occurrences of ``"u"``) enables the fast path."""
     file = str(path)
     T = len(records)
     line_nos = np.arange(first_line, first_line + T)
@@ -293,7 +300,7 @@ def _build_from_records(
         raise RolloutError(
             "continuous rollouts need the sampling period dt", file=file, line=1, field="dt"
         )
-    t, x, u = _continuous_records(records, len(agents), file, line_nos, fast=fast)
+    t, x, u = _continuous_records(records, len(agents), file, line_nos, u_count=u_count)
     _check_arrays(t, x, u, len(agents), file, lambda k: int(line_nos[k]))
     return Rollout(
         path, header, "continuous", agents, float(header["dt"]), loop, t=t, x=x, u=u, lines=line_nos
@@ -308,9 +315,6 @@ def _discrete_records(
         line = int(line_nos[k])
         if not isinstance(r, dict) or "q" not in r:
             raise RolloutError('a discrete record must be {"q": [...]}', file=file, line=line)
-        extra = set(r) - {"q", "t"}
-        if extra:
-            raise RolloutError(f"unknown keys {sorted(extra)}", file=file, line=line)
         q = r["q"]
         if not isinstance(q, list) or not all(isinstance(s, str) for s in q):
             raise RolloutError("must be a list of region names", file=file, line=line, field="q")
@@ -321,9 +325,9 @@ def _discrete_records(
 
 
 def _continuous_records(
-    records: list[Any], M: int, file: str, line_nos: np.ndarray, *, fast: bool
+    records: list[Any], M: int, file: str, line_nos: np.ndarray, *, u_count: int | None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    arrays = _fast_continuous(records, M) if fast else None
+    arrays = _fast_continuous(records, M, u_count) if u_count is not None else None
     if arrays is not None:
         return arrays
     # slow path: find the first offending record and say exactly what is wrong
@@ -337,9 +341,6 @@ def _continuous_records(
                 file=file,
                 line=line,
             )
-        extra = set(r) - {"t", "x", "u"}
-        if extra:
-            raise RolloutError(f"unknown keys {sorted(extra)}", file=file, line=line)
         if not _is_number(r["t"]):
             raise RolloutError(f"must be a number, got {r['t']!r}", file=file, line=line, field="t")
         n = _check_matrix(r["x"], M, n, "x", file, line)
@@ -356,23 +357,20 @@ def _continuous_records(
 
 
 def _fast_continuous(
-    records: list[Any], M: int
+    records: list[Any], M: int, u_count: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
     try:
-        if not all(type(r) is dict for r in records):
-            return None
         has_u = "u" in records[0]
-        keys = {"t", "x", "u"} if has_u else {"t", "x"}
-        if any(r.keys() != keys for r in records):
+        if u_count != (len(records) if has_u else 0):  # u in some records only: slow path
             return None
-        ts = [r["t"] for r in records]
-        if any(type(v) not in (float, int) for v in ts):
-            return None
-        t = np.array(ts, dtype=np.float64)
+        t = np.array([r["t"] for r in records])
         x = np.array([r["x"] for r in records])
         u = np.array([r["u"] for r in records]) if has_u else None
-    except (ValueError, TypeError, KeyError):
+    except (ValueError, TypeError, KeyError):  # a non-object record, a missing key, ragged
         return None
+    if t.dtype.kind not in "fi" or t.ndim != 1:
+        return None
+    t = t.astype(np.float64, copy=False)
     for a in (x, u):
         if a is None:
             continue
@@ -635,14 +633,21 @@ def write_rollout(
         return
 
     def lines():
-        ts, xs = t.tolist(), x.tolist()
-        us = None if u is None else u.tolist()
-        dumps = json.JSONEncoder(separators=(",", ":")).encode
-        for k in range(len(ts)):
-            rec = {"t": ts[k], "x": xs[k]}
-            if us is not None:
-                rec["u"] = us[k]
-            yield dumps(rec)
+        # one %-template per record; %r of a Python float is its shortest round-trip repr,
+        # which is valid JSON for finite values (checked above)
+        def block(dim: int) -> str:
+            return "[" + ",".join(["[" + ",".join(["%r"] * dim) + "]"] * M) + "]"
+
+        template = '{"t":%r,"x":' + block(x.shape[2])
+        cols = [t[:, None], x.reshape(len(t), -1)]
+        if u is not None:
+            template += ',"u":' + block(u.shape[2])
+            cols.append(u.reshape(len(t), -1))
+        template += "}"
+        flat = np.concatenate(cols, axis=1)
+        for s in range(0, len(t), 65536):
+            for row in flat[s : s + 65536].tolist():
+                yield template % tuple(row)
 
     _write_jsonl(p, header, lines)
 

@@ -112,6 +112,7 @@ class _Kernel:
             ok = (obs == obs[q]) & ~(sec & sec[q])
             self.valid.append(sum(1 << int(c) for c in np.nonzero(ok)[0]))
         self.init = sum(1 << int(c) for c in wts.initial)
+        self.public = sum(1 << c for c in range(n) if not wts.secret[c])
         self._image: dict[int, int] = {}
         self._memo: dict[tuple[int, int], int] = {}
 
@@ -150,13 +151,21 @@ class _Kernel:
                 break
         return layers
 
-    def backtrack(self, layers: list[int], last: int) -> list[int]:
-        """A copy sequence ``c_0 .. c_k`` with ``c_j`` in ``layers[j]`` ending in ``last``."""
+    def pick(self, cand: int, real: int) -> int:
+        """A readable choice among candidate copy states: the real state itself if allowed
+        (then the copy simply follows the real agent), else a non-secret one, else the lowest."""
+        if cand >> real & 1:
+            return real
+        pub = cand & self.public
+        return _lowest(pub if pub else cand)
+
+    def backtrack(self, layers: list[int], last: int, real: Sequence[int]) -> list[int]:
+        """A copy sequence ``c_0 .. c_k`` with ``c_j`` in ``layers[j]`` ending in ``last``;
+        ``real[j]`` is the real state at layer ``j`` (used to choose among candidates)."""
         out = [last]
         c = last
         for j in range(len(layers) - 2, -1, -1):
-            cand = layers[j] & self.pred[c]
-            c = _lowest(cand)
+            c = self.pick(layers[j] & self.pred[c], real[j])
             out.append(c)
         out.reverse()
         return out
@@ -202,7 +211,8 @@ def type_a_agent(wts: WTS, real: Sequence[int], loop: int | None) -> AgentCopy:
         layers = ker.scan(start, real[1:])
         if not layers[-1] or len(layers) < N:
             return AgentCopy(False, fail_step=len(layers) - 1)
-        return AgentCopy(True, tuple(ker.backtrack(layers, _lowest(layers[-1]))))
+        last = ker.pick(layers[-1], real[-1])
+        return AgentCopy(True, tuple(ker.backtrack(layers, last, real)))
     K = int(loop)
     if not 0 <= K < N:
         raise ValueError(f"loop {K} out of range for a path of length {N}")
@@ -233,15 +243,16 @@ def type_a_agent(wts: WTS, real: Sequence[int], loop: int | None) -> AgentCopy:
     on_cycle = [c for c in parent if _reaches(c, c, lap_of)]
     if not on_cycle:
         return AgentCopy(False, fail_step=_first_empty(ker, arrive, lap, K))
-    target = min(on_cycle, key=lambda c: (_depth(c, parent), c))
+    target = min(on_cycle, key=lambda c: (_depth(c, parent), c != real[K], wts.secret[c], c))
     chain = [target]
     while parent[chain[-1]] is not None:
         chain.append(parent[chain[-1]])
     chain.reverse()  # lap starts from the arrival copy to the cycle entry
     cycle = _cycle_path(target, lap_of)  # target -> ... -> target (lap starts), len >= 2
-    copy = ker.backtrack(pre_layers, chain[0])[:-1]  # steps 0 .. K-1
+    copy = ker.backtrack(pre_layers, chain[0], real)[:-1]  # steps 0 .. K-1
+    lap_real = real[K:] + [real[K]]
     for a, b in zip(chain + cycle[1:-1], chain[1:] + cycle[1:], strict=True):
-        copy += _lap_states(ker, a, b, lap)
+        copy += _lap_states(ker, a, b, lap, lap_real)
     copy_loop = K + len(lap) * (len(chain) - 1)
     return AgentCopy(True, tuple(copy), copy_loop)
 
@@ -288,10 +299,10 @@ def _cycle_path(c0: int, succ_of) -> list[int]:
     raise AssertionError("no cycle through a node found on a cycle")
 
 
-def _lap_states(ker: _Kernel, a: int, b: int, lap: list[int]) -> list[int]:
+def _lap_states(ker: _Kernel, a: int, b: int, lap: list[int], lap_real: list[int]) -> list[int]:
     """Copy states at the ``L`` steps of one lap from lap start ``a`` to next lap start ``b``."""
     layers = ker.scan(1 << a, lap)
-    return ker.backtrack(layers, b)[:-1]
+    return ker.backtrack(layers, b, lap_real)[:-1]
 
 
 def _first_empty(ker: _Kernel, arrive: int, lap: list[int], K: int) -> int:

@@ -55,8 +55,9 @@ class TypeAResult:
     copy : tuple of tuple of str or None
         A witness copy path when secure (region per agent per step).  For a lasso it is a lasso
         too: ``copy[:copy_loop]`` then ``copy[copy_loop:]`` forever, aligned step by step with
-        the unrolled real path (its period is a multiple of the real cycle's length).  Under
-        ``stutter`` semantics it has the real path's length and its last state repeats.
+        the unrolled real path, ``copy_loop >= loop`` (its period is a multiple of the real
+        cycle's length).  Under ``stutter`` semantics it has the real path's length and its last
+        state repeats.
     copy_loop : int or None
         Where the copy's cycle starts (lassos and stutter), else ``None``.
     agent, step, time

@@ -17,6 +17,8 @@ from secmarl.errors import InputError
 
 __all__ = ["register"]
 
+DEFAULT_SCENARIO = "two_drones"
+
 
 def _positive_int(text: str) -> int:
     try:
@@ -54,9 +56,10 @@ def register(subparsers: Any) -> None:
     def common(p: argparse.ArgumentParser) -> None:
         p.add_argument(
             "--scenario",
-            default="two_drones",
+            default=None,
             metavar="FILE",
-            help="scenario file or packaged name (default: two_drones, the case study)",
+            help="scenario file or packaged name (default: two_drones, the case study; for "
+            "`eval` of a model, the scenario it was trained on)",
         )
         p.add_argument("--seed", type=int, default=0, metavar="S", help="seed (default 0)")
         p.add_argument(
@@ -65,6 +68,20 @@ def register(subparsers: Any) -> None:
             default=400,
             metavar="N",
             help="episode length in control periods (default 400)",
+        )
+        p.add_argument(
+            "--process-noise",
+            type=_nonneg_float,
+            default=0.0,
+            metavar="SIGMA",
+            help="std of the environment's state noise per period (default 0)",
+        )
+        p.add_argument(
+            "--input-disturbance",
+            type=_nonneg_float,
+            default=0.0,
+            metavar="SIGMA",
+            help="std of the environment's input disturbance (default 0)",
         )
 
     tr = sub.add_parser("train", help="train PPO, SAC or TD3 as a centralized controller")
@@ -154,9 +171,11 @@ def _train(args: argparse.Namespace) -> int:
     from secmarl.rl.train import train
 
     config = EnvConfig(
-        scenario=args.scenario,
+        scenario=args.scenario or DEFAULT_SCENARIO,
         max_cycles=args.max_cycles,
         security_penalty=args.security_penalty,
+        process_noise=args.process_noise,
+        input_disturbance=args.input_disturbance,
     )
     out = args.out or f"rl_runs/{args.algo}"
     result = train(
@@ -192,10 +211,19 @@ def _eval(args: argparse.Namespace) -> int:
         while name in dict(specs):
             name, k = f"{base}-{k}", k + 1
         specs.append((name, spec))
+    scenario = args.scenario
+    if scenario is None:  # a model's own scenario, else the case study
+        from secmarl.rl.policies import read_train_record
+
+        models = [spec for _, spec in specs if spec not in ("reference", "random")]
+        record = (read_train_record(models[0]) or {}) if models else {}
+        scenario = record.get("env", {}).get("scenario") or DEFAULT_SCENARIO
     config = EnvConfig(
-        scenario=args.scenario,
+        scenario=scenario,
         max_cycles=args.max_cycles,
         security_penalty=args.security_penalty,
+        process_noise=args.process_noise,
+        input_disturbance=args.input_disturbance,
     )
     policies = evaluate_specs(
         specs,
@@ -204,6 +232,7 @@ def _eval(args: argparse.Namespace) -> int:
         seed=args.seed,
         security=args.security,
         rollout_dir=args.rollouts,
+        progress=_progress if sys.stderr.isatty() else None,
     )
     if args.json:
         json.dump(
@@ -217,6 +246,11 @@ def _eval(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(format_table(policies))
     return 0
+
+
+def _progress(name: str, done: int, total: int) -> None:
+    end = "\n" if done == total else ""
+    print(f"\r{name}: {done}/{total} episodes", end=end, file=sys.stderr, flush=True)
 
 
 def _model_label(path: str) -> str:
@@ -250,12 +284,14 @@ def _compare(args: argparse.Namespace) -> int:
 
     argv = " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("secmarl") else None
     result = compare(
-        args.scenario,
+        args.scenario or DEFAULT_SCENARIO,
         steps=args.steps,
         episodes=args.episodes,
         seed=args.seed,
         security_penalty=args.security_penalty,
         max_cycles=args.max_cycles,
+        process_noise=args.process_noise,
+        input_disturbance=args.input_disturbance,
         out=args.out,
         progress_bar=not args.no_progress,
         command=None if argv is None else f"secmarl {argv}",

@@ -25,8 +25,11 @@ ABSTRACTION_FORMAT = "secmarl.abstraction/1"
 
 def register(subparsers) -> None:
     """Add the ``scenario`` sub-command."""
-    p = subparsers.add_parser("scenario", help="check or show a scenario file",
-                              description=__doc__.split("\n\n")[1].replace("\n", " "))
+    p = subparsers.add_parser(
+        "scenario",
+        help="check or show a scenario file",
+        description=__doc__.split("\n\n")[1].replace("\n", " "),
+    )
     sub = p.add_subparsers(dest="action", metavar="ACTION")
     sub.required = True
     c = sub.add_parser("check", help="validate a scenario file (exit 0 ok, 2 bad input)")
@@ -58,8 +61,10 @@ def _check(args: argparse.Namespace) -> int:
     scenario, errors = _load(args.file)
     if errors:
         return _report(errors)
-    print(f"{args.file}: ok ({scenario.kind}, {len(scenario.regions)} regions, "
-          f"{len(scenario.agents)} agents)")
+    print(
+        f"{args.file}: ok ({scenario.kind}, {len(scenario.regions)} regions, "
+        f"{len(scenario.agents)} agents)"
+    )
     return 0
 
 
@@ -71,27 +76,38 @@ def abstraction_document(scenario, wts) -> dict:
     """The ``secmarl.abstraction/1`` document of ``scenario`` and its WTSs (JSON-ready)."""
     regions = []
     for r in scenario.regions:
-        regions.append({
-            "name": r.name,
-            "labels": sorted(r.labels),
-            "observation": r.observation,
-            "secret": r.secret,
-            "centroid": None if r.polytope is None else [float(c) for c in r.polytope.centroid],
-        })
+        regions.append(
+            {
+                "name": r.name,
+                "labels": sorted(r.labels),
+                "observation": r.observation,
+                "secret": r.secret,
+                "centroid": None if r.polytope is None else [float(c) for c in r.polytope.centroid],
+            }
+        )
     agents = []
     for agent, w in zip(scenario.agents, wts, strict=True):
         rows = [(t.source, t.target, True, _num(t.weight), None) for t in w.transitions]
         rows += [(r.source, r.target, False, None, r.reason) for r in w.rejected]
         rows.sort(key=lambda row: (row[0], row[1]))
-        agents.append({
-            "name": agent.name,
-            "initial": [w.states[i] for i in w.initial],
-            "secret": [q for q, s in zip(w.states, w.secret, strict=True) if s],
-            "observation": dict(zip(w.states, w.observations, strict=True)),
-            "transitions": [{"from": w.states[s], "to": w.states[t], "feasible": ok,
-                             "weight": weight, "reason": reason}
-                            for s, t, ok, weight, reason in rows],
-        })
+        agents.append(
+            {
+                "name": agent.name,
+                "initial": [w.states[i] for i in w.initial],
+                "secret": [q for q, s in zip(w.states, w.secret, strict=True) if s],
+                "observation": dict(zip(w.states, w.observations, strict=True)),
+                "transitions": [
+                    {
+                        "from": w.states[s],
+                        "to": w.states[t],
+                        "feasible": ok,
+                        "weight": weight,
+                        "reason": reason,
+                    }
+                    for s, t, ok, weight, reason in rows
+                ],
+            }
+        )
     return {"format": ABSTRACTION_FORMAT, "regions": regions, "agents": agents}
 
 
@@ -103,6 +119,15 @@ def _show(args: argparse.Namespace) -> int:
         out = Path(args.plot)
         if not out.parent.is_dir():
             raise InputError(f"directory {str(out.parent)!r} does not exist", field="--plot")
+        from matplotlib.figure import Figure
+
+        kinds = Figure().canvas.get_supported_filetypes()
+        if out.suffix.lstrip(".").lower() not in kinds:
+            raise InputError(
+                f"unsupported image type {out.suffix or '(none)'!r}; use one of "
+                f"{', '.join(sorted(kinds))}",
+                field="--plot",
+            )
         if scenario.workspace is not None and scenario.workspace.dim != 2:
             raise InputError("only 2-D workspaces can be plotted", field="--plot")
     from secmarl.abstraction import build_wts
@@ -125,18 +150,27 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _print_text(scenario, wts, doc, seconds: float) -> None:
-    print(f"scenario {scenario.name} ({scenario.kind}, {len(scenario.regions)} regions, "
-          f"{len(scenario.agents)} agents)")
-    print(f"task: {scenario.task.ltl}   security: {scenario.task.security}   "
-          f"beta: {scenario.task.beta}")
+    print(
+        f"scenario {scenario.name} ({scenario.kind}, {len(scenario.regions)} regions, "
+        f"{len(scenario.agents)} agents)"
+    )
+    print(
+        f"task: {scenario.task.ltl}   security: {scenario.task.security}   "
+        f"beta: {scenario.task.beta}"
+    )
     print("\nregions:")
     width = max(len(r["name"]) for r in doc["regions"])
     for r in doc["regions"]:
-        cen = "" if r["centroid"] is None else \
-            "  centroid (" + ", ".join(f"{c:.3f}" for c in r["centroid"]) + ")"
+        cen = (
+            ""
+            if r["centroid"] is None
+            else "  centroid (" + ", ".join(f"{c:.3f}" for c in r["centroid"]) + ")"
+        )
         flags = " secret" if r["secret"] else ""
-        print(f"  {r['name']:<{width}}  obs {r['observation']:<4} labels "
-              f"{{{', '.join(r['labels'])}}}{flags}{cen}")
+        print(
+            f"  {r['name']:<{width}}  obs {r['observation']:<4} labels "
+            f"{{{', '.join(r['labels'])}}}{flags}{cen}"
+        )
     if scenario.kind == "geometric":
         from secmarl.partition import partition_of
 
@@ -145,16 +179,25 @@ def _print_text(scenario, wts, doc, seconds: float) -> None:
         print("\nadjacency:")
         for i, name in enumerate(names):
             print(f"  {name:<{width}}  " + " ".join(names[j] for j in part.neighbours(i)))
-        solved = len({a.dynamics_key() for a in scenario.agents}) * \
-            len(doc["agents"][0]["transitions"])
-        print(f"\nfeasibility QPs: {solved} solved in {seconds:.3f} s "
-              f"(horizon {scenario.control.horizon}, {scenario.control.steps} steps, "
-              f"t_c/t_f {scenario.control.crossing}, weight {scenario.control.weight})")
+        solved = len({a.dynamics_key() for a in scenario.agents}) * len(
+            doc["agents"][0]["transitions"]
+        )
+        print(
+            f"\nfeasibility QPs: {solved} solved in {seconds:.3f} s "
+            f"(horizon {scenario.control.horizon}, {scenario.control.steps} steps, "
+            f"t_c/t_f {scenario.control.crossing}, weight {scenario.control.weight})"
+        )
     for a in doc["agents"]:
         ok = sum(t["feasible"] for t in a["transitions"])
-        print(f"\nagent {a['name']}: initial {', '.join(a['initial'])}; secret "
-              f"{{{', '.join(a['secret'])}}}; {ok}/{len(a['transitions'])} transitions "
-              "feasible")
+        print(
+            f"\nagent {a['name']}: initial {', '.join(a['initial'])}; secret "
+            f"{{{', '.join(a['secret'])}}}; {ok}/{len(a['transitions'])} transitions "
+            "feasible"
+        )
+        source = "QP solved" if scenario.kind == "geometric" else "given"
         for t in a["transitions"]:
-            status = f"weight {t['weight']:.4g}" if t["feasible"] else f"removed: {t['reason']}"
+            if t["feasible"]:
+                status = f"feasible  weight {t['weight']:<10.4g} ({source})"
+            else:
+                status = f"removed   {t['reason']}"
             print(f"  {t['from']:>{width}} -> {t['to']:<{width}}  {status}")

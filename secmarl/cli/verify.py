@@ -88,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
             code = 2
         else:
             objects.append(res["verdict"])
+            for w in res["verdict"]["warnings"]:
+                print(f"secmarl verify: warning: {path}: {w}", file=sys.stderr)
             if not res["verdict"]["ok"] and code == 0:
                 code = 1
     if args.json:

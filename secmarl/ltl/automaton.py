@@ -92,7 +92,7 @@ class Guard:
 
     def holds(self, letter: Letter) -> bool:
         """Whether ``letter`` satisfies some cube."""
-        for c in self.cubes:
+        for c in self.cubes:  # noqa: SIM110 - a plain loop is faster than any() here
             if c.pos.issubset(letter) and c.neg.isdisjoint(letter):
                 return True
         return False
@@ -254,9 +254,7 @@ class BuchiAutomaton:
         key = letter & self.aps if not letter <= self.aps else frozenset(letter)
         hit = tables.get(key)
         if hit is None:
-            hit = tuple(
-                tuple(sorted({t for g, t in outs if g.holds(key)})) for outs in self._out
-            )
+            hit = tuple(tuple(sorted({t for g, t in outs if g.holds(key)})) for outs in self._out)
             if len(tables) >= _CACHE_LIMIT:
                 tables.clear()
             tables[key] = hit
@@ -279,7 +277,9 @@ class BuchiAutomaton:
             out.update(tab[s])
         return frozenset(out)
 
-    def transition_table(self, letters: Sequence[Letter]) -> tuple[tuple[tuple[int, ...], ...], ...]:
+    def transition_table(
+        self, letters: Sequence[Letter]
+    ) -> tuple[tuple[tuple[int, ...], ...], ...]:
         """``result[i][s]`` = successors of state ``s`` on ``letters[i]`` (letters x states)."""
         return tuple(self.table(frozenset(a)) for a in letters)
 
@@ -380,7 +380,9 @@ class BuchiAutomaton:
                 Edge(
                     int(e["source"]),
                     int(e["target"]),
-                    Guard(tuple(Cube(frozenset(c["pos"]), frozenset(c["neg"])) for c in e["guard"])),
+                    Guard(
+                        tuple(Cube(frozenset(c["pos"]), frozenset(c["neg"])) for c in e["guard"])
+                    ),
                 )
                 for e in data["edges"]
             )

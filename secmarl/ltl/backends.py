@@ -72,7 +72,9 @@ def _import_spot():
     try:
         import spot  # type: ignore[import-not-found]
     except ImportError as err:
-        raise BackendUnavailableError(f"the 'spot' backend is not available ({err}). {SPOT_HINT}")
+        raise BackendUnavailableError(
+            f"the 'spot' backend is not available ({err}). {SPOT_HINT}"
+        ) from err
     if not (hasattr(spot, "translate") and hasattr(spot, "formula")):
         raise BackendUnavailableError(
             f"'import spot' found a module without spot.translate ({spot.__file__}), not Spot's "

@@ -100,6 +100,7 @@ class Formula:
         node = cls._table.get(key)
         if node is not None:
             return node
+        _check(op, args, name)
         node = object.__new__(cls)
         object.__setattr__(node, "op", op)
         object.__setattr__(node, "args", args)
@@ -177,6 +178,19 @@ class Formula:
     def is_literal(self) -> bool:
         """An atomic proposition or its negation."""
         return self.op == "ap" or (self.op == "not" and self.args[0].op == "ap")
+
+
+_ARITY = {"true": 0, "false": 0, "ap": 0, **dict.fromkeys(UNARY, 1), **dict.fromkeys(BINARY, 2)}
+
+
+def _check(op: str, args: tuple, name: str | None) -> None:
+    arity = _ARITY.get(op)
+    if arity is None:
+        raise ValueError(f"unknown LTL operator {op!r}")
+    if len(args) != arity or not all(isinstance(a, Formula) for a in args):
+        raise ValueError(f"operator {op!r} takes {arity} Formula operand(s), got {args!r}")
+    if (op == "ap") != isinstance(name, str):
+        raise ValueError(f"only 'ap' nodes carry a name (op={op!r}, name={name!r})")
 
 
 TRUE = Formula("true")
@@ -386,15 +400,11 @@ def simplify(f: Formula) -> Formula:
                 out = a
         elif op == "F":
             (a,) = args
-            if a is TRUE or a is FALSE or a.op == "F":
-                out = a
-            elif a.op == "G" and a.args[0].op == "F":  # F G F a = G F a
+            if a is TRUE or a is FALSE or a.op == "F" or a.op == "G" and a.args[0].op == "F":
                 out = a
         elif op == "G":
             (a,) = args
-            if a is TRUE or a is FALSE or a.op == "G":
-                out = a
-            elif a.op == "F" and a.args[0].op == "G":  # G F G a = F G a
+            if a is TRUE or a is FALSE or a.op == "G" or a.op == "F" and a.args[0].op == "G":
                 out = a
         elif op in ("U", "M"):
             a, b = args
@@ -406,9 +416,7 @@ def simplify(f: Formula) -> Formula:
                 out = a
             elif op == "U" and a is TRUE:
                 out = go(eventually(b))
-            elif op == "U" and a is FALSE:
-                out = b
-            elif op == "M" and a is TRUE:
+            elif op == "U" and a is FALSE or op == "M" and a is TRUE:
                 out = b
             elif op == "M" and b is TRUE:
                 out = go(eventually(a))
@@ -424,9 +432,7 @@ def simplify(f: Formula) -> Formula:
                 out = b
             elif op == "R" and b is FALSE:
                 out = FALSE
-            elif op == "W" and b is TRUE:
-                out = TRUE
-            elif op == "W" and a is TRUE:
+            elif op == "W" and b is TRUE or op == "W" and a is TRUE:
                 out = TRUE
             elif op == "W" and a is FALSE:
                 out = b

@@ -40,14 +40,32 @@ class GBA:
 
 def _dominated(t: LabelledTrans, u: LabelledTrans) -> bool:
     """Whether ``u`` makes ``t`` useless (weaker guard, subset of targets, superset of acc)."""
-    return (
-        u[0] & ~t[0] == 0 and u[1] & ~t[1] == 0 and u[2] & ~t[2] == 0 and t[3] & ~u[3] == 0
-    )
+    return u[0] & ~t[0] == 0 and u[1] & ~t[1] == 0 and u[2] & ~t[2] == 0 and t[3] & ~u[3] == 0
+
+
+_PRUNE_LIMIT = 160  # above this many transitions only duplicates are removed (quadratic check)
 
 
 def _prune_labelled(ts: list[LabelledTrans]) -> list[LabelledTrans]:
+    """Drop duplicates and (for short lists) dominated transitions.
+
+    A dominator has at most as many literals and targets and at least as many acceptance
+    marks, so after sorting by that balance it precedes what it dominates.
+    """
     uniq = list(dict.fromkeys(ts))
-    return [t for t in uniq if not any(u is not t and _dominated(t, u) for u in uniq)]
+    if len(uniq) > _PRUNE_LIMIT:
+        return uniq
+    uniq.sort(
+        key=lambda t: (
+            t[0].bit_count() + t[1].bit_count() + t[2].bit_count() - t[3].bit_count(),
+            t,
+        )
+    )
+    kept: list[LabelledTrans] = []
+    for t in uniq:
+        if not any(_dominated(t, u) for u in kept):
+            kept.append(t)
+    return kept
 
 
 def build_gba(v: VWAA) -> GBA:
@@ -67,7 +85,9 @@ def build_gba(v: VWAA) -> GBA:
             return hit
         low = mask & -mask
         q = low.bit_length() - 1
-        mine = [(p, n, e, low if (until_mask & low and not e & low) else 0) for p, n, e in v.delta[q]]
+        mine = [
+            (p, n, e, low if (until_mask & low and not e & low) else 0) for p, n, e in v.delta[q]
+        ]
         out = []
         for p1, n1, e1, k1 in mine:
             for p2, n2, e2, k2 in product(mask & ~low):
@@ -112,9 +132,7 @@ def build_gba(v: VWAA) -> GBA:
         raw[index[mask]] = ts
         for _, _, e, _ in ts:
             intern(e)
-    trans = tuple(
-        tuple((p, n, index[e], acc) for p, n, e, acc in raw[i]) for i in range(len(sets))
-    )
+    trans = tuple(tuple((p, n, index[e], acc) for p, n, e, acc in raw[i]) for i in range(len(sets)))
     return GBA(tuple(sets), trans, tuple(dict.fromkeys(initial)), n_acc)
 
 

@@ -26,12 +26,11 @@ Examples
 'G F a -> G F b'
 >>> str(parse("!a U b U c"))
 '!a U b U c'
->>> parse("a & (b")
-Traceback (most recent call last):
-...
-secmarl.errors.LTLSyntaxError: expected ')' to close the '(' at position 4, got end of formula at position 6
-  a & (b
-        ^
+>>> try:
+...     parse("a & (b")
+... except LTLSyntaxError as err:
+...     print(err.position, err.message)
+6 expected ')' to close the '(' at position 4, got end of formula
 """
 
 from __future__ import annotations
@@ -54,7 +53,7 @@ __all__ = ["parse", "tokenize", "Token"]
 
 @dataclass(frozen=True)
 class Token:
-    """A lexical token: ``kind`` is ``binop``, ``unop``, ``const``, ``ap``, ``(``, ``)``, ``end``."""
+    """A lexical token; ``kind`` is ``binop unop const ap ( ) end``."""
 
     kind: str
     value: str

@@ -18,6 +18,7 @@ Cubes are ``(pos, neg)`` integer masks over proposition indices.
 from __future__ import annotations
 
 from collections import deque
+from functools import lru_cache
 
 from secmarl.ltl.automaton import strongly_connected_components
 
@@ -43,6 +44,11 @@ def _absorb(cubes: set[CubeM]) -> set[CubeM]:
 
 def blake(cubes) -> tuple[CubeM, ...]:
     """All prime implicants of the DNF ``cubes`` (iterated consensus), sorted."""
+    return _blake(frozenset(cubes))
+
+
+@lru_cache(maxsize=1 << 16)
+def _blake(cubes: frozenset[CubeM]) -> tuple[CubeM, ...]:
     cur = _absorb({(p, n) for p, n in cubes if p & n == 0})
     if (0, 0) in cur:
         return ((0, 0),)
@@ -189,26 +195,45 @@ def _guards(trans_s) -> dict[int, list[CubeM]]:
 
 
 def direct_simulation(trans, accepting: set[int]) -> list[set[int]]:
-    """``sim[q]`` = the states that directly simulate ``q`` (reflexive)."""
+    """``sim[q]`` = the states that directly simulate ``q`` (reflexive).
+
+    Greatest fixpoint: ``r`` simulates ``q`` iff ``q`` accepting implies ``r`` accepting, and
+    every edge ``q -c-> t`` is matched, for every letter of ``c``, by edges of ``r`` into states
+    simulating ``t`` (checked symbolically with :func:`covers`).  Pairs are re-examined only
+    when a successor pair they depend on was removed.
+    """
     n = len(trans)
-    guards = [_guards(trans[s]) for s in range(n)]
+    guards = [list(_guards(trans[s]).items()) for s in range(n)]
+    preds: list[set[int]] = [set() for _ in range(n)]
+    for s in range(n):
+        for t, _ in guards[s]:
+            preds[t].add(s)
     sim = [{r for r in range(n) if q not in accepting or r in accepting} for q in range(n)]
-    changed = True
-    while changed:
-        changed = False
-        for q in range(n):
-            for r in list(sim[q]):
-                if r == q:
-                    continue
-                ok = True
-                for t, cubes in guards[q].items():
-                    answer = [c for t2, cs in guards[r].items() if t2 in sim[t] for c in cs]
-                    if not all(covers(answer, p, m) for p, m in cubes):
-                        ok = False
-                        break
-                if not ok:
-                    sim[q].discard(r)
-                    changed = True
+
+    def ok(q: int, r: int) -> bool:
+        for t, cubes in guards[q]:
+            sim_t = sim[t]
+            answer = [c for t2, cs in guards[r] if t2 in sim_t for c in cs]
+            if not answer:
+                return False
+            for p, m in cubes:
+                if not covers(answer, p, m):
+                    return False
+        return True
+
+    work = deque((q, r) for q in range(n) for r in sim[q] if r != q)
+    queued = set(work)
+    while work:
+        q, r = pair = work.popleft()
+        queued.discard(pair)
+        if r not in sim[q] or ok(q, r):
+            continue
+        sim[q].discard(r)
+        for q2 in preds[q]:  # (q2, r2) may have relied on (q, r)
+            for r2 in preds[r]:
+                if r2 != q2 and r2 in sim[q2] and (q2, r2) not in queued:
+                    queued.add((q2, r2))
+                    work.append((q2, r2))
     return sim
 
 

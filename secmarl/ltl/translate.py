@@ -7,7 +7,8 @@ Pipeline (each step language-preserving):
    (:mod:`secmarl.ltl.vwaa`);
 3. transition-based generalized Büchi automaton, with Gastin-Oddoux's on-the-fly removal of
    dominated transitions, then merged by bisimulation (:mod:`secmarl.ltl.gba`);
-4. counter degeneralization to a state-based Büchi automaton;
+4. counter degeneralization to a state-based Büchi automaton, trying several orders of the
+   acceptance sets and both initial levels and keeping the smallest result;
 5. reductions beyond LTL2BA's: useless states removed, bisimulation quotient, direct-
    simulation quotient and little-brother pruning, repeated until nothing changes
    (:mod:`secmarl.ltl.reduce`).  Each can only remove states or edges, so the result is never
@@ -18,6 +19,7 @@ Guards stay symbolic (cubes of literals over bitmasks); ``2^AP`` is never enumer
 
 from __future__ import annotations
 
+import itertools
 from functools import lru_cache
 
 from secmarl.ltl.automaton import BuchiAutomaton, Cube, Edge, Guard
@@ -54,7 +56,10 @@ def ba_from_masks(
     return BuchiAutomaton(n, tuple(sorted(initial)), frozenset(accepting), tuple(edges), all_aps)
 
 
-def _reduce_ba(trans, initial, accepting):
+_FULL_REDUCTIONS = 2
+
+
+def _reduce_ba(trans, initial, accepting, simulation: bool = True):
     trans4 = [[(p, q, t, 0) for p, q, t in ts] for ts in trans]
     trans4, initial, accepting = trim(trans4, initial, accepting)
     size = None
@@ -63,7 +68,8 @@ def _reduce_ba(trans, initial, accepting):
         trans4, initial, label, _ = bisimulation_quotient(trans4, initial, label)
         accepting = {s for s, a in enumerate(label) if a}
         trans3 = [[(p, q, t) for p, q, t, _ in ts] for ts in trans4]
-        trans3, initial, accepting = simulation_reduce(trans3, initial, accepting)
+        if simulation:
+            trans3, initial, accepting = simulation_reduce(trans3, initial, accepting)
         trans4 = [[(p, q, t, 0) for p, q, t in ts] for ts in trans3]
         trans4, initial, accepting = trim(trans4, initial, accepting)
         new_size = (len(trans4), sum(len(ts) for ts in trans4))
@@ -71,6 +77,22 @@ def _reduce_ba(trans, initial, accepting):
             break
         size = new_size
     return [[(p, q, t) for p, q, t, _ in ts] for ts in trans4], initial, accepting
+
+
+def _orders(r: int) -> list[tuple[int, ...]]:
+    """Orders of the acceptance sets tried by the degeneralization (all of them if r <= 3)."""
+    if r <= 3:
+        return list(itertools.permutations(range(r)))
+    base = list(range(r))
+    out = []
+    for seq in (base, base[::-1]):
+        out += [tuple(seq[k:] + seq[:k]) for k in range(r)]
+    return out
+
+
+def _permute(acc: int, order: tuple[int, ...]) -> int:
+    """Acceptance mask with set ``order[k]`` moved to position ``k``."""
+    return sum(1 << k for k, j in enumerate(order) if acc >> j & 1)
 
 
 def translate_builtin(formula: Formula | str) -> BuchiAutomaton:
@@ -95,12 +117,19 @@ def _translate_cached(f: Formula) -> BuchiAutomaton:
     trans, initial, label, _ = bisimulation_quotient(
         [list(ts) for ts in gba.trans], list(gba.initial), [0] * len(gba.trans)
     )
+    cands = []
+    for order in _orders(gba.n_acc):
+        relabelled = [[(p, q, t, _permute(acc, order)) for p, q, t, acc in ts] for ts in trans]
+        for start in dict.fromkeys((0, gba.n_acc)):  # initial level: any gives the same language
+            ba, ba_init, ba_acc = degeneralize(relabelled, initial, gba.n_acc, start)
+            cand = _reduce_ba(ba, ba_init, ba_acc, simulation=False)
+            cands.append(((len(cand[0]), sum(len(ts) for ts in cand[0])), len(cands), cand))
+    cands.sort()
     best = None
-    for start in dict.fromkeys((0, gba.n_acc)):  # try both initial levels, keep the smaller
-        ba, ba_init, ba_acc = degeneralize(trans, initial, gba.n_acc, start)
-        cand = _reduce_ba(ba, ba_init, ba_acc)
-        size = (len(cand[0]), sum(len(ts) for ts in cand[0]))
+    for _, _, cand in cands[:_FULL_REDUCTIONS]:  # the costly simulation step on the best few
+        full = _reduce_ba(*cand)
+        size = (len(full[0]), sum(len(ts) for ts in full[0]))
         if best is None or size < best[0]:
-            best = (size, cand)
+            best = (size, full)
     ba, ba_init, ba_acc = best[1]
     return ba_from_masks(ba, ba_init, ba_acc, aps, frozenset(f.aps))

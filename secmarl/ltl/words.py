@@ -31,9 +31,9 @@ def _letter(text: str, start: int, end: int, field: str | None) -> Letter:
     if not chunk.strip():
         raise LTLSyntaxError("empty letter", text, start, field=field)
     try:
-        f = parse(chunk)
+        f = parse(" " * start + chunk)  # padding keeps positions absolute
     except LTLSyntaxError as err:
-        raise LTLSyntaxError(err.message, text, start + err.position, field=field) from None
+        raise LTLSyntaxError(err.message, text, err.position, field=field) from None
     pos: set[str] = set()
     neg: set[str] = set()
 
@@ -73,7 +73,9 @@ def _split(text: str, start: int, end: int) -> list[tuple[int, int]]:
     return parts
 
 
-def parse_word(text: str, *, field: str | None = None) -> tuple[tuple[Letter, ...], tuple[Letter, ...]]:
+def parse_word(
+    text: str, *, field: str | None = None
+) -> tuple[tuple[Letter, ...], tuple[Letter, ...]]:
     """Parse a lasso word; returns ``(prefix, cycle)`` of letters (frozensets).
 
     Raises

@@ -22,9 +22,15 @@ Layout (fixed by ``possible_agents`` order):
 
 Examples
 --------
->>> from pettingzoo.butterfly import pistonball_v6          # doctest: +SKIP
->>> env = CentralizedEnv(pistonball_v6.parallel_env(continuous=True))  # doctest: +SKIP
->>> obs, info = env.reset(seed=0)                             # doctest: +SKIP
+>>> import numpy as np
+>>> from secmarl.envs import secure_drones_v0
+>>> env = CentralizedEnv(secure_drones_v0.parallel_env(max_cycles=10))
+>>> obs, info = env.reset(seed=0)
+>>> obs.shape, env.action_space.shape          # two drones: 2 x 21 observations, 2 x 2 inputs
+((42,), (4,))
+>>> obs, reward, terminated, truncated, info = env.step(np.ones(4, dtype=np.float32))
+>>> info["actions"]["drone1"]                   # +1 is the top of the input box [-3, 3]
+array([3., 3.], dtype=float32)
 """
 
 from __future__ import annotations

@@ -7,10 +7,11 @@ verifier on the same evaluation seeds, and writes into ``out``:
 ``comparison.md``
     The table (rates with 95% Wilson intervals, means with 95% t intervals) and the budget.
 ``comparison.png``
-    Left: bars of the LTL, Type-A, Type-B and detection rates with their intervals.  Middle: the
-    learning curves (verified LTL, LTL3-violated and Type-A/B rates over training steps) of both
-    PPO runs.  Right: accepting automaton visits per episode over training (dashed: reference
-    and random).
+    Top left: bars of the LTL, Type-A, Type-B and detection rates with their intervals.  Top
+    right: accepting automaton visits per episode over training (dashed: the evaluated value of
+    the reference and random policies).  Bottom: learning curves of both PPO runs over training
+    steps, task (verified LTL, LTL3 violated, run of the abstraction) and security (Type-A,
+    Type-B, intruder detection).
 ``comparison.json``
     ``{"format": "secmarl.rl-comparison/1", "budget": {...}, "policies": {...}}``.
 ``ppo/``, ``ppo_sec/``
@@ -46,7 +47,7 @@ __all__ = [
 ]
 
 COMPARISON_FORMAT = "secmarl.rl-comparison/1"
-DEFAULT_STEPS = 30_000
+DEFAULT_STEPS = 20_000
 DEFAULT_EPISODES = 10
 DEFAULT_PENALTY = 1.0
 
@@ -93,7 +94,7 @@ def _fmt_mean(rec: Mapping[str, Any], key: str) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "–"
     lo, hi = rec.get(f"{key}_ci95", [math.nan, math.nan])
-    if lo == hi:
+    if not hi - lo > 1e-9 * max(1.0, abs(v)):  # equal episodes (or one): no interval to show
         return f"{v:.3g}"
     return f"{v:.3g} [{lo:.3g}, {hi:.3g}]"
 
@@ -134,6 +135,9 @@ def evaluate_specs(
     from secmarl.rl.policies import load_policy, read_train_record
 
     scenario, wts = scenario_and_wts(config.scenario)
+    # rollout headers name the scenario by absolute path (the verifier resolves relative paths
+    # against the log's folder) or by packaged name
+    ref = os.path.abspath(config.scenario) if os.path.isfile(config.scenario) else config.scenario
     results: dict[str, dict[str, Any]] = {}
     for name, spec in specs:
         cfg = config
@@ -161,7 +165,7 @@ def evaluate_specs(
                 security=security,
                 rollout_dir=folder,
                 wts=wts,
-                scenario_ref=config.scenario,
+                scenario_ref=ref,
                 progress=None if progress is None else (lambda k, n, nm=name: progress(nm, k, n)),
             )
         finally:
@@ -178,11 +182,15 @@ _BAR_KEYS = (
     ("type_b_rate", "Type-B"),
     ("detection_rate", "detected"),
 )
-_CURVE_KEYS = (
+_TASK_CURVES = (
     ("ltl_rate", "LTL", "-"),
     ("ltl3_violated_rate", "LTL3 violated", ":"),
-    ("type_a_rate", "Type-A", "--"),
-    ("type_b_rate", "Type-B", "-."),
+    ("valid_rate", "run of the abstraction", "--"),
+)
+_SECURITY_CURVES = (
+    ("type_a_rate", "Type-A", "-"),
+    ("type_b_rate", "Type-B", "--"),
+    ("detection_rate", "detected", ":"),
 )
 
 
@@ -210,10 +218,14 @@ def plot_comparison(
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, (ax_bar, ax_curve, ax_acc) = plt.subplots(
-        1, 3, figsize=(16, 4.8), constrained_layout=True, width_ratios=[1.2, 1.2, 0.9]
-    )
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8.5), constrained_layout=True)
+    (ax_bar, ax_acc), (ax_task, ax_sec) = axes
     names = list(policies)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colour = {name: colours[k % len(colours)] for k, name in enumerate(names)}
+    for k, name in enumerate(curves):
+        colour.setdefault(name, colours[(len(names) + k) % len(colours)])
+
     width = 0.8 / max(1, len(names))
     x = np.arange(len(_BAR_KEYS))
     for k, name in enumerate(names):
@@ -228,57 +240,62 @@ def plot_comparison(
             width,
             yerr=np.nan_to_num(yerr),
             capsize=3,
+            color=colour[name],
             label=f"{name} (n={rec['episodes']})",
         )
     ax_bar.set_xticks(x, [label for _, label in _BAR_KEYS])
-    ax_bar.set_ylim(0, 1.12)
-    ax_bar.set_ylabel("fraction of evaluation episodes (95% interval)")
-    ax_bar.set_title("verified outcomes")
-    ax_bar.legend(fontsize=8, loc="upper center", ncols=2)
+    ax_bar.set_ylim(0, 1.05)
+    ax_bar.set_ylabel("fraction of evaluation episodes")
+    ax_bar.set_title("verified outcomes (bars: 95% Wilson intervals)")
+    ax_bar.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
 
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    offset = len(names) - len(curves)  # PPO runs keep their bar colours
-    plotted = False
-    for k, (name, curve_path) in enumerate(curves.items()):
-        curve = _read_curve(Path(curve_path))
-        if not curve.get("steps"):
-            continue
-        colour = colours[(offset + k) % len(colours)]
-        for key, label, style in _CURVE_KEYS:
-            if key in curve:
-                ax_curve.plot(
-                    curve["steps"],
-                    curve[key],
-                    style,
-                    color=colour,
-                    marker="o",
-                    markersize=3,
-                    label=f"{name}: {label}",
-                )
-                plotted = True
-        if "accepting_visits" in curve:
+    read = {name: _read_curve(Path(p)) for name, p in curves.items()}
+    for ax, keys, title_ in (
+        (ax_task, _TASK_CURVES, "learning curves: task (verifier)"),
+        (ax_sec, _SECURITY_CURVES, "learning curves: security (verifier, intruder)"),
+    ):
+        for name, curve in read.items():
+            if not curve.get("steps"):
+                continue
+            for key, label, style in keys:
+                if key in curve:
+                    ax.plot(
+                        curve["steps"],
+                        curve[key],
+                        style,
+                        color=colour[name],
+                        marker="o",
+                        markersize=3,
+                        label=f"{name}: {label}",
+                    )
+        ax.set_xlabel("training steps")
+        ax.set_ylabel("fraction of learning-curve episodes")
+        ax.set_ylim(-0.04, 1.06)
+        ax.set_title(title_)
+        if ax.lines:
+            ax.legend(fontsize=7, loc="best")
+
+    for name, curve in read.items():
+        if curve.get("steps") and "accepting_visits" in curve:
             ax_acc.plot(
                 curve["steps"],
                 curve["accepting_visits"],
                 "-o",
-                color=colour,
+                color=colour[name],
                 markersize=3,
-                label=name,
+                label=f"{name} (learning curve)",
             )
-    for k, name in enumerate(names[:offset]):
+    for name in names:
+        if name in read:
+            continue
         v = policies[name].get("accepting_visits")
         if v is not None and np.isfinite(v):
-            ax_acc.axhline(v, color=colours[k % len(colours)], lw=1, ls="--", label=name)
-    ax_curve.set_xlabel("training steps")
-    ax_curve.set_ylabel("fraction of learning-curve episodes")
-    ax_curve.set_ylim(-0.04, 1.08)
-    ax_curve.set_title("learning curves (verifier)")
-    if plotted:
-        ax_curve.legend(fontsize=7, loc="center right")
+            ax_acc.axhline(v, color=colour[name], lw=1.2, ls="--", label=f"{name} (evaluation)")
     ax_acc.set_xlabel("training steps")
     ax_acc.set_ylabel("accepting automaton visits per episode")
     ax_acc.set_title("task progress")
-    ax_acc.legend(fontsize=7)
+    if ax_acc.lines:
+        ax_acc.legend(fontsize=7, loc="best")
     if title:
         fig.suptitle(title)
     out = Path(path)
@@ -309,7 +326,9 @@ def _markdown(
         f"Budget: PPO {budget['steps']} steps per run (centralized controller, "
         f"seed {budget['seed']}), security penalty {budget['security_penalty']} for `ppo+sec`; "
         f"{budget['episodes']} evaluation episodes per policy (seeds {budget['seed']}.."
-        f"{budget['seed'] + budget['episodes'] - 1}) of {budget['max_cycles']} control periods; "
+        f"{budget['seed'] + budget['episodes'] - 1}) of {budget['max_cycles']} control periods, "
+        f"process noise {budget['process_noise']}, input disturbance "
+        f"{budget['input_disturbance']}; "
         f"wall time {budget['seconds']:.0f} s on {budget['threads']} torch thread(s).",
         "",
         "Rates: fraction of episodes with 95% Wilson interval; other columns: mean with 95% "
@@ -330,6 +349,8 @@ def compare(
     seed: int = 0,
     security_penalty: float = DEFAULT_PENALTY,
     max_cycles: int = 400,
+    process_noise: float = 0.0,
+    input_disturbance: float = 0.0,
     out: str | os.PathLike = "rl_compare",
     curve_points: int = 5,
     curve_episodes: int = 3,
@@ -354,6 +375,8 @@ def compare(
         Penalty weight of the second PPO run (must be > 0).
     max_cycles
         Episode length in control periods (training and evaluation).
+    process_noise, input_disturbance
+        Noise of the environment (training and evaluation; 0: the deterministic case study).
     out
         Output folder.
     curve_points, curve_episodes
@@ -370,7 +393,12 @@ def compare(
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    config = EnvConfig(scenario=scenario, max_cycles=max_cycles)
+    config = EnvConfig(
+        scenario=scenario,
+        max_cycles=max_cycles,
+        process_noise=process_noise,
+        input_disturbance=input_disturbance,
+    )
     runs: dict[str, Path] = {}
     for name, penalty, folder in (
         ("ppo", 0.0, "ppo"),
@@ -411,13 +439,15 @@ def compare(
         "seed": seed,
         "security_penalty": security_penalty,
         "max_cycles": max_cycles,
+        "process_noise": process_noise,
+        "input_disturbance": input_disturbance,
         "seconds": seconds,
         "threads": int(require_torch().get_num_threads()),
     }
     cmd = command or (
         f"secmarl rl compare --scenario {scenario} --steps {steps} --episodes {episodes} "
         f"--seed {seed} --security-penalty {security_penalty} --max-cycles {max_cycles} "
-        f"--out {out}"
+        f"--process-noise {process_noise} --input-disturbance {input_disturbance} --out {out}"
     )
     md = out_dir / "comparison.md"
     _atomic_text(md, _markdown(policies, budget, cmd))

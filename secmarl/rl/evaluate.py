@@ -19,7 +19,9 @@ judged by the same code.  Per episode:
     ``sum_k sum_i |u_i[k]|^2 dt`` of the inputs actually applied (clipped to the box).
 ``path_cost``
     Sum of the gWTS weights ``w_g`` along the verifier's discrete path (self-loop weights for
-    drones that stay), the planner's cost measure; ``nan`` if the path leaves the abstraction.
+    drones that stay), the planner's cost measure: for a lasso the prefix and one lap including
+    its closing edge (the plan's ``prefix_cost + suffix_cost``), for a finite log the logged
+    steps; ``nan`` if the path leaves the abstraction.
 ``return``
     Sum over steps and drones of the environment's rewards (with the security penalty the
     environment was built with).
@@ -31,7 +33,9 @@ judged by the same code.  Per episode:
     verdict cannot credit.
 ``valid``
     The log is a run of the abstraction (no jump between non-adjacent regions, no infeasible
-    transition, stays in the workspace); an invalid run counts as failing LTL and both securities.
+    transition, stays in the workspace); an invalid run counts as failing LTL and both
+    securities (the guarantees are about runs of the abstraction), and its LTL3 verdict is
+    ``violated`` if the environment's automaton tracker died, else ``inconclusive``.
 
 :func:`summarize` turns episodes into the ``{"episodes", "ltl_rate", ...}`` record of
 ``secmarl rl eval --json`` with 95% intervals (:mod:`secmarl.rl.stats`).
@@ -111,6 +115,9 @@ class EpisodeLog:
     accepting_visits : float
         Discrete steps at which the environment's task automaton entered an accepting state
         (``infos["nba_accepting"]`` after a region switch); ``nan`` without that information.
+    task_dead : bool
+        The environment's automaton tracker ended with no state left (``infos["nba_state"]``
+        empty): the finite trace already violates the task.
     """
 
     seed: int
@@ -124,6 +131,7 @@ class EpisodeLog:
     loop: int | None
     terminated: bool
     accepting_visits: float = float("nan")
+    task_dead: bool = False
 
     @property
     def steps(self) -> int:
@@ -216,6 +224,8 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeLog:
     has_acc = "nba_accepting" in first and "path_step" in first
     path_step = first.get("path_step", 0)
     visits = 0
+    has_nba = "nba_state" in first
+    last_nba = first.get("nba_state")
     while env.agents:
         actions = policy(observations, infos)
         applied = {
@@ -230,6 +240,7 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeLog:
         xs.append(_positions(infos, agents, xs[-1]))
         ret += float(sum(float(r) for r in rewards.values()))
         info0 = infos.get(agents[0], {})
+        last_nba = info0.get("nba_state", last_nba)
         if has_acc and info0.get("path_step", path_step) > path_step:
             path_step = info0["path_step"]
             visits += bool(info0.get("nba_accepting"))
@@ -259,6 +270,7 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeLog:
         loop=loop,
         terminated=terminated,
         accepting_visits=float(visits) if has_acc else float("nan"),
+        task_dead=bool(has_nba and not last_nba),
     )
 
 
@@ -365,9 +377,12 @@ def score_episode(
         main = _as_dict(verify(rollout, scenario, security=security, semantics="stutter"))
         finite = _as_dict(verify(rollout, scenario, security=security, semantics="finite"))
     except RolloutError as err:
+        # Not a run of the abstraction (e.g. a corner cut between regions that only touch): the
+        # verifier gives no verdict; the three-valued one falls back to the environment's own
+        # automaton tracker, which read the same region sequence.
         return EpisodeScore(
             ltl=False,
-            ltl3="violated" if log.terminated else "inconclusive",
+            ltl3="violated" if log.terminated or log.task_dead else "inconclusive",
             type_a=False,
             type_b=False,
             ok=False,
@@ -379,7 +394,10 @@ def score_episode(
     ltl = _sub_verdict(main, "ltl") == "satisfied"
     type_a = _sub_verdict(main, "type_a") in ("secure", "not_checked")
     type_b = _sub_verdict(main, "type_b") in ("secure", "not_checked")
-    path = main.get("path") or []
+    path = [list(row) for row in (main.get("path") or [])]
+    loop = main.get("loop")
+    if main.get("semantics") == "lasso" and loop is not None and path:
+        path.append(path[int(loop)])  # the lap's closing edge: a lasso costs prefix + one lap
     cost = _path_cost(path, wts) if wts is not None and path else math.nan
     return EpisodeScore(
         ltl=ltl,
@@ -460,4 +478,6 @@ def summarize(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
         v: sum(s.ltl3 == v for s in scores) for v in ("satisfied", "violated", "inconclusive")
     }
     out["seeds"] = [s.seed for s in scores]
+    errors = sorted({s.error for s in scores if s.error})
+    out["invalid_runs"] = errors[:3]  # why logs were not runs of the abstraction (a sample)
     return out

@@ -13,8 +13,8 @@
     SB3's training log, plus the ``verify/*`` rates of the learning curve.
 ``learning_curve.csv``
     ``steps, ltl_rate, ltl3_satisfied_rate, ltl3_violated_rate, type_a_rate, type_b_rate,
-    detection_rate, return, accepting_visits``: the current deterministic policy scored by the
-    verifier every ``eval_freq`` steps on ``eval_episodes`` fixed seeds.
+    detection_rate, valid_rate, return, accepting_visits``: the current deterministic policy
+    scored by the verifier every ``eval_freq`` steps on ``eval_episodes`` fixed seeds.
 
 Seeding: ``seed`` seeds Python, NumPy and torch (SB3 ``set_random_seed``), the model, the training
 environment's first reset, and the learning-curve episodes (seeds ``10_000 + seed + k``, disjoint
@@ -49,6 +49,7 @@ CURVE_FIELDS = (
     "type_a_rate",
     "type_b_rate",
     "detection_rate",
+    "valid_rate",
     "return",
     "accepting_visits",
 )
@@ -219,6 +220,8 @@ def train(
     if progress_bar and not (importlib.util.find_spec("tqdm") and importlib.util.find_spec("rich")):
         progress_bar = False
 
+    if os.path.isfile(config.scenario):  # train.json must still find it from another folder
+        config = config.with_(scenario=os.path.abspath(config.scenario))
     scenario, wts = scenario_and_wts(config.scenario)
     security = scenario.task.security
     set_random_seed(seed)

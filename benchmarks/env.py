@@ -1,0 +1,105 @@
+"""Environment steps per second: ``secure_drones_v0`` next to MPE2's ``simple_spread_v3``.
+
+Both environments run side by side in one process, at the same agent count (2 and 6), with
+uniformly random actions drawn in advance (continuous actions for MPE), interleaved runs and the
+median over ``--repeat`` runs.  Reported: steps per second, agent-steps per second, and the ratio
+secmarl / MPE per agent-step (target: >= 1, i.e. not slower than MPE).
+
+secmarl scenarios: the case study ``two_drones`` for 2 drones, a 3 x 6 grid from
+:func:`secmarl.generate.grid_scenario` for 6 drones.  Variants: the bare environment, with
+drone-drone contact, and inside the intruder wrapper (WTS built outside the timing).  Random
+actions push the drones into the walls often, so the pymunk contact path is exercised.
+
+MPE2 is not a dependency of secmarl; install it into the benchmark's environment first::
+
+    pip install mpe2
+    python benchmarks/env.py [--steps 3000] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+
+import numpy as np
+
+
+def _actions(env, steps: int, seed: int) -> list[dict[str, np.ndarray]]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(steps):
+        out.append(
+            {
+                a: rng.uniform(env.action_space(a).low, env.action_space(a).high).astype(np.float32)
+                for a in env.possible_agents
+            }
+        )
+    return out
+
+
+def _run(env, actions: list[dict[str, np.ndarray]], seed: int) -> float:
+    env.reset(seed=seed)
+    t = time.perf_counter()
+    for act in actions:
+        if not env.agents:
+            env.reset()
+        env.step(act)
+    return time.perf_counter() - t
+
+
+def _secmarl_env(scenario, variant: str, wts=None):
+    from secmarl.envs import secure_drones_v0
+    from secmarl.envs.intruder import IntruderObservationWrapper
+
+    env = secure_drones_v0.parallel_env(
+        scenario=scenario, max_cycles=10**9, drone_contact=variant == "contact"
+    )
+    if variant == "intruder":
+        env = IntruderObservationWrapper(env, wts=wts)
+    return env
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args(argv)
+    try:
+        from mpe2 import simple_spread_v3
+    except ImportError:
+        print("benchmarks/env.py needs MPE2: pip install mpe2", file=sys.stderr)
+        return 2
+    from secmarl.abstraction import build_wts
+    from secmarl.generate import grid_scenario
+    from secmarl.scenario import load_scenario
+
+    scenarios = {2: load_scenario("two_drones"), 6: grid_scenario(3, 6, 6, seed=0)}
+    rows = []
+    for n, sc in scenarios.items():
+        wts = build_wts(sc)
+        mpe = simple_spread_v3.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
+        mpe.reset(seed=0)
+        mpe_actions = _actions(mpe, args.steps, 1)
+        envs = {v: _secmarl_env(sc, v, wts) for v in ("bare", "contact", "intruder")}
+        acts = _actions(envs["bare"], args.steps, 1)
+        times: dict[str, list[float]] = {k: [] for k in ("mpe", *envs)}
+        for r in range(args.repeat):
+            times["mpe"].append(_run(mpe, mpe_actions, r))
+            for v, env in envs.items():
+                times[v].append(_run(env, acts, r))
+        mpe_rate = args.steps * n / statistics.median(times["mpe"])
+        for name in ("mpe", *envs):
+            t = statistics.median(times[name])
+            rate = args.steps / t
+            label = "mpe2 simple_spread_v3" if name == "mpe" else f"secure_drones_v0 ({name})"
+            rows.append((n, label, rate, rate * n, rate * n / mpe_rate))
+    print(f"{'agents':>6}  {'environment':<32} {'steps/s':>10} {'agent-steps/s':>14} {'vs MPE':>7}")
+    for n, label, rate, arate, ratio in rows:
+        print(f"{n:>6}  {label:<32} {rate:>10.0f} {arate:>14.0f} {ratio:>6.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,234 @@
+"""PettingZoo API conformance and semantics of secure_drones_v0 (observations, task, rewards)."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import numpy as np
+import pettingzoo
+import pytest
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test
+from pettingzoo.utils import parallel_to_aec
+from secmarl.envs import ENV_ID, secure_drones_v0
+from secmarl.envs.dynamics import zoh
+from secmarl.envs.secure_drones import _Locator
+
+from secmarl.errors import InputError
+from secmarl.labels import global_letter
+from secmarl.partition import partition_of
+from secmarl.scenario import load_scenario
+
+SCENARIOS = ("two_drones", "warehouse_3drones")
+
+
+@pytest.fixture(autouse=True)
+def _quiet():
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*agents to be named.*")
+        yield
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_pettingzoo_checkers(name):
+    parallel_api_test(secure_drones_v0.parallel_env(scenario=name), num_cycles=60)
+    api_test(parallel_to_aec(secure_drones_v0.parallel_env(scenario=name)), num_cycles=60)
+    api_test(secure_drones_v0.env(scenario=name, normalize_actions=True), num_cycles=60)
+    parallel_seed_test(
+        lambda: secure_drones_v0.parallel_env(
+            scenario=name, process_noise=0.01, input_disturbance=0.1
+        ),
+        num_cycles=60,
+    )
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_render_modes(name):
+    render_test(
+        lambda render_mode=None: secure_drones_v0.env(scenario=name, render_mode=render_mode)
+    )
+    env = secure_drones_v0.parallel_env(scenario=name, render_mode="rgb_array")
+    env.reset(seed=0)
+    img = env.render()
+    assert img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8 and img.std() > 0
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_pickle_round_trip_continues_identically(name):
+    env = secure_drones_v0.parallel_env(scenario=name, process_noise=0.01, input_disturbance=0.1)
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        env.step({a: env.action_space(a).sample() for a in env.agents})
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(20):
+        actions = {a: rng.uniform(-3, 3, size=2).astype(np.float32) for a in env.agents}
+        o1, r1, *_, i1 = env.step(actions)
+        o2, r2, *_, i2 = clone.step(actions)
+        for a in o1:
+            np.testing.assert_array_equal(o1[a], o2[a])
+            assert r1[a] == r2[a] and i1[a] == i2[a]
+
+
+def test_registration_and_spaces():
+    env = pettingzoo.make("parallel", ENV_ID, scenario="two_drones")
+    assert env.possible_agents == ["drone1", "drone2"]
+    assert env.action_space("drone1") is env.action_space("drone1")
+    assert env.observation_space("drone1") is env.observation_space("drone1")
+    box = env.action_space("drone1")
+    assert box.dtype == np.float32 and box.low.tolist() == [-3, -3] and box.high.tolist() == [3, 3]
+    aec = pettingzoo.make("aec", ENV_ID)
+    aec.reset(seed=0)
+    assert aec.agents == ["drone1", "drone2"]
+    assert env.dt == pytest.approx(0.1)
+
+
+def test_observation_layout_matches_infos():
+    env = secure_drones_v0.parallel_env(scenario="warehouse_3drones")
+    obs, infos = env.reset(seed=1)
+    lay = env.observation_layout
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        obs, _, _, _, infos = env.step(
+            {a: rng.uniform(-3, 3, 2).astype(np.float32) for a in env.agents}
+        )
+        for i, a in enumerate(env.possible_agents):
+            o, info = obs[a], infos[a]
+            assert env.observation_space(a).contains(o)
+            np.testing.assert_allclose(o[lay["own_state"]], info["x"], rtol=1e-6)
+            others = [infos[b]["x"] for b in env.possible_agents if b != a]
+            np.testing.assert_allclose(o[lay["other_states"]], np.ravel(others), rtol=1e-6)
+            assert np.flatnonzero(o[lay["region"]]).tolist() == [info["region_index"]]
+            assert info["region"] == env.scenario.regions[info["region_index"]].name
+            labels = [env.label_names[k] for k in np.flatnonzero(o[lay["labels"]])]
+            assert labels == info["labels"]
+            assert np.flatnonzero(o[lay["nba"]]).tolist() == info["nba_state"]
+            del i
+
+
+def test_locator_equals_partition_locate():
+    sc = load_scenario("two_drones")
+    part = partition_of(sc)
+    loc = _Locator(part)
+    rng = np.random.default_rng(0)
+    pts = rng.uniform([-0.5, -0.5], [10.5, 5.5], size=(400, 2))
+    # points on facets and vertices, where the facet rule matters
+    verts = np.concatenate([np.asarray(r.vertices) for r in part.regions])
+    mids = (verts[:-1] + verts[1:]) / 2
+    pts = np.concatenate([pts, verts, mids])
+    prev = rng.integers(-1, len(part.regions), size=len(pts))
+    np.testing.assert_array_equal(loc(pts), part.locate(pts))
+    np.testing.assert_array_equal(loc(pts, prev), part.locate(pts, previous=prev))
+
+
+def _subset_oracle(aut, states, letter):
+    """Direct subset step over the automaton's edges and guards."""
+    return frozenset(e.target for e in aut.edges if e.source in states and e.guard.holds(letter))
+
+
+def test_automaton_state_set_follows_the_discrete_trace():
+    env = secure_drones_v0.parallel_env(scenario="two_drones", max_cycles=300)
+    aut = env.task.automaton
+    obs, infos = env.reset(seed=0)
+    sc = env.scenario
+
+    def letter(info_row):
+        labels = [sc.regions[info_row[a]["region_index"]].labels for a in env.possible_agents]
+        return global_letter(labels)
+
+    expected = _subset_oracle(aut, frozenset(aut.initial), letter(infos))
+    assert infos["drone1"]["nba_state"] == sorted(expected)
+    last = tuple(infos[a]["region_index"] for a in env.possible_agents)
+    rng = np.random.default_rng(7)
+    steps = 0
+    while env.agents:
+        obs, _, _, _, infos = env.step(
+            {a: rng.uniform(-3, 3, 2).astype(np.float32) for a in env.agents}
+        )
+        now = tuple(infos[a]["region_index"] for a in env.possible_agents)
+        if now != last:  # Definition 4: a new letter only when some drone switches region
+            expected = _subset_oracle(aut, expected, letter(infos))
+            steps += 1
+            last = now
+        assert infos["drone1"]["nba_state"] == sorted(expected)
+        assert infos["drone2"]["path_step"] == steps
+    assert steps > 3
+
+
+def test_exact_step_and_normalised_actions():
+    sc = load_scenario("two_drones")
+    a = sc.agents[0]
+    Ad, Bd, cd = zoh(a.A, a.B, a.b, 0.1)
+    for norm, action, u in ((False, [1.0, -2.0], [1.0, -2.0]), (True, [-1.0, 0.5], [-3.0, 1.5])):
+        env = secure_drones_v0.parallel_env(scenario=sc, normalize_actions=norm)
+        _, infos = env.reset(seed=0)
+        x0 = np.array(infos["drone1"]["x"])
+        act = np.array(action, dtype=np.float32)
+        _, _, _, _, infos = env.step({"drone1": act, "drone2": act})
+        np.testing.assert_allclose(
+            infos["drone1"]["x"], Ad @ x0 + Bd @ np.array(u) + cd, rtol=1e-13
+        )
+        assert infos["drone1"]["u"] == pytest.approx(u)
+    env = secure_drones_v0.parallel_env(scenario=sc)
+    env.reset(seed=0)
+    _, _, _, _, infos = env.step({"drone1": np.array([50.0, -50.0]), "drone2": np.zeros(2)})
+    assert infos["drone1"]["u"] == [3.0, -3.0]  # clipped to the box
+
+
+def test_obstacle_penalty_progress_and_termination():
+    sc = load_scenario("two_drones")
+    q5 = sc.region_index("q5")
+    part = partition_of(sc)
+    env = secure_drones_v0.parallel_env(scenario=sc, obstacle_penalty=2.5)
+    start = {"drone1": [6.45, 1.0], "drone2": [1.5, 1.0]}
+    env.reset(seed=0, options={"x": start})
+    _, rewards, terms, _, infos = env.step({"drone1": np.array([3.0, 0.0]), "drone2": np.zeros(2)})
+    assert infos["drone1"]["region_index"] == q5
+    assert part.regions[q5].contains(np.array([infos["drone1"]["x"]]))[0]
+    # entering obs violates G !obs: the automaton set empties, distance jumps to S
+    assert infos["drone1"]["nba_state"] == []
+    d_before = env.task.best_distance(
+        env.task.step(
+            None,
+            global_letter(
+                [sc.regions[sc.region_index("q1")].labels, sc.regions[sc.region_index("q4")].labels]
+            ),
+        )
+    )
+    shared = d_before - env.task.n_states
+    assert rewards["drone1"] == pytest.approx(shared - 2.5)
+    assert rewards["drone2"] == pytest.approx(shared)
+    assert not any(terms.values())
+    solid = secure_drones_v0.parallel_env(scenario=sc, solid_obstacles=True)
+    solid.reset(seed=0, options={"x": start})
+    _, _, terms, truncs, infos = solid.step({"drone1": np.array([3.0, 0.0]), "drone2": np.zeros(2)})
+    assert all(terms.values()) and not any(truncs.values()) and solid.agents == []
+    assert infos["drone1"]["contacts"] >= 1
+
+
+def test_truncation_and_cumulative_contacts():
+    env = secure_drones_v0.parallel_env(scenario="two_drones", max_cycles=15)
+    env.reset(seed=0, options={"x": {"drone1": [9.9, 4.0], "drone2": [1.0, 1.0]}})
+    n = 0
+    while env.agents:
+        _, _, terms, truncs, infos = env.step(
+            {"drone1": np.array([3.0, 0.0], np.float32), "drone2": np.zeros(2, np.float32)}
+        )
+        n += 1
+    assert n == 15 and all(truncs.values()) and not any(terms.values())
+    assert infos["drone1"]["contacts"] >= 10 and infos["drone2"]["contacts"] == 0
+    assert infos["drone1"]["x"][0] <= 10.0 + 1e-6
+
+
+def test_bad_arguments_are_input_errors():
+    with pytest.raises(InputError, match="geometric"):
+        secure_drones_v0.parallel_env(scenario="example1")
+    with pytest.raises(InputError, match="reward"):
+        secure_drones_v0.parallel_env(reward="nonsense")
+    with pytest.raises(InputError, match="render_mode"):
+        secure_drones_v0.parallel_env(render_mode="ansi")
+    with pytest.raises(InputError, match="max_cycles"):
+        secure_drones_v0.parallel_env(max_cycles=0)
+    env = secure_drones_v0.parallel_env()
+    with pytest.raises(InputError, match="region"):
+        env.reset(options={"initial": {"drone1": "nowhere"}})
