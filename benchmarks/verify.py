@@ -7,6 +7,7 @@ agents beyond two replay drone 1 / drone 2), written in both formats, and verifi
 and of its parts, side by side for the two formats.
 
 Run:  python benchmarks/verify.py [--sizes 100000 1000000] [--agents 2 6] [--repeat 1]
+      [--formats jsonl npz]
 """
 
 from __future__ import annotations
@@ -74,6 +75,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[100_000, 1_000_000])
     ap.add_argument("--agents", type=int, nargs="+", default=[2, 6])
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--formats", nargs="+", default=["jsonl", "npz"], choices=["jsonl", "npz"])
     args = ap.parse_args()
     print(
         f"{'samples':>9} {'M':>2} {'format':>6} {'MB':>6} {'write s':>8} {'read s':>7} "
@@ -85,7 +87,7 @@ def main() -> None:
             wts = build_wts(sc)
             for T in args.sizes:
                 t, x, loop, dt = long_rollout(sc, wts, T)
-                for fmt in ("jsonl", "npz"):
+                for fmt in args.formats:
                     p = Path(d) / f"r{M}_{T}.{fmt}"
                     names = [a.name for a in sc.agents]
                     write = partial(

@@ -17,8 +17,18 @@ from __future__ import annotations
 
 import pettingzoo
 from secmarl.envs import secure_drones_v0
+from secmarl.envs.intruder import IntruderObservationWrapper
+from secmarl.envs.recorder import RolloutRecorder, record_episode
+from secmarl.envs.reference import SecurePlannerPolicy
 
-__all__ = ["secure_drones_v0", "ENV_ID"]
+__all__ = [
+    "secure_drones_v0",
+    "ENV_ID",
+    "IntruderObservationWrapper",
+    "SecurePlannerPolicy",
+    "RolloutRecorder",
+    "record_episode",
+]
 
 ENV_ID = "secmarl/secure_drones-v0"
 

@@ -31,6 +31,7 @@ array([[2.]])
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.linalg import expm
@@ -141,7 +142,15 @@ class AffineZOH:
         -------
         ndarray, shape (M, n)
         """
-        return np.einsum("aij,aj->ai", self.Ad, x) + np.einsum("aij,aj->ai", self.Bd, u) + self.cd
+        big_a, big_b, c = self._blocks
+        return (big_a @ x.reshape(-1) + big_b @ u.reshape(-1) + c).reshape(x.shape)
+
+    @cached_property
+    def _blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Block-diagonal ``A_d``, ``B_d`` of all agents and the stacked ``c_d`` (one product)."""
+        from scipy.linalg import block_diag
+
+        return block_diag(*self.Ad), block_diag(*self.Bd), self.cd.reshape(-1)
 
     def rollout(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
         """States ``x_0 .. x_K`` under inputs ``u_0 .. u_{K-1}`` (shape ``(K, M, m)``)."""

@@ -116,6 +116,8 @@ class IntruderObservationWrapper(BaseParallelWrapper):
         self._copies = np.zeros((len(self._agents), p), dtype=bool)
         self._regions = np.full(len(self._agents), -1, dtype=np.int64)
         self._b_failed = np.zeros(len(self._agents), dtype=bool)
+        self._b_ok = np.ones(len(self._agents), dtype=bool)
+        self._views: dict[str, dict[str, Any]] | None = None
         self.first_type_a_failure: tuple[str, int] | None = None
         self.first_type_b_failure: tuple[str, int] | None = None
         self.intruder_log: list[dict[str, Any]] = []
@@ -156,7 +158,8 @@ class IntruderObservationWrapper(BaseParallelWrapper):
         for i in range(len(self._agents)):
             r = regions[i]
             self._copies[i] = self._initial[i] & self._allowed(i, r) if r >= 0 else False
-        b_ok = self._type_b(regions)
+        b_ok = self._b_ok = self._type_b(regions)
+        self._views = None
         self._note_failures(b_ok, path_step=0, newly_empty=~self._copies.any(axis=1))
         self._log(infos, regions)
         return self._observations(observations, b_ok), self._infos(infos, b_ok)
@@ -167,18 +170,23 @@ class IntruderObservationWrapper(BaseParallelWrapper):
             return observations, rewards, terms, truncs, infos
         regions = self._regions_of(infos)
         before = self._copies.any(axis=1)
-        moved = not np.array_equal(regions, self._regions) and bool((regions >= 0).all())
-        if moved:
+        changed = not np.array_equal(regions, self._regions)
+        moved = changed and bool((regions >= 0).all())
+        if moved:  # a step of Definition 4: the estimator advances
             for i in range(len(self._agents)):
                 reach = self._copies[i] @ self._trans[i] if self._copies[i].any() else None
                 if reach is None:
                     continue
                 self._copies[i] = reach & self._allowed(i, regions[i])
             self._regions = regions
-        b_ok = self._type_b(regions)
+        if changed:
+            self._b_ok = self._type_b(regions)
+            self._views = None
+        b_ok = self._b_ok
         newly_empty = before & ~self._copies.any(axis=1)
-        path_step = int(next(iter(infos.values())).get("path_step", 0))
-        self._note_failures(b_ok, path_step=path_step, newly_empty=newly_empty)
+        if changed:
+            path_step = int(next(iter(infos.values())).get("path_step", 0))
+            self._note_failures(b_ok, path_step=path_step, newly_empty=newly_empty)
         if self.security_penalty > 0:
             rewards = dict(rewards)
             for i, a in enumerate(self._agents):
@@ -245,24 +253,29 @@ class IntruderObservationWrapper(BaseParallelWrapper):
         )
 
     def _infos(self, infos: dict[str, dict[str, Any]], b_ok: np.ndarray) -> dict[str, dict]:
+        if self._views is None:
+            regions = self._regions_of(infos).tolist()
+            views = {}
+            for i, a in enumerate(self._agents):
+                r = regions[i]
+                a_ok = bool(self._copies[i].any())
+                views[a] = {
+                    "observation": self._symbol(i, r),
+                    "copy_states": [self._names[c] for c in np.flatnonzero(self._copies[i])],
+                    "type_a_ok": a_ok,
+                    "type_b_ok": bool(b_ok[i]),
+                    "secret": bool(r >= 0 and self._secret[i][r]),
+                    "detected": bool(not a_ok or self._b_failed[i]),
+                }
+            self._views = views
+            self.env.unwrapped.intruder_view = views
         out = {}
-        regions = self._regions_of(infos).tolist()
-        for i, a in enumerate(self._agents):
-            if a not in infos:
-                continue
-            r = regions[i]
-            info = dict(infos[a])
-            a_ok = bool(self._copies[i].any())
-            info["intruder"] = {
-                "observation": self._symbol(i, r),
-                "copy_states": [self._names[c] for c in np.flatnonzero(self._copies[i])],
-                "type_a_ok": a_ok,
-                "type_b_ok": bool(b_ok[i]),
-                "secret": bool(r >= 0 and self._secret[i][r]),
-                "detected": bool(not a_ok or self._b_failed[i]),
-            }
+        for a, info in infos.items():
+            info = dict(info)
+            view = self._views.get(a)
+            if view is not None:
+                info["intruder"] = {**view, "copy_states": list(view["copy_states"])}
             out[a] = info
-        self.env.unwrapped.intruder_view = {a: info["intruder"] for a, info in out.items()}
         return out
 
     def _observations(self, observations: dict[str, np.ndarray], b_ok: np.ndarray):

@@ -166,6 +166,10 @@ class PhysicsLayer:
         self._touch = np.zeros(n_agents, dtype=np.int64)
         self._hit = np.zeros(n_agents, dtype=bool)
         self._push = np.zeros((n_agents, 2))
+        self._no_touch = np.zeros(n_agents, dtype=np.int64)
+        self._no_hit = np.zeros(n_agents, dtype=bool)
+        self._no_touch.flags.writeable = False
+        self._no_hit.flags.writeable = False
         self._seen = set()
         if workspace is None:
             self._space = None
@@ -180,6 +184,7 @@ class PhysicsLayer:
         static = space.static_body
         poly = convex_polygon(workspace)
         self._ws_A, self._ws_b = _halfspaces(poly)
+        self._ws_At = np.ascontiguousarray(self._ws_A.T)
         self._obstacle_h = [_halfspaces(convex_polygon(v)) for v in obstacles] if solid else []
         offset = radius + _WALL_THICKNESS
         for k in range(len(poly)):
@@ -253,13 +258,13 @@ class PhysicsLayer:
         the least distance between every pair of linearly moving centres above ``2 radius``.
         """
         r = self.radius + 1e-9
-        if np.any(x @ self._ws_A.T > self._ws_b - r) or np.any(
-            target @ self._ws_A.T > self._ws_b - r
-        ):
+        pts = np.concatenate((x, target))
+        if (pts @ self._ws_At > self._ws_b - r).any():
             return False
+        M = self._n
         for A, b in self._obstacle_h:
-            sep = (x @ A.T >= b + r) & (target @ A.T >= b + r)  # (M, facets)
-            if not sep.any(axis=1).all():
+            out = pts @ A.T >= b + r  # (2M, facets)
+            if not (out[:M] & out[M:]).any(axis=1).all():
                 return False
         if self._args[5] and self._n > 1:
             d0 = x[:, None, :] - x[None, :, :]
@@ -289,11 +294,7 @@ class PhysicsLayer:
             ``x`` equals ``target`` exactly for every drone that touched nothing.
         """
         if self._space is None or self._free(x, target):
-            return MoveResult(
-                np.array(target, dtype=float, copy=True),
-                np.zeros(self._n, dtype=np.int64),
-                np.zeros(self._n, dtype=bool),
-            )
+            return MoveResult(np.array(target, dtype=float), self._no_touch, self._no_hit)
         self._touch[:] = 0
         self._hit[:] = False
         self._push[:] = 0.0

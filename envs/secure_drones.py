@@ -177,22 +177,28 @@ class _Locator:
     """
 
     def __init__(self, partition: Any, tol: float = 1e-9) -> None:
-        As = [np.asarray(r.A, dtype=float) for r in partition.regions]
-        self._H = np.vstack(As)
-        self._h = np.concatenate([np.asarray(r.b, dtype=float) for r in partition.regions])
-        self._starts = np.cumsum([0] + [len(A) for A in As[:-1]])
-        self._tol = tol
-        self._rows = None
+        regions = partition.regions
+        k = max(len(r.b) for r in regions)
+        n = np.asarray(regions[0].A).shape[1]
+        H = np.zeros((len(regions), k, n))
+        h = np.ones((len(regions), k))  # padding rows 0 x <= 1 always hold
+        for i, r in enumerate(regions):
+            H[i, : len(r.b)] = r.A
+            h[i, : len(r.b)] = r.b
+        self._Ht = np.ascontiguousarray(H.reshape(-1, n).T)
+        self._h = (h + tol).reshape(-1)
+        self._shape = (len(regions), k)
 
     def __call__(self, x: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
-        viol = (x @ self._H.T - self._h) > self._tol
-        member = ~np.logical_or.reduceat(viol, self._starts, axis=1)
-        inside = member.any(axis=1)
-        out = np.where(inside, member.argmax(axis=1), -1)
+        member = ~(x @ self._Ht > self._h).reshape(len(x), *self._shape).any(axis=2)
+        if previous is not None and previous.min() >= 0:
+            keep = member[np.arange(len(x)), previous]
+            if keep.all():  # the common case: every drone still in its previous region
+                return previous
+        out = np.where(member.any(axis=1), member.argmax(axis=1), -1)
         if previous is not None:
-            rows = np.arange(len(x))
             ok = previous >= 0
-            keep = ok & member[rows, np.where(ok, previous, 0)]
+            keep = ok & member[np.arange(len(x)), np.where(ok, previous, 0)]
             out = np.where(keep, previous, out)
         return out
 

@@ -241,6 +241,19 @@ class TransitionQP:
         self.xu = np.concatenate([np.full(self.nx, np.inf), np.tile(agent.u_max, N)])
         self.t = np.linspace(0.0, control.horizon, N + 1)
         self._built: dict[tuple[int, int], _QPData] = {}
+        # exact re-simulation as one affine map: x = Phi x_0 + Gamma vec(u) + C
+        Phi = np.zeros((N + 1, n, n))
+        Gamma = np.zeros((N + 1, n, N * m))
+        C = np.zeros((N + 1, n))
+        Phi[0] = np.eye(n)
+        for k in range(1, N + 1):
+            Phi[k] = self.Ad @ Phi[k - 1]
+            Gamma[k] = self.Ad @ Gamma[k - 1]
+            Gamma[k, :, (k - 1) * m : k * m] = self.Bd
+            C[k] = self.Ad @ C[k - 1] + self.cd
+        self._Phi = Phi.reshape((N + 1) * n, n)
+        self._Gamma = Gamma.reshape((N + 1) * n, N * m)
+        self._C = C.reshape(-1)
 
     # -------------------------------------------------------------- building
     def build(self, source: int, target: int) -> _QPData:
@@ -354,10 +367,9 @@ class TransitionQP:
         u = np.clip(u, agent.u_min, agent.u_max)
         q = self.partition.regions[source]
         q2 = self.partition.regions[target]
-        x = [q.centroid]
-        for uk in u:
-            x.append(self.Ad @ x[-1] + self.Bd @ uk + self.cd)
-        x = np.array(x)
+        x0 = q.centroid
+        x = (self._Phi @ x0 + self._Gamma @ u.ravel() + self._C).reshape(self.N + 1, self.n)
+        x[0] = x0
         kc = 0 if source == target else self.kc
         problems = []
         if np.linalg.norm(x[-1] - q2.centroid) > _CHECK_TOL:
@@ -418,6 +430,17 @@ class _Rows:
             (np.concatenate(self.vals), np.concatenate(self.cols), indptr), shape=(len(counts), nz)
         )
         return csr.tocsc()
+
+
+def _block_diag(mats: Sequence[sp.csc_matrix]) -> sp.csc_matrix:
+    """Block-diagonal stacking of CSC matrices by offsetting their index arrays."""
+    rows = np.cumsum([0] + [M.shape[0] for M in mats])
+    nnz = np.cumsum([0] + [M.nnz for M in mats])
+    data = np.concatenate([M.data for M in mats])
+    indices = np.concatenate([M.indices + r for M, r in zip(mats, rows, strict=False)])
+    indptr = np.concatenate([[0]] + [M.indptr[1:] + z for M, z in zip(mats, nnz, strict=False)])
+    shape = (int(rows[-1]), sum(M.shape[1] for M in mats))
+    return sp.csc_matrix((data, indices, indptr), shape=shape)
 
 
 def _run_piqp(d: _QPData) -> tuple[bool, np.ndarray | None, str]:
@@ -509,11 +532,11 @@ def solve_centralized(
     if not datas:
         return CentralizedResult(True, 0.0, (), "solved")
     stacked = _QPData(
-        sp.block_diag([d.P for d in datas], format="csc"),
+        _block_diag([d.P for d in datas]),
         np.concatenate([d.c for d in datas]),
-        sp.block_diag([d.Aeq for d in datas], format="csc"),
+        _block_diag([d.Aeq for d in datas]),
         np.concatenate([d.beq for d in datas]),
-        sp.block_diag([d.G for d in datas], format="csc"),
+        _block_diag([d.G for d in datas]),
         np.concatenate([d.hu for d in datas]),
         np.concatenate([d.xl for d in datas]),
         np.concatenate([d.xu for d in datas]),

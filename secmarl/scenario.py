@@ -26,7 +26,6 @@ Examples
 from __future__ import annotations
 
 import importlib.resources
-import math
 import os
 import re
 import tomllib
@@ -37,6 +36,29 @@ from typing import Any, Literal
 
 import numpy as np
 
+from secmarl._scenario_fields import (  # noqa: F401  (re-exported: importable as before)
+    _LABEL,
+    _RESERVED,
+    _Abort,
+    _Context,
+    _get,
+    _matrix,
+    _number,
+    _polytope,
+    _shape,
+    _string,
+    _string_list,
+    _table,
+    _type_name,
+    _unknown,
+    _valid_label,
+)
+from secmarl._scenario_geometry import (  # noqa: F401  (re-exported: importable as before)
+    _check_partition,
+    _find_gap_point,
+    _geometry_key,
+    _parse_dynamics,
+)
 from secmarl.errors import ScenarioError
 from secmarl.labels import is_agent_suffixed
 from secmarl.partition import Partition, Polytope
@@ -57,20 +79,6 @@ __all__ = [
 FORMAT = "secmarl.scenario/1"
 SECURITY_KINDS = ("none", "A", "B", "AB")
 WEIGHT_KINDS = ("energy", "distance")
-_LABEL = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_RESERVED = {"U", "R", "W", "M", "V", "xor"}
-
-
-def _valid_label(label: str) -> bool:
-    """Whether ``label`` reads as one proposition in Spot syntax (and in :mod:`secmarl.ltl`).
-
-    Identifiers only; not ``true``/``false`` (any case) nor a binary operator word; and not
-    starting with ``F``, ``G`` or ``X`` followed by a non-digit (``Fuel`` reads as ``F uel``).
-    """
-    if not _LABEL.match(label) or label in _RESERVED or label.lower() in ("true", "false"):
-        return False
-    return not (label[0] in "FGX" and (len(label) == 1 or not label[1].isdigit()))
-
 
 CONTROL_DEFAULTS: dict[str, Any] = {
     "horizon": 4.0,
@@ -291,181 +299,6 @@ def loads_scenario(text: str, *, source: str | None = None, path: Path | None = 
     ctx.raise_if_any()
     assert scenario is not None
     return scenario
-
-
-# ---------------------------------------------------------------------------------- errors
-class _Abort(Exception):
-    """Internal: stop parsing one field after its error was recorded."""
-
-
-class _Context:
-    """Collects errors with best-effort line numbers."""
-
-    def __init__(self, text: str, source: str | None) -> None:
-        self.source = source
-        self.lines = text.splitlines()
-        self.errors: list[ScenarioError] = []
-        self._headers: list[tuple[int, str]] = []
-        head = re.compile(r"^\s*\[\[?\s*([A-Za-z0-9_.\-\"]+)\s*\]\]?")
-        for k, line in enumerate(self.lines):
-            m = head.match(line)
-            if m:
-                self._headers.append((k, m.group(1).replace('"', "")))
-
-    def line_of(self, fld: str) -> int | None:
-        tokens = [
-            (m.group(1), None if m.group(2) is None else int(m.group(2)))
-            for m in re.finditer(r"([A-Za-z0-9_\-]+)(?:\[(\d+)\])?", fld)
-        ]
-        start, stop = 0, len(self.lines)
-        table = ""
-        rest = tokens
-        for depth, (name, idx) in enumerate(tokens):
-            full = f"{table}.{name}" if table else name
-            hits = [k for k, h in self._headers if h == full and start <= k < stop]
-            if not hits:
-                break
-            pick = hits[idx if idx is not None and idx < len(hits) else 0]
-            start = pick
-            later = [k for k, h in self._headers if k > pick and not h.startswith(full + ".")]
-            stop = min(later) if later else len(self.lines)
-            table = full
-            rest = tokens[depth + 1 :]
-        if not rest:
-            return start + 1 if table else None
-        key = re.compile(rf"^\s*\"?{re.escape(rest[0][0])}\"?\s*[=.]")
-        lo = start + 1 if table else 0
-        hi = stop if table else (self._headers[0][0] if self._headers else len(self.lines))
-        for k in range(lo, hi):
-            if key.match(self.lines[k]):
-                return k + 1
-        return start + 1 if table else None
-
-    def error(self, fld: str, message: str) -> None:
-        self.errors.append(
-            ScenarioError(message, file=self.source, line=self.line_of(fld), field=fld)
-        )
-
-    def fail(self, fld: str, message: str) -> _Abort:
-        self.error(fld, message)
-        return _Abort()
-
-    def raise_if_any(self) -> None:
-        if self.errors:
-            first = self.errors[0]
-            err = ScenarioError(first.message, file=first.file, line=first.line, field=first.field)
-            err.errors = list(self.errors)  # type: ignore[attr-defined]
-            raise err
-
-
-# ---------------------------------------------------------------------------------- fields
-def _type_name(v: Any) -> str:
-    return {
-        str: "a string",
-        bool: "a boolean",
-        int: "an integer",
-        float: "a number",
-        list: "a list",
-        dict: "a table",
-    }.get(type(v), type(v).__name__)
-
-
-def _table(ctx: _Context, data: Mapping, key: str, fld: str, allowed: set[str]) -> dict:
-    v = data.get(key, {})
-    if not isinstance(v, dict):
-        raise ctx.fail(fld, f"must be a table, got {_type_name(v)}")
-    _unknown(ctx, v, fld, allowed)
-    return v
-
-
-def _unknown(ctx: _Context, table: Mapping, fld: str, allowed: set[str]) -> None:
-    for k in table:
-        if k not in allowed:
-            ctx.error(
-                f"{fld}.{k}" if fld else k,
-                f"unknown key {k!r} (allowed: {', '.join(sorted(allowed))})",
-            )
-
-
-def _string(ctx: _Context, v: Any, fld: str) -> str:
-    if not isinstance(v, str) or not v:
-        raise ctx.fail(fld, f"must be a non-empty string, got {v!r}")
-    return v
-
-
-def _number(ctx: _Context, v: Any, fld: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ctx.fail(fld, f"must be a finite number, got {v!r}")
-    return float(v)
-
-
-def _string_list(ctx: _Context, v: Any, fld: str) -> tuple[str, ...]:
-    if isinstance(v, str):
-        v = [v]
-    if not isinstance(v, list) or not all(isinstance(s, str) and s for s in v):
-        raise ctx.fail(fld, f"must be a list of non-empty strings, got {v!r}")
-    return tuple(v)
-
-
-def _matrix(ctx: _Context, v: Any, fld: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """A numeric array whose shape must match ``shape`` (``None`` = any size)."""
-    try:
-        if isinstance(v, bool | str):
-            raise ValueError
-        arr = np.array(v, dtype=float)
-    except (ValueError, TypeError):
-        raise ctx.fail(fld, f"must be a numeric array of shape {_shape(shape)}") from None
-    if arr.ndim != len(shape) or any(
-        s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
-    ):
-        raise ctx.fail(fld, f"wrong shape {arr.shape}: expected {_shape(shape)}")
-    if not np.all(np.isfinite(arr)):
-        raise ctx.fail(fld, "contains non-finite numbers")
-    arr.setflags(write=False)
-    return arr
-
-
-def _shape(shape: tuple[int | None, ...]) -> str:
-    return (
-        "("
-        + ", ".join("k" if s is None else str(s) for s in shape)
-        + ("," if len(shape) == 1 else "")
-        + ")"
-    )
-
-
-def _polytope(ctx: _Context, spec: Mapping, fld: str, dim: int | None) -> Polytope:
-    """``vertices`` (2-D) / ``halfspaces`` / ``bounds`` in ``spec`` -> Polytope."""
-    keys = [k for k in ("vertices", "halfspaces", "bounds") if k in spec]
-    if len(keys) != 1:
-        raise ctx.fail(
-            fld,
-            "needs exactly one of 'vertices', 'halfspaces' or 'bounds'"
-            + (f", got {keys}" if keys else ""),
-        )
-    key = keys[0]
-    sub = f"{fld}.{key}"
-    try:
-        if key == "vertices":
-            V = _matrix(ctx, spec[key], sub, (None, dim if dim is not None else None))
-            return Polytope.from_vertices(V)
-        if key == "bounds":
-            B = _matrix(ctx, spec[key], sub, (dim if dim is not None else None, 2))
-            return Polytope.from_bounds(B)
-        hs = spec[key]
-        if not isinstance(hs, dict) or set(hs) != {"A", "b"}:
-            raise ctx.fail(sub, "must be a table {A = [[...], ...], b = [...]}")
-        A = _matrix(ctx, hs["A"], f"{sub}.A", (None, dim if dim is not None else None))
-        b = _matrix(ctx, hs["b"], f"{sub}.b", (A.shape[0],))
-        return Polytope.from_halfspaces(A, b)
-    except ValueError as err:
-        raise ctx.fail(sub, str(err)) from None
-
-
-def _get(ctx: _Context, table: Mapping, key: str, fld: str):
-    if key not in table:
-        raise ctx.fail(fld, "is required")
-    return table[key]
 
 
 # ---------------------------------------------------------------------------------- parse
@@ -823,75 +656,3 @@ def _parse_agents(ctx, data, geometric, dim, regions, shared_transitions) -> tup
         except _Abort:
             failed = True
     return None if failed else tuple(out)
-
-
-def _parse_dynamics(ctx, spec, dyn, fld, dim) -> dict[str, np.ndarray]:
-    def pick(key: str):
-        if key in spec:
-            return spec[key], f"{fld}.{key}"
-        if key in dyn:
-            return dyn[key], f"dynamics.{key}"
-        raise ctx.fail(f"{fld}.{key}", "is required (in [[agents]] or a shared [dynamics])")
-
-    n = dim
-    v, f = pick("A")
-    A = _matrix(ctx, v, f, (n, n))
-    v, f = pick("B")
-    B = _matrix(ctx, v, f, (n, None))
-    m = B.shape[1]
-    v, f = pick("b")
-    b = _matrix(ctx, v, f, (n,))
-    v, f = pick("u_min")
-    u_min = _matrix(ctx, v, f, (m,))
-    v, f2 = pick("u_max")
-    u_max = _matrix(ctx, v, f2, (m,))
-    if np.any(u_min > u_max):
-        k = int(np.argmax(u_min > u_max))
-        raise ctx.fail(f, f"u_min > u_max in component {k} ({u_min[k]} > {u_max[k]})")
-    return {"A": A, "B": B, "b": b, "u_min": u_min, "u_max": u_max}
-
-
-def _geometry_key(spec: Mapping) -> str:
-    for key in ("vertices", "halfspaces", "bounds"):
-        if key in spec:
-            return key
-    return "name"
-
-
-def _check_partition(ctx, data, partition: Partition, regions) -> None:
-    raw = data["regions"]
-    for issue in partition.issues():
-        if issue.kind == "gap":
-            hole = _find_gap_point(partition)
-            where = (
-                ""
-                if hole is None
-                else " e.g. at " + "(" + ", ".join(f"{c:.3g}" for c in hole) + ")"
-            )
-            ctx.error("regions", f"the regions leave gaps in the workspace: {issue.message}{where}")
-            continue
-        i = issue.regions[0]
-        fld = f"regions[{i}].{_geometry_key(raw[i])}"
-        if issue.kind == "outside":
-            ctx.error(
-                fld, f"region {regions[i].name!r} lies outside the workspace ({issue.message})"
-            )
-        else:
-            j = issue.regions[1]
-            ctx.error(
-                f"regions[{j}].{_geometry_key(raw[j])}",
-                f"region {regions[j].name!r} overlaps region {regions[i].name!r} ({issue.message})",
-            )
-
-
-def _find_gap_point(partition: Partition) -> np.ndarray | None:
-    ws = partition.workspace
-    if ws.dim > 3:
-        return None
-    box = ws.bbox
-    grids = np.meshgrid(*[np.linspace(lo, hi, 81)[1:-1] for lo, hi in box], indexing="ij")
-    pts = np.stack([g.ravel() for g in grids], axis=1)
-    pts = pts[ws.contains(pts, -1e-9)]
-    loc = partition.locate(pts)
-    miss = pts[loc < 0]
-    return miss[0] if len(miss) else None

@@ -82,13 +82,24 @@ def test_kept_rollouts_pass_the_verifier_cli_exactly_when_eval_says_ok(reference
     assert sum(c == 0 for c in codes) == round(policies["random"]["ok_rate"] * 3)
 
 
-def test_reference_path_cost_is_the_plans_cost(reference_and_random):
-    policies, _ = reference_and_random
+def test_path_cost_is_the_weight_of_the_verifiers_path(reference_and_random, capsys):
+    policies, folder = reference_and_random
+    _, wts = scenario_and_wts("two_drones")
+    costs = []
+    for log in sorted((folder / "reference").glob("*.jsonl")):
+        assert main(["verify", str(log), "--json"]) == 0
+        path = json.loads(capsys.readouterr().out)["path"]
+        total = 0.0
+        for prev, cur in zip(path[:-1], path[1:], strict=True):
+            for w, a, b in zip(wts, prev, cur, strict=True):
+                i, j = w.index(a), w.index(b)
+                total += w.weight(i, j) if (i != j or w.has_transition(i, i)) else 0.0
+        costs.append(total)
+    assert policies["reference"]["path_cost"] == pytest.approx(np.mean(costs))
+    # the flown path contains the plan's prefix moves at least
     from secmarl.plan import plan
 
-    sc, wts = scenario_and_wts("two_drones")
-    p = plan(sc, wts=wts)
-    assert policies["reference"]["path_cost"] == pytest.approx(p.prefix_cost + p.suffix_cost)
+    assert np.mean(costs) >= plan(scenario_and_wts("two_drones")[0], wts=wts).prefix_cost
 
 
 def test_energy_is_what_the_environment_applied():

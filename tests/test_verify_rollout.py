@@ -246,6 +246,19 @@ def test_truncated_gzip_and_npz(tmp_path, q4):
         with pytest.raises(RolloutError, match="truncated") as e:
             read_rollout(p)
         assert e.value.file == str(p)
+        if name.endswith(".gz"):  # the line the stream breaks off in
+            assert e.value.line is not None and 1 < e.value.line < 2002
+
+
+def test_not_utf8_and_not_gzip(tmp_path):
+    p = tmp_path / "r.jsonl"
+    p.write_bytes(b"\xff\xfe\x00garbage\n")
+    with pytest.raises(RolloutError, match="UTF-8"):
+        read_rollout(p)
+    g = tmp_path / "r.jsonl.gz"
+    g.write_bytes(b"not gzip at all")
+    with pytest.raises(RolloutError, match="corrupt"):
+        read_rollout(g)
 
 
 def test_npz_bad_arrays_name_the_field(tmp_path, q4):

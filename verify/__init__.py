@@ -20,9 +20,10 @@ Examples
 
 from .api import SECURITY_KINDS, SEMANTICS, resolve_scenario, verify
 from .discretize import DiscretePath, apply_semantics, discretize
-from .rollout import FORMAT, Rollout, read_rollout, write_discrete_rollout, write_rollout
+from .rollout import FORMAT, Rollout, read_rollout
 from .security import type_a, type_a_agent, type_b
 from .verdict import VERDICT_FORMAT, LTLResult, TypeAResult, TypeBResult, Verdict
+from .write import write_discrete_rollout, write_rollout
 
 __all__ = [
     "verify",

@@ -32,9 +32,10 @@ import numpy as np
 from secmarl.errors import RolloutError, ScenarioError
 
 from .discretize import DiscretePath, apply_semantics, discretize
-from .rollout import Rollout, read_rollout, write_discrete_rollout  # noqa: F401 (doctest)
+from .rollout import Rollout, read_rollout
 from .security import type_a, type_b
 from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
+from .write import write_discrete_rollout  # noqa: F401 (doctest)
 
 __all__ = ["verify", "resolve_scenario", "fold_lasso", "SECURITY_KINDS", "SEMANTICS"]
 
@@ -108,7 +109,7 @@ def verify(
     return Verdict(
         ok=ok,
         semantics=used,
-        path=tuple(tuple(names[q] for q in row) for row in path.states.tolist()),
+        path=_named(path.states.tolist(), names),
         loop=path.loop,
         ltl=ltl,
         type_a=ta,
@@ -195,6 +196,23 @@ def _context(sc):
     return ctx
 
 
+def _named(rows: list[list[int]], names: tuple[str, ...]) -> tuple[tuple[str, ...], ...]:
+    lookup = np.array(names, dtype=object)
+    return tuple(map(tuple, lookup[np.asarray(rows, dtype=np.int64)].tolist()))
+
+
+def _unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unique rows of a small-integer ``(N, M)`` array and the inverse index, fast."""
+    a = np.asarray(a, dtype=np.int64)
+    base = int(a.max()) + 1 if a.size else 1
+    if a.shape[1] * np.log2(max(base, 2)) < 62:
+        key = a @ (base ** np.arange(a.shape[1], dtype=np.int64))
+        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+        return a[first], inverse.reshape(-1)
+    uniq, inverse = np.unique(a, axis=0, return_inverse=True)
+    return uniq, np.asarray(inverse).reshape(-1)
+
+
 def _agent_warnings(ro: Rollout, sc) -> list[str]:
     names = tuple(a.name for a in sc.agents)
     if len(ro.agents) != len(names) or ro.agents == names:
@@ -224,7 +242,7 @@ def _automaton(formula: str):
 def _letters(path: DiscretePath, wts, aps: frozenset[str] | None) -> list[frozenset[str]]:
     from secmarl.labels import global_letter
 
-    uniq, inverse = np.unique(path.states, axis=0, return_inverse=True)
+    uniq, inverse = _unique_rows(path.states)
     table = [
         global_letter([wts[i].labels[q] for i, q in enumerate(row)], restrict=aps)
         for row in uniq.tolist()
@@ -243,7 +261,7 @@ def fold_lasso(keys: np.ndarray, loop: int) -> tuple[int, int]:
     (3, 1)
     """
     if keys.ndim > 1:
-        keys = np.unique(keys, axis=0, return_inverse=True)[1].reshape(-1)
+        keys = _unique_rows(keys)[1]
     N = keys.shape[0]
     cyc = keys[loop:]
     L = N - loop
@@ -292,7 +310,7 @@ def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
         while copy_loop < path.loop:  # rotate the cycle: same copy, loop aligned with the path
             rows.append(rows[copy_loop])
             copy_loop += 1
-    copy = tuple(tuple(names[q] for q in row) for row in rows)
+    copy = _named(rows, names)
     return TypeAResult("secure", copy=copy, copy_loop=copy_loop)
 
 

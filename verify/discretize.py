@@ -215,7 +215,7 @@ def _discrete(rollout: Rollout, wts: tuple[WTS, ...]) -> DiscretePath:
 # continuous samples
 
 
-_STRIDE = 16  # samples between full point locations in the first pass
+_STRIDE = 32  # samples between full point locations in the first pass
 
 
 def _locate_all(partition, x: np.ndarray, tol: float = 1e-9) -> np.ndarray:
@@ -236,23 +236,30 @@ def _locate_all(partition, x: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     X = np.ascontiguousarray(pad.transpose(1, 0, 2)).reshape(M * W, S, n)
     coarse = np.asarray(partition.locate(X[:, 0]), dtype=np.int64).reshape(M, W)
     nxt = np.concatenate([coarse[:, 1:], coarse[:, -1:]], axis=1).reshape(-1)
-    res = np.full((M * W, S), -1, dtype=np.int64)
-    for guess in (coarse.reshape(-1), nxt):  # the window's own / the next window's region
-        open_ = (res < 0).any(axis=1) & (guess >= 0)
-        for j in np.unique(guess[open_]).tolist():
-            sel = np.nonzero(open_ & (guess == j))[0]
-            reg = partition.regions[j]
-            for s in range(0, sel.size, max(1, _CHUNK // S)):
-                w = sel[s : s + _CHUNK // S]
-                d = X[w] @ reg.A.T - reg.b  # (len(w), S, k) facet violations
-                worst = d[..., 0]
-                for f in range(1, d.shape[2]):  # a max over a short axis, without ufunc.reduce
-                    worst = np.maximum(worst, d[..., f])
-                inside = worst <= tol
-                sub = res[w]
-                sub[(sub < 0) & inside] = j
-                res[w] = sub
-    r = res.reshape(M, W * S)[:, :T].T.copy()  # (T, M)
+    res = np.full((M * W, S), -1, dtype=np.int32)
+
+    def inside(j: int, w: np.ndarray) -> np.ndarray:
+        reg = partition.regions[j]
+        d = X[w] @ reg.A.T - reg.b  # (len(w), S, k) facet violations
+        worst = d[..., 0]
+        for f in range(1, d.shape[2]):  # a max over a short axis, without ufunc.reduce
+            worst = np.maximum(worst, d[..., f])
+        return worst <= tol
+
+    g0 = coarse.reshape(-1)
+    step = max(1, _CHUNK // S)
+    for j in np.unique(g0[g0 >= 0]).tolist():  # each window against its first sample's region
+        sel = np.nonzero(g0 == j)[0]
+        for s in range(0, sel.size, step):
+            w = sel[s : s + step]
+            res[w] = np.where(inside(j, w), j, -1)
+    open_ = np.nonzero((res < 0).any(axis=1) & (nxt >= 0))[0]
+    for j in np.unique(nxt[open_]).tolist():  # the rest against the next window's region
+        w = open_[nxt[open_] == j]
+        sub = res[w]
+        sub[(sub < 0) & inside(j, w)] = j
+        res[w] = sub
+    r = res.reshape(M, W * S)[:, :T].T.astype(np.int64)  # (T, M)
     miss = np.argwhere(r < 0)
     if miss.size:
         r[miss[:, 0], miss[:, 1]] = partition.locate(x[miss[:, 0], miss[:, 1]])

@@ -1,4 +1,4 @@
-"""Rollout logs: the ``secmarl.rollout/1`` format (JSON Lines, gzip, npz), reading and writing.
+"""Rollout logs: the ``secmarl.rollout/1`` format (JSON Lines, gzip, npz) and its reader.
 
 A rollout is a header (scenario, agent names, sampling period ``dt``, ``loop``) and a sequence of
 records, either *continuous* samples (time ``t``, one state per agent ``x``, optional inputs
@@ -6,14 +6,14 @@ records, either *continuous* samples (time ``t``, one state per agent ``x``, opt
 ``loop = k`` makes the rollout a lasso: after the last record, execution continues at record
 ``k`` forever.  The format is documented in ``docs/formats.md``.
 
-Readers validate everything a verdict depends on and raise :class:`secmarl.errors.RolloutError`
-naming the file, the 1-based line (JSONL; ``None`` for npz) and the field.  Writers validate
-their input and write to a temporary file in the target folder, then rename it, so no
-half-written log is ever left behind.
+The reader validates everything a verdict depends on and raises
+:class:`secmarl.errors.RolloutError` naming the file, the 1-based line (JSONL; ``None`` for npz)
+and the field.  The writers are in :mod:`secmarl.verify.write`.
 
 Examples
 --------
 >>> import tempfile, os, numpy as np
+>>> from secmarl.verify import write_rollout
 >>> d = tempfile.mkdtemp()
 >>> p = os.path.join(d, "run.jsonl")
 >>> write_rollout(p, scenario="two_drones", agents=["drone1"], dt=0.5,
@@ -25,15 +25,12 @@ Examples
 
 from __future__ import annotations
 
-import contextlib
-import gzip
-import io
 import json
 import math
 import os
-import tempfile
 import zipfile
-from collections.abc import Callable, Mapping, Sequence
+import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -42,16 +39,9 @@ import numpy as np
 
 from secmarl.errors import RolloutError
 
-__all__ = [
-    "FORMAT",
-    "Rollout",
-    "read_rollout",
-    "write_rollout",
-    "write_discrete_rollout",
-]
+__all__ = ["FORMAT", "Rollout", "read_rollout"]
 
 FORMAT = "secmarl.rollout/1"
-_RESERVED = ("format", "scenario", "agents", "dt", "loop")
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,19 +136,37 @@ def read_rollout(path: str | os.PathLike) -> Rollout:
         raise RolloutError("no such rollout file", file=str(p))
     if p.name.endswith(".npz"):
         return _read_npz(p)
+    truncated = False
     try:
+        raw = p.read_bytes()
         if p.name.endswith(".gz"):
-            with gzip.open(p, "rb") as fh:
-                raw = fh.read()
-        else:
-            raw = p.read_bytes()
-    except (EOFError, gzip.BadGzipFile, OSError) as err:
-        raise RolloutError(f"cannot read ({err}); truncated or corrupt file?", file=str(p)) from err
+            raw, truncated = _gunzip(raw)
+    except (zlib.error, OSError) as err:
+        raise RolloutError(f"cannot read ({err}); corrupt file?", file=str(p)) from err
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8", errors="replace" if truncated else "strict")
     except UnicodeDecodeError as err:
         raise RolloutError(f"not UTF-8 text ({err})", file=str(p)) from err
+    if truncated:  # report the line the stream breaks off in
+        n = text.count("\n")
+        if text and not text.endswith("\n"):
+            raise RolloutError(
+                "truncated record: the gzip stream ends inside a line", file=str(p), line=n + 1
+            )
+        raise RolloutError(f"truncated gzip stream after line {n}", file=str(p), line=n + 1)
     return _parse_jsonl(text, p)
+
+
+def _gunzip(data: bytes) -> tuple[bytes, bool]:
+    """Decompress (possibly concatenated) gzip members; ``(data, truncated)``."""
+    out = []
+    while data:
+        d = zlib.decompressobj(wbits=31)
+        out.append(d.decompress(data))
+        if not d.eof:
+            return b"".join(out), True
+        data = d.unused_data
+    return b"".join(out), False
 
 
 def _parse_jsonl(text: str, path: Path) -> Rollout:
@@ -505,196 +513,3 @@ def _read_npz(p: Path) -> Rollout:
     if loop is not None and loop >= t.shape[0]:
         raise RolloutError(f"loop = {loop} but only {t.shape[0]} records", file=file, field="loop")
     return Rollout(p, header, "continuous", agents, float(header["dt"]), loop, t=t, x=x, u=u)
-
-
-# ----------------------------------------------------------------------------------------------
-# writing
-
-
-def _header(
-    scenario: str,
-    agents: Sequence[str],
-    dt: float | None,
-    loop: int | None,
-    metadata: Mapping | None,
-) -> dict[str, Any]:
-    header: dict[str, Any] = {
-        "format": FORMAT,
-        "scenario": str(scenario),
-        "agents": [str(a) for a in agents],
-        "dt": None if dt is None else float(dt),
-        "loop": None if loop is None else int(loop),
-    }
-    for key, value in (metadata or {}).items():
-        if key in _RESERVED:
-            raise ValueError(f"metadata may not set the reserved header key {key!r}")
-        header[str(key)] = value
-    _check_header(json.loads(json.dumps(header)), "<header>", None)
-    return header
-
-
-def _atomic_write(path: Path, write: Callable[[io.BufferedWriter], None]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def _write_jsonl(path: Path, header: dict[str, Any], lines: Callable[[], Any]) -> None:
-    def write(fh: io.BufferedWriter) -> None:
-        out: Any = fh
-        gz = None
-        if path.name.endswith(".gz"):
-            gz = out = gzip.GzipFile(fileobj=fh, mode="wb", mtime=0)
-        out.write((json.dumps(header) + "\n").encode())
-        buf: list[str] = []
-        for s in lines():
-            buf.append(s)
-            if len(buf) >= 4096:
-                out.write(("\n".join(buf) + "\n").encode())
-                buf.clear()
-        if buf:
-            out.write(("\n".join(buf) + "\n").encode())
-        if gz is not None:
-            gz.close()
-
-    _atomic_write(path, write)
-
-
-def write_rollout(
-    path: str | os.PathLike,
-    *,
-    scenario: str,
-    agents: Sequence[str],
-    dt: float,
-    t: np.ndarray,
-    x: np.ndarray,
-    u: np.ndarray | None,
-    loop: int | None,
-    metadata: dict | None = None,
-) -> None:
-    """Write a continuous rollout (``.jsonl``, ``.jsonl.gz`` / ``.gz``, or ``.npz`` by name).
-
-    Parameters
-    ----------
-    path
-        Output file; written atomically (temporary file + rename).
-    scenario
-        Scenario reference stored in the header: an absolute path, a path relative to the log's
-        folder, or a packaged scenario name.
-    agents
-        Agent names, one per column of ``x``.
-    dt
-        Sampling period in seconds.
-    t, x, u
-        Times ``(T,)`` (strictly increasing), states ``(T, M, n)``, inputs ``(T, M, m)`` or
-        ``None``.  ``u[k]`` is the input held on ``[t[k], t[k+1])``.
-    loop
-        Sample index where execution continues after the last sample (lasso), or ``None``.
-    metadata
-        Free header keys (may not override ``format``, ``scenario``, ``agents``, ``dt``,
-        ``loop``); must be JSON-serialisable.
-
-    Raises
-    ------
-    RolloutError
-        Inconsistent shapes, NaN/inf, non-increasing times, bad ``loop``.
-    """
-    p = Path(path)
-    t = np.asarray(t, dtype=np.float64)
-    x = np.asarray(x, dtype=np.float64)
-    u = None if u is None else np.asarray(u, dtype=np.float64)
-    M = len(agents)
-    if t.ndim != 1 or t.shape[0] == 0:
-        raise RolloutError("t must be a non-empty 1-D array", field="t")
-    _check_arrays(t, x, u, M, None, lambda k: None)
-    if loop is not None and not 0 <= int(loop) < t.shape[0]:
-        raise RolloutError(f"loop = {loop} is not a sample index", field="loop")
-    header = _header(scenario, agents, dt, loop, metadata)
-    if header["dt"] is None:
-        raise RolloutError("continuous rollouts need dt", field="dt")
-    if p.name.endswith(".npz"):
-
-        def write(fh: io.BufferedWriter) -> None:
-            arrays = {"header": np.array(json.dumps(header)), "t": t, "x": x}
-            if u is not None:
-                arrays["u"] = u
-            np.savez(fh, **arrays)
-
-        _atomic_write(p, write)
-        return
-
-    def lines():
-        # one %-template per record; %r of a Python float is its shortest round-trip repr,
-        # which is valid JSON for finite values (checked above)
-        def block(dim: int) -> str:
-            return "[" + ",".join(["[" + ",".join(["%r"] * dim) + "]"] * M) + "]"
-
-        template = '{"t":%r,"x":' + block(x.shape[2])
-        cols = [t[:, None], x.reshape(len(t), -1)]
-        if u is not None:
-            template += ',"u":' + block(u.shape[2])
-            cols.append(u.reshape(len(t), -1))
-        template += "}"
-        flat = np.concatenate(cols, axis=1)
-        for s in range(0, len(t), 65536):
-            for row in flat[s : s + 65536].tolist():
-                yield template % tuple(row)
-
-    _write_jsonl(p, header, lines)
-
-
-def write_discrete_rollout(
-    path: str | os.PathLike,
-    *,
-    scenario: str,
-    agents: Sequence[str],
-    states: Sequence[Sequence[str]],
-    loop: int | None,
-    metadata: dict | None = None,
-) -> None:
-    """Write a discrete rollout: one record (one gWTS step) per global state.
-
-    Parameters
-    ----------
-    path
-        Output file (``.jsonl``, ``.gz`` or ``.npz``); written atomically.
-    scenario, agents
-        As in :func:`write_rollout`.
-    states
-        ``states[k][i]`` is the region name of agent ``i`` at step ``k``.  Repeated global
-        states are self-loop steps; they are never merged.
-    loop
-        Step index where execution continues after the last step (lasso), or ``None``.
-    metadata
-        Free header keys; ``dt`` may be given here (seconds per step, default ``null``).
-    """
-    p = Path(path)
-    meta = dict(metadata or {})
-    dt = meta.pop("dt", None)
-    rows = [tuple(str(s) for s in row) for row in states]
-    M = len(agents)
-    if not rows:
-        raise RolloutError("a rollout needs at least one step", field="states")
-    for k, row in enumerate(rows):
-        if len(row) != M:
-            raise RolloutError(f"{len(row)} regions for {M} agents", field=f"states[{k}]")
-    if loop is not None and not 0 <= int(loop) < len(rows):
-        raise RolloutError(f"loop = {loop} is not a step index", field="loop")
-    header = _header(scenario, agents, dt, loop, meta)
-    if p.name.endswith(".npz"):
-
-        def write(fh: io.BufferedWriter) -> None:
-            np.savez(fh, header=np.array(json.dumps(header)), q=np.array(rows, dtype=str))
-
-        _atomic_write(p, write)
-        return
-    _write_jsonl(p, header, lambda: (json.dumps({"q": list(row)}) for row in rows))

@@ -237,13 +237,15 @@ def direct_simulation(trans, accepting: set[int]) -> list[set[int]]:
     return sim
 
 
-def simulation_reduce(trans, initial, accepting: set[int], max_states: int = 300):
+def simulation_reduce(
+    trans, initial, accepting: set[int], max_states: int = 200, max_transitions: int = 2500
+):
     """Merge direct-simulation-equivalent states and prune little brothers (see module doc).
 
     ``trans[s]`` lists ``(pos, neg, target)``.  Returns ``(trans, initial, accepting)``.
     """
     n = len(trans)
-    if n == 0 or n > max_states:
+    if n == 0 or n > max_states or sum(len(ts) for ts in trans) > max_transitions:  # budget
         return trans, initial, accepting
     sim = direct_simulation(trans, accepting)
     # 1. quotient by simulation equivalence

@@ -56,7 +56,8 @@ def ba_from_masks(
     return BuchiAutomaton(n, tuple(sorted(initial)), frozenset(accepting), tuple(edges), all_aps)
 
 
-_FULL_REDUCTIONS = 2
+_FULL_REDUCTIONS = 1  # candidates that get the (costly) simulation step
+_MANY_TRANSITIONS = 400  # above this many GBA transitions, try only two acceptance orders
 
 
 def _reduce_ba(trans, initial, accepting, simulation: bool = True):
@@ -118,7 +119,13 @@ def _translate_cached(f: Formula) -> BuchiAutomaton:
         [list(ts) for ts in gba.trans], list(gba.initial), [0] * len(gba.trans)
     )
     cands = []
-    for order in _orders(gba.n_acc):
+    big = sum(len(ts) for ts in trans) > _MANY_TRANSITIONS
+    orders = (
+        _orders(gba.n_acc)
+        if not big
+        else list(dict.fromkeys(_orders(gba.n_acc)[:1] + [tuple(reversed(range(gba.n_acc)))]))
+    )
+    for order in orders:
         relabelled = [[(p, q, t, _permute(acc, order)) for p, q, t, acc in ts] for ts in trans]
         for start in dict.fromkeys((0, gba.n_acc)):  # initial level: any gives the same language
             ba, ba_init, ba_acc = degeneralize(relabelled, initial, gba.n_acc, start)

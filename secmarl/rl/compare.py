@@ -59,6 +59,7 @@ _TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("type_a_rate", "Type-A", "rate"),
     ("type_b_rate", "Type-B", "rate"),
     ("detection_rate", "detected", "rate"),
+    ("valid_rate", "valid run", "rate"),
     ("energy", "energy", "mean"),
     ("path_cost", "path cost", "mean"),
     ("return", "return", "mean"),
@@ -166,6 +167,8 @@ def evaluate_specs(
                 rollout_dir=folder,
                 wts=wts,
                 scenario_ref=ref,
+                # a lap repeats exactly only without noise; with noise, logs stay finite
+                lasso=cfg.process_noise == 0 and cfg.input_disturbance == 0,
                 progress=None if progress is None else (lambda k, n, nm=name: progress(nm, k, n)),
             )
         finally:
@@ -334,7 +337,9 @@ def _markdown(
         "Rates: fraction of episodes with 95% Wilson interval; other columns: mean with 95% "
         "Student-t interval.  LTL is verified on the infinite run (lasso for the reference "
         "planner, stutter convention otherwise); LTL3 is the three-valued verdict of the finite "
-        "log; Type-A/B are the verifier's; detected is the intruder wrapper's online estimate.",
+        "log; Type-A/B are the verifier's; detected is the intruder wrapper's online estimate; "
+        "valid run: the log is a run of the abstraction (runs that are not count as failing LTL "
+        "and both securities).  See docs/rl.md.",
         "",
         format_table(policies),
     ]

@@ -18,10 +18,11 @@ judged by the same code.  Per episode:
 ``energy``
     ``sum_k sum_i |u_i[k]|^2 dt`` of the inputs actually applied (clipped to the box).
 ``path_cost``
-    Sum of the gWTS weights ``w_g`` along the verifier's discrete path (self-loop weights for
-    drones that stay), the planner's cost measure: for a lasso the prefix and one lap including
-    its closing edge (the plan's ``prefix_cost + suffix_cost``), for a finite log the logged
-    steps; ``nan`` if the path leaves the abstraction.
+    Sum of the gWTS weights ``w_g`` (the planner's cost measure, self-loop weights for drones
+    that stay) over the steps of the verifier's discrete path of the logged episode (Definition
+    4, no closing edge); ``nan`` if the log is not a run of the abstraction.  Two drones whose
+    planned crossings are simultaneous may cross a few samples apart, which adds a step with
+    self-loops, so the flown cost can exceed the plan's.
 ``return``
     Sum over steps and drones of the environment's rewards (with the security penalty the
     environment was built with).
@@ -204,11 +205,12 @@ def _contacts(info: Mapping[str, Any]) -> float:
     return float(np.sum(c))
 
 
-def run_episode(env: Any, policy: Any, seed: int) -> EpisodeLog:
+def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> EpisodeLog:
     """Run ``policy`` in the parallel ``env`` from ``reset(seed=seed)`` until the episode ends.
 
     The environment's ``infos[agent]`` must carry the state ``"x"``; ``"contacts"`` (cumulative
-    counts) and ``"intruder"["detected"]`` are used when present.
+    counts) and ``"intruder"["detected"]`` are used when present.  With ``lasso`` (use it only
+    for a deterministic environment) a policy's ``lasso_loop`` closes the log into a lasso.
     """
     agents = tuple(env.possible_agents)
     spaces = {a: env.action_space(a) for a in agents}
@@ -257,7 +259,7 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeLog:
     x = np.stack(xs)
     u = np.stack(us) if us else np.zeros((0, len(agents), 1))
     loop_fn: Callable[[int], int | None] | None = getattr(policy, "lasso_loop", None)
-    loop = None if loop_fn is None or terminated else loop_fn(x.shape[0])
+    loop = None if loop_fn is None or terminated or not lasso else loop_fn(x.shape[0])
     return EpisodeLog(
         seed=seed,
         agents=agents,
@@ -395,9 +397,6 @@ def score_episode(
     type_a = _sub_verdict(main, "type_a") in ("secure", "not_checked")
     type_b = _sub_verdict(main, "type_b") in ("secure", "not_checked")
     path = [list(row) for row in (main.get("path") or [])]
-    loop = main.get("loop")
-    if main.get("semantics") == "lasso" and loop is not None and path:
-        path.append(path[int(loop)])  # the lap's closing edge: a lasso costs prefix + one lap
     cost = _path_cost(path, wts) if wts is not None and path else math.nan
     return EpisodeScore(
         ltl=ltl,
@@ -423,11 +422,12 @@ def evaluate_policy(
     wts: Sequence[Any] | None = None,
     scenario_ref: str | None = None,
     progress: Callable[[int, int], None] | None = None,
+    lasso: bool = True,
 ) -> list[EpisodeScore]:
     """Run and score ``episodes`` episodes with seeds ``seed, seed + 1, ...``.
 
     Rollouts go to ``rollout_dir`` as ``<policy>-<seed>.jsonl`` (a temporary folder that is
-    removed afterwards when ``None``).
+    removed afterwards when ``None``).  ``lasso`` as in :func:`run_episode`.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -442,7 +442,7 @@ def evaluate_policy(
     try:
         for k in range(episodes):
             s = seed + k
-            log = run_episode(env, policy, s)
+            log = run_episode(env, policy, s, lasso=lasso)
             scores.append(
                 score_episode(
                     log,

@@ -1,0 +1,226 @@
+"""Private helpers of :mod:`secmarl.scenario`: error collection, line finding, field readers.
+
+``tomllib`` reports no line numbers for the values it returns, so :class:`_Context` finds the
+line of a field (``"regions[2].vertices"``) by scanning the TOML text for the table header and
+the key, and collects every problem as a :class:`~secmarl.errors.ScenarioError`.  The readers
+(``_string``, ``_number``, ``_matrix``, ``_polytope``, ...) check and coerce one TOML value each;
+on a bad value they record the error and raise :class:`_Abort` to stop parsing that field.
+
+Not part of the public API: import from :mod:`secmarl.scenario`.
+
+Examples
+--------
+>>> ctx = _Context('name = "x"\\n[task]\\nltl = "F a"\\nbeta = 2\\n', "demo.toml")
+>>> ctx.line_of("task.beta"), ctx.line_of("task"), ctx.line_of("name")
+(4, 2, 1)
+>>> _number(ctx, 0.25, "task.beta")
+0.25
+>>> try:
+...     _number(ctx, "x", "task.beta")
+... except _Abort:
+...     print(ctx.errors[0])
+demo.toml:4: task.beta: must be a finite number, got 'x'
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from secmarl.errors import ScenarioError
+from secmarl.partition import Polytope
+
+__all__: list[str] = []  # private module; the names are used by secmarl.scenario
+
+_LABEL = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_RESERVED = {"U", "R", "W", "M", "V", "xor"}
+
+
+def _valid_label(label: str) -> bool:
+    """Whether ``label`` reads as one proposition in Spot syntax (and in :mod:`secmarl.ltl`).
+
+    Identifiers only; not ``true``/``false`` (any case) nor a binary operator word; and not
+    starting with ``F``, ``G`` or ``X`` followed by a non-digit (``Fuel`` reads as ``F uel``).
+    """
+    if not _LABEL.match(label) or label in _RESERVED or label.lower() in ("true", "false"):
+        return False
+    return not (label[0] in "FGX" and (len(label) == 1 or not label[1].isdigit()))
+
+
+# ---------------------------------------------------------------------------------- errors
+class _Abort(Exception):
+    """Internal: stop parsing one field after its error was recorded."""
+
+
+class _Context:
+    """Collects errors with best-effort line numbers."""
+
+    def __init__(self, text: str, source: str | None) -> None:
+        self.source = source
+        self.lines = text.splitlines()
+        self.errors: list[ScenarioError] = []
+        self._headers: list[tuple[int, str]] = []
+        head = re.compile(r"^\s*\[\[?\s*([A-Za-z0-9_.\-\"]+)\s*\]\]?")
+        for k, line in enumerate(self.lines):
+            m = head.match(line)
+            if m:
+                self._headers.append((k, m.group(1).replace('"', "")))
+
+    def line_of(self, fld: str) -> int | None:
+        tokens = [
+            (m.group(1), None if m.group(2) is None else int(m.group(2)))
+            for m in re.finditer(r"([A-Za-z0-9_\-]+)(?:\[(\d+)\])?", fld)
+        ]
+        start, stop = 0, len(self.lines)
+        table = ""
+        rest = tokens
+        for depth, (name, idx) in enumerate(tokens):
+            full = f"{table}.{name}" if table else name
+            hits = [k for k, h in self._headers if h == full and start <= k < stop]
+            if not hits:
+                break
+            pick = hits[idx if idx is not None and idx < len(hits) else 0]
+            start = pick
+            later = [k for k, h in self._headers if k > pick and not h.startswith(full + ".")]
+            stop = min(later) if later else len(self.lines)
+            table = full
+            rest = tokens[depth + 1 :]
+        if not rest:
+            return start + 1 if table else None
+        key = re.compile(rf"^\s*\"?{re.escape(rest[0][0])}\"?\s*[=.]")
+        lo = start + 1 if table else 0
+        hi = stop if table else (self._headers[0][0] if self._headers else len(self.lines))
+        for k in range(lo, hi):
+            if key.match(self.lines[k]):
+                return k + 1
+        return start + 1 if table else None
+
+    def error(self, fld: str, message: str) -> None:
+        self.errors.append(
+            ScenarioError(message, file=self.source, line=self.line_of(fld), field=fld)
+        )
+
+    def fail(self, fld: str, message: str) -> _Abort:
+        self.error(fld, message)
+        return _Abort()
+
+    def raise_if_any(self) -> None:
+        if self.errors:
+            first = self.errors[0]
+            err = ScenarioError(first.message, file=first.file, line=first.line, field=first.field)
+            err.errors = list(self.errors)  # type: ignore[attr-defined]
+            raise err
+
+
+# ---------------------------------------------------------------------------------- fields
+def _type_name(v: Any) -> str:
+    return {
+        str: "a string",
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        list: "a list",
+        dict: "a table",
+    }.get(type(v), type(v).__name__)
+
+
+def _table(ctx: _Context, data: Mapping, key: str, fld: str, allowed: set[str]) -> dict:
+    v = data.get(key, {})
+    if not isinstance(v, dict):
+        raise ctx.fail(fld, f"must be a table, got {_type_name(v)}")
+    _unknown(ctx, v, fld, allowed)
+    return v
+
+
+def _unknown(ctx: _Context, table: Mapping, fld: str, allowed: set[str]) -> None:
+    for k in table:
+        if k not in allowed:
+            ctx.error(
+                f"{fld}.{k}" if fld else k,
+                f"unknown key {k!r} (allowed: {', '.join(sorted(allowed))})",
+            )
+
+
+def _string(ctx: _Context, v: Any, fld: str) -> str:
+    if not isinstance(v, str) or not v:
+        raise ctx.fail(fld, f"must be a non-empty string, got {v!r}")
+    return v
+
+
+def _number(ctx: _Context, v: Any, fld: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ctx.fail(fld, f"must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _string_list(ctx: _Context, v: Any, fld: str) -> tuple[str, ...]:
+    if isinstance(v, str):
+        v = [v]
+    if not isinstance(v, list) or not all(isinstance(s, str) and s for s in v):
+        raise ctx.fail(fld, f"must be a list of non-empty strings, got {v!r}")
+    return tuple(v)
+
+
+def _matrix(ctx: _Context, v: Any, fld: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """A numeric array whose shape must match ``shape`` (``None`` = any size)."""
+    try:
+        if isinstance(v, bool | str):
+            raise ValueError
+        arr = np.array(v, dtype=float)
+    except (ValueError, TypeError):
+        raise ctx.fail(fld, f"must be a numeric array of shape {_shape(shape)}") from None
+    if arr.ndim != len(shape) or any(
+        s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
+    ):
+        raise ctx.fail(fld, f"wrong shape {arr.shape}: expected {_shape(shape)}")
+    if not np.all(np.isfinite(arr)):
+        raise ctx.fail(fld, "contains non-finite numbers")
+    arr.setflags(write=False)
+    return arr
+
+
+def _shape(shape: tuple[int | None, ...]) -> str:
+    return (
+        "("
+        + ", ".join("k" if s is None else str(s) for s in shape)
+        + ("," if len(shape) == 1 else "")
+        + ")"
+    )
+
+
+def _polytope(ctx: _Context, spec: Mapping, fld: str, dim: int | None) -> Polytope:
+    """``vertices`` (2-D) / ``halfspaces`` / ``bounds`` in ``spec`` -> Polytope."""
+    keys = [k for k in ("vertices", "halfspaces", "bounds") if k in spec]
+    if len(keys) != 1:
+        raise ctx.fail(
+            fld,
+            "needs exactly one of 'vertices', 'halfspaces' or 'bounds'"
+            + (f", got {keys}" if keys else ""),
+        )
+    key = keys[0]
+    sub = f"{fld}.{key}"
+    try:
+        if key == "vertices":
+            V = _matrix(ctx, spec[key], sub, (None, dim if dim is not None else None))
+            return Polytope.from_vertices(V)
+        if key == "bounds":
+            B = _matrix(ctx, spec[key], sub, (dim if dim is not None else None, 2))
+            return Polytope.from_bounds(B)
+        hs = spec[key]
+        if not isinstance(hs, dict) or set(hs) != {"A", "b"}:
+            raise ctx.fail(sub, "must be a table {A = [[...], ...], b = [...]}")
+        A = _matrix(ctx, hs["A"], f"{sub}.A", (None, dim if dim is not None else None))
+        b = _matrix(ctx, hs["b"], f"{sub}.b", (A.shape[0],))
+        return Polytope.from_halfspaces(A, b)
+    except ValueError as err:
+        raise ctx.fail(sub, str(err)) from None
+
+
+def _get(ctx: _Context, table: Mapping, key: str, fld: str):
+    if key not in table:
+        raise ctx.fail(fld, "is required")
+    return table[key]
