@@ -3,8 +3,9 @@
 For each size (10^5 .. 10^6 samples) and agent count (2 .. 6), a lasso rollout is assembled from
 the case study's QP segments (the paper's plan, its suffix repeated until the log is long enough;
 agents beyond two replay drone 1 / drone 2), written in both formats, and verified end to end
-(read + Definition 4 + LTL + Type-A/B).  Reported: samples per second of the whole `verify` call
-and of its parts, side by side for the two formats.
+(read + Definition 4 + LTL + Type-A/B).  Reported: seconds of the whole `verify` call and of its
+parts, side by side for the two formats, and for JSON Lines the time ``json.loads`` alone takes
+on the same records (the parsing floor the reader cannot beat).
 
 Run:  python benchmarks/verify.py [--sizes 100000 1000000] [--agents 2 6] [--repeat 1]
       [--formats jsonl npz]
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import tempfile
 import time
 from functools import partial
@@ -79,7 +81,7 @@ def main() -> None:
     args = ap.parse_args()
     print(
         f"{'samples':>9} {'M':>2} {'format':>6} {'MB':>6} {'write s':>8} {'read s':>7} "
-        f"{'disc s':>7} {'verify s':>8} {'samples/s':>10}  verdict"
+        f"{'disc s':>7} {'verify s':>8} {'json s':>8} {'samples/s':>10}  verdict"
     )
     with tempfile.TemporaryDirectory() as d:
         for M in args.agents:
@@ -105,10 +107,15 @@ def main() -> None:
                     t_r, ro = timed(partial(read_rollout, p), args.repeat)
                     t_d, _ = timed(partial(discretize, ro, sc, wts), args.repeat)
                     t_v, v = timed(partial(verify, p, sc), args.repeat)
+                    floor = float("nan")
+                    if fmt == "jsonl":  # the parser's floor: json.loads of the records alone
+                        body = p.read_text().split("\n", 1)[1].rstrip("\n").replace("\n", ",")
+                        floor, _ = timed(partial(json.loads, "[" + body + "]"), args.repeat)
+                        del body
                     mb = p.stat().st_size / 1e6
                     print(
                         f"{len(t):>9} {M:>2} {fmt:>6} {mb:>6.1f} {t_w:>8.2f} {t_r:>7.2f} "
-                        f"{t_d:>7.2f} {t_v:>8.2f} {len(t) / t_v:>10.3g}  "
+                        f"{t_d:>7.2f} {t_v:>8.2f} {floor:>8.2f} {len(t) / t_v:>10.3g}  "
                         f"{'ok' if v.ok else 'FAIL'} ({len(v.path)} steps)",
                         flush=True,
                     )

@@ -450,6 +450,15 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
                 a = actions.get(agent)
                 if a is not None:
                     u[i] = np.asarray(a, dtype=float).reshape(self.m)
+        if not np.isfinite(u).all():
+            bad = [
+                a
+                for a, row in zip(self.possible_agents, u, strict=True)
+                if not np.isfinite(row).all()
+            ]
+            raise InputError(
+                f"actions must be finite numbers; got NaN/inf for {bad}", field="actions"
+            )
         if self.normalize_actions:
             u = np.minimum(np.maximum(u, -1.0), 1.0)
             u = self._u_mid + self._u_half * u

@@ -232,3 +232,6 @@ def test_bad_arguments_are_input_errors():
     env = secure_drones_v0.parallel_env()
     with pytest.raises(InputError, match="region"):
         env.reset(options={"initial": {"drone1": "nowhere"}})
+    env.reset(seed=0)
+    with pytest.raises(InputError, match="drone2"):
+        env.step({"drone1": np.zeros(2), "drone2": np.array([np.nan, 0.0])})

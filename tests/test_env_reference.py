@@ -187,3 +187,24 @@ def test_normalised_policy_acts_identically(case):
         o1, _, _, _, i1 = e1.step(policy(o1, i1))
         o2, _, _, _, i2 = e2.step(norm(o2, i2))
     np.testing.assert_allclose(i1["drone1"]["x"], i2["drone1"]["x"], atol=1e-5)
+
+
+def test_recorder_names_file_scenarios_by_absolute_path(tmp_path):
+    src = load_scenario("two_drones").path
+    copy = tmp_path / "copy_of_case.toml"
+    copy.write_text(src.read_text())
+    env = secure_drones_v0.parallel_env(scenario=str(copy), max_cycles=5)
+    rec = RolloutRecorder(env)
+
+    def hover(obs, infos):
+        return {a: np.zeros(2) for a in obs}
+
+    out = tmp_path / "logs" / "hover.jsonl"
+    out.parent.mkdir()
+    ep = record_episode(rec, hover, out, seed=0)
+    ro = read_rollout(out)
+    assert ro.scenario == str(copy.resolve()) and ro.loop is None
+    assert ep.x.shape == (6, 2, 2) and ep.truncated and not ep.terminated
+    np.testing.assert_array_equal(ep.u[-1], ep.u[-2])
+    v = verify(out)  # the header alone finds the scenario
+    assert v.ltl.verdict in ("satisfied", "violated")

@@ -9,9 +9,9 @@ Everything here is written from the paper's definitions directly:
   the real agent is; on the finite graph (position, copy state) an infinite path exists iff an
   initial node survives the pruning of nodes without successors.
 * :func:`brute_force_optimum` -- enumerate every real lasso of ``T_g`` up to a total length and,
-  for each, decide whether it is a lasso of the secure product with the same shape (a copy lasso
-  and an automaton run that both close on the lasso's loop, the run visiting an accepting state
-  in the loop); return the cheapest under ``J``.
+  for each, decide whether it is a lasso of the secure product with the same shape in
+  Algorithm 1's form (a copy lasso and an automaton run that both close on the lasso's loop, the
+  run being in an accepting state where the loop starts); return the cheapest under ``J``.
 * :func:`random_wts` / :func:`random_formula` -- random small instances.
 
 The tests of this file check the oracles themselves on the paper's Example 1.
@@ -171,20 +171,19 @@ def _same_shape_copy(w: WTS, real: Sequence[int], loop: int) -> bool:
 
 
 def _same_shape_run(aut, letters: Sequence[frozenset[str]], loop: int) -> bool:
-    """An automaton run reading ``letters`` that closes on the loop through an accepting state."""
+    """An automaton run reading ``letters`` whose state at the loop start is accepting and
+    repeats after one lap (Algorithm 1's lassos: the suffix starts at an accepting state)."""
     n = len(letters)
     cur = {s for s0 in aut.initial for s in aut.successors(s0, letters[0])}
     for j in range(1, loop + 1):
         cur = {s2 for s in cur for s2 in aut.successors(s, letters[j])} if j < n else cur
     # cur: states after reading letters[0..loop]; the lap reads letters[loop+1..n-1], letters[loop]
     lap = list(letters[loop + 1 :]) + [letters[loop]]
-    for s_star in cur:
-        reach = {(s_star, s_star in aut.accepting)}
+    for s_star in cur & set(aut.accepting):
+        reach = {s_star}
         for lt in lap:
-            reach = {
-                (s2, acc or s2 in aut.accepting) for s, acc in reach for s2 in aut.successors(s, lt)
-            }
-        if (s_star, True) in reach:
+            reach = {s2 for s in reach for s2 in aut.successors(s, lt)}
+        if s_star in reach:
             return True
     return False
 

@@ -274,6 +274,27 @@ def fold_lasso(keys: np.ndarray, loop: int) -> tuple[int, int]:
     return loop - f + p, loop - f
 
 
+def _after(aut, prefix: list[frozenset[str]]):
+    """``aut`` started in the states it can be in after reading ``prefix`` (subset
+    simulation): ``prefix cycle^omega`` is accepted by ``aut`` iff ``cycle^omega`` is accepted
+    by the result, so the product search only spans the cycle, however long the prefix."""
+    from secmarl.ltl import BuchiAutomaton
+
+    if not prefix:
+        return aut
+    states = frozenset(aut.initial)
+    memo: dict[tuple[frozenset[int], frozenset[str]], frozenset[int]] = {}
+    for a in prefix:
+        key = (states, a)
+        nxt = memo.get(key)
+        if nxt is None:
+            nxt = memo[key] = aut.step(states, a)
+        states = nxt
+        if not states:
+            break
+    return BuchiAutomaton(aut.n_states, tuple(sorted(states)), aut.accepting, aut.edges, aut.aps)
+
+
 def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
     from secmarl.ltl import accepts_lasso, ltl3
 
@@ -285,7 +306,7 @@ def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
     letters = _letters(path, wts, frozenset(aut.aps))
     ids: dict[frozenset[str], int] = {}
     n, k = fold_lasso(np.array([ids.setdefault(a, len(ids)) for a in letters]), path.loop)
-    ok = accepts_lasso(aut, letters[:k], letters[k:n])
+    ok = accepts_lasso(_after(aut, letters[:k]), [], letters[k:n])
     return LTLResult("satisfied" if ok else "violated", formula, "automaton")
 
 

@@ -43,29 +43,34 @@ def _dominated(t: LabelledTrans, u: LabelledTrans) -> bool:
     return u[0] & ~t[0] == 0 and u[1] & ~t[1] == 0 and u[2] & ~t[2] == 0 and t[3] & ~u[3] == 0
 
 
-_PRUNE_LIMIT = 160  # above this many transitions only duplicates are removed (quadratic check)
+_PRUNE_LIMIT = 160  # longer lists are pruned within groups of equal guards only
 
 
-def _prune_labelled(ts: list[LabelledTrans]) -> list[LabelledTrans]:
-    """Drop duplicates and (for short lists) dominated transitions.
-
-    A dominator has at most as many literals and targets and at least as many acceptance
-    marks, so after sorting by that balance it precedes what it dominates.
-    """
-    uniq = list(dict.fromkeys(ts))
-    if len(uniq) > _PRUNE_LIMIT:
-        return uniq
-    uniq.sort(
+def _prune_sorted(ts: list[LabelledTrans]) -> list[LabelledTrans]:
+    # a dominator has at most as many literals and targets and at least as many acceptance
+    # marks, so after sorting by that balance it precedes what it dominates
+    ts.sort(
         key=lambda t: (
             t[0].bit_count() + t[1].bit_count() + t[2].bit_count() - t[3].bit_count(),
             t,
         )
     )
     kept: list[LabelledTrans] = []
-    for t in uniq:
+    for t in ts:
         if not any(_dominated(t, u) for u in kept):
             kept.append(t)
     return kept
+
+
+def _prune_labelled(ts: list[LabelledTrans]) -> list[LabelledTrans]:
+    """Drop duplicates and dominated transitions (quadratic; bucketed by guard when long)."""
+    uniq = list(dict.fromkeys(ts))
+    if len(uniq) <= _PRUNE_LIMIT:
+        return _prune_sorted(uniq)
+    buckets: dict[tuple[int, int], list[LabelledTrans]] = {}
+    for t in uniq:
+        buckets.setdefault((t[0], t[1]), []).append(t)
+    return [t for group in buckets.values() for t in _prune_sorted(group)]
 
 
 def build_gba(v: VWAA) -> GBA:

@@ -12,7 +12,9 @@ Pipeline (each step language-preserving):
 5. reductions beyond LTL2BA's: useless states removed, bisimulation quotient, direct-
    simulation quotient and little-brother pruning, repeated until nothing changes
    (:mod:`secmarl.ltl.reduce`).  Each can only remove states or edges, so the result is never
-   larger than the plain LTL2BA construction of steps 1-4.
+   larger than the plain LTL2BA construction of steps 1-4.  Budgets keep big cases fast: the
+   simulation step is skipped above 200 states or 2500 transitions, only two acceptance orders
+   are tried when the GBA has more than 400 transitions.
 
 Guards stay symbolic (cubes of literals over bitmasks); ``2^AP`` is never enumerated.
 """
@@ -119,12 +121,9 @@ def _translate_cached(f: Formula) -> BuchiAutomaton:
         [list(ts) for ts in gba.trans], list(gba.initial), [0] * len(gba.trans)
     )
     cands = []
-    big = sum(len(ts) for ts in trans) > _MANY_TRANSITIONS
-    orders = (
-        _orders(gba.n_acc)
-        if not big
-        else list(dict.fromkeys(_orders(gba.n_acc)[:1] + [tuple(reversed(range(gba.n_acc)))]))
-    )
+    orders = _orders(gba.n_acc)
+    if sum(len(ts) for ts in trans) > _MANY_TRANSITIONS:
+        orders = orders[:1] + [orders[-1]] if len(orders) > 1 else orders
     for order in orders:
         relabelled = [[(p, q, t, _permute(acc, order)) for p, q, t, acc in ts] for ts in trans]
         for start in dict.fromkeys((0, gba.n_acc)):  # initial level: any gives the same language

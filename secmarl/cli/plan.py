@@ -1,0 +1,248 @@
+"""``secmarl plan SCENARIO``: the optimal secure plan (Algorithm 1), its trajectory and plots.
+
+Prints the plan (``--json``: the ``secmarl.plan/1`` document); ``--rollout out.jsonl`` writes
+its continuous trajectory in the verifier's rollout format (a discrete rollout for abstract
+scenarios); ``--plot out.png`` draws per agent the real and the copy trajectory over the
+partition; ``--evaluate LASSO.json`` instead checks that a plan document's ``prefix``/``suffix``
+(and ``copy_prefix``/``copy_suffix`` if present) is a run of the secure product and prints its
+cost under the planner's objective.  Exit codes: 0 ok, 1 no plan / not a run, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from secmarl.errors import InputError, PlanFormatError
+
+__all__ = ["register", "plan_document", "read_lasso_document", "PLAN_FORMAT", "EVAL_FORMAT"]
+
+PLAN_FORMAT = "secmarl.plan/1"
+EVAL_FORMAT = "secmarl.plan-evaluation/1"
+
+
+def register(subparsers) -> None:
+    """Add the ``plan`` sub-command."""
+    p = subparsers.add_parser(
+        "plan",
+        help="optimal secure plan of a scenario (Algorithm 1)",
+        description=__doc__.split("\n\n")[1].replace("\n", " "),
+    )
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file or packaged name")
+    p.add_argument("--security", choices=("none", "A", "B", "AB"), default=None,
+                   help="security kind (default: the scenario's task.security)")
+    p.add_argument("--algorithm", choices=("fast", "paper"), default="fast",
+                   help="fast (default) or the paper's Algorithm 1 as written (slow baseline)")
+    p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
+    p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
+    p.add_argument("--plot", metavar="OUT.png", help="draw real and copy trajectories")
+    p.add_argument("--evaluate", metavar="LASSO.json",
+                   help="evaluate a plan document's lasso instead of planning")
+    p.set_defaults(func=_run)
+
+
+def _names(plan_regions, seq):
+    return None if seq is None else [[plan_regions[i] for i in q] for q in seq]
+
+
+def plan_document(plan, scenario_name: str) -> dict:
+    """The ``secmarl.plan/1`` document of a plan (regions by name)."""
+    s = plan.stats
+    return {
+        "format": PLAN_FORMAT,
+        "scenario": scenario_name,
+        "security": plan.security,
+        "agents": list(plan.agents),
+        "beta": plan.beta,
+        "cost": plan.cost,
+        "prefix_cost": plan.prefix_cost,
+        "suffix_cost": plan.suffix_cost,
+        "prefix": _names(plan.regions, plan.prefix),
+        "suffix": _names(plan.regions, plan.suffix),
+        "copy_prefix": _names(plan.regions, plan.copy_prefix),
+        "copy_suffix": _names(plan.regions, plan.copy_suffix),
+        "stats": {
+            "algorithm": s.algorithm,
+            "product_states": s.product_states,
+            "product_edges": s.product_edges,
+            "nodes": s.nodes,
+            "qps": s.qps,
+            "seconds": {k: float(v) for k, v in s.seconds.items()},
+        },
+    }
+
+
+def _states(doc: dict, key: str, wts, file: str, required: bool):
+    value = doc.get(key)
+    if value is None:
+        if required:
+            raise PlanFormatError("missing", file=file, field=key)
+        return None
+    if not isinstance(value, list) or (required and key == "suffix" and not value):
+        raise PlanFormatError("must be a non-empty list of global states" if key == "suffix"
+                              else "must be a list of global states", file=file, field=key)
+    out = []
+    for j, q in enumerate(value):
+        if not isinstance(q, list) or len(q) != len(wts):
+            raise PlanFormatError(f"must list one region per agent ({len(wts)})",
+                                  file=file, field=f"{key}[{j}]")
+        row = []
+        for i, name in enumerate(q):
+            if not isinstance(name, str) or name not in wts[i].states:
+                raise PlanFormatError(f"unknown region {name!r}", file=file,
+                                      field=f"{key}[{j}][{i}]")
+            row.append(wts[i].index(name))
+        out.append(tuple(row))
+    return out
+
+
+def read_lasso_document(path: str | os.PathLike, wts) -> dict:
+    """Read a plan document's lasso: ``{"prefix", "suffix", "copy_prefix", "copy_suffix"}``."""
+    file = os.fspath(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as err:
+        raise PlanFormatError(f"cannot read: {err.strerror}", file=file) from err
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise PlanFormatError(f"invalid JSON: {err.msg}", file=file, line=err.lineno) from err
+    if not isinstance(doc, dict):
+        raise PlanFormatError("must be a JSON object (a plan document)", file=file)
+    fmt = doc.get("format", PLAN_FORMAT)
+    if fmt != PLAN_FORMAT:
+        raise PlanFormatError(f"unknown format {fmt!r}, expected {PLAN_FORMAT!r}", file=file,
+                              field="format")
+    out = {
+        "prefix": _states(doc, "prefix", wts, file, True),
+        "suffix": _states(doc, "suffix", wts, file, True),
+        "copy_prefix": _states(doc, "copy_prefix", wts, file, False),
+        "copy_suffix": _states(doc, "copy_suffix", wts, file, False),
+    }
+    if (out["copy_prefix"] is None) != (out["copy_suffix"] is None):
+        raise PlanFormatError("give both copy_prefix and copy_suffix or neither", file=file,
+                              field="copy_suffix")
+    return out
+
+
+def _run(args: argparse.Namespace) -> int:
+    from secmarl.abstraction import build_wts
+    from secmarl.plan import evaluate, plan
+    from secmarl.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.evaluate:
+        wts = build_wts(scenario)
+        lasso = read_lasso_document(args.evaluate, wts)
+        ev = evaluate(scenario, lasso["prefix"], lasso["suffix"], copy_prefix=lasso["copy_prefix"],
+                      copy_suffix=lasso["copy_suffix"], security=args.security, wts=wts)
+        security = args.security or scenario.task.security
+        if args.json:
+            doc = {"format": EVAL_FORMAT, "scenario": scenario.name, "security": security,
+                   "ok": ev.ok, "cost": ev.cost if ev.ok else None,
+                   "prefix_cost": ev.prefix_cost if ev.ok else None,
+                   "suffix_cost": ev.suffix_cost if ev.ok else None,
+                   "laps": ev.laps if ev.ok else None, "reason": ev.reason, "step": ev.step}
+            print(json.dumps(doc, indent=2))
+        elif ev.ok:
+            print(f"{args.evaluate}: a run of the secure product (security {security}); "
+                  f"cost {ev.cost:.6g} = beta {ev.prefix_cost:.6g} + (1 - beta) "
+                  f"{ev.suffix_cost:.6g} ({ev.laps} suffix lap(s) per product cycle)")
+        else:
+            where = f" at step {ev.step}" if ev.step is not None else ""
+            print(f"{args.evaluate}: not a run of the secure product (security {security})"
+                  f"{where}: {ev.reason}")
+        return 0 if ev.ok else 1
+    for out in (args.rollout, args.plot):
+        if out is not None and not Path(out).parent.resolve().is_dir():
+            raise InputError("the folder does not exist", file=out)
+    p = plan(scenario, security=args.security, algorithm=args.algorithm)
+    name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
+    if args.json:
+        print(json.dumps(plan_document(p, name), indent=2))
+    else:
+        _print_plan(p, scenario.name)
+    if args.rollout:
+        _write_rollout(args.rollout, p, scenario, name)
+    if args.plot:
+        _plot(args.plot, p, scenario)
+    return 0
+
+
+def _fmt(regions, seq) -> str:
+    return " ".join("(" + ",".join(regions[i] for i in q) + ")" for q in seq)
+
+
+def _print_plan(p, name: str) -> None:
+    s = p.stats
+    print(f"{name}: security {p.security}, algorithm {s.algorithm}")
+    print(f"  cost {p.cost:.6g} = {p.beta:g} * {p.prefix_cost:.6g} + {1 - p.beta:g} * "
+          f"{p.suffix_cost:.6g}")
+    print(f"  real   {_fmt(p.regions, p.prefix)} [{_fmt(p.regions, p.suffix)}]^w")
+    if p.copy_prefix is not None:
+        print(f"  copy   {_fmt(p.regions, p.copy_prefix)} [{_fmt(p.regions, p.copy_suffix)}]^w")
+    sec = s.seconds
+    print(f"  explored {s.product_states} product states, {s.product_edges} edges, {s.qps} QPs;"
+          f" {sec['total']:.3f} s (qp {sec['qp']:.3f}, product {sec['product']:.3f}, "
+          f"search {sec['search']:.3f})")
+
+
+def _write_rollout(path: str, p, scenario, name: str) -> None:
+    from secmarl.abstraction import build_wts
+    from secmarl.verify import write_discrete_rollout, write_rollout
+
+    meta = {"producer": "secmarl plan", "security": p.security, "cost": p.cost,
+            "prefix_cost": p.prefix_cost, "suffix_cost": p.suffix_cost}
+    if p.copy_prefix is not None:
+        meta["copy_prefix"] = _names(p.regions, p.copy_prefix)
+        meta["copy_suffix"] = _names(p.regions, p.copy_suffix)
+    if scenario.kind == "abstract":
+        states = _names(p.regions, list(p.prefix) + list(p.suffix))
+        write_discrete_rollout(path, scenario=name, agents=list(p.agents), states=states,
+                               loop=len(p.prefix), metadata=meta)
+        return
+    from secmarl.trajectory import plan_trajectory
+
+    tr = plan_trajectory(p, build_wts(scenario))
+    write_rollout(path, scenario=name, agents=list(p.agents), dt=scenario.control.dt, t=tr.t,
+                  x=tr.x, u=tr.u, loop=tr.loop, metadata=meta)
+
+
+def _plot(path: str, p, scenario) -> None:
+    from matplotlib.figure import Figure
+
+    from secmarl.abstraction import build_wts
+    from secmarl.plotting import draw_partition, save_figure
+
+    if scenario.kind != "geometric":
+        raise InputError("--plot needs a geometric scenario (abstract ones have no trajectory)",
+                         field="--plot")
+    from secmarl.trajectory import plan_trajectory
+
+    tr = plan_trajectory(p, build_wts(scenario))
+    M = len(p.agents)
+    fig = Figure(figsize=(9.0, 4.2 * M))
+    for i in range(M):
+        ax = fig.add_subplot(M, 1, i + 1)
+        draw_partition(ax, scenario, arrows=False)
+        ax.plot(tr.x[:, i, 0], tr.x[:, i, 1], "-", color="#1f3b73", lw=2.0, label="real")
+        if tr.copy_x is not None:
+            ax.plot(tr.copy_x[:, i, 0], tr.copy_x[:, i, 1], "--", color="#e07b00", lw=1.6,
+                    label="copy")
+        if tr.loop is not None:
+            ax.plot(*tr.x[tr.loop, i, :2], "o", color="#1f3b73", ms=6)
+        ax.set_title(f"{p.agents[i]} (real{' and copy' if tr.copy_x is not None else ''})")
+        ax.legend(loc="lower left", bbox_to_anchor=(1.01, 0.0), fontsize=8, frameon=False)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    from secmarl.cli import main
+
+    sys.exit(main(["plan", *sys.argv[1:]]))
+
+
