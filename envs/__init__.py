@@ -16,6 +16,7 @@ The environment is registered with PettingZoo's new-style registry on import::
 from __future__ import annotations
 
 import pettingzoo
+
 from secmarl.envs import secure_drones_v0
 from secmarl.envs.intruder import IntruderObservationWrapper
 from secmarl.envs.recorder import RolloutRecorder, record_episode

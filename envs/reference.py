@@ -35,6 +35,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+
 from secmarl.envs.dynamics import AffineZOH
 
 __all__ = ["SecurePlannerPolicy"]
@@ -89,9 +90,8 @@ class SecurePlannerPolicy:
         trajectory: Any = None,
         dtype: Any = np.float64,
     ) -> None:
-        from secmarl.envs.secure_drones import _load, _Locator
-
         from secmarl.abstraction import build_wts
+        from secmarl.envs.secure_drones import _load, _Locator
         from secmarl.partition import partition_of
 
         self.scenario = sc = (
@@ -160,6 +160,14 @@ class SecurePlannerPolicy:
     def reference_states(self, n: int) -> np.ndarray:
         """Planned states of the first ``n`` samples, shape ``(n, M, n_x)``."""
         return self._x[[self.index(k) for k in range(n)]]
+
+    def copy_states(self, n: int) -> np.ndarray | None:
+        """The copy agents' planned states for the first ``n`` samples (``None`` without
+        Type-A); pass it as the environment's ``render_copies`` to draw the copies."""
+        copy_x = getattr(self.trajectory, "copy_x", None)
+        if copy_x is None:
+            return None
+        return np.asarray(copy_x)[[self.index(k) for k in range(n)]]
 
     def episode_length(self, laps: int = 2) -> int:
         """Control periods for the prefix and ``laps`` suffix laps."""

@@ -109,9 +109,9 @@ import gymnasium
 import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec, wrappers
+
 from secmarl.envs.dynamics import AffineZOH, NoiseModel
 from secmarl.envs.physics import PhysicsLayer
-
 from secmarl.errors import InputError
 from secmarl.labels import global_letter
 
@@ -309,6 +309,10 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             raise InputError(
                 f"solid obstacles and drone contact need a 2-D workspace, not n = {self.n}",
                 field="solid_obstacles" if solid_obstacles else "drone_contact",
+            )
+        if self.n != 2 and render_mode is not None:
+            raise InputError(
+                f"rendering draws 2-D workspaces, not n = {self.n}", field="render_mode"
             )
         self.solid_obstacles = bool(solid_obstacles)
         self.drone_contact = bool(drone_contact)

@@ -1,27 +1,36 @@
-"""Kernels of the fast planner: the cheapest lasso of (secure twin) x NBA, built on the fly.
+"""Kernels of the fast planner: the cheapest lasso of (secure twin) x NBA without building it.
 
-The search space is exactly the product of Definition 10 (reading the first letter) over the
-secure graph of :func:`secmarl.twin.secure_system`, but it is never built.  Three ideas:
+The optimum is exactly Algorithm 1's on the product of Definition 10 (reading the first letter)
+over :func:`secmarl.twin.secure_system`:
 
-1. **Per-agent pairs.**  For Type-A the twin state is, per agent, a pair ``(real, copy)`` of
-   regions with equal observation and not both secret (Defs. 7-8 are conjunctions over agents).
-   Each agent's admissible pairs and pair moves (both components take a WTS transition and land
-   on an admissible pair; weight = the real move's, copies are free) are tabulated once.  Without
-   Type-A a "pair" is just the real region.
-2. **Micro-moves.**  A synchronous step of ``M`` agents is serialised into ``M`` micro-moves:
-   agent ``0`` moves, then agent ``1``, ...; the intermediate nodes carry the level (how many
-   agents have moved).  When the last agent has moved, the Type-B condition (Def. 9) is checked
-   on the new real global state and the automaton reads its letter.  A path between two level-0
-   nodes is exactly one product edge and its weight is ``sum_i w_i = w_g``; so shortest paths and
-   cycles between level-0 nodes, hence the optimal lasso, are unchanged, while the edges per
-   global step drop from the *product* of the agents' branchings to their *sum*.
-3. **Integer codes and bounded search.**  A node is one Python int (mixed radix: level, NBA
-   state, one pair index per agent); a micro-move changes one digit, so successors are a few
-   integer operations on precomputed tables.  One multi-source Dijkstra settles prefix costs in
-   increasing order; every accepting node it settles starts a cycle search bounded by the budget
-   ``(J* - beta d) / (1 - beta)`` it would need to win, and the prefix search stops as soon as
-   ``beta d >= J*``.  The result is the minimum of ``beta d(a) + (1 - beta) c(a)`` over all
-   accepting ``a``, i.e. Algorithm 1's optimum.
+``J* = min over accepting a = (q, c, s) of  beta d(a) + (1 - beta) cyc(a)``
+
+(``q`` real, ``c`` copy global state, ``s`` NBA state; ``d`` the cheapest product path from the
+initial states, ``cyc`` the cheapest product cycle through ``a``).  Three ideas make it cheap:
+
+1. **Copies as exact sets, closed by membership.**  Copy moves cost nothing and, by Defs. 7-8,
+   constrain each agent separately (equal observation, not both secret, a WTS move).  So along a
+   real path the copies it admits are, per agent, exactly a set ``C_i`` that evolves
+   deterministically (the post-image restricted to the admissible copies of the new real
+   region).  A twin prefix to ``a`` of real cost ``g`` exists iff a real path of cost ``g``
+   reaches ``(q, s)`` with ``c_i in C_i`` for all ``i``, so ``d(a)`` is the cost at which the
+   first *subset node* ``(q, s, C)`` with ``c in C`` is settled.  For the cycle the copy must
+   come back to the same ``c``: the cycle search tracks per agent the *relation* (start copy ->
+   current copies), starting from the identity on ``C``, and closes at ``(q, s)`` when some start
+   copy of every agent has come back to itself.  The lasso closes on the whole twin state -- this
+   is *not* the subset construction that closes on the set (that one changes the cost).
+2. **Micro-moves.**  A synchronous step is serialised into one move per agent (agent ``0``, then
+   ``1``, ...); when the last agent has moved, Type-B (Def. 9) is checked on the new real state
+   and the automaton reads its letter.  A path between two level-0 nodes is one product edge of
+   weight ``sum_i w_i = w_g``, so costs are unchanged while the edges per step drop from the
+   product of the agents' branchings to their sum.
+3. **One bounded search.**  A multi-source Dijkstra settles prefix costs in increasing order;
+   each accepting node it settles starts one cycle search bounded by the budget
+   ``(J - beta d) / (1 - beta)`` it needs to win; the search stops once ``beta d >= J``.
+
+Every candidate lasso found is a real product lasso (so its ``J >= J*``), and for the optimal
+``a*`` the first subset node containing its copy is settled at ``d(a*)`` and its cycle search
+finds a cycle of cost ``<= cyc(a*)``: the minimum is ``J*``.
 """
 
 from __future__ import annotations
@@ -41,148 +50,141 @@ __all__ = ["FastResult", "solve_fast"]
 
 _INF = math.inf
 
+GlobalPair = tuple[tuple[int, ...], tuple[int, ...] | None]
+
 
 @dataclass
 class FastResult:
-    """Raw result of :func:`solve_fast` (real and copy global states of the lasso)."""
+    """Raw result of :func:`solve_fast` (``(real, copy)`` global states of the lasso)."""
 
-    prefix: list[tuple[tuple[int, ...], tuple[int, ...] | None]]
-    suffix: list[tuple[tuple[int, ...], tuple[int, ...] | None]]
+    prefix: list[GlobalPair]
+    suffix: list[GlobalPair]
     prefix_cost: float
     suffix_cost: float
     cost: float
-    nodes: int = 0  # distinct micro-product nodes reached
-    states: int = 0  # distinct level-0 (product) states reached
+    nodes: int = 0  # distinct micro-nodes expanded or reached by the prefix search
+    states: int = 0  # distinct level-0 (subset product) states among them
     edges: int = 0  # micro-edges generated
     cycle_searches: int = 0
     seconds: dict[str, float] = field(default_factory=dict)
 
 
+def _bits(mask: int) -> list[int]:
+    out, k = [], 0
+    while mask:
+        if mask & 1:
+            out.append(k)
+        mask >>= 1
+        k += 1
+    return out
+
+
 class _Model:
-    """Tables of the on-the-fly product; see the module docstring for the encoding."""
+    """Tables of the on-the-fly product (see the module docstring)."""
 
     def __init__(self, wts: Sequence[WTS], automaton, type_a: bool, type_b: bool) -> None:
         self.wts = tuple(wts)
         self.M = M = len(wts)
-        self.nS = automaton.n_states
+        self.p = p = wts[0].n_states
         self.aut = automaton
         self.type_a, self.type_b = type_a, type_b
+        self.stride = [p ** (M - 1 - i) for i in range(M)]
         symbols: dict[str, int] = {}
         self.obs = [[symbols.setdefault(o, len(symbols)) for o in w.observations] for w in wts]
-        self.pair_real: list[list[int]] = []
-        self.pair_copy: list[list[int]] = []
-        self.moves: list[list[tuple[tuple[int, float], ...]]] = []
-        self.init_pairs: list[list[int]] = []
+        self.succ = [[w.successors(r) for r in range(p)] for w in wts]
+        # admissible copies of each real region, copy successor masks, initial copies
+        self.allowed = []
+        self.csucc = []
+        self.cinit = []
         for i, w in enumerate(wts):
-            n, obs, sec = w.n_states, self.obs[i], w.secret
-            if type_a:
-                pairs = [
-                    (r, c)
-                    for r in range(n)
-                    for c in range(n)
-                    if obs[r] == obs[c] and not (sec[r] and sec[c])
+            obs, sec = self.obs[i], w.secret
+            self.allowed.append(
+                [
+                    sum(1 << c for c in range(p) if obs[c] == obs[r] and not (sec[c] and sec[r]))
+                    for r in range(p)
                 ]
-            else:
-                pairs = [(r, -1) for r in range(n)]
-            index = {p: k for k, p in enumerate(pairs)}
-            moves = []
-            for r, c in pairs:
-                out = []
-                for r2, wt in w.successors(r):
-                    if type_a:
-                        for c2, _ in w.successors(c):
-                            k2 = index.get((r2, c2))
-                            if k2 is not None:
-                                out.append((k2, wt))
-                    else:
-                        out.append((index[(r2, -1)], wt))
-                moves.append(tuple(out))
-            init = set(w.initial)
-            self.init_pairs.append(
-                [k for k, (r, c) in enumerate(pairs) if r in init and (c < 0 or c in init)]
             )
-            self.pair_real.append([r for r, _ in pairs])
-            self.pair_copy.append([c for _, c in pairs])
-            self.moves.append(moves)
-        self.K = [len(p) for p in self.pair_real]
-        strides = [1] * M
-        for i in range(M - 2, -1, -1):
-            strides[i] = strides[i + 1] * self.K[i + 1]
-        self.strides = strides
-        self.unit = [M * self.nS * s for s in strides]  # id increment per pair-index step
-        aps = automaton.aps
-        self.aps = frozenset(aps)
-        relevant = []
-        for i in range(M):
-            rel = {lab for lab, k in map(split_proposition, aps) if k is None or k == i + 1}
-            relevant.append(rel)
-        self.label_class: list[list[int]] = []
-        self.class_labels: list[list[frozenset[str]]] = []
+            self.csucc.append([sum(1 << t for t, _ in w.successors(c)) for c in range(p)])
+            self.cinit.append(sum(1 << c for c in w.initial))
+        self._post: list[dict[tuple[int, int], int]] = [{} for _ in range(M)]
+        self._rpost: list[dict[tuple[tuple[int, ...], int], tuple[int, ...] | None]] = [
+            {} for _ in range(M)
+        ]
+        aps = frozenset(automaton.aps)
+        self.aps = aps
+        relevant = [
+            {lab for lab, k in map(split_proposition, aps) if k is None or k == i + 1}
+            for i in range(M)
+        ]
+        self.label_class, self.class_labels = [], []
         for i, w in enumerate(wts):
             seen: dict[frozenset[str], int] = {}
             self.label_class.append(
                 [seen.setdefault(frozenset(lab & relevant[i]), len(seen)) for lab in w.labels]
             )
             self.class_labels.append(list(seen))
-        self._full: dict[int, int] = {}  # pairs code -> letter id, or -1 if Type-B fails
+        self._full: dict[int, int] = {}
         self._letters: dict[tuple[int, ...], int] = {}
         self._letter_sets: list[frozenset[str]] = []
         self._delta: dict[tuple[int, int], tuple[int, ...]] = {}
         self.accepting = frozenset(automaton.accepting)
-        self.memo: dict[int, tuple[tuple[int, float], ...]] = {}
         self.edges = 0
 
-    # -- decoding -------------------------------------------------------------------------
-    def pairs_of(self, code: int) -> list[int]:
-        """Pair indices of a pairs code (``code = node // (M * nS)``)."""
-        out = []
-        for i in range(self.M):
-            out.append((code // self.strides[i]) % self.K[i])
+    # -- copies -----------------------------------------------------------------------------
+    def post(self, i: int, mask: int, r: int) -> int:
+        """Copies of agent ``i`` after a move of the real agent into ``r`` (0 = none)."""
+        key = (mask, r)
+        out = self._post[i].get(key)
+        if out is None:
+            img, m, c = 0, mask, 0
+            succ = self.csucc[i]
+            while m:
+                if m & 1:
+                    img |= succ[c]
+                m >>= 1
+                c += 1
+            out = img & self.allowed[i][r]
+            self._post[i][key] = out
         return out
 
-    def global_states(self, node: int) -> tuple[tuple[int, ...], tuple[int, ...] | None]:
-        """``(real, copy)`` global states of a node (``copy`` is ``None`` without Type-A)."""
-        ks = self.pairs_of(node // (self.M * self.nS))
-        real = tuple(self.pair_real[i][k] for i, k in enumerate(ks))
-        if not self.type_a:
-            return real, None
-        return real, tuple(self.pair_copy[i][k] for i, k in enumerate(ks))
+    def rpost(self, i: int, rel: tuple[int, ...], r: int) -> tuple[int, ...] | None:
+        """Relation rows (one copy set per start copy) after a move into ``r``; None if dead."""
+        key = (rel, r)
+        if key in self._rpost[i]:
+            return self._rpost[i][key]
+        rows = tuple(self.post(i, m, r) if m else 0 for m in rel)
+        out = rows if any(rows) else None
+        self._rpost[i][key] = out
+        return out
 
-    def nba_state(self, node: int) -> int:
-        return (node // self.M) % self.nS
+    # -- letters and Type-B -------------------------------------------------------------------
+    def real_of(self, code: int) -> list[int]:
+        return [(code // s) % self.p for s in self.stride]
 
-    def is_accepting(self, node: int) -> bool:
-        return node % self.M == 0 and (node // self.M) % self.nS in self.accepting
-
-    # -- letters, Type-B ----------------------------------------------------------------
-    def _letter_id(self, real: Sequence[int]) -> int:
-        key = tuple(self.label_class[i][r] for i, r in enumerate(real))
-        lid = self._letters.get(key)
+    def full_info(self, code: int) -> int:
+        """Letter id of the real state ``code``, or -1 if it violates Type-B (Def. 9)."""
+        lid = self._full.get(code)
         if lid is None:
-            labels = [self.class_labels[i][c] for i, c in enumerate(key)]
-            lid = len(self._letter_sets)
-            self._letters[key] = lid
-            self._letter_sets.append(global_letter(labels, self.aps))
+            real = self.real_of(code)
+            if self.type_b and not self._type_b_ok(real):
+                lid = -1
+            else:
+                key = tuple(self.label_class[i][r] for i, r in enumerate(real))
+                lid = self._letters.get(key)
+                if lid is None:
+                    lid = len(self._letter_sets)
+                    self._letters[key] = lid
+                    labels = [self.class_labels[i][c] for i, c in enumerate(key)]
+                    self._letter_sets.append(global_letter(labels, self.aps))
+            self._full[code] = lid
         return lid
 
     def _type_b_ok(self, real: Sequence[int]) -> bool:
         obs = [self.obs[i][r] for i, r in enumerate(real)]
         for i, r in enumerate(real):
-            if self.wts[i].secret[r] and not any(
-                obs[k] == obs[i] for k in range(self.M) if k != i
-            ):
+            if self.wts[i].secret[r] and all(obs[k] != obs[i] for k in range(self.M) if k != i):
                 return False
         return True
-
-    def full_info(self, code: int) -> int:
-        """Letter id of the real state of a pairs code, or -1 if it violates Type-B."""
-        lid = self._full.get(code)
-        if lid is None:
-            ks = self.pairs_of(code)
-            real = [self.pair_real[i][k] for i, k in enumerate(ks)]
-            lid = -1 if self.type_b and not self._type_b_ok(real) else self._letter_id(real)
-            self._full[code] = lid
-        return lid
 
     def delta(self, s: int, lid: int) -> tuple[int, ...]:
         key = (s, lid)
@@ -192,82 +194,136 @@ class _Model:
             self._delta[key] = out
         return out
 
-    # -- the graph ----------------------------------------------------------------------
-    def initial_nodes(self) -> list[int]:
-        M, nS = self.M, self.nS
+    # -- the micro-move graph -------------------------------------------------------------------
+    # A node is (level, s, real code, copies); copies is a tuple with one entry per agent: a
+    # copy mask in the prefix search, a relation (tuple of masks) in a cycle search, () if no
+    # Type-A.
+    def initial_nodes(self) -> list[tuple]:
         out = []
-        for ks in itertools.product(*self.init_pairs):
-            code = sum(k * s for k, s in zip(ks, self.strides, strict=True))
+        for real in itertools.product(*(w.initial for w in self.wts)):
+            code = sum(r * s for r, s in zip(real, self.stride, strict=True))
             lid = self.full_info(code)
             if lid < 0:
                 continue
+            if self.type_a:
+                copies = tuple(self.cinit[i] & self.allowed[i][r] for i, r in enumerate(real))
+                if not all(copies):
+                    continue
+            else:
+                copies = ()
             for s0 in self.aut.initial:
                 for s in self.delta(s0, lid):
-                    out.append(M * (s + nS * code))
+                    out.append((0, s, code, copies))
         return sorted(set(out))
 
-    def successors(self, node: int) -> tuple[tuple[int, float], ...]:
-        out = self.memo.get(node)
-        if out is not None:
-            return out
-        M, nS = self.M, self.nS
-        lvl = node % M
-        unit = self.unit[lvl]
-        k = (node // unit) % self.K[lvl]
-        moves = self.moves[lvl][k]
-        res: list[tuple[int, float]] = []
-        if lvl < M - 1:
-            for k2, w in moves:
-                res.append((node + unit * (k2 - k) + 1, w))
-        else:
-            s = (node // M) % nS
-            base = node - lvl - M * s  # level 0, NBA state 0
-            for k2, w in moves:
-                n0 = base + unit * (k2 - k)
-                lid = self.full_info(n0 // (M * nS))
-                if lid < 0:
+    def successors(self, node: tuple, relation: bool) -> list[tuple[tuple, float]]:
+        lvl, s, code, copies = node
+        stride = self.stride[lvl]
+        r = (code // stride) % self.p
+        res = []
+        type_a = self.type_a
+        post = self.rpost if relation else self.post
+        last = lvl == self.M - 1
+        for r2, w in self.succ[lvl][r]:
+            if type_a:
+                x = post(lvl, copies[lvl], r2)
+                if not x:
                     continue
-                for s2 in self.delta(s, lid):
-                    res.append((n0 + M * s2, w))
-        out = tuple(res)
-        self.memo[node] = out
-        self.edges += len(out)
-        return out
+                c2 = copies[:lvl] + (x,) + copies[lvl + 1 :]
+            else:
+                c2 = copies
+            code2 = code + stride * (r2 - r)
+            if not last:
+                res.append(((lvl + 1, s, code2, c2), w))
+                continue
+            lid = self.full_info(code2)
+            if lid < 0:
+                continue
+            for s2 in self.delta(s, lid):
+                res.append(((0, s2, code2, c2), w))
+        self.edges += len(res)
+        return res
 
 
-def _cycle(model: _Model, a: int, budget: float) -> tuple[float, list[int]] | None:
-    """Cheapest cycle through ``a`` with cost ``< budget`` (nodes from ``a``), or ``None``."""
-    succ = model.successors
-    dist: dict[int, float] = {}
-    parent: dict[int, int] = {}
-    heap: list[tuple[float, int]] = []
-    for v, w in succ(a):
+def _closes(model: _Model, node: tuple, target: tuple, starts) -> bool:
+    """Whether a cycle-search node is back at ``target`` with some copy back to itself."""
+    if node[0] != 0 or node[1] != target[1] or node[2] != target[2]:
+        return False
+    if not model.type_a:
+        return True
+    return all(
+        any((rows[k] >> c) & 1 for k, c in enumerate(st))
+        for rows, st in zip(node[3], starts, strict=True)
+    )
+
+
+def _cycle(model: _Model, a: tuple, budget: float):
+    """Cheapest cycle from accepting subset node ``a`` back to it (cost < budget) or None.
+
+    Returns ``(cost, nodes, copy)``: the real cycle's level-0 nodes from ``a`` and the copy
+    global state it closes on.
+    """
+    if model.type_a:
+        starts = [_bits(m) for m in a[3]]
+        start = (a[0], a[1], a[2], tuple(tuple(1 << c for c in st) for st in starts))
+    else:
+        starts, start = [], a
+    dist: dict[tuple, float] = {}
+    parent: dict[tuple, tuple] = {}
+    heap: list = []
+    tick = itertools.count()
+    for v, w in model.successors(start, True):
         if w < budget and w < dist.get(v, _INF):
             dist[v] = w
-            parent[v] = a
-            heapq.heappush(heap, (w, v))
+            parent[v] = start
+            heapq.heappush(heap, (w, next(tick), v))
     while heap:
-        d, u = heapq.heappop(heap)
+        d, _, u = heapq.heappop(heap)
         if d >= budget:
             return None
         if d > dist[u]:
             continue
-        if u == a:
-            path = [a]
-            v = parent[a]
-            while v != a:
-                path.append(v)
+        if _closes(model, u, a, starts):
+            chain = [u]
+            v = parent[u]
+            while True:  # u may equal start (the copy came back to the identity relation)
+                chain.append(v)
+                if v == start:
+                    break
                 v = parent[v]
-            path.append(a)
-            path.reverse()  # a ... a
-            return d, path[:-1]
-        for v, w in succ(u):
+            chain.reverse()  # start ... u
+            copy = None
+            if model.type_a:
+                copy = tuple(
+                    next(c for k, c in enumerate(st) if (rows[k] >> c) & 1)
+                    for rows, st in zip(u[3], starts, strict=True)
+                )
+            return d, [n for n in chain[:-1] if n[0] == 0], copy
+        for v, w in model.successors(u, True):
             nd = d + w
             if nd < budget and nd < dist.get(v, _INF):
                 dist[v] = nd
                 parent[v] = u
-                heapq.heappush(heap, (nd, v))
+                heapq.heappush(heap, (nd, next(tick), v))
     return None
+
+
+def _copy_run(model: _Model, reals: list[list[int]], first: list[int], last: list[int]):
+    """A copy global path along ``reals`` starting in ``first`` (per-agent allowed start sets
+    as masks) and ending in the copy ``last``: backtracking over per-agent forward sets."""
+    n = len(reals)
+    out = [[0] * model.M for _ in range(n)]
+    for i in range(model.M):
+        sets = [first[i] & model.allowed[i][reals[0][i]]]
+        for j in range(1, n):
+            sets.append(model.post(i, sets[-1], reals[j][i]))
+        c = last[i]
+        assert (sets[-1] >> c) & 1, "copy reconstruction lost its end state"
+        out[n - 1][i] = c
+        for j in range(n - 2, -1, -1):
+            c = next(b for b in _bits(sets[j]) if (model.csucc[i][b] >> c) & 1)
+            out[j][i] = c
+    return [tuple(row) for row in out]
 
 
 def solve_fast(
@@ -286,67 +342,69 @@ def solve_fast(
     t1 = time.perf_counter()
     if not init:
         return ("prefix", "the automaton rejects the first letter of every initial state")
-    dist: dict[int, float] = dict.fromkeys(init, 0.0)
-    parent: dict[int, int] = dict.fromkeys(init, -1)
-    heap = [(0.0, v) for v in init]
+    dist: dict[tuple, float] = dict.fromkeys(init, 0.0)
+    parent: dict[tuple, tuple | None] = dict.fromkeys(init)
+    tick = itertools.count()
+    heap = [(0.0, next(tick), v) for v in init]
     heapq.heapify(heap)
-    done: set[int] = set()
-    best = _INF
-    best_a = -1
-    best_cycle: list[int] = []
-    best_c = _INF
-    accepting_seen = 0
-    searches = 0
-    succ = model.successors
-    M = model.M
+    done: set[tuple] = set()
+    best, best_a, best_cycle = _INF, None, None
+    accepting_seen = searches = 0
     while heap:
-        d, u = heapq.heappop(heap)
+        d, _, u = heapq.heappop(heap)
         if u in done or d > dist[u]:
             continue
         if beta * d >= best:
             break
         done.add(u)
-        if model.is_accepting(u):
+        if u[0] == 0 and u[1] in model.accepting:
             accepting_seen += 1
-            if beta >= 1.0:
+            if beta >= 1.0 or best == _INF:
                 budget = _INF
             else:
-                budget = (best - beta * d) / (1.0 - beta) if best < _INF else _INF
+                budget = (best - beta * d) / (1.0 - beta)
             searches += 1
             found = _cycle(model, u, budget)
             if found is not None:
-                c, cyc = found
-                j = beta * d + (1.0 - beta) * c
+                j = beta * d + (1.0 - beta) * found[0]
                 if j < best:
-                    best, best_a, best_cycle, best_c = j, u, cyc, c
-        for v, w in succ(u):
+                    best, best_a, best_cycle = j, u, found
+        for v, w in model.successors(u, False):
             nd = d + w
             if nd < dist.get(v, _INF):
                 dist[v] = nd
                 parent[v] = u
-                heapq.heappush(heap, (nd, v))
+                heapq.heappush(heap, (nd, next(tick), v))
     t2 = time.perf_counter()
-    states = len({n - n % M for n in dist})
-    if best_a < 0:
+    if best_a is None:
         if accepting_seen == 0:
             return ("prefix", "no accepting product state is reachable")
         return ("suffix", "no accepting cycle reachable")
-    chain = []
-    v = best_a
-    while v >= 0:
-        chain.append(v)
-        v = parent[v]
+    chain = [best_a]
+    while parent[chain[-1]] is not None:
+        chain.append(parent[chain[-1]])
     chain.reverse()
-    prefix_nodes = [n for n in chain[:-1] if n % M == 0]
-    cycle_nodes = [n for n in best_cycle if n % M == 0]
+    prefix_nodes = [n for n in chain if n[0] == 0]  # ends with best_a
+    c_cost, cycle_nodes, copy_a = best_cycle
+    real_p = [model.real_of(n[2]) for n in prefix_nodes]
+    real_c = [model.real_of(n[2]) for n in cycle_nodes]
+    if model.type_a:
+        copy_p = _copy_run(model, real_p, model.cinit, list(copy_a))
+        copy_c = _copy_run(model, real_c + [real_c[0]], [1 << c for c in copy_a], list(copy_a))
+        copy_c = copy_c[:-1]
+    else:
+        copy_p = [None] * len(real_p)
+        copy_c = [None] * len(real_c)
+    prefix = [(tuple(r), c) for r, c in zip(real_p[:-1], copy_p[:-1], strict=True)]
+    suffix = [(tuple(r), c) for r, c in zip(real_c, copy_c, strict=True)]
     res = FastResult(
-        prefix=[model.global_states(n) for n in prefix_nodes],
-        suffix=[model.global_states(n) for n in cycle_nodes],
+        prefix=prefix,
+        suffix=suffix,
         prefix_cost=dist[best_a],
-        suffix_cost=best_c,
+        suffix_cost=c_cost,
         cost=best,
         nodes=len(dist),
-        states=states,
+        states=sum(1 for n in dist if n[0] == 0),
         edges=model.edges,
         cycle_searches=searches,
     )

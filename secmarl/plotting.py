@@ -18,12 +18,12 @@ Examples
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from secmarl._atomic import atomic_path
 from secmarl.scenario import Scenario
 from secmarl.wts import WTS
 
@@ -182,11 +182,5 @@ def save_figure(fig, path: str | os.PathLike, dpi: int = 120) -> None:
     """Save ``fig`` atomically (temporary file in the same directory, then ``os.replace``)."""
     path = Path(path)
     suffix = path.suffix or ".png"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path, suffix=suffix) as tmp:
         fig.savefig(tmp, dpi=dpi, format=suffix.lstrip("."))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

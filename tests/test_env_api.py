@@ -10,10 +10,10 @@ import pettingzoo
 import pytest
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test
 from pettingzoo.utils import parallel_to_aec
+
 from secmarl.envs import ENV_ID, secure_drones_v0
 from secmarl.envs.dynamics import zoh
 from secmarl.envs.secure_drones import _Locator
-
 from secmarl.errors import InputError
 from secmarl.labels import global_letter
 from secmarl.partition import partition_of
@@ -235,3 +235,56 @@ def test_bad_arguments_are_input_errors():
     env.reset(seed=0)
     with pytest.raises(InputError, match="drone2"):
         env.step({"drone1": np.zeros(2), "drone2": np.array([np.nan, 0.0])})
+
+
+LINE = """
+format = "secmarl.scenario/1"
+name = "line"
+[workspace]
+bounds = [[0.0, 4.0]]
+[[regions]]
+name = "left"
+bounds = [[0.0, 2.0]]
+labels = ["home"]
+observation = "y"
+[[regions]]
+name = "right"
+bounds = [[2.0, 4.0]]
+labels = ["goal"]
+observation = "y"
+[dynamics]
+A = [[0.0]]
+B = [[1.0]]
+b = [0.0]
+u_min = [-1.0]
+u_max = [1.0]
+[[agents]]
+name = "a1"
+initial = ["left"]
+[task]
+ltl = "G F goal_1"
+security = "none"
+beta = 0.5
+"""
+
+
+def test_one_dimensional_workspace_terminates_on_leaving():
+    from secmarl.scenario import loads_scenario
+
+    sc = loads_scenario(LINE, source="line.toml")
+    env = secure_drones_v0.parallel_env(scenario=sc, max_cycles=100)
+    assert not env.physics.enabled  # pymunk is 2-D: pass-through, no walls
+    _, infos = env.reset(seed=0)
+    assert infos["a1"]["x"] == [1.0] and infos["a1"]["region"] == "left"
+    steps, accepted = 0, False
+    while env.agents:
+        _, rewards, terms, truncs, infos = env.step({"a1": np.array([1.0])})
+        steps += 1
+        accepted |= infos["a1"]["nba_accepting"]
+    # x = 1 + 0.1 k leaves [0, 4] at k = 31; "right" (goal) was reached on the way
+    assert steps == 31 and terms["a1"] and not truncs["a1"]
+    assert infos["a1"]["region"] is None and infos["a1"]["x"][0] > 4.0 and accepted
+    with pytest.raises(InputError, match="2-D"):
+        secure_drones_v0.parallel_env(scenario=sc, render_mode="rgb_array")
+    with pytest.raises(InputError, match="2-D"):
+        secure_drones_v0.parallel_env(scenario=sc, drone_contact=True)

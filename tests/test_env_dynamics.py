@@ -7,6 +7,7 @@ import pickle
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+
 from secmarl.envs.dynamics import AffineZOH, NoiseModel, zoh
 from secmarl.envs.physics import PhysicsLayer, convex_polygon
 

@@ -7,15 +7,15 @@ import contextlib
 
 import numpy as np
 import pytest
+
 from secmarl.envs import secure_drones_v0
 from secmarl.envs.dynamics import AffineZOH
 from secmarl.envs.intruder import IntruderObservationWrapper
 from secmarl.envs.recorder import RolloutRecorder, record_episode
 from secmarl.envs.reference import SecurePlannerPolicy
-from secmarl.verify import read_rollout, verify
-
 from secmarl.errors import RolloutError
 from secmarl.scenario import load_scenario
+from secmarl.verify import read_rollout, verify
 
 MODERATE = {"process_noise": 0.02, "input_disturbance": 0.2}
 

@@ -108,6 +108,9 @@ def test_fast_equals_paper_and_plans_verify(seed):
     if brute is not None:
         assert not isinstance(fast, NoPlanError), f"brute force found {brute}"
         assert fast.cost <= brute[0] + 1e-9
+    if not isinstance(fast, NoPlanError) and len(fast.prefix) + len(fast.suffix) <= max_len:
+        # the plan itself is among the enumerated lassos: brute force must reach its cost
+        assert brute is not None and math.isclose(brute[0], fast.cost, abs_tol=1e-9)
     if _secure_satisfying_exists(wts, formula, security, max_len):
         assert not isinstance(fast, NoPlanError)
 

@@ -24,6 +24,10 @@ def test_compare_writes_table_figure_and_json(tmp_path, capsys):
         "400",
         "--out",
         str(out),
+        "--curve-points",
+        "1",
+        "--curve-episodes",
+        "1",
         "--no-progress",
     ]
     assert main(argv) == 0
@@ -37,7 +41,7 @@ def test_compare_writes_table_figure_and_json(tmp_path, capsys):
     md = (out / "comparison.md").read_text()
     for name in data["policies"]:
         assert f"| {name} | 2 |" in md
-        assert len(list((out / "rollouts" / name).glob("*.jsonl"))) == 2
+        assert len(list((out / "rollouts" / name).glob(f"{name}-*.jsonl"))) == 2
     assert md in printed
     png = (out / "comparison.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000

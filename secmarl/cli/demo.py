@@ -20,13 +20,14 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from secmarl._atomic import atomic_path
 
 __all__ = ["register", "run_demo", "DemoResult"]
 
@@ -117,9 +118,7 @@ def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
     images = [
         Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE, colors=64) for f in frames
     ]
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".gif", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path, suffix=".gif") as tmp:
         images[0].save(
             tmp,
             save_all=True,
@@ -128,11 +127,6 @@ def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
             loop=0,
             optimize=True,
         )
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def run_demo(
@@ -197,9 +191,7 @@ def run_demo(
         f"{plan.suffix_cost:.4f}, beta {plan.beta})"
     )
 
-    copies = None
-    if traj.copy_x is not None:
-        copies = np.asarray(traj.copy_x)[[policy.index(k) for k in range(steps + 1)]]
+    copies = policy.copy_states(steps + 1)
     base = secure_drones_v0.parallel_env(
         scenario=sc,
         max_cycles=steps,
@@ -242,11 +234,7 @@ def run_demo(
     files = {"rollout": str(rollout_path), "verdict": str(out / "verdict.json")}
     if png:
         t = time.perf_counter()
-        x_copy = (
-            None
-            if traj.copy_x is None
-            else np.asarray(traj.copy_x)[[policy.index(k) for k in range(episode.x.shape[0])]]
-        )
+        x_copy = policy.copy_states(episode.x.shape[0])
         _trajectories_png(
             out / "trajectories.png",
             sc,
@@ -278,8 +266,12 @@ def run_demo(
         f"Type-B {verdict.type_b.verdict}"
     )
     report(
-        f"  online intruder: Type-A {'secure' if online['type_a'] else 'insecure'}, "
-        f"Type-B {'secure' if online['type_b'] else 'insecure'}"
+        "  online intruder: "
+        + ", ".join(
+            f"Type-{k} {'secure' if online['type_' + k.lower()] else 'insecure'}"
+            + ("" if k in plan.security else " (not required by the plan)")
+            for k in ("A", "B")
+        )
     )
     report("  times  " + ", ".join(f"{k} {v:.2f} s" for k, v in seconds.items()))
     report("  wrote  " + ", ".join(files.values()))
@@ -336,7 +328,8 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "demo",
         help="plan the case study, fly it in the environment, verify it, draw it",
-        description=__doc__.split("\n\n")[0],
+        description="Plan a scenario (default: the two-drone case study), fly the plan in the "
+        "environment, verify the logged rollout, and draw it.",
     )
     p.add_argument(
         "--scenario",

@@ -161,6 +161,20 @@ def register(subparsers: Any) -> None:
         metavar="W",
         help=f"penalty of the second PPO run (default {DEFAULT_PENALTY})",
     )
+    cp.add_argument(
+        "--curve-points",
+        type=_positive_int,
+        default=5,
+        metavar="N",
+        help="learning-curve points per PPO run (default 5)",
+    )
+    cp.add_argument(
+        "--curve-episodes",
+        type=_positive_int,
+        default=3,
+        metavar="K",
+        help="episodes per learning-curve point (default 3)",
+    )
     cp.add_argument("--out", default="rl_compare", metavar="DIR", help="default: rl_compare")
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cp.set_defaults(func=_compare)
@@ -293,6 +307,8 @@ def _compare(args: argparse.Namespace) -> int:
         process_noise=args.process_noise,
         input_disturbance=args.input_disturbance,
         out=args.out,
+        curve_points=args.curve_points,
+        curve_episodes=args.curve_episodes,
         progress_bar=not args.no_progress,
         command=None if argv is None else f"secmarl {argv}",
     )

@@ -167,8 +167,7 @@ def evaluate_specs(
                 rollout_dir=folder,
                 wts=wts,
                 scenario_ref=ref,
-                # a lap repeats exactly only without noise; with noise, logs stay finite
-                lasso=cfg.process_noise == 0 and cfg.input_disturbance == 0,
+                name=name,
                 progress=None if progress is None else (lambda k, n, nm=name: progress(nm, k, n)),
             )
         finally:
@@ -337,7 +336,7 @@ def _markdown(
         "Rates: fraction of episodes with 95% Wilson interval; other columns: mean with 95% "
         "Student-t interval.  LTL is verified on the infinite run (lasso for the reference "
         "planner, stutter convention otherwise); LTL3 is the three-valued verdict of the finite "
-        "log; Type-A/B are the verifier's; detected is the intruder wrapper's online estimate; "
+        "log alone (a `G F` task is never satisfied by one, violated is what counts); Type-A/B are the verifier's; detected is the intruder wrapper's online estimate; "
         "valid run: the log is a run of the abstraction (runs that are not count as failing LTL "
         "and both securities).  See docs/rl.md.",
         "",

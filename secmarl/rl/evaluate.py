@@ -6,10 +6,14 @@ judged by the same code.  Per episode:
 
 ``ltl``
     The task holds on the infinite run: the rollout is verified as a lasso when the policy knows
-    its loop (the reference planner), otherwise under the paper's stutter convention (the last
-    global state repeats forever).
+    its loop (the reference planner repeats its suffix lap; with noise this assumes that later
+    laps visit the regions the logged last lap visited, which the planner's tracking QP is built
+    to ensure), otherwise under the paper's stutter convention (the last global state repeats
+    forever).
 ``ltl3``
-    Three-valued verdict on the finite log (``satisfied`` / ``violated`` / ``inconclusive``).
+    Three-valued verdict (LTL3) of the finite log, lasso loop dropped (``satisfied`` /
+    ``violated`` / ``inconclusive``): what the logged samples alone prove.  A recurrence task
+    (``G F ...``) is never ``satisfied`` by a finite log; ``violated`` is the informative value.
 ``type_a``, ``type_b``
     The verifier's Type-A and Type-B verdicts on the same run (``secure`` counts as success).
 ``detected``
@@ -377,7 +381,11 @@ def score_episode(
     try:
         rollout = read_rollout(rollout_path)
         main = _as_dict(verify(rollout, scenario, security=security, semantics="stutter"))
-        finite = _as_dict(verify(rollout, scenario, security=security, semantics="finite"))
+        # LTL3 judges what was logged, whatever comes after: the lasso's loop is dropped
+        finite_log = (
+            dataclasses.replace(rollout, loop=None) if rollout.loop is not None else rollout
+        )
+        finite = _as_dict(verify(finite_log, scenario, security=security, semantics="finite"))
     except RolloutError as err:
         # Not a run of the abstraction (e.g. a corner cut between regions that only touch): the
         # verifier gives no verdict; the three-valued one falls back to the environment's own
@@ -423,11 +431,13 @@ def evaluate_policy(
     scenario_ref: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     lasso: bool = True,
+    name: str | None = None,
 ) -> list[EpisodeScore]:
     """Run and score ``episodes`` episodes with seeds ``seed, seed + 1, ...``.
 
     Rollouts go to ``rollout_dir`` as ``<policy>-<seed>.jsonl`` (a temporary folder that is
-    removed afterwards when ``None``).  ``lasso`` as in :func:`run_episode`.
+    removed afterwards when ``None``), ``<policy>`` being ``name`` or the policy's ``name``.
+    ``lasso`` as in :func:`run_episode`.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -437,7 +447,7 @@ def evaluate_policy(
         rollout_dir = tmp.name
     folder = Path(rollout_dir)
     folder.mkdir(parents=True, exist_ok=True)
-    name = str(getattr(policy, "name", "policy")).replace("/", "_")
+    name = str(name or getattr(policy, "name", "policy")).replace("/", "_")
     scores = []
     try:
         for k in range(episodes):

@@ -1,0 +1,144 @@
+"""Benchmark: Algorithm 1 as written (``paper``) against the fast planner, side by side.
+
+Every case is planned by both algorithms in the same run: ``fast`` in this process, ``paper``
+in a child process with a timeout (it cannot finish on the larger grids).  Each planner gets a
+freshly loaded scenario, so the per-agent QPs of the abstraction are solved inside the timed
+call (``qp`` column); ``paper`` additionally solves one centralized QP per transition of the
+secure graph.  Printed per case: seconds (total and qp / product / search), product states
+explored, the optimal cost of each (they must agree), and the ratios paper / fast for the total
+and for the search alone (total minus QP time).
+
+Usage::
+
+    python benchmarks/plan.py                  # case study + default grids, paper timeout 600 s
+    python benchmarks/plan.py --timeout 60 --cases two_drones grid:2x4x4
+    python benchmarks/plan.py --fast-only      # skip the baseline
+
+A grid case is ``grid:AxRxC`` (``A`` agents on an ``R x C`` grid, :mod:`secmarl.generate`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing as mp
+import sys
+import time
+
+DEFAULT_CASES = (
+    "two_drones",
+    "grid:2x2x4",
+    "grid:2x3x4",
+    "grid:2x4x4",
+    "grid:3x3x3",
+    "grid:3x4x4",
+    "grid:3x5x5",
+    "grid:4x2x4",
+    "grid:4x4x4",
+)
+
+
+def _scenario(case: str):
+    if case.startswith("grid:"):
+        from secmarl.generate import grid_scenario
+
+        agents, rows, cols = (int(v) for v in case[5:].split("x"))
+        return grid_scenario(rows, cols, agents, seed=0)
+    from secmarl.scenario import load_scenario
+
+    return load_scenario(case)
+
+
+def _run(case: str, algorithm: str, security: str | None) -> dict:
+    from secmarl.errors import NoPlanError
+    from secmarl.plan import plan
+
+    sc = _scenario(case)  # fresh object: the abstraction's QPs are solved in the timed call
+    t = time.perf_counter()
+    try:
+        p = plan(sc, algorithm=algorithm, security=security)
+    except NoPlanError as err:
+        return {"ok": False, "why": f"no plan ({err.stage})", "total": time.perf_counter() - t}
+    s = p.stats
+    return {
+        "ok": True,
+        "cost": p.cost,
+        "total": time.perf_counter() - t,
+        "qp": s.seconds["qp"],
+        "product": s.seconds["product"] + s.seconds.get("ltl", 0.0),
+        "search": s.seconds["search"],
+        "states": s.product_states,
+        "edges": s.product_edges,
+        "qps": s.qps,
+        "agents": len(sc.agents),
+        "regions": len(sc.regions),
+        "security": p.security,
+    }
+
+
+def _child(queue, case, algorithm, security):
+    queue.put(_run(case, algorithm, security))
+
+
+def _run_with_timeout(case: str, algorithm: str, security: str | None, timeout: float) -> dict:
+    ctx = mp.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_child, args=(queue, case, algorithm, security))
+    t = time.perf_counter()
+    proc.start()
+    proc.join(timeout)
+    if proc.is_alive():
+        proc.terminate()
+        proc.join()
+        return {"ok": False, "why": f"timeout > {timeout:.0f} s", "total": math.inf}
+    if queue.empty():
+        return {"ok": False, "why": f"crashed (exit {proc.exitcode})",
+                "total": time.perf_counter() - t}
+    return queue.get()
+
+
+def _fmt_row(case: str, f: dict, p: dict | None) -> str:
+    def secs(r):
+        if not r.get("ok"):
+            return f"{r.get('why', '-'):>34}"
+        return f"{r['total']:8.2f} {r['qp']:7.2f} {r['product']:7.2f} {r['search']:8.2f}"
+
+    size = f"{f.get('agents', '?')}x{f.get('regions', '?')}"
+    cols = [f"{case:<14}", f"{size:>6}", secs(f), f"{f.get('states', 0):>9}"]
+    if p is not None:
+        cols += [secs(p), f"{p.get('states', 0) if p.get('ok') else '-':>9}"]
+        if p.get("ok") and f.get("ok"):
+            ratio = p["total"] / f["total"]
+            r_search = (p["total"] - p["qp"]) / max(f["total"] - f["qp"], 1e-9)
+            same = "yes" if math.isclose(p["cost"], f["cost"], rel_tol=1e-7) else "NO"
+            cols += [f"{ratio:8.1f}", f"{r_search:8.1f}", f"{same:>5}"]
+        elif f.get("ok") and p.get("why", "").startswith("timeout"):
+            cols += [f"{'>' + format(p['total'] if math.isfinite(p['total']) else 0, '.0f'):>8}"]
+    return " ".join(cols)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cases", nargs="*", default=list(DEFAULT_CASES))
+    ap.add_argument("--security", default=None, help="override the scenarios' security")
+    ap.add_argument("--timeout", type=float, default=600.0, help="paper timeout (s)")
+    ap.add_argument("--fast-only", action="store_true")
+    args = ap.parse_args(argv)
+    head = (f"{'case':<14} {'AxR':>6} {'fast: total':>11} {'qp':>7} {'product':>7} {'search':>8}"
+            f" {'states':>9}")
+    if not args.fast_only:
+        head += (f" {'paper: total':>12} {'qp':>6} {'product':>7} {'search':>8} {'states':>9}"
+                 f" {'all-in':>8} {'search':>8} {'same':>5}")
+    print(head)
+    sys.stdout.flush()
+    for case in args.cases:
+        f = _run(case, "fast", args.security)
+        p = None if args.fast_only else _run_with_timeout(case, "paper", args.security,
+                                                          args.timeout)
+        print(_fmt_row(case, f, p))
+        sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
