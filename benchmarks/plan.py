@@ -12,6 +12,7 @@ Usage::
 
     python benchmarks/plan.py                  # case study + default grids, paper timeout 600 s
     python benchmarks/plan.py --timeout 60 --cases two_drones grid:2x4x4
+    python benchmarks/plan.py --baseline paper-noqp   # Algorithm 1 without its QPs
     python benchmarks/plan.py --fast-only      # skip the baseline
 
 A grid case is ``grid:AxRxC`` (``A`` agents on an ``R x C`` grid, :mod:`secmarl.generate`).
@@ -50,13 +51,29 @@ def _scenario(case: str):
 
 
 def _run(case: str, algorithm: str, security: str | None) -> dict:
+    """``algorithm``: fast, paper, or paper-noqp (Algorithm 1's product and search only, on the
+    already built abstraction: no centralized QPs)."""
     from secmarl.errors import NoPlanError
     from secmarl.plan import plan
 
     sc = _scenario(case)  # fresh object: the abstraction's QPs are solved in the timed call
     t = time.perf_counter()
     try:
-        p = plan(sc, algorithm=algorithm, security=security)
+        if algorithm == "paper-noqp":
+            from secmarl.abstraction import build_wts
+
+            wts = build_wts(sc)
+            t = time.perf_counter()
+            p = plan(
+                None,
+                algorithm="paper",
+                security=security or sc.task.security,
+                wts=wts,
+                automaton=_automaton(sc),
+                beta=sc.task.beta,
+            )
+        else:
+            p = plan(sc, algorithm=algorithm, security=security)
     except NoPlanError as err:
         return {"ok": False, "why": f"no plan ({err.stage})", "total": time.perf_counter() - t}
     s = p.stats
@@ -76,6 +93,12 @@ def _run(case: str, algorithm: str, security: str | None) -> dict:
     }
 
 
+def _automaton(sc):
+    from secmarl.plan import _translate
+
+    return _translate(sc.task.ltl)
+
+
 def _child(queue, case, algorithm, security):
     queue.put(_run(case, algorithm, security))
 
@@ -90,10 +113,18 @@ def _run_with_timeout(case: str, algorithm: str, security: str | None, timeout: 
     if proc.is_alive():
         proc.terminate()
         proc.join()
-        return {"ok": False, "why": f"timeout > {timeout:.0f} s", "total": math.inf}
+        return {
+            "ok": False,
+            "why": f"timeout > {timeout:.0f} s",
+            "total": math.inf,
+            "timeout": timeout,
+        }
     if queue.empty():
-        return {"ok": False, "why": f"crashed (exit {proc.exitcode})",
-                "total": time.perf_counter() - t}
+        return {
+            "ok": False,
+            "why": f"crashed (exit {proc.exitcode})",
+            "total": time.perf_counter() - t,
+        }
     return queue.get()
 
 
@@ -112,8 +143,8 @@ def _fmt_row(case: str, f: dict, p: dict | None) -> str:
             r_search = (p["total"] - p["qp"]) / max(f["total"] - f["qp"], 1e-9)
             same = "yes" if math.isclose(p["cost"], f["cost"], rel_tol=1e-7) else "NO"
             cols += [f"{ratio:8.1f}", f"{r_search:8.1f}", f"{same:>5}"]
-        elif f.get("ok") and p.get("why", "").startswith("timeout"):
-            cols += [f"{'>' + format(p['total'] if math.isfinite(p['total']) else 0, '.0f'):>8}"]
+        elif f.get("ok") and "timeout" in p:
+            cols += [f"{'>' + format(p['timeout'] / f['total'], '.0f'):>8}"]
     return " ".join(cols)
 
 
@@ -122,19 +153,32 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", nargs="*", default=list(DEFAULT_CASES))
     ap.add_argument("--security", default=None, help="override the scenarios' security")
     ap.add_argument("--timeout", type=float, default=600.0, help="paper timeout (s)")
-    ap.add_argument("--fast-only", action="store_true")
+    ap.add_argument(
+        "--baseline",
+        choices=("paper", "paper-noqp", "none"),
+        default="paper",
+        help="paper: Algorithm 1 with its centralized QPs; paper-noqp: its product and search "
+        "only (on the per-agent abstraction); none: fast only",
+    )
+    ap.add_argument("--fast-only", action="store_true", help="same as --baseline none")
     args = ap.parse_args(argv)
-    head = (f"{'case':<14} {'AxR':>6} {'fast: total':>11} {'qp':>7} {'product':>7} {'search':>8}"
-            f" {'states':>9}")
-    if not args.fast_only:
-        head += (f" {'paper: total':>12} {'qp':>6} {'product':>7} {'search':>8} {'states':>9}"
-                 f" {'all-in':>8} {'search':>8} {'same':>5}")
+    baseline = "none" if args.fast_only else args.baseline
+    head = (
+        f"{'case':<14} {'AxR':>6} {'fast: total':>11} {'qp':>7} {'product':>7} {'search':>8}"
+        f" {'states':>9}"
+    )
+    if baseline != "none":
+        head += (
+            f" {baseline + ': total':>12} {'qp':>6} {'product':>7} {'search':>8} {'states':>9}"
+            f" {'all-in':>8} {'search':>8} {'same':>5}"
+        )
     print(head)
     sys.stdout.flush()
     for case in args.cases:
         f = _run(case, "fast", args.security)
-        p = None if args.fast_only else _run_with_timeout(case, "paper", args.security,
-                                                          args.timeout)
+        p = None
+        if baseline != "none":
+            p = _run_with_timeout(case, baseline, args.security, args.timeout)
         print(_fmt_row(case, f, p))
         sys.stdout.flush()
     return 0

@@ -114,6 +114,7 @@ from secmarl.envs.dynamics import AffineZOH, NoiseModel
 from secmarl.envs.physics import PhysicsLayer
 from secmarl.errors import InputError
 from secmarl.labels import global_letter
+from secmarl.partition import FACET_TOL
 
 __all__ = ["raw_env", "env", "parallel_env", "TaskTracker", "OBSTACLE_LABEL"]
 
@@ -176,7 +177,7 @@ class _Locator:
     All regions' half-spaces are stacked into one matrix, so one product locates every drone.
     """
 
-    def __init__(self, partition: Any, tol: float = 1e-9) -> None:
+    def __init__(self, partition: Any, tol: float = FACET_TOL) -> None:
         regions = partition.regions
         k = max(len(r.b) for r in regions)
         n = np.asarray(regions[0].A).shape[1]

@@ -35,6 +35,7 @@ finds a cycle of cost ``<= cyc(a*)``: the minimum is ``J*``.
 
 from __future__ import annotations
 
+import gc
 import heapq
 import itertools
 import math
@@ -67,6 +68,19 @@ class FastResult:
     edges: int = 0  # micro-edges generated
     cycle_searches: int = 0
     seconds: dict[str, float] = field(default_factory=dict)
+
+
+def _relaxed(cube, i: int, labels: frozenset[str]) -> bool:
+    """``cube`` with only agent ``i``'s literals and the negated bare ones kept, at ``labels``."""
+    for ap in cube.pos:
+        lab, k = split_proposition(ap)
+        if k == i + 1 and lab not in labels:
+            return False
+    for ap in cube.neg:
+        lab, k = split_proposition(ap)
+        if (k is None or k == i + 1) and lab in labels:
+            return False
+    return True
 
 
 def _bits(mask: int) -> list[int]:
@@ -106,6 +120,29 @@ class _Model:
             )
             self.csucc.append([sum(1 << t for t, _ in w.successors(c)) for c in range(p)])
             self.cinit.append(sum(1 << c for c in w.initial))
+        # lower bounds: per-agent shortest distances and cheapest closed walk through a region
+        self.dist = []
+        self.min_cycle = []
+        for i in range(M):
+            d = [[_INF] * p for _ in range(p)]
+            for r in range(p):
+                d[r][r] = 0.0
+                for t, w in self.succ[i][r]:
+                    d[r][t] = min(d[r][t], w)
+            for k in range(p):
+                dk = d[k]
+                for a in range(p):
+                    dak = d[a][k]
+                    if dak < _INF:
+                        da = d[a]
+                        for b in range(p):
+                            if dak + dk[b] < da[b]:
+                                da[b] = dak + dk[b]
+            self.dist.append(d)
+            self.min_cycle.append(
+                [min((w + d[t][r] for t, w in self.succ[i][r]), default=_INF) for r in range(p)]
+            )
+        self.cycle_lb = sum(min(mc) for mc in self.min_cycle)
         self._post: list[dict[tuple[int, int], int]] = [{} for _ in range(M)]
         self._rpost: list[dict[tuple[tuple[int, ...], int], tuple[int, ...] | None]] = [
             {} for _ in range(M)
@@ -129,6 +166,68 @@ class _Model:
         self._delta: dict[tuple[int, int], tuple[int, ...]] = {}
         self.accepting = frozenset(automaton.accepting)
         self.edges = 0
+        self._relaxed_values(wts, automaton)
+        self._hd: dict[tuple[int, int, int], float] = {}
+
+    def _relaxed_values(self, wts, automaton) -> None:
+        """Per-agent relaxations of the product for a consistent A* bound.
+
+        ``V[i][s][r]``: cheapest cost for agent ``i`` alone, from region ``r`` with the NBA in
+        ``s`` (the letter of ``r`` read), to an accepting NBA state, where a guard only checks
+        agent ``i``'s literals and the negated bare ones (everything else is relaxed).  The real
+        run makes every agent walk a solution of its own relaxation, and costs add over agents,
+        so ``sum_i V[i]`` bounds the cost to an accepting product state from below.
+        ``U[i][s][r]`` is the same when agent ``i`` has just moved into ``r`` and the NBA has
+        not read the new letter yet (intermediate micro-move levels).
+        """
+        n, p = automaton.n_states, self.p
+        acc = self.accepting
+        self.V, self.U = [], []
+        for i, w in enumerate(wts):
+            holds = [[False] * p for _ in automaton.edges]
+            for k, e in enumerate(automaton.edges):
+                for r in range(p):
+                    holds[k][r] = any(_relaxed(cube, i, w.labels[r]) for cube in e.guard.cubes)
+            pred: list[list[tuple[int, int, float]]] = [[] for _ in range(n * p)]
+            for k, e in enumerate(automaton.edges):
+                for r in range(p):
+                    for r2, wt in self.succ[i][r]:
+                        if holds[k][r2]:
+                            pred[e.target * p + r2].append((e.source, r, wt))
+            val = [_INF] * (n * p)
+            heap = [(0.0, f * p + r) for f in acc for r in range(p)]
+            for _, x in heap:
+                val[x] = 0.0
+            heapq.heapify(heap)
+            while heap:
+                d, x = heapq.heappop(heap)
+                if d > val[x]:
+                    continue
+                for s0, r0, wt in pred[x]:
+                    y = s0 * p + r0
+                    if s0 not in acc and d + wt < val[y]:
+                        val[y] = d + wt
+                        heapq.heappush(heap, (d + wt, y))
+            V = [[val[s_ * p + r] for r in range(p)] for s_ in range(n)]
+            U = [[_INF] * p for _ in range(n)]
+            for k, e in enumerate(automaton.edges):
+                for r in range(p):
+                    if holds[k][r] and V[e.target][r] < U[e.source][r]:
+                        U[e.source][r] = V[e.target][r]
+            self.V.append(V)
+            self.U.append(U)
+
+    def to_accepting(self, node: tuple) -> float:
+        """Consistent lower bound on the cost from ``node`` to an accepting level-0 node."""
+        lvl, s, code = node[0], node[1], node[2]
+        key = (lvl, s, code)
+        out = self._hd.get(key)
+        if out is None:
+            out = 0.0
+            for i, r in enumerate(self.real_of(code)):
+                out += (self.U if i < lvl else self.V)[i][s][r]
+            self._hd[key] = out
+        return out
 
     # -- copies -----------------------------------------------------------------------------
     def post(self, i: int, mask: int, r: int) -> int:
@@ -268,21 +367,29 @@ def _cycle(model: _Model, a: tuple, budget: float):
         start = (a[0], a[1], a[2], tuple(tuple(1 << c for c in st) for st in starts))
     else:
         starts, start = [], a
+    target = model.real_of(a[2])
+    dists = model.dist
+    stride, p, M = model.stride, model.p, model.M
+
+    def h(code: int) -> float:  # consistent lower bound: every agent walks back to its start
+        return sum(dists[i][(code // stride[i]) % p][target[i]] for i in range(M))
+
     dist: dict[tuple, float] = {}
     parent: dict[tuple, tuple] = {}
     heap: list = []
     tick = itertools.count()
     for v, w in model.successors(start, True):
-        if w < budget and w < dist.get(v, _INF):
+        f = w + h(v[2])
+        if f < budget and w < dist.get(v, _INF):
             dist[v] = w
             parent[v] = start
-            heapq.heappush(heap, (w, next(tick), v))
+            heapq.heappush(heap, (f, next(tick), w, v))
     while heap:
-        d, _, u = heapq.heappop(heap)
-        if d >= budget:
+        f, _, d, u = heapq.heappop(heap)
+        if f >= budget:
             return None
         if d > dist[u]:
-            continue
+            continue  # stale entry
         if _closes(model, u, a, starts):
             chain = [u]
             v = parent[u]
@@ -301,10 +408,12 @@ def _cycle(model: _Model, a: tuple, budget: float):
             return d, [n for n in chain[:-1] if n[0] == 0], copy
         for v, w in model.successors(u, True):
             nd = d + w
-            if nd < budget and nd < dist.get(v, _INF):
-                dist[v] = nd
-                parent[v] = u
-                heapq.heappush(heap, (nd, next(tick), v))
+            if nd < dist.get(v, _INF):
+                f2 = nd + h(v[2])
+                if f2 < budget:
+                    dist[v] = nd
+                    parent[v] = u
+                    heapq.heappush(heap, (f2, next(tick), nd, v))
     return None
 
 
@@ -331,8 +440,20 @@ def solve_fast(
 ) -> FastResult | tuple[str, str]:
     """Cheapest lasso of ``secure_system(wts, security) x automaton`` under ``J``.
 
-    Returns a :class:`FastResult`, or ``(stage, message)`` when no lasso exists.
+    Returns a :class:`FastResult`, or ``(stage, message)`` when no lasso exists.  The cyclic
+    garbage collector is paused during the search: it only allocates acyclic tuples, and with
+    millions of live dictionary keys the collector's passes would dominate the run time.
     """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _solve(wts, automaton, security, beta)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _solve(wts, automaton, security: str, beta: float) -> FastResult | tuple[str, str]:
     t0 = time.perf_counter()
     problem = initial_problem(wts, security)
     if problem is not None:
@@ -342,29 +463,45 @@ def solve_fast(
     t1 = time.perf_counter()
     if not init:
         return ("prefix", "the automaton rejects the first letter of every initial state")
+    # A* on the prefix with the consistent bound h = to_accepting: nodes are settled with exact
+    # prefix costs, ordered by g + h; a node can still lead to a lasso with
+    # J >= beta (g + h) + (1 - beta) lb, which gives the stopping rule.
+    hd = model.to_accepting
     dist: dict[tuple, float] = dict.fromkeys(init, 0.0)
     parent: dict[tuple, tuple | None] = dict.fromkeys(init)
     tick = itertools.count()
-    heap = [(0.0, next(tick), v) for v in init]
+    heap = [(hd(v), next(tick), 0.0, v) for v in init]
+    heap = [e for e in heap if e[0] < _INF]
     heapq.heapify(heap)
     done: set[tuple] = set()
     best, best_a, best_cycle = _INF, None, None
+    lb = model.cycle_lb if model.cycle_lb < _INF else 0.0
     accepting_seen = searches = 0
+    settled: dict[tuple, list[tuple]] = {}
     while heap:
-        d, _, u = heapq.heappop(heap)
+        f, _, d, u = heapq.heappop(heap)
         if u in done or d > dist[u]:
             continue
-        if beta * d >= best:
+        if beta * f + (1.0 - beta) * lb >= best:
             break
         done.add(u)
+        if model.type_a:
+            # dominance: a node settled earlier (so no dearer: same key, same bound h) whose
+            # copy sets contain ours reaches every twin state we reach, at no higher cost
+            key = u[:3]
+            sets = settled.setdefault(key, [])
+            if any(all(c & ~o == 0 for c, o in zip(u[3], other, strict=True)) for other in sets):
+                continue
+            sets.append(u[3])
         if u[0] == 0 and u[1] in model.accepting:
             accepting_seen += 1
-            if beta >= 1.0 or best == _INF:
-                budget = _INF
+            budget = _INF if beta >= 1.0 or best == _INF else (best - beta * d) / (1.0 - beta)
+            real = model.real_of(u[2])
+            if sum(model.min_cycle[i][r] for i, r in enumerate(real)) >= budget:
+                found = None  # no cycle through u can be cheap enough
             else:
-                budget = (best - beta * d) / (1.0 - beta)
-            searches += 1
-            found = _cycle(model, u, budget)
+                searches += 1
+                found = _cycle(model, u, budget)
             if found is not None:
                 j = beta * d + (1.0 - beta) * found[0]
                 if j < best:
@@ -372,9 +509,12 @@ def solve_fast(
         for v, w in model.successors(u, False):
             nd = d + w
             if nd < dist.get(v, _INF):
+                h = hd(v)
+                if h == _INF:
+                    continue  # no accepting state reachable from v
                 dist[v] = nd
                 parent[v] = u
-                heapq.heappush(heap, (nd, next(tick), v))
+                heapq.heappush(heap, (nd + h, next(tick), nd, v))
     t2 = time.perf_counter()
     if best_a is None:
         if accepting_seen == 0:

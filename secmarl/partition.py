@@ -37,6 +37,10 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["Polytope", "Partition", "PartitionIssue", "partition_of", "chebyshev_ball"]
 
 TOL = 1e-7  # geometric tolerance (distances)
+# Points within FACET_TOL of a region count as inside it (closed regions) for point location.
+# Larger than rounding of float32 inputs (~1e-8 after a transition) and far below every QP margin,
+# so an agent sitting on its crossing facet is "on" it, whatever the rounding, for all agents alike.
+FACET_TOL = 1e-6
 
 
 def chebyshev_ball(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, float]:
@@ -447,7 +451,7 @@ class Partition:
         return tuple(sorted((i, j) for (i, j) in self._facets if i < j))
 
     # ------------------------------------------------------------------ point location
-    def locate(self, points, previous=None, tol: float = 1e-9) -> np.ndarray:
+    def locate(self, points, previous=None, tol: float = FACET_TOL) -> np.ndarray:
         """Region index of every point (``-1`` outside every region).
 
         Parameters

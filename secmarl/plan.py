@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import networkx as nx
 
@@ -147,11 +147,13 @@ def lasso_costs(
 
 def _check_args(security: str, algorithm: str, beta: float) -> None:
     if security not in SECURITY_KINDS:
-        raise InputError(f"must be one of {', '.join(SECURITY_KINDS)}, not {security!r}",
-                         field="security")
+        raise InputError(
+            f"must be one of {', '.join(SECURITY_KINDS)}, not {security!r}", field="security"
+        )
     if algorithm not in ALGORITHMS:
-        raise InputError(f"must be one of {', '.join(ALGORITHMS)}, not {algorithm!r}",
-                         field="algorithm")
+        raise InputError(
+            f"must be one of {', '.join(ALGORITHMS)}, not {algorithm!r}", field="algorithm"
+        )
     if not (0.0 <= beta <= 1.0) or math.isnan(beta):
         raise InputError(f"must be in [0, 1], not {beta}", field="beta")
 
@@ -233,9 +235,7 @@ def plan(
         Unknown security or algorithm, beta outside [0, 1].
     """
     t0 = time.perf_counter()
-    security, wts, automaton, beta, qps, seconds = _inputs(
-        scenario, security, wts, automaton, beta
-    )
+    security, wts, automaton, beta, qps, seconds = _inputs(scenario, security, wts, automaton, beta)
     _check_args(security, algorithm, beta)
     if algorithm == "fast":
         from secmarl._fast import solve_fast

@@ -33,10 +33,9 @@ Examples
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
-
-import itertools
 
 from secmarl.product import (
     GlobalState,
@@ -110,9 +109,7 @@ def twin_wts(real: GlobalWTS, copy: GlobalWTS | None = None) -> TwinWTS:
     by_obs: dict[tuple[str, ...], list[GlobalState]] = {}
     for q2 in copy.states:
         by_obs.setdefault(observation(wts, q2), []).append(q2)
-    states = sorted(
-        (q1, q2) for q1 in real.states for q2 in by_obs.get(observation(wts, q1), ())
-    )
+    states = sorted((q1, q2) for q1 in real.states for q2 in by_obs.get(observation(wts, q1), ()))
     state_set = set(states)
     real_init, copy_init = set(real.initial), set(copy.initial)
     initial = tuple(x for x in states if x[0] in real_init and x[1] in copy_init)

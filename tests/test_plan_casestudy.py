@@ -59,8 +59,8 @@ def test_plan_cost_is_recomputed_from_the_weights(case):
     seq = list(p.prefix) + list(p.suffix)
     closed = seq + [seq[len(p.prefix)]]
     k = len(p.prefix)
-    pc = sum(weight(wts, a, b) for a, b in zip(closed[:k + 1], closed[1:k + 1]))
-    sc_ = sum(weight(wts, a, b) for a, b in zip(closed[k:], closed[k + 1:]))
+    pc = sum(weight(wts, a, b) for a, b in zip(closed[: k + 1], closed[1 : k + 1], strict=False))
+    sc_ = sum(weight(wts, a, b) for a, b in zip(closed[k:], closed[k + 1 :], strict=False))
     assert math.isclose(p.cost, sc.task.beta * pc + (1 - sc.task.beta) * sc_)
 
 

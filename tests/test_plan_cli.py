@@ -23,8 +23,17 @@ def test_plan_document_of_the_case_study(capsys):
     assert rc == 0
     assert doc["format"] == "secmarl.plan/1" and doc["security"] == "AB"
     assert doc["agents"] == ["drone1", "drone2"]
-    for key in ("cost", "prefix_cost", "suffix_cost", "prefix", "suffix", "copy_prefix",
-                "copy_suffix", "stats", "scenario"):
+    for key in (
+        "cost",
+        "prefix_cost",
+        "suffix_cost",
+        "prefix",
+        "suffix",
+        "copy_prefix",
+        "copy_suffix",
+        "stats",
+        "scenario",
+    ):
         assert key in doc
     assert len(doc["copy_prefix"]) == len(doc["prefix"])
     assert len(doc["copy_suffix"]) == len(doc["suffix"])
@@ -109,3 +118,36 @@ def test_no_plan_exits_1(capsys, tmp_path):
 
 def test_unknown_scenario_exits_2(capsys):
     assert main(["plan", "/nonexistent/scenario.toml"]) == 2
+
+
+def test_plot_of_an_abstract_scenario_exits_2_before_planning(capsys, tmp_path):
+    assert main(["plan", "example1", "--plot", str(tmp_path / "x.png")]) == 2
+    cap = capsys.readouterr()
+    assert "--plot" in cap.err and cap.out == ""
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_abstract_rollout_is_discrete_and_verifies(tmp_path, capsys):
+    out = tmp_path / "ex.jsonl"
+    assert main(["plan", "example1", "--rollout", str(out)]) == 0
+    from secmarl.verify import verify
+
+    assert verify(out).ok
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"security": "C"}, "security"),
+        ({"algorithm": "slow"}, "algorithm"),
+        ({"beta": 1.5}, "beta"),
+    ],
+)
+def test_plan_rejects_bad_arguments(kwargs, field):
+    from secmarl.errors import InputError
+    from secmarl.plan import plan
+    from secmarl.scenario import load_scenario
+
+    with pytest.raises(InputError) as err:
+        plan(load_scenario("example1"), **kwargs)
+    assert err.value.field == field

@@ -101,9 +101,7 @@ def type_b_ok(wts: Sequence[WTS], seq: Sequence[Q]) -> bool:
     for q in seq:
         for i, w in enumerate(wts):
             if w.secret[q[i]] and not any(
-                wts[k].observations[q[k]] == w.observations[q[i]]
-                for k in range(len(wts))
-                if k != i
+                wts[k].observations[q[k]] == w.observations[q[i]] for k in range(len(wts)) if k != i
             ):
                 return False
     return True
@@ -118,8 +116,10 @@ def _copy_graph(w: WTS, real: Sequence[int], loop: int):
         for c in range(w.n_states)
         if w.observations[c] == w.observations[real[j]] and not (w.secret[c] and w.secret[real[j]])
     }
-    succ = {v: [(nxt[v[0]], c2) for c2 in range(w.n_states) if w.has_transition(v[1], c2)]
-            for v in nodes}
+    succ = {
+        v: [(nxt[v[0]], c2) for c2 in range(w.n_states) if w.has_transition(v[1], c2)]
+        for v in nodes
+    }
     succ = {v: [u for u in s if u in nodes] for v, s in succ.items()}
     return nodes, succ
 
@@ -193,7 +193,9 @@ def lassos(wts: Sequence[WTS], max_len: int):
     init = list(itertools.product(*(w.initial for w in wts)))
 
     def succ(q):
-        return itertools.product(*(tuple(t for t, _ in w.successors(qi)) for w, qi in zip(wts, q)))
+        return itertools.product(
+            *(tuple(t for t, _ in w.successors(qi)) for w, qi in zip(wts, q, strict=False))
+        )
 
     stack = [[q] for q in init]
     while stack:
@@ -225,8 +227,11 @@ def brute_force_optimum(wts, aut, security: str, beta: float, max_len: int):
         if not _same_shape_run(aut, letters, loop):
             continue
         closed = seq + [seq[loop]]
-        pc = sum(weight(wts, a, b) for a, b in zip(closed[: loop + 1], closed[1 : loop + 1]))
-        sc = sum(weight(wts, a, b) for a, b in zip(closed[loop:], closed[loop + 1 :]))
+        pc = sum(
+            weight(wts, a, b)
+            for a, b in zip(closed[: loop + 1], closed[1 : loop + 1], strict=False)
+        )
+        sc = sum(weight(wts, a, b) for a, b in zip(closed[loop:], closed[loop + 1 :], strict=False))
         j = beta * pc + (1 - beta) * sc
         if best is None or j < best[0] - 1e-12:
             best = (j, seq, loop)

@@ -72,8 +72,10 @@ def _verify(wts, formula, p, security, beta):
     letters = [letter(wts, q) for q in seq]
     assert evaluate_lasso(formula, letters[:loop], letters[loop:])
     closed = seq + [seq[loop]]
-    pc = sum(weight(wts, a, b) for a, b in zip(closed[: loop + 1], closed[1 : loop + 1]))
-    sc = sum(weight(wts, a, b) for a, b in zip(closed[loop:], closed[loop + 1 :]))
+    pc = sum(
+        weight(wts, a, b) for a, b in zip(closed[: loop + 1], closed[1 : loop + 1], strict=False)
+    )
+    sc = sum(weight(wts, a, b) for a, b in zip(closed[loop:], closed[loop + 1 :], strict=False))
     assert math.isclose(p.prefix_cost, pc) and math.isclose(p.suffix_cost, sc)
     assert math.isclose(p.cost, beta * pc + (1 - beta) * sc)
 

@@ -46,9 +46,8 @@ def test_missing_model_file_is_bad_input(tmp_path, capsys):
 def test_without_the_rl_extra_training_names_the_extra(monkeypatch, tmp_path, capsys):
     import sys
 
-    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import now raises ImportError
-    monkeypatch.setitem(sys.modules, "torch", None)
-    monkeypatch.setattr("secmarl.rl._deps._THREADS_SET", False)
+    # importing stable_baselines3 now raises ImportError (torch stays: scipy looks it up)
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
     code = main(["rl", "train", "--steps", "10", "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
     assert code == 2

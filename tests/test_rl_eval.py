@@ -1,7 +1,8 @@
 """``secmarl rl eval`` on the case study: the secure planner against the random policy.
 
-Oracles: the verifier's command line on the kept rollouts (``secmarl verify``), the planner's
-own plan cost, and the environment's own record of the applied inputs (``infos["u"]``).
+Oracles: the verifier's command line on the kept rollouts (``secmarl verify``), the WTS weights
+along the path it reports, and the environment's own record of the applied inputs
+(``infos["u"]``).
 """
 
 from __future__ import annotations
@@ -17,14 +18,9 @@ from secmarl.rl.factory import EnvConfig, make_parallel_env, scenario_and_wts
 from secmarl.rl.policies import RandomPolicy, load_policy
 
 
-def _eval_json(capsys, *argv):
-    assert main(["rl", "eval", *argv, "--json"]) == 0
-    return json.loads(capsys.readouterr().out)["policies"]
-
-
 @pytest.fixture(scope="module")
 def reference_and_random(tmp_path_factory):
-    """Both policies, 2 and 4 episodes, rollouts kept (one CLI call, like a user would)."""
+    """Both policies, 3 episodes each, rollouts kept (one CLI call, like a user would)."""
     folder = tmp_path_factory.mktemp("rollouts")
     capture = pytest.MonkeyPatch()
     import io
@@ -51,7 +47,11 @@ def reference_and_random(tmp_path_factory):
     finally:
         capture.undo()
     assert code == 0
-    return json.loads(buf.getvalue())["policies"], folder
+    return json.loads(buf.getvalue(), parse_constant=_no_nan)["policies"], folder
+
+
+def _no_nan(name):
+    raise AssertionError(f"{name} is not strict JSON")
 
 
 def test_reference_policy_is_correct_and_secure(reference_and_random):
@@ -62,7 +62,8 @@ def test_reference_policy_is_correct_and_secure(reference_and_random):
     assert ref["type_a_rate"] == 1.0 and ref["type_b_rate"] == 1.0
     assert ref["ok_rate"] == 1.0 and ref["valid_rate"] == 1.0
     assert ref["detection_rate"] == 0.0
-    assert ref["ltl3"]["violated"] == 0
+    # LTL3 on the finite log alone: G F (...) can never be satisfied by a finite prefix
+    assert ref["ltl3"] == {"satisfied": 0, "violated": 0, "inconclusive": 3}
 
 
 def test_random_policy_misses_the_task(reference_and_random):
@@ -73,8 +74,11 @@ def test_random_policy_misses_the_task(reference_and_random):
 
 def test_kept_rollouts_pass_the_verifier_cli_exactly_when_eval_says_ok(reference_and_random):
     policies, folder = reference_and_random
+    from secmarl.verify import read_rollout
+
     ref_logs = sorted((folder / "reference").glob("*.jsonl"))
     assert len(ref_logs) == 3
+    assert all(read_rollout(p).loop is not None for p in ref_logs)  # logged as lassos
     assert main(["verify", *map(str, ref_logs)]) == 0
     rnd_logs = sorted((folder / "random").glob("*.jsonl"))
     assert len(rnd_logs) == 3

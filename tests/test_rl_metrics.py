@@ -7,7 +7,7 @@ import math
 import pytest
 
 from secmarl.rl.compare import format_table
-from secmarl.rl.evaluate import EpisodeScore, _path_cost, summarize
+from secmarl.rl.evaluate import EpisodeScore, _path_cost, json_safe, summarize
 from secmarl.wts import WTS, Transition
 
 
@@ -88,3 +88,13 @@ def test_table_has_one_row_per_policy_and_percentages():
     lines = table.strip().splitlines()
     assert len(lines) == 4
     assert lines[2].startswith("| reference | 1 | 100% [")
+
+
+def test_json_safe_gives_strict_json():
+    import json
+
+    import numpy as np
+
+    data = {"a": math.nan, "b": [np.float64(1.5), math.inf, (np.int64(2),)], "c": "x"}
+    assert json_safe(data) == {"a": None, "b": [1.5, None, [2]], "c": "x"}
+    json.dumps(json_safe(data), allow_nan=False)

@@ -81,7 +81,7 @@ def test_laps_repeat_the_suffix(case):
     tr2 = plan_trajectory(p, wts, laps=2)
     lap = len(p.suffix) * sc.control.steps
     assert len(tr2.t) == len(tr.t) + lap
-    assert np.allclose(tr2.x[tr2.loop:tr2.loop + lap], tr2.x[tr2.loop + lap:])
+    assert np.allclose(tr2.x[tr2.loop : tr2.loop + lap], tr2.x[tr2.loop + lap :])
 
 
 def test_abstract_scenarios_have_no_trajectory():

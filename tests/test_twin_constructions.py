@@ -48,17 +48,28 @@ def test_type_b_and_twins_are_definitions_7_to_9(seed):
     b = type_b_wts(g)
     assert set(b.states) == {q for q in g.states if type_b_ok(wts, [q])}
     v = twin_wts(g)
-    expect = {(q1, q2) for q1 in g.states for q2 in g.states
-              if observation(wts, q1) == observation(wts, q2)}
+    expect = {
+        (q1, q2)
+        for q1 in g.states
+        for q2 in g.states
+        if observation(wts, q1) == observation(wts, q2)
+    }
     assert set(v.states) == expect
     assert set(v.initial) == {x for x in expect if x[0] in g.initial and x[1] in g.initial}
     for x in v.states:
-        e = {((a, c), w) for a, w in g.edges[x[0]] for c, _ in g.edges[x[1]]
-             if observation(wts, a) == observation(wts, c)}
+        e = {
+            ((a, c), w)
+            for a, w in g.edges[x[0]]
+            for c, _ in g.edges[x[1]]
+            if observation(wts, a) == observation(wts, c)
+        }
         assert set(v.edges[x]) == e  # the copy moves for free: weight w_g of the real move
     vs = secure_twin(v)
-    both = {x for x in v.states
-            if any(w.secret[x[0][i]] and w.secret[x[1][i]] for i, w in enumerate(wts))}
+    both = {
+        x
+        for x in v.states
+        if any(w.secret[x[0][i]] and w.secret[x[1][i]] for i, w in enumerate(wts))
+    }
     assert set(vs.states) == set(v.states) - both
     assert all(t not in both for x in vs.states for t, _ in vs.edges[x])
 
@@ -67,9 +78,11 @@ def _type_a_ok(wts, seq):
     """Definition 5 on a finite path: a copy path of T_g (brute force over all copies)."""
     g = global_wts(wts)
     for copy in _paths(g, len(seq)):
-        if all(observation(wts, a) == observation(wts, c) and not any(
-                w.secret[a[i]] and w.secret[c[i]] for i, w in enumerate(wts))
-               for a, c in zip(seq, copy, strict=True)):
+        if all(
+            observation(wts, a) == observation(wts, c)
+            and not any(w.secret[a[i]] and w.secret[c[i]] for i, w in enumerate(wts))
+            for a, c in zip(seq, copy, strict=True)
+        ):
             return True
     return False
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from secmarl.errors import RolloutError
+from secmarl.partition import FACET_TOL
 from secmarl.wts import WTS
 
 from .rollout import Rollout
@@ -218,7 +219,7 @@ def _discrete(rollout: Rollout, wts: tuple[WTS, ...]) -> DiscretePath:
 _STRIDE = 32  # samples between full point locations in the first pass
 
 
-def _locate_all(partition, x: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+def _locate_all(partition, x: np.ndarray, tol: float = FACET_TOL) -> np.ndarray:
     """For every point of ``x`` (shape (T, M, n)) *a* region holding it, or -1 outside all.
 
     Sample 0 gets ``partition.locate`` (the lowest-index region).  The others exploit that an

@@ -32,15 +32,26 @@ def register(subparsers) -> None:
         description=__doc__.split("\n\n")[1].replace("\n", " "),
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file or packaged name")
-    p.add_argument("--security", choices=("none", "A", "B", "AB"), default=None,
-                   help="security kind (default: the scenario's task.security)")
-    p.add_argument("--algorithm", choices=("fast", "paper"), default="fast",
-                   help="fast (default) or the paper's Algorithm 1 as written (slow baseline)")
+    p.add_argument(
+        "--security",
+        choices=("none", "A", "B", "AB"),
+        default=None,
+        help="security kind (default: the scenario's task.security)",
+    )
+    p.add_argument(
+        "--algorithm",
+        choices=("fast", "paper"),
+        default="fast",
+        help="fast (default) or the paper's Algorithm 1 as written (slow baseline)",
+    )
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
     p.add_argument("--plot", metavar="OUT.png", help="draw real and copy trajectories")
-    p.add_argument("--evaluate", metavar="LASSO.json",
-                   help="evaluate a plan document's lasso instead of planning")
+    p.add_argument(
+        "--evaluate",
+        metavar="LASSO.json",
+        help="evaluate a plan document's lasso instead of planning",
+    )
     p.set_defaults(func=_run)
 
 
@@ -82,18 +93,25 @@ def _states(doc: dict, key: str, wts, file: str, required: bool):
             raise PlanFormatError("missing", file=file, field=key)
         return None
     if not isinstance(value, list) or (required and key == "suffix" and not value):
-        raise PlanFormatError("must be a non-empty list of global states" if key == "suffix"
-                              else "must be a list of global states", file=file, field=key)
+        raise PlanFormatError(
+            "must be a non-empty list of global states"
+            if key == "suffix"
+            else "must be a list of global states",
+            file=file,
+            field=key,
+        )
     out = []
     for j, q in enumerate(value):
         if not isinstance(q, list) or len(q) != len(wts):
-            raise PlanFormatError(f"must list one region per agent ({len(wts)})",
-                                  file=file, field=f"{key}[{j}]")
+            raise PlanFormatError(
+                f"must list one region per agent ({len(wts)})", file=file, field=f"{key}[{j}]"
+            )
         row = []
         for i, name in enumerate(q):
             if not isinstance(name, str) or name not in wts[i].states:
-                raise PlanFormatError(f"unknown region {name!r}", file=file,
-                                      field=f"{key}[{j}][{i}]")
+                raise PlanFormatError(
+                    f"unknown region {name!r}", file=file, field=f"{key}[{j}][{i}]"
+                )
             row.append(wts[i].index(name))
         out.append(tuple(row))
     return out
@@ -114,8 +132,9 @@ def read_lasso_document(path: str | os.PathLike, wts) -> dict:
         raise PlanFormatError("must be a JSON object (a plan document)", file=file)
     fmt = doc.get("format", PLAN_FORMAT)
     if fmt != PLAN_FORMAT:
-        raise PlanFormatError(f"unknown format {fmt!r}, expected {PLAN_FORMAT!r}", file=file,
-                              field="format")
+        raise PlanFormatError(
+            f"unknown format {fmt!r}, expected {PLAN_FORMAT!r}", file=file, field="format"
+        )
     out = {
         "prefix": _states(doc, "prefix", wts, file, True),
         "suffix": _states(doc, "suffix", wts, file, True),
@@ -123,8 +142,9 @@ def read_lasso_document(path: str | os.PathLike, wts) -> dict:
         "copy_suffix": _states(doc, "copy_suffix", wts, file, False),
     }
     if (out["copy_prefix"] is None) != (out["copy_suffix"] is None):
-        raise PlanFormatError("give both copy_prefix and copy_suffix or neither", file=file,
-                              field="copy_suffix")
+        raise PlanFormatError(
+            "give both copy_prefix and copy_suffix or neither", file=file, field="copy_suffix"
+        )
     return out
 
 
@@ -137,28 +157,50 @@ def _run(args: argparse.Namespace) -> int:
     if args.evaluate:
         wts = build_wts(scenario)
         lasso = read_lasso_document(args.evaluate, wts)
-        ev = evaluate(scenario, lasso["prefix"], lasso["suffix"], copy_prefix=lasso["copy_prefix"],
-                      copy_suffix=lasso["copy_suffix"], security=args.security, wts=wts)
+        ev = evaluate(
+            scenario,
+            lasso["prefix"],
+            lasso["suffix"],
+            copy_prefix=lasso["copy_prefix"],
+            copy_suffix=lasso["copy_suffix"],
+            security=args.security,
+            wts=wts,
+        )
         security = args.security or scenario.task.security
         if args.json:
-            doc = {"format": EVAL_FORMAT, "scenario": scenario.name, "security": security,
-                   "ok": ev.ok, "cost": ev.cost if ev.ok else None,
-                   "prefix_cost": ev.prefix_cost if ev.ok else None,
-                   "suffix_cost": ev.suffix_cost if ev.ok else None,
-                   "laps": ev.laps if ev.ok else None, "reason": ev.reason, "step": ev.step}
+            doc = {
+                "format": EVAL_FORMAT,
+                "scenario": scenario.name,
+                "security": security,
+                "ok": ev.ok,
+                "cost": ev.cost if ev.ok else None,
+                "prefix_cost": ev.prefix_cost if ev.ok else None,
+                "suffix_cost": ev.suffix_cost if ev.ok else None,
+                "laps": ev.laps if ev.ok else None,
+                "reason": ev.reason,
+                "step": ev.step,
+            }
             print(json.dumps(doc, indent=2))
         elif ev.ok:
-            print(f"{args.evaluate}: a run of the secure product (security {security}); "
-                  f"cost {ev.cost:.6g} = beta {ev.prefix_cost:.6g} + (1 - beta) "
-                  f"{ev.suffix_cost:.6g} ({ev.laps} suffix lap(s) per product cycle)")
+            print(
+                f"{args.evaluate}: a run of the secure product (security {security}); "
+                f"cost {ev.cost:.6g} = beta {ev.prefix_cost:.6g} + (1 - beta) "
+                f"{ev.suffix_cost:.6g} ({ev.laps} suffix lap(s) per product cycle)"
+            )
         else:
             where = f" at step {ev.step}" if ev.step is not None else ""
-            print(f"{args.evaluate}: not a run of the secure product (security {security})"
-                  f"{where}: {ev.reason}")
+            print(
+                f"{args.evaluate}: not a run of the secure product (security {security})"
+                f"{where}: {ev.reason}"
+            )
         return 0 if ev.ok else 1
     for out in (args.rollout, args.plot):
         if out is not None and not Path(out).parent.resolve().is_dir():
             raise InputError("the folder does not exist", file=out)
+    if args.plot and scenario.kind != "geometric":
+        raise InputError(
+            "needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
+        )
     p = plan(scenario, security=args.security, algorithm=args.algorithm)
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
@@ -179,36 +221,60 @@ def _fmt(regions, seq) -> str:
 def _print_plan(p, name: str) -> None:
     s = p.stats
     print(f"{name}: security {p.security}, algorithm {s.algorithm}")
-    print(f"  cost {p.cost:.6g} = {p.beta:g} * {p.prefix_cost:.6g} + {1 - p.beta:g} * "
-          f"{p.suffix_cost:.6g}")
+    print(
+        f"  cost {p.cost:.6g} = {p.beta:g} * {p.prefix_cost:.6g} + {1 - p.beta:g} * "
+        f"{p.suffix_cost:.6g}"
+    )
     print(f"  real   {_fmt(p.regions, p.prefix)} [{_fmt(p.regions, p.suffix)}]^w")
     if p.copy_prefix is not None:
         print(f"  copy   {_fmt(p.regions, p.copy_prefix)} [{_fmt(p.regions, p.copy_suffix)}]^w")
     sec = s.seconds
-    print(f"  explored {s.product_states} product states, {s.product_edges} edges, {s.qps} QPs;"
-          f" {sec['total']:.3f} s (qp {sec['qp']:.3f}, product {sec['product']:.3f}, "
-          f"search {sec['search']:.3f})")
+    print(
+        f"  explored {s.product_states} product states, {s.product_edges} edges, {s.qps} QPs;"
+        f" {sec['total']:.3f} s (qp {sec['qp']:.3f}, product {sec['product']:.3f}, "
+        f"search {sec['search']:.3f})"
+    )
 
 
 def _write_rollout(path: str, p, scenario, name: str) -> None:
     from secmarl.abstraction import build_wts
     from secmarl.verify import write_discrete_rollout, write_rollout
 
-    meta = {"producer": "secmarl plan", "security": p.security, "cost": p.cost,
-            "prefix_cost": p.prefix_cost, "suffix_cost": p.suffix_cost}
+    meta = {
+        "producer": "secmarl plan",
+        "security": p.security,
+        "cost": p.cost,
+        "prefix_cost": p.prefix_cost,
+        "suffix_cost": p.suffix_cost,
+    }
     if p.copy_prefix is not None:
         meta["copy_prefix"] = _names(p.regions, p.copy_prefix)
         meta["copy_suffix"] = _names(p.regions, p.copy_suffix)
     if scenario.kind == "abstract":
         states = _names(p.regions, list(p.prefix) + list(p.suffix))
-        write_discrete_rollout(path, scenario=name, agents=list(p.agents), states=states,
-                               loop=len(p.prefix), metadata=meta)
+        write_discrete_rollout(
+            path,
+            scenario=name,
+            agents=list(p.agents),
+            states=states,
+            loop=len(p.prefix),
+            metadata=meta,
+        )
         return
     from secmarl.trajectory import plan_trajectory
 
     tr = plan_trajectory(p, build_wts(scenario))
-    write_rollout(path, scenario=name, agents=list(p.agents), dt=scenario.control.dt, t=tr.t,
-                  x=tr.x, u=tr.u, loop=tr.loop, metadata=meta)
+    write_rollout(
+        path,
+        scenario=name,
+        agents=list(p.agents),
+        dt=scenario.control.dt,
+        t=tr.t,
+        x=tr.x,
+        u=tr.u,
+        loop=tr.loop,
+        metadata=meta,
+    )
 
 
 def _plot(path: str, p, scenario) -> None:
@@ -218,8 +284,9 @@ def _plot(path: str, p, scenario) -> None:
     from secmarl.plotting import draw_partition, save_figure
 
     if scenario.kind != "geometric":
-        raise InputError("--plot needs a geometric scenario (abstract ones have no trajectory)",
-                         field="--plot")
+        raise InputError(
+            "--plot needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
+        )
     from secmarl.trajectory import plan_trajectory
 
     tr = plan_trajectory(p, build_wts(scenario))
@@ -230,8 +297,9 @@ def _plot(path: str, p, scenario) -> None:
         draw_partition(ax, scenario, arrows=False)
         ax.plot(tr.x[:, i, 0], tr.x[:, i, 1], "-", color="#1f3b73", lw=2.0, label="real")
         if tr.copy_x is not None:
-            ax.plot(tr.copy_x[:, i, 0], tr.copy_x[:, i, 1], "--", color="#e07b00", lw=1.6,
-                    label="copy")
+            ax.plot(
+                tr.copy_x[:, i, 0], tr.copy_x[:, i, 1], "--", color="#e07b00", lw=1.6, label="copy"
+            )
         if tr.loop is not None:
             ax.plot(*tr.x[tr.loop, i, :2], "o", color="#1f3b73", ms=6)
         ax.set_title(f"{p.agents[i]} (real{' and copy' if tr.copy_x is not None else ''})")
@@ -244,5 +312,3 @@ if __name__ == "__main__":  # pragma: no cover
     from secmarl.cli import main
 
     sys.exit(main(["plan", *sys.argv[1:]]))
-
-

@@ -211,6 +211,7 @@ def _eval(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from secmarl.rl.compare import evaluate_specs, format_table
+    from secmarl.rl.evaluate import json_safe
     from secmarl.rl.factory import EnvConfig
 
     specs: list[tuple[str, str]] = []
@@ -250,7 +251,7 @@ def _eval(args: argparse.Namespace) -> int:
     )
     if args.json:
         json.dump(
-            _finite({"policies": policies}),
+            json_safe({"policies": policies}),
             sys.stdout,
             indent=2,
             default=_json_default,
@@ -272,17 +273,6 @@ def _model_label(path: str) -> str:
 
     record = read_train_record(path) or {}
     return str(record.get("label") or record.get("algo") or path)
-
-
-def _finite(obj: Any) -> Any:
-    """``nan`` (an undefined mean, e.g. path cost of runs outside the abstraction) -> ``null``."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
 
 
 def _json_default(obj: Any) -> Any:

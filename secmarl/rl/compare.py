@@ -336,7 +336,8 @@ def _markdown(
         "Rates: fraction of episodes with 95% Wilson interval; other columns: mean with 95% "
         "Student-t interval.  LTL is verified on the infinite run (lasso for the reference "
         "planner, stutter convention otherwise); LTL3 is the three-valued verdict of the finite "
-        "log alone (a `G F` task is never satisfied by one, violated is what counts); Type-A/B are the verifier's; detected is the intruder wrapper's online estimate; "
+        "log alone (a `G F` task is never satisfied by one, violated is what counts); "
+        "Type-A/B are the verifier's; detected is the intruder wrapper's online estimate; "
         "valid run: the log is a run of the abstraction (runs that are not count as failing LTL "
         "and both securities).  See docs/rl.md.",
         "",
@@ -387,6 +388,7 @@ def compare(
         Learning-curve points per run and episodes per point.
     """
     from secmarl.rl._deps import require_torch
+    from secmarl.rl.evaluate import json_safe
     from secmarl.rl.train import train
 
     if security_penalty <= 0:
@@ -459,8 +461,16 @@ def compare(
     _atomic_text(
         js,
         json.dumps(
-            {"format": COMPARISON_FORMAT, "command": cmd, "budget": budget, "policies": policies},
+            json_safe(
+                {
+                    "format": COMPARISON_FORMAT,
+                    "command": cmd,
+                    "budget": budget,
+                    "policies": policies,
+                }
+            ),
             indent=2,
+            allow_nan=False,
         )
         + "\n",
     )

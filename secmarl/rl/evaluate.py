@@ -70,6 +70,7 @@ __all__ = [
     "summarize",
     "RATE_FIELDS",
     "MEAN_FIELDS",
+    "json_safe",
 ]
 
 #: Boolean per-episode outcomes reported as rates, ``(json key, EpisodeScore attribute)``.
@@ -491,3 +492,17 @@ def summarize(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
     errors = sorted({s.error for s in scores if s.error})
     out["invalid_runs"] = errors[:3]  # why logs were not runs of the abstraction (a sample)
     return out
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` with non-finite floats as ``None`` (an undefined mean, e.g. the path cost of runs
+    outside the abstraction, is ``null`` in strict JSON) and NumPy scalars as Python ones."""
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, Mapping):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    return obj
