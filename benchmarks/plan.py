@@ -99,14 +99,23 @@ def _automaton(sc):
     return _translate(sc.task.ltl)
 
 
-def _child(queue, case, algorithm, security):
-    queue.put(_run(case, algorithm, security))
+def _child(queue, case, algorithm, security, memory_gb):
+    import resource
+
+    limit = int(memory_gb * 2**30)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))  # protect the machine
+    try:
+        queue.put(_run(case, algorithm, security))
+    except MemoryError:
+        queue.put({"ok": False, "why": f"out of memory (> {memory_gb:g} GB)", "total": math.inf})
 
 
-def _run_with_timeout(case: str, algorithm: str, security: str | None, timeout: float) -> dict:
+def _run_with_timeout(
+    case: str, algorithm: str, security: str | None, timeout: float, memory_gb: float = 4.0
+) -> dict:
     ctx = mp.get_context("spawn")
     queue = ctx.Queue()
-    proc = ctx.Process(target=_child, args=(queue, case, algorithm, security))
+    proc = ctx.Process(target=_child, args=(queue, case, algorithm, security, memory_gb))
     t = time.perf_counter()
     proc.start()
     proc.join(timeout)
@@ -161,6 +170,7 @@ def main(argv=None) -> int:
         "only (on the per-agent abstraction); none: fast only",
     )
     ap.add_argument("--fast-only", action="store_true", help="same as --baseline none")
+    ap.add_argument("--memory", type=float, default=4.0, help="baseline memory limit (GB)")
     args = ap.parse_args(argv)
     baseline = "none" if args.fast_only else args.baseline
     head = (
@@ -178,7 +188,7 @@ def main(argv=None) -> int:
         f = _run(case, "fast", args.security)
         p = None
         if baseline != "none":
-            p = _run_with_timeout(case, baseline, args.security, args.timeout)
+            p = _run_with_timeout(case, baseline, args.security, args.timeout, args.memory)
         print(_fmt_row(case, f, p))
         sys.stdout.flush()
     return 0

@@ -57,6 +57,19 @@ where `d` is the least distance (in automaton edges) from a tracked state to an 
 that lies on a cycle (`S` when no such state is reachable or the set is empty).
 `reward="acceptance"` keeps only the last two terms.
 
+`reward="abstraction"` replaces the automaton distance by a potential in the product of the
+agents' abstraction (the gWTS of `secmarl.abstraction.build_wts`) with the automaton
+(:mod:`secmarl.envs.shaping`):
+
+    (phi_prev - phi_new) + acceptance_bonus * [...] - obstacle_penalty * [...]
+
+with `phi = d + c`: `d` the fewest global region switches from the current (regions, automaton
+set) to an accepting product state on a cycle, `c` in `[0, 1]` the fraction of the way the moving
+drones still have to go to the centroids of the next regions on a shortest product path.  It is
+dense (every move towards the next region pays) and potential-based (Ng et al. 1999), so it sums
+to `phi_0 - phi_T` over an episode.  Products with more than 2e6 states fall back to
+`"progress"` with a warning.  The WTSs can be passed as `wts` (default: built from the scenario).
+
 ## Episode end
 
 `terminations` when any drone leaves the workspace or touches a solid obstacle (all agents end
@@ -71,6 +84,7 @@ together: the task is global); `truncations` at `max_cycles` steps.  `infos[agen
 | `contacts`, `contacts_step` | contacts of this drone so far in the episode, and in this step |
 | `x`, `u`, `t` | state (list of floats), applied input (list, after clipping), time |
 | `path_step` | number of discrete steps (global region switches) so far |
+| `potential` | `phi` (only with `reward="abstraction"`) |
 
 ## Arguments
 
@@ -78,7 +92,8 @@ together: the task is global); `truncations` at `max_cycles` steps.  `infos[agen
 `process_noise` and `input_disturbance` (Gaussian standard deviations, see
 :mod:`secmarl.envs.dynamics`), `solid_obstacles`, `drone_contact`, `drone_radius`, `render_mode`
 (`"human"`, `"rgb_array"`), `reward`, `obstacle_penalty`, `acceptance_bonus`,
-`render_copies` (copy trajectories to draw, shape `(T, M, n)`, e.g. the reference plan's).
+`render_copies` (copy trajectories to draw, shape `(T, M, n)`, e.g. the reference plan's),
+`wts` (the agents' WTSs for `reward="abstraction"`).
 `reset(seed=..., options={"initial": {agent: region}, "x": {agent: state}})` chooses where drones
 start (default: the centroid of an initial region drawn from `np_random`).
 
@@ -101,6 +116,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import warnings
 from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any
@@ -120,7 +136,7 @@ __all__ = ["raw_env", "env", "parallel_env", "TaskTracker", "OBSTACLE_LABEL"]
 
 OBSTACLE_LABEL = "obs"
 DEFAULT_MAX_CYCLES = 400
-REWARDS = ("progress", "acceptance")
+REWARDS = ("progress", "acceptance", "abstraction")
 
 
 class TaskTracker:
@@ -246,6 +262,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         obstacle_penalty: float = 1.0,
         acceptance_bonus: float = 1.0,
         render_copies: np.ndarray | None = None,
+        wts: Any = None,
     ) -> None:
         super().__init__()
         from secmarl.ltl import translate
@@ -296,6 +313,12 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         )
 
         self.task = TaskTracker(translate(sc.task.ltl))
+        self.potential = None
+        if self.reward_kind == "abstraction":
+            self.potential = self._build_potential(wts)
+            if self.potential is None:
+                self.reward_kind = "progress"
+        self._phi = 0.0
         self._letters: dict[tuple[int, ...], frozenset[str]] = {}
         self._nba_vectors: dict[frozenset[int], np.ndarray] = {}
 
@@ -407,6 +430,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.contacts[:] = 0
         self.last_u = np.zeros((self.n_agents, self.m))
         self.nba = self.task.step(None, self._letter(self.regions))
+        if self.potential is not None:
+            self._phi = self.potential.potential(self.regions, self.nba, self.x)
         self.trail = [self.x.copy()]
         contacts_step = np.zeros(self.n_agents, dtype=np.int64)
         return self._observations(), self._infos(contacts_step, with_u=False)
@@ -497,6 +522,10 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             shared = self.acceptance_bonus * accepted
             if self.reward_kind == "progress":
                 shared += float(d_prev - d_new)
+            elif self.potential is not None:
+                phi = self.potential.potential(self.regions, self.nba, self.x)
+                shared += self._phi - phi
+                self._phi = phi
             pen = (shared - self.obstacle_penalty * entered_obs).tolist()
             rewards = dict(zip(self.possible_agents, pen, strict=True))
         end = bool(outside.any() or moved.hit_obstacle.any())
@@ -513,6 +542,26 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         return observations, rewards, terminations, truncations, infos
 
     # ------------------------------------------------------------------ helpers
+    def _build_potential(self, wts: Any) -> Any:
+        """The product potential of ``reward="abstraction"``, or ``None`` if too large."""
+        from secmarl.envs.shaping import MAX_PRODUCT_STATES, AbstractionPotential
+
+        p, S, M = self.p, self.task.n_states, self.n_agents
+        if p**M * S > MAX_PRODUCT_STATES:  # checked before building the WTSs (QPs)
+            warnings.warn(
+                f"reward='abstraction': the product has {p}^{M} x {S} = {p**M * S} states "
+                f"(more than {MAX_PRODUCT_STATES}); falling back to reward='progress'",
+                stacklevel=3,
+            )
+            return None
+        if wts is None:
+            from secmarl.abstraction import build_wts
+
+            wts = build_wts(self.scenario)
+        if len(wts) != M or any(int(w.n_states) != p for w in wts):
+            raise InputError(f"wts must be {M} WTSs over the scenario's {p} regions", field="wts")
+        return AbstractionPotential.build(wts, self.task.automaton, centroids=self.centroids)
+
     def _letter(self, regions: np.ndarray) -> frozenset[str]:
         key = tuple(int(r) for r in regions)
         letter = self._letters.get(key)
@@ -573,6 +622,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
                 "t": float(self.t),
                 "path_step": int(self.path_step),
             }
+            if self.potential is not None:
+                info["potential"] = float(self._phi)
             if with_u:
                 info["u"] = us[i]
             out[agent] = info

@@ -24,9 +24,16 @@ initial states, ``cyc`` the cheapest product cycle through ``a``).  Three ideas 
    and the automaton reads its letter.  A path between two level-0 nodes is one product edge of
    weight ``sum_i w_i = w_g``, so costs are unchanged while the edges per step drop from the
    product of the agents' branchings to their sum.
-3. **One bounded search.**  A multi-source Dijkstra settles prefix costs in increasing order;
-   each accepting node it settles starts one cycle search bounded by the budget
-   ``(J - beta d) / (1 - beta)`` it needs to win; the search stops once ``beta d >= J``.
+3. **One bounded search.**  A multi-source A* settles exact prefix costs ``g`` in the order of
+   ``g + h``, where ``h`` is a consistent lower bound on the cost to an accepting node: the sum
+   over agents of each agent's cheapest cost in its own relaxation of the product (a guard only
+   checks that agent's literals and the negated bare ones).  Each accepting node it settles
+   starts one cycle search (A* with ``h`` = the agents' shortest walks back) bounded by the
+   budget ``(J - beta g) / (1 - beta)`` it needs to win; the prefix search stops once
+   ``beta (g + h) + (1 - beta) c_min >= J`` (``c_min``: the cheapest closed walks of all agents).
+   A settled subset node whose copy sets are contained in those of an earlier settled node with
+   the same real state, NBA state and level is dominated (the copy post-image is monotone) and
+   is not expanded.
 
 Every candidate lasso found is a real product lasso (so its ``J >= J*``), and for the optimal
 ``a*`` the first subset node containing its copy is settled at ``d(a*)`` and its cycle search

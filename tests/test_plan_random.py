@@ -42,7 +42,7 @@ SECURITY = ("none", "A", "B", "AB")
 def _instance(seed: int):
     rng = random.Random(seed)
     agents = 2 if seed % 3 else 3
-    regions = rng.randint(3, 4) if agents == 2 else 3
+    regions = rng.randint(3, 5) if agents == 2 else rng.randint(3, 4)
     wts = random_wts(rng, agents, regions)
     formula = random_formula(rng, agents)
     security = SECURITY[seed % 4]
@@ -92,7 +92,7 @@ def _secure_satisfying_exists(wts, formula, security, max_len) -> bool:
     return False
 
 
-@pytest.mark.parametrize("seed", range(36))
+@pytest.mark.parametrize("seed", range(60))
 def test_fast_equals_paper_and_plans_verify(seed):
     wts, formula, security, beta = _instance(seed)
     aut = translate(formula)
@@ -120,8 +120,8 @@ def test_fast_equals_paper_and_plans_verify(seed):
 def test_random_instances_are_not_all_trivial():
     """Guard against a generator that only makes instances without plans."""
     planned = 0
-    for seed in range(36):
+    for seed in range(60):
         wts, formula, security, beta = _instance(seed)
         if not isinstance(_run(wts, translate(formula), security, beta, "fast"), NoPlanError):
             planned += 1
-    assert planned >= 10
+    assert planned >= 15

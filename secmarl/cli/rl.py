@@ -43,6 +43,7 @@ def _nonneg_float(text: str) -> float:
 def register(subparsers: Any) -> None:
     """Add ``rl`` with its ``train``, ``eval`` and ``compare`` sub-commands."""
     from secmarl.rl.compare import DEFAULT_EPISODES, DEFAULT_PENALTY, DEFAULT_STEPS
+    from secmarl.rl.factory import DEFAULT_REWARD, REWARDS
 
     rl = subparsers.add_parser(
         "rl",
@@ -82,6 +83,14 @@ def register(subparsers: Any) -> None:
             default=0.0,
             metavar="SIGMA",
             help="std of the environment's input disturbance (default 0)",
+        )
+        p.add_argument(
+            "--reward",
+            choices=REWARDS,
+            default=DEFAULT_REWARD,
+            help="environment reward: abstraction (potential-based shaping with the distance in "
+            "the abstraction x automaton product), progress (automaton distance) or acceptance "
+            f"(default {DEFAULT_REWARD}; `eval` of a model uses the model's own)",
         )
 
     tr = sub.add_parser("train", help="train PPO, SAC or TD3 as a centralized controller")
@@ -187,6 +196,7 @@ def _train(args: argparse.Namespace) -> int:
     config = EnvConfig(
         scenario=args.scenario or DEFAULT_SCENARIO,
         max_cycles=args.max_cycles,
+        reward=args.reward,
         security_penalty=args.security_penalty,
         process_noise=args.process_noise,
         input_disturbance=args.input_disturbance,
@@ -236,6 +246,7 @@ def _eval(args: argparse.Namespace) -> int:
     config = EnvConfig(
         scenario=scenario,
         max_cycles=args.max_cycles,
+        reward=args.reward,
         security_penalty=args.security_penalty,
         process_noise=args.process_noise,
         input_disturbance=args.input_disturbance,
@@ -296,6 +307,7 @@ def _compare(args: argparse.Namespace) -> int:
         max_cycles=args.max_cycles,
         process_noise=args.process_noise,
         input_disturbance=args.input_disturbance,
+        reward=args.reward,
         out=args.out,
         curve_points=args.curve_points,
         curve_episodes=args.curve_episodes,

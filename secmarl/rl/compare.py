@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from secmarl.errors import InputError
-from secmarl.rl.factory import EnvConfig
+from secmarl.rl.factory import DEFAULT_REWARD, EnvConfig
 
 __all__ = [
     "ComparisonResult",
@@ -330,7 +330,7 @@ def _markdown(
         f"{budget['episodes']} evaluation episodes per policy (seeds {budget['seed']}.."
         f"{budget['seed'] + budget['episodes'] - 1}) of {budget['max_cycles']} control periods, "
         f"process noise {budget['process_noise']}, input disturbance "
-        f"{budget['input_disturbance']}; "
+        f"{budget['input_disturbance']}, reward `{budget.get('reward', 'progress')}`; "
         f"wall time {budget['seconds']:.0f} s on {budget['threads']} torch thread(s).",
         "",
         "Rates: fraction of episodes with 95% Wilson interval; other columns: mean with 95% "
@@ -356,6 +356,7 @@ def compare(
     max_cycles: int = 400,
     process_noise: float = 0.0,
     input_disturbance: float = 0.0,
+    reward: str = DEFAULT_REWARD,
     out: str | os.PathLike = "rl_compare",
     curve_points: int = 5,
     curve_episodes: int = 3,
@@ -382,6 +383,8 @@ def compare(
         Episode length in control periods (training and evaluation).
     process_noise, input_disturbance
         Noise of the environment (training and evaluation; 0: the deterministic case study).
+    reward
+        The environment's reward (training and the reported return), see :class:`EnvConfig`.
     out
         Output folder.
     curve_points, curve_episodes
@@ -404,6 +407,7 @@ def compare(
         max_cycles=max_cycles,
         process_noise=process_noise,
         input_disturbance=input_disturbance,
+        reward=reward,
     )
     runs: dict[str, Path] = {}
     for name, penalty, folder in (
@@ -447,13 +451,15 @@ def compare(
         "max_cycles": max_cycles,
         "process_noise": process_noise,
         "input_disturbance": input_disturbance,
+        "reward": reward,
         "seconds": seconds,
         "threads": int(require_torch().get_num_threads()),
     }
     cmd = command or (
         f"secmarl rl compare --scenario {scenario} --steps {steps} --episodes {episodes} "
         f"--seed {seed} --security-penalty {security_penalty} --max-cycles {max_cycles} "
-        f"--process-noise {process_noise} --input-disturbance {input_disturbance} --out {out}"
+        f"--process-noise {process_noise} --input-disturbance {input_disturbance} "
+        f"--reward {reward} --out {out}"
     )
     md = out_dir / "comparison.md"
     _atomic_text(md, _markdown(policies, budget, cmd))
@@ -478,6 +484,7 @@ def compare(
         policies,
         {name: path / "learning_curve.csv" for name, path in runs.items()},
         out_dir / "comparison.png",
-        title=f"{scenario}: PPO {steps} steps/run, {episodes} evaluation episodes per policy",
+        title=f"{scenario}: PPO {steps} steps/run (reward {reward}), "
+        f"{episodes} evaluation episodes per policy",
     )
     return ComparisonResult(out=out_dir, markdown=md, figure=png, json=js, policies=policies)

@@ -19,7 +19,17 @@ from typing import Any
 
 from secmarl.errors import InputError
 
-__all__ = ["EnvConfig", "make_parallel_env", "make_centralized_env", "scenario_and_wts"]
+__all__ = [
+    "EnvConfig",
+    "make_parallel_env",
+    "make_centralized_env",
+    "scenario_and_wts",
+    "REWARDS",
+    "DEFAULT_REWARD",
+]
+
+REWARDS = ("abstraction", "progress", "acceptance")
+DEFAULT_REWARD = "abstraction"
 
 
 @dataclass(frozen=True)
@@ -33,7 +43,11 @@ class EnvConfig:
     max_cycles : int
         Episode length in control periods (truncation).
     reward : str
-        The environment's reward mode (``"progress"``: automaton progress, obstacle penalty).
+        The environment's reward mode (see ``envs/secure_drones.py``): ``"abstraction"``
+        (default: potential-based shaping with the distance in the abstraction x automaton
+        product, :mod:`secmarl.envs.shaping`), ``"progress"`` (automaton distance only, the
+        environment's own default) or ``"acceptance"``; all with the acceptance bonus and the
+        obstacle penalty.
     security_penalty : float
         Weight of the intruder wrapper's security penalty added to the rewards (0: none).
     intruder_in_observation : bool
@@ -45,7 +59,7 @@ class EnvConfig:
 
     scenario: str = "two_drones"
     max_cycles: int = 400
-    reward: str = "progress"
+    reward: str = "abstraction"
     security_penalty: float = 0.0
     intruder_in_observation: bool = True
     process_noise: float = 0.0
@@ -78,6 +92,10 @@ def make_parallel_env(config: EnvConfig, *, render_mode: str | None = None) -> A
     """
     if config.max_cycles < 1:
         raise InputError(f"must be >= 1, got {config.max_cycles}", field="max_cycles")
+    if config.reward not in REWARDS:
+        raise InputError(
+            f"unknown reward {config.reward!r}, expected one of {REWARDS}", field="reward"
+        )
     if config.security_penalty < 0:
         raise InputError(f"must be >= 0, got {config.security_penalty}", field="security_penalty")
     from secmarl.envs import secure_drones_v0
@@ -92,6 +110,7 @@ def make_parallel_env(config: EnvConfig, *, render_mode: str | None = None) -> A
         input_disturbance=config.input_disturbance,
         reward=config.reward,
         render_mode=render_mode,
+        wts=wts,
     )
     return IntruderObservationWrapper(
         env,

@@ -1,0 +1,220 @@
+"""The abstraction potential (reward="abstraction") against a brute-force networkx product."""
+
+from __future__ import annotations
+
+import pickle
+import random
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from secmarl.envs import secure_drones_v0
+from secmarl.envs.shaping import AbstractionPotential, ProductTooLarge
+from secmarl.labels import global_letter
+from secmarl.ltl import translate
+from secmarl.wts import WTS, Transition
+
+FORMULAS = (
+    "G F (a_1 & F b_2) & G !c",
+    "F a_1 & F b & G !c",
+    "G F a_1 & G F b_2",
+    "F (a_1 & b_2)",
+)
+
+
+def _random_wts(rng: random.Random, n: int, name: str, labels) -> WTS:
+    pairs = {(i, j) for i in range(n) for j in range(n) if rng.random() < 0.35}
+    pairs |= {(i, (i + 1) % n) for i in range(n) if rng.random() < 0.7}
+    pairs |= {(i, i) for i in range(n) if rng.random() < 0.7}  # staying: stutter edges
+    return WTS(
+        agent=name,
+        states=tuple(f"r{i}" for i in range(n)),
+        initial=(0,),
+        transitions=tuple(Transition(i, j, 1.0) for i, j in sorted(pairs)),
+        labels=labels,
+        observations=("y",) * n,
+        secret=(False,) * n,
+    )
+
+
+def _oracle(wts, aut):
+    """Explicit product (docs/architecture.md convention), targets, move distances, by hand."""
+    n = wts[0].n_states
+    glob = [(i, j) for i in range(n) for j in range(n)]
+
+    def letter(x):
+        return global_letter([w.labels[q] for w, q in zip(wts, x, strict=True)], aut.aps)
+
+    full, moves = nx.DiGraph(), nx.DiGraph()
+    for x in glob:
+        for s in range(aut.n_states):
+            full.add_node((x, s))
+            moves.add_node((x, s))
+    for x in glob:
+        for x2 in glob:
+            if not all(w.has_transition(a, b) for w, a, b in zip(wts, x, x2, strict=True)):
+                continue
+            for s in range(aut.n_states):
+                for s2 in range(aut.n_states):
+                    edge = next((e for e in aut.edges if e.source == s and e.target == s2), None)
+                    if edge is None or not edge.guard.holds(letter(x2)):
+                        continue
+                    full.add_edge((x, s), (x2, s2))
+                    if x2 != x:
+                        moves.add_edge((x, s), (x2, s2))
+    on_cycle = set()
+    for comp in nx.strongly_connected_components(full):
+        if len(comp) > 1:
+            on_cycle |= comp
+    on_cycle |= {v for v in full if full.has_edge(v, v)}
+    targets = {v for v in on_cycle if v[1] in aut.accepting}
+    dist = {}
+    for v in moves:  # plain BFS from every node: no cleverness to share with the kernel
+        lengths = nx.single_source_shortest_path_length(moves, v)
+        dist[v] = min((d for u, d in lengths.items() if u in targets), default=np.inf)
+    return glob, targets, dist, letter
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_distances_and_targets_match_brute_force(seed):
+    rng = random.Random(seed)
+    n = 4
+    labs = [frozenset(), frozenset({"a"}), frozenset({"b"}), frozenset({"c"})]
+    wts = [_random_wts(rng, n, f"a{k}", tuple(rng.sample(labs, n))) for k in range(2)]
+    aut = translate(FORMULAS[seed % len(FORMULAS)])
+    pot = AbstractionPotential.build(wts, aut)
+    glob, targets, dist, _ = _oracle(wts, aut)
+    for x in glob:
+        g = pot.global_index(x)
+        assert pot.global_state(g) == x
+        for s in range(aut.n_states):
+            assert pot.target[g, s] == ((x, s) in targets)
+            assert pot.distance[g, s] == dist[(x, s)], (x, s)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_potential_drops_by_exactly_one_along_shortest_paths(seed):
+    rng = random.Random(100 + seed)
+    n = 4
+    labs = [frozenset(), frozenset({"a"}), frozenset({"b"}), frozenset({"c"})]
+    wts = [_random_wts(rng, n, f"a{k}", tuple(rng.sample(labs, n))) for k in range(2)]
+    aut = translate(FORMULAS[seed % len(FORMULAS)])
+    pot = AbstractionPotential.build(wts, aut)
+    glob, _, dist, letter = _oracle(wts, aut)
+    checked = 0
+    for x0 in glob:  # the environment's tracker: a set of states, updated on region switches
+        states = aut.step(aut.initial, letter(x0))
+        x, d = x0, pot.abstract_distance(x0, states)
+        assert d == min((dist[(x0, s)] for s in states), default=np.inf)
+        while np.isfinite(d) and d > 0:
+            succ = [
+                x2
+                for x2 in glob
+                if x2 != x
+                and all(w.has_transition(a, b) for w, a, b in zip(wts, x, x2, strict=True))
+            ]
+            after = {x2: pot.abstract_distance(x2, aut.step(states, letter(x2))) for x2 in succ}
+            assert all(v >= d - 1 for v in after.values())  # no move gains more than 1
+            best = [x2 for x2, v in after.items() if v == d - 1]
+            assert best, "a shortest path must continue"
+            assert {tuple(r) for r in pot.next_states(x, states)} == set(best)
+            x = best[0]
+            states, d = aut.step(states, letter(x)), d - 1
+            assert pot.abstract_distance(x, states) == d
+            checked += 1
+        if d == 0:
+            assert any(pot.target[pot.global_index(x), s] for s in states)
+    assert checked > 0 or all(not np.isfinite(v) for v in dist.values())
+
+
+def _line_wts():
+    # A - B - C on a line, "goal" at C, self-loops everywhere
+    pairs = [(0, 0), (0, 1), (1, 0), (1, 1), (1, 2), (2, 1), (2, 2)]
+    return WTS(
+        agent="a",
+        states=("A", "B", "C"),
+        initial=(0,),
+        transitions=tuple(Transition(i, j, 1.0) for i, j in pairs),
+        labels=(frozenset(), frozenset(), frozenset({"goal"})),
+        observations=("y",) * 3,
+        secret=(False,) * 3,
+    )
+
+
+def test_continuous_term_is_the_fraction_left_to_the_next_centroid():
+    cen = np.array([[0.5, 0.5], [1.5, 0.5], [2.5, 0.5]])
+    aut = translate("G F goal")
+    pot = AbstractionPotential.build([_line_wts()], aut, centroids=cen)
+    states = aut.step(aut.initial, frozenset())
+    assert pot.abstract_distance((0,), states) == 2
+    for t in (0.0, 0.25, 0.6, 0.99):
+        p = cen[0] + t * (cen[1] - cen[0])
+        assert pot.potential((0,), states, p[None, :]) == pytest.approx(2 + (1 - t))
+    # a detour away from the next centroid is capped at 1
+    assert pot.potential((0,), states, np.array([[-5.0, 0.5]])) == pytest.approx(3.0)
+    with pytest.raises(ProductTooLarge):
+        AbstractionPotential.build([_line_wts()] * 3, aut, max_states=10)
+
+
+def test_env_potential_and_rewards_on_the_case_study():
+    from secmarl.abstraction import build_wts
+    from secmarl.envs.reference import SecurePlannerPolicy
+    from secmarl.scenario import load_scenario
+
+    sc = load_scenario("two_drones")
+    wts = build_wts(sc)
+    aut = translate(sc.task.ltl)
+    q4 = sc.region_index("q4")
+    _, _, dist, letter = _oracle(wts, aut)
+    d0 = min(dist[((q4, q4), s)] for s in aut.step(aut.initial, letter((q4, q4))))
+    assert 0 < d0 < np.inf
+
+    policy = SecurePlannerPolicy(sc, security="AB")
+    bonus = 0.75
+    env = secure_drones_v0.parallel_env(
+        scenario=sc,
+        reward="abstraction",
+        wts=wts,
+        acceptance_bonus=bonus,
+        max_cycles=policy.episode_length(2),
+    )
+    obs, infos = env.reset(seed=0)
+    # both drones at the centroid of q4: every next region is a full centroid-to-centroid away
+    assert infos["drone1"]["potential"] == pytest.approx(d0 + 1)
+    policy.reset()
+    total, accepted, step = 0.0, 0, 0
+    while env.agents:
+        obs, rewards, _, _, infos = env.step(policy(obs, infos))
+        info = infos["drone1"]
+        accepted += int(info["path_step"] > step and info["nba_accepting"])  # entered F
+        step = info["path_step"]
+        total += rewards["drone1"]
+        phi = info["potential"]
+        assert 0 <= phi <= env.potential.unreachable
+    # telescoping: sum of rewards = phi_0 - phi_T + bonus * acceptances (no obstacle visit)
+    assert accepted >= 2
+    assert total == pytest.approx(d0 + 1 - phi + bonus * accepted)
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.potential.distance.shape == env.potential.distance.shape
+
+
+def test_entering_the_obstacle_is_penalised_and_large_products_fall_back(monkeypatch):
+    env = secure_drones_v0.parallel_env(scenario="two_drones", reward="abstraction")
+    env.reset(seed=0, options={"x": {"drone1": [6.45, 1.0], "drone2": [1.5, 1.0]}})
+    phi = env._phi
+    _, rewards, _, _, infos = env.step({"drone1": np.array([3.0, 0.0]), "drone2": np.zeros(2)})
+    assert infos["drone1"]["nba_state"] == []  # G !obs violated
+    assert infos["drone1"]["potential"] == env.potential.unreachable > phi
+    assert (
+        rewards["drone2"] == pytest.approx(phi - env.potential.unreachable)
+        and rewards["drone2"] < 0
+    )
+    assert rewards["drone1"] == pytest.approx(rewards["drone2"] - env.obstacle_penalty)
+
+    import secmarl.envs.shaping as shaping
+
+    monkeypatch.setattr(shaping, "MAX_PRODUCT_STATES", 10)
+    with pytest.warns(UserWarning, match="falling back"):
+        small = secure_drones_v0.parallel_env(scenario="two_drones", reward="abstraction")
+    assert small.reward_kind == "progress" and small.potential is None
