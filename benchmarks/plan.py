@@ -23,8 +23,11 @@ from __future__ import annotations
 import argparse
 import math
 import multiprocessing as mp
+import os
 import sys
 import time
+
+_OOM = 3  # exit code of a baseline child that ran out of memory
 
 DEFAULT_CASES = (
     "two_drones",
@@ -105,9 +108,10 @@ def _child(queue, case, algorithm, security, memory_gb):
     limit = int(memory_gb * 2**30)
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))  # protect the machine
     try:
-        queue.put(_run(case, algorithm, security))
+        result = _run(case, algorithm, security)
     except MemoryError:
-        queue.put({"ok": False, "why": f"out of memory (> {memory_gb:g} GB)", "total": math.inf})
+        os._exit(_OOM)  # nothing can be allocated any more, not even the message
+    queue.put(result)
 
 
 def _run_with_timeout(
@@ -128,6 +132,8 @@ def _run_with_timeout(
             "total": math.inf,
             "timeout": timeout,
         }
+    if proc.exitcode == _OOM:
+        return {"ok": False, "why": f"out of memory (> {memory_gb:g} GB)", "total": math.inf}
     if queue.empty():
         return {
             "ok": False,

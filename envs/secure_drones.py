@@ -28,7 +28,7 @@ no contact a step lands exactly on the affine solution.
 | `[n, M n)` | the other agents' states, in `possible_agents` order (the agent itself skipped) |
 | next `p` | one-hot region of the agent (all zero outside the workspace) |
 | next `L` | the region's labels, multi-hot over `env.label_names` (sorted label vocabulary) |
-| next `S` | the tracked states of the task automaton, multi-hot over its `S` states |
+| next `S` | the tracked states of the task automaton over its `S` states (1 / 0.5 / 0, below) |
 
 State bounds are the workspace's bounding box (the walls keep drones inside it); everything else is
 in `[0, 1]`.  `env.observation_layout` gives the slices by name.
@@ -39,7 +39,10 @@ nondeterministic), reading the letter of the global state (`secmarl.labels.globa
 the first sample on, as the planner's product does (docs/architecture.md, "Product convention").
 The trace is the one of Definition 4: the automaton reads a new letter only when some agent
 switches region, so staying in a region is stuttering, not a step.  Together with the positions
-this makes the task Markov.  An empty set means the task is violated for good.
+this makes the task Markov.  An empty set means the task is violated for good.  The slice is 1
+for a tracked state reached by a run with the most accepting visits so far (the runs whose next
+accepting visit pays the bonus, see Rewards; before the first acceptance every tracked state),
+0.5 for the other tracked states, 0 for the rest.
 
 ## Actions
 
@@ -50,11 +53,16 @@ The input `u_i`, held over one period.  Out-of-box actions are clipped.  With
 
 `reward="progress"` (default), per step and agent, shared by all agents except the obstacle term:
 
-    (d_prev - d_new) + acceptance_bonus * [an accepting automaton state was just entered]
+    (d_prev - d_new) + acceptance_bonus * [one automaton run just completed one more lap]
     - obstacle_penalty * [this agent just entered a region labelled `obs`]
 
 where `d` is the least distance (in automaton edges) from a tracked state to an accepting state
-that lies on a cycle (`S` when no such state is reachable or the set is empty).
+that lies on a cycle (`S` when no such state is reachable or the set is empty).  Laps are
+counted per automaton run (`TaskTracker.step_laps`): the bonus is paid when the largest number
+of accepting visits of a single run grows beyond its previous maximum, so the bonus of an
+episode is the number of times one run has visited `F`.  (Paying whenever the tracked *set*
+meets `F` can be farmed: one run waits in a state one letter before `F` while another accepts,
+so re-entering that letter pays again without the task's other steps.)
 `reward="acceptance"` keeps only the last two terms.
 
 `reward="abstraction"` replaces the automaton distance by a potential in the product of the
@@ -65,7 +73,8 @@ agents' abstraction (the gWTS of `secmarl.abstraction.build_wts`) with the autom
 
 with `phi = d + c`: `d` the fewest global region switches from the current (regions, automaton
 set) to an accepting product state on a cycle, `c` in `[0, 1]` the fraction of the way the moving
-drones still have to go to the centroids of the next regions on a shortest product path.  It is
+drones still have to go to the centroids of the next regions on a shortest product path
+(relative to the farthest point of their current region).  It is
 dense (every move towards the next region pays) and potential-based (Ng et al. 1999), so it sums
 to `phi_0 - phi_T` over an episode.  Products with more than 2e6 states fall back to
 `"progress"` with a warning.  The WTSs can be passed as `wts` (default: built from the scenario).
@@ -81,6 +90,7 @@ together: the task is global); `truncations` at `max_cycles` steps.  `infos[agen
 | `labels` | sorted list of the region's labels |
 | `nba_state` | sorted list of the tracked automaton states (the set representation) |
 | `nba_accepting`, `nba_distance` | whether a tracked state is accepting; `d` above |
+| `nba_laps` | most accepting visits of one automaton run so far (bonuses paid) |
 | `contacts`, `contacts_step` | contacts of this drone so far in the episode, and in this step |
 | `x`, `u`, `t` | state (list of floats), applied input (list, after clipping), time |
 | `path_step` | number of discrete steps (global region switches) so far |
@@ -175,6 +185,24 @@ class TaskTracker:
         if out is None:
             out = frozenset(int(s) for s in self.automaton.step(src, letter))
             self._cache[key] = out
+        return out
+
+    def step_laps(self, laps: Mapping[int, int] | None, letter: frozenset[str]) -> dict[int, int]:
+        """Per reachable state, the most accepting visits of one run reaching it.
+
+        ``laps`` maps the current states to their counts (``None``: before the first letter).
+        A *set* of tracked states can meet ``F`` again and again without any single run doing so
+        (one run waits in a state while another accepts), so acceptance is counted per run: the
+        result's maximum is the number of times one automaton run has visited ``F``.
+        """
+        if laps is None:
+            laps = {int(s): 0 for s in self.automaton.initial}
+        out: dict[int, int] = {}
+        for s, k in laps.items():
+            for t in self.step(frozenset((s,)), letter):
+                v = k + (t in self.accepting)
+                if out.get(t, -1) < v:
+                    out[t] = v
         return out
 
     def best_distance(self, states: frozenset[int]) -> int:
@@ -320,7 +348,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
                 self.reward_kind = "progress"
         self._phi = 0.0
         self._letters: dict[tuple[int, ...], frozenset[str]] = {}
-        self._nba_vectors: dict[frozenset[int], np.ndarray] = {}
+        self._nba_vectors: dict[tuple[frozenset[int], frozenset[int]], np.ndarray] = {}
 
         verts = np.asarray(self.partition.workspace.vertices, dtype=float)
         self.x_low = verts.min(axis=0)
@@ -356,6 +384,9 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.x = np.tile(self.centroids[0], (M, 1))
         self.regions = np.zeros(M, dtype=np.int64)
         self.nba: frozenset[int] = frozenset()
+        self.nba_laps: dict[int, int] = {}
+        self.leaders: frozenset[int] = frozenset()
+        self.laps = 0
         self.t = 0.0
         self.cycles = 0
         self.path_step = 0
@@ -429,9 +460,12 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.path_step = 0
         self.contacts[:] = 0
         self.last_u = np.zeros((self.n_agents, self.m))
-        self.nba = self.task.step(None, self._letter(self.regions))
+        self.nba_laps = self.task.step_laps(None, self._letter(self.regions))
+        self.nba = frozenset(self.nba_laps)
+        self.laps = max(self.nba_laps.values(), default=0)
+        self.leaders = self._leaders()
         if self.potential is not None:
-            self._phi = self.potential.potential(self.regions, self.nba, self.x)
+            self._phi = self.potential.potential(self.regions, self.leaders, self.x)
         self.trail = [self.x.copy()]
         contacts_step = np.zeros(self.n_agents, dtype=np.int64)
         return self._observations(), self._infos(contacts_step, with_u=False)
@@ -510,9 +544,13 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         d_prev = self.task.best_distance(self.nba)
         accepted = False
         if not outside.any() and not np.array_equal(self.regions, previous):
-            self.nba = self.task.step(self.nba, self._letter(self.regions))
+            self.nba_laps = self.task.step_laps(self.nba_laps, self._letter(self.regions))
+            self.nba = frozenset(self.nba_laps)
             self.path_step += 1
-            accepted = bool(self.nba & self.task.accepting)
+            laps = max(self.nba_laps.values(), default=0)
+            accepted = laps > self.laps  # one run visited F once more than any run before
+            self.laps = max(self.laps, laps)
+            self.leaders = self._leaders()
         d_new = self.task.best_distance(self.nba)
         entered_obs = (~outside) & self._is_obstacle[np.maximum(self.regions, 0)]
         entered_obs &= self.regions != previous
@@ -523,7 +561,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             if self.reward_kind == "progress":
                 shared += float(d_prev - d_new)
             elif self.potential is not None:
-                phi = self.potential.potential(self.regions, self.nba, self.x)
+                phi = self.potential.potential(self.regions, self.leaders, self.x)
                 shared += self._phi - phi
                 self._phi = phi
             pen = (shared - self.obstacle_penalty * entered_obs).tolist()
@@ -560,7 +598,12 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             wts = build_wts(self.scenario)
         if len(wts) != M or any(int(w.n_states) != p for w in wts):
             raise InputError(f"wts must be {M} WTSs over the scenario's {p} regions", field="wts")
-        return AbstractionPotential.build(wts, self.task.automaton, centroids=self.centroids)
+        return AbstractionPotential.build(
+            wts,
+            self.task.automaton,
+            centroids=self.centroids,
+            vertices=[np.asarray(r.vertices, dtype=float) for r in self.partition.regions],
+        )
 
     def _letter(self, regions: np.ndarray) -> frozenset[str]:
         key = tuple(int(r) for r in regions)
@@ -571,13 +614,20 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             self._letters[key] = letter
         return letter
 
+    def _leaders(self) -> frozenset[int]:
+        """Tracked states reached by a run with the most accepting visits."""
+        top = max(self.nba_laps.values(), default=0)
+        return frozenset(s for s, k in self.nba_laps.items() if k == top)
+
     def _nba_vector(self) -> np.ndarray:
-        v = self._nba_vectors.get(self.nba)
+        key = (self.nba, self.leaders)
+        v = self._nba_vectors.get(key)
         if v is None:
             v = np.zeros(self.task.n_states, dtype=np.float32)
             if self.nba:
-                v[list(self.nba)] = 1.0
-            self._nba_vectors[self.nba] = v
+                v[list(self.nba)] = 0.5
+                v[list(self.leaders)] = 1.0
+            self._nba_vectors[key] = v
         return v
 
     def _observations(self) -> dict[str, np.ndarray]:
@@ -621,6 +671,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
                 "x": xs[i],
                 "t": float(self.t),
                 "path_step": int(self.path_step),
+                "nba_laps": int(self.laps),
             }
             if self.potential is not None:
                 info["potential"] = float(self._phi)

@@ -24,10 +24,14 @@ the automaton instead, the graph the planner searches:
       phi = d + c,   d = min_{s in S} D(x, s),
       c = min over next global states x' on a shortest path of
           mean over the agents i with x'_i != x_i of
-          min(1, |p_i - centroid(x'_i)| / |centroid(x_i) - centroid(x'_i)|)
+          min(1, |p_i - centroid(x'_i)| / R(x_i, x'_i))
 
-  ``c`` in ``[0, 1]`` is the fraction of the way still to go to the next region's centroid, so
-  moves inside a region get signal too; ``c = 0`` at a target.  ``phi = d_max + 2`` (``d_max``
+  with ``R(q, q')`` the largest distance from a point of region ``q`` (a vertex) to the centroid
+  of ``q'``.  ``c`` in ``[0, 1]`` is the fraction of the way still to go to the next region's
+  centroid, relative to the farthest point of the current region, so every move inside a region
+  towards the next one gets signal (normalising by the centroid-to-centroid distance instead
+  would saturate at 1, and give no signal, in the far half of a large region); ``c = 0`` at a
+  target.  ``phi = d_max + 2`` (``d_max``
   the largest finite distance) when no target is reachable (empty set: task violated) or a drone
   is outside the workspace.
 
@@ -124,6 +128,7 @@ class AbstractionPotential:
     unreachable: float
     _moves: sparse.csr_matrix = field(repr=False)
     _centroids: np.ndarray | None = field(repr=False)
+    _reach: np.ndarray | None = field(repr=False)
     _radix: np.ndarray = field(repr=False)
     _next_cache: dict = field(default_factory=dict, repr=False)
 
@@ -135,6 +140,7 @@ class AbstractionPotential:
         automaton: Any,
         *,
         centroids: np.ndarray | None = None,
+        vertices: Sequence[np.ndarray] | None = None,
         max_states: int = MAX_PRODUCT_STATES,
     ) -> AbstractionPotential:
         """Build the product and its distances.
@@ -147,6 +153,9 @@ class AbstractionPotential:
             The task's :class:`secmarl.ltl.BuchiAutomaton`.
         centroids
             ``(p, n)`` region centroids for the continuous sub-term (``None``: ``c = 0``).
+        vertices
+            Per region, its ``(k, n)`` vertices, for ``R(q, q')`` (``None``: the region's
+            centroid stands for its farthest point, ``R = |centroid(q) - centroid(q')|``).
         max_states
             Refuse (:class:`ProductTooLarge`) products with more nodes than this.
         """
@@ -212,6 +221,16 @@ class AbstractionPotential:
             dist = np.full(N, np.inf)
         finite = dist[np.isfinite(dist)]
         unreachable = float(finite.max() + 2) if finite.size else 2.0
+        cen = reach = None
+        if centroids is not None:
+            cen = np.asarray(centroids, dtype=float)
+            pts = [cen[i][None, :] for i in range(len(cen))] if vertices is None else vertices
+            reach = np.array(
+                [
+                    [np.linalg.norm(np.asarray(v, dtype=float) - c, axis=1).max() for c in cen]
+                    for v in pts
+                ]
+            )
         return cls(
             automaton=automaton,
             n_regions=n_regions,
@@ -220,7 +239,8 @@ class AbstractionPotential:
             target=target.reshape(n_global, S),
             unreachable=unreachable,
             _moves=moves,
-            _centroids=None if centroids is None else np.asarray(centroids, dtype=float),
+            _centroids=cen,
+            _reach=reach,
             _radix=radix,
         )
 
@@ -278,7 +298,7 @@ class AbstractionPotential:
         p = np.asarray(positions, dtype=float)
         moving = nxt != here[None, :]  # (K, M)
         goal = cen[nxt]  # (K, M, n)
-        span = np.linalg.norm(cen[here][None, :, :] - goal, axis=2)
+        span = self._reach[here[None, :], nxt]  # (K, M)
         left = np.linalg.norm(p[None, :, :] - goal, axis=2)
         frac = np.minimum(1.0, left / np.maximum(span, 1e-12))
         per = np.where(moving, frac, 0.0).sum(axis=1) / np.maximum(moving.sum(axis=1), 1)

@@ -17,7 +17,7 @@ run whose real -- and, if given, copy -- projection is that lasso), or says why 
 Examples
 --------
 >>> from secmarl.wts import WTS, Transition
->>> from secmarl.plan import _translate as translate
+>>> from secmarl.ltl import translate
 >>> w = WTS(agent="a1", states=("A", "B"), initial=(0,),
 ...         transitions=(Transition(0, 1, 1.0), Transition(1, 0, 1.0), Transition(0, 0, 0.5)),
 ...         labels=(frozenset(), frozenset({"goal"})), observations=("y", "y"),
@@ -159,10 +159,8 @@ def _check_args(security: str, algorithm: str, beta: float) -> None:
 
 
 def _translate(text: str):
-    try:
-        from secmarl.ltl import translate
-    except ImportError:  # the package's re-exports are not there yet
-        from secmarl.ltl.translate import translate_builtin as translate
+    from secmarl.ltl import translate
+
     return translate(text)
 
 

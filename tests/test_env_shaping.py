@@ -128,6 +128,18 @@ def test_potential_drops_by_exactly_one_along_shortest_paths(seed):
     assert checked > 0 or all(not np.isfinite(v) for v in dist.values())
 
 
+def _moves_from(wts, aut, letter, node):
+    """Successor product nodes of ``node`` by a move (some agent switches), by definition."""
+    (x, s) = node
+    n = wts[0].n_states
+    out = []
+    for x2 in [(i, j) for i in range(n) for j in range(n)]:
+        if x2 == x or not all(w.has_transition(a, b) for w, a, b in zip(wts, x, x2, strict=True)):
+            continue
+        out += [(x2, s2) for s2 in aut.successors(s, letter(x2))]
+    return out
+
+
 def _line_wts():
     # A - B - C on a line, "goal" at C, self-loops everywhere
     pairs = [(0, 0), (0, 1), (1, 0), (1, 1), (1, 2), (2, 1), (2, 2)]
@@ -143,16 +155,28 @@ def _line_wts():
 
 
 def test_continuous_term_is_the_fraction_left_to_the_next_centroid():
-    cen = np.array([[0.5, 0.5], [1.5, 0.5], [2.5, 0.5]])
+    # unit squares A, B, C side by side; "goal" in C
+    boxes = [np.array([[k, 0.0], [k + 1, 0.0], [k + 1, 1.0], [k, 1.0]]) for k in range(3)]
+    cen = np.array([b.mean(axis=0) for b in boxes])
     aut = translate("G F goal")
-    pot = AbstractionPotential.build([_line_wts()], aut, centroids=cen)
     states = aut.step(aut.initial, frozenset())
+    # without vertices: fraction of the centroid-to-centroid distance, capped at 1
+    pot = AbstractionPotential.build([_line_wts()], aut, centroids=cen)
     assert pot.abstract_distance((0,), states) == 2
     for t in (0.0, 0.25, 0.6, 0.99):
         p = cen[0] + t * (cen[1] - cen[0])
         assert pot.potential((0,), states, p[None, :]) == pytest.approx(2 + (1 - t))
-    # a detour away from the next centroid is capped at 1
     assert pot.potential((0,), states, np.array([[-5.0, 0.5]])) == pytest.approx(3.0)
+    # with vertices: relative to the farthest point of A (brute force over a grid of A)
+    pot = AbstractionPotential.build([_line_wts()], aut, centroids=cen, vertices=boxes)
+    g = np.linspace(0.0, 1.0, 41)
+    grid = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    far = np.linalg.norm(grid - cen[1], axis=1).max()
+    rng = np.random.default_rng(0)
+    for p in rng.uniform(0.0, 1.0, size=(20, 2)):
+        want = 2 + np.linalg.norm(p - cen[1]) / far
+        assert pot.potential((0,), states, p[None, :]) == pytest.approx(want)
+        assert 2 < want < 3  # never saturates inside A
     with pytest.raises(ProductTooLarge):
         AbstractionPotential.build([_line_wts()] * 3, aut, max_states=10)
 
@@ -180,8 +204,29 @@ def test_env_potential_and_rewards_on_the_case_study():
         max_cycles=policy.episode_length(2),
     )
     obs, infos = env.reset(seed=0)
-    # both drones at the centroid of q4: every next region is a full centroid-to-centroid away
-    assert infos["drone1"]["potential"] == pytest.approx(d0 + 1)
+    # both drones at the centroid of q4: c = least, over the oracle's shortest-path successors,
+    # mean over moving drones of |centroid(q4) - centroid(next)| / farthest point of q4
+    from secmarl.partition import partition_of
+
+    regions = partition_of(sc).regions
+    cen = [np.asarray(r.centroid, dtype=float) for r in regions]
+    start = aut.step(aut.initial, letter((q4, q4)))
+    nxt = {
+        v[0]
+        for s in start
+        if dist[((q4, q4), s)] == d0
+        for v in _moves_from(wts, aut, letter, ((q4, q4), s))
+        if dist[v] == d0 - 1
+    }
+    assert nxt
+
+    def frac(target):
+        far = np.linalg.norm(np.asarray(regions[q4].vertices) - cen[target], axis=1).max()
+        return np.linalg.norm(cen[q4] - cen[target]) / far
+
+    c0 = min(np.mean([frac(t) for t in x2 if t != q4]) for x2 in nxt)
+    assert 0 < c0 < 1
+    assert infos["drone1"]["potential"] == pytest.approx(d0 + c0)
     policy.reset()
     total, accepted, step = 0.0, 0, 0
     while env.agents:
@@ -194,7 +239,7 @@ def test_env_potential_and_rewards_on_the_case_study():
         assert 0 <= phi <= env.potential.unreachable
     # telescoping: sum of rewards = phi_0 - phi_T + bonus * acceptances (no obstacle visit)
     assert accepted >= 2
-    assert total == pytest.approx(d0 + 1 - phi + bonus * accepted)
+    assert total == pytest.approx(d0 + c0 - phi + bonus * accepted)
     clone = pickle.loads(pickle.dumps(env))
     assert clone.potential.distance.shape == env.potential.distance.shape
 
@@ -218,3 +263,46 @@ def test_entering_the_obstacle_is_penalised_and_large_products_fall_back(monkeyp
     with pytest.warns(UserWarning, match="falling back"):
         small = secure_drones_v0.parallel_env(scenario="two_drones", reward="abstraction")
     assert small.reward_kind == "progress" and small.potential is None
+
+
+@pytest.mark.parametrize("formula", FORMULAS + ("G F (scan_1 & F (encode_1 & F transmit_2))",))
+def test_laps_are_the_most_accepting_visits_of_one_run(formula):
+    from secmarl.envs.secure_drones import TaskTracker
+
+    aut = translate(formula)
+    tracker = TaskTracker(aut)
+    aps = sorted(aut.aps)
+    rng = random.Random(formula)
+    for _ in range(30):
+        word = [frozenset(a for a in aps if rng.random() < 0.4) for _ in range(rng.randint(1, 6))]
+        laps = None
+        for letter in word:
+            laps = tracker.step_laps(laps, letter)
+        # brute force: every run s0 s1 ... s_len (s0 initial, s_{k+1} in delta(s_k, w_k))
+        best: dict[int, int] = {}
+        runs = [[s] for s in aut.initial]
+        for letter in word:
+            runs = [r + [t] for r in runs for t in aut.successors(r[-1], letter)]
+        for r in runs:
+            visits = sum(1 for s in r[1:] if s in aut.accepting)
+            best[r[-1]] = max(best.get(r[-1], -1), visits)
+        assert laps == best
+
+
+def test_re_entering_transmit_is_not_a_lap_but_repeating_the_task_is():
+    from secmarl.envs.secure_drones import TaskTracker
+
+    aut = translate("G F (scan_1 & F (encode_1 & F transmit_2)) & F inspect_2 & G !obs")
+    tracker = TaskTracker(aut)
+    lap = [frozenset({"scan_1"}), frozenset({"encode_1"}), frozenset({"transmit_2"})]
+    word = [frozenset({"inspect_2"})] + lap + [frozenset(), frozenset({"transmit_2"})] * 5 + lap
+    laps, states, set_hits, most = None, None, 0, []
+    for letter in word:
+        laps = tracker.step_laps(laps, letter)
+        states = tracker.step(states, letter)
+        assert frozenset(laps) == states
+        set_hits += bool(states & tracker.accepting)
+        most.append(max(laps.values()))
+    assert set_hits >= 7  # the tracked set meets F at every re-entry of transmit_2 ...
+    assert most[4:14] == [1] * 10  # ... but no single run completes a second lap there
+    assert most[-1] == 2  # scan, encode, transmit again: the second lap

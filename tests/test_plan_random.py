@@ -1,7 +1,7 @@
 """Property tests of the planner on random small abstract instances.
 
-For every instance (2-3 agents, 3-5 regions, random observations, secrets, labels, weights and a
-random small formula, every security kind):
+For every instance (2 agents on 3-6 or 3 agents on 3-4 regions, random observations, secrets,
+labels, weights, a random small formula, every security kind):
 
 * ``fast`` and ``paper`` agree on the optimal cost, or both raise NoPlanError with one stage;
 * every plan is checked by the independent oracles of ``test_plan_oracle``: a path of ``T_g``
@@ -42,7 +42,7 @@ SECURITY = ("none", "A", "B", "AB")
 def _instance(seed: int):
     rng = random.Random(seed)
     agents = 2 if seed % 3 else 3
-    regions = rng.randint(3, 5) if agents == 2 else rng.randint(3, 4)
+    regions = rng.randint(3, 6) if agents == 2 else rng.randint(3, 4)
     wts = random_wts(rng, agents, regions)
     formula = random_formula(rng, agents)
     security = SECURITY[seed % 4]

@@ -33,9 +33,13 @@ judged by the same code.  Per episode:
 ``contacts``
     Physical contacts (walls, obstacles, drones) reported by the environment.
 ``accepting_visits``
-    How often the environment's task automaton entered an accepting state: the progress a
-    finite episode makes on the recurrent part of the task (``GF ...``), which the stutter
-    verdict cannot credit.
+    How often one run of the environment's task automaton visited an accepting state
+    (``infos["nba_laps"]``; environments without it: region switches into a tracked set with an
+    accepting state): the progress a finite episode makes on the recurrent part of the task
+    (``GF ...``), which the stutter verdict cannot credit.  Counting per run matters: the
+    tracked *set* can meet an accepting state at every re-entry of one region while no single
+    run does (a policy that farmed that got 182 "visits" per episode without ever repeating the
+    task's scan).
 ``valid``
     The log is a run of the abstraction (no jump between non-adjacent regions, no infeasible
     transition, stays in the workspace); an invalid run counts as failing LTL and both
@@ -248,7 +252,9 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
         ret += float(sum(float(r) for r in rewards.values()))
         info0 = infos.get(agents[0], {})
         last_nba = info0.get("nba_state", last_nba)
-        if has_acc and info0.get("path_step", path_step) > path_step:
+        if "nba_laps" in info0:  # accepting visits of one automaton run (the environment's)
+            visits = int(info0["nba_laps"])
+        elif has_acc and info0.get("path_step", path_step) > path_step:
             path_step = info0["path_step"]
             visits += bool(info0.get("nba_accepting"))
         for agent, info in infos.items():
