@@ -51,7 +51,7 @@ Examples
 ...         secret=(False,) * 3)
 >>> pot = AbstractionPotential.build([w], translate("G F goal"))
 >>> pot.abstract_distance((0,), pot.automaton.step(pot.automaton.initial, frozenset()))
-2
+2.0
 """
 
 from __future__ import annotations
