@@ -22,10 +22,10 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
-from secmarl.verify import discretize, read_rollout, verify, write_rollout
 
 from secmarl.abstraction import build_wts
 from secmarl.scenario import load_scenario
+from secmarl.verify import discretize, read_rollout, verify, write_rollout
 
 PREFIX = ["q4 q4", "q4 q6", "q4 q7", "q4 q2", "q6 q3", "q6 q2", "q7 q7", "q2 q6"]
 SUFFIX = ["q1 q4", "q2 q6"]

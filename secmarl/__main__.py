@@ -1,3 +1,5 @@
-from secmarl.cli import main
 import sys
+
+from secmarl.cli import main
+
 sys.exit(main())

@@ -8,10 +8,10 @@ import os
 
 import numpy as np
 import pytest
-from secmarl.verify import read_rollout, verify, write_discrete_rollout, write_rollout
 
 from secmarl.cli import main
 from secmarl.errors import RolloutError
+from secmarl.verify import read_rollout, verify, write_discrete_rollout, write_rollout
 
 AGENTS = ["drone1", "drone2"]
 

@@ -12,8 +12,8 @@ import random
 
 import numpy as np
 import pytest
-from secmarl.verify import type_a, type_a_agent, type_b
 
+from secmarl.verify import type_a, type_a_agent, type_b
 from secmarl.wts import WTS, Transition
 
 # ----------------------------------------------------------------------------------------------
@@ -186,9 +186,8 @@ def test_example1_scenario_cli(tmp_path, capsys):
     """The packaged example1 scenario end to end through ``secmarl verify --json``."""
     import json
 
-    from secmarl.verify import write_discrete_rollout
-
     from secmarl.cli import main
+    from secmarl.verify import write_discrete_rollout
 
     good, bad = tmp_path / "good.jsonl", tmp_path / "bad.jsonl"
     agents = ["agent1", "agent2"]

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from secmarl._atomic import atomic_path
+from secmarl.cli._args import nonnegative_float, positive_int
 
 __all__ = ["register", "run_demo", "DemoResult"]
 
@@ -309,20 +310,6 @@ def _handler(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
-def _nonneg(text: str) -> float:
-    v = float(text)
-    if not (np.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
-    return v
-
-
-def _positive(text: str) -> int:
-    v = int(text)
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
-    return v
-
-
 def register(subparsers: Any) -> None:
     """Add ``secmarl demo`` to the CLI."""
     p = subparsers.add_parser(
@@ -343,11 +330,11 @@ def register(subparsers: Any) -> None:
         default=None,
         help="security of the plan (default: the scenario's task)",
     )
-    p.add_argument("--laps", type=_positive, default=2, help="suffix laps to fly (default 2)")
-    p.add_argument("--frames", type=_positive, default=40, help="GIF frames (default 40)")
+    p.add_argument("--laps", type=positive_int, default=2, help="suffix laps to fly (default 2)")
+    p.add_argument("--frames", type=positive_int, default=40, help="GIF frames (default 40)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--process-noise", type=_nonneg, default=0.0)
-    p.add_argument("--input-disturbance", type=_nonneg, default=0.0)
+    p.add_argument("--process-noise", type=nonnegative_float, default=0.0)
+    p.add_argument("--input-disturbance", type=nonnegative_float, default=0.0)
     p.add_argument("--no-gif", action="store_true", help="skip episode.gif")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--json", action="store_true", help="also print a JSON summary")

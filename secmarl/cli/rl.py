@@ -9,35 +9,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from typing import Any
 
+from secmarl.cli._args import nonnegative_float, positive_int
 from secmarl.errors import InputError
 
 __all__ = ["register"]
 
 DEFAULT_SCENARIO = "two_drones"
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _nonneg_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
-    return value
 
 
 def register(subparsers: Any) -> None:
@@ -65,21 +45,21 @@ def register(subparsers: Any) -> None:
         p.add_argument("--seed", type=int, default=0, metavar="S", help="seed (default 0)")
         p.add_argument(
             "--max-cycles",
-            type=_positive_int,
+            type=positive_int,
             default=400,
             metavar="N",
             help="episode length in control periods (default 400)",
         )
         p.add_argument(
             "--process-noise",
-            type=_nonneg_float,
+            type=nonnegative_float,
             default=0.0,
             metavar="SIGMA",
             help="std of the environment's state noise per period (default 0)",
         )
         p.add_argument(
             "--input-disturbance",
-            type=_nonneg_float,
+            type=nonnegative_float,
             default=0.0,
             metavar="SIGMA",
             help="std of the environment's input disturbance (default 0)",
@@ -96,10 +76,10 @@ def register(subparsers: Any) -> None:
     tr = sub.add_parser("train", help="train PPO, SAC or TD3 as a centralized controller")
     common(tr)
     tr.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
-    tr.add_argument("--steps", type=_positive_int, required=True, metavar="N")
+    tr.add_argument("--steps", type=positive_int, required=True, metavar="N")
     tr.add_argument(
         "--security-penalty",
-        type=_nonneg_float,
+        type=nonnegative_float,
         default=0.0,
         metavar="W",
         help="weight of the intruder wrapper's security penalty (default 0)",
@@ -124,7 +104,7 @@ def register(subparsers: Any) -> None:
         metavar="reference|random|PATH",
         help="policy to score (repeatable); PATH is a model zip from `secmarl rl train`",
     )
-    ev.add_argument("--episodes", type=_positive_int, required=True, metavar="K")
+    ev.add_argument("--episodes", type=positive_int, required=True, metavar="K")
     ev.add_argument(
         "--security",
         choices=("none", "A", "B", "AB"),
@@ -133,7 +113,7 @@ def register(subparsers: Any) -> None:
     )
     ev.add_argument(
         "--security-penalty",
-        type=_nonneg_float,
+        type=nonnegative_float,
         default=0.0,
         metavar="W",
         help="security penalty in the reported return (default 0)",
@@ -151,35 +131,35 @@ def register(subparsers: Any) -> None:
     common(cp)
     cp.add_argument(
         "--steps",
-        type=_positive_int,
+        type=positive_int,
         default=DEFAULT_STEPS,
         metavar="N",
         help=f"PPO steps per run (default {DEFAULT_STEPS})",
     )
     cp.add_argument(
         "--episodes",
-        type=_positive_int,
+        type=positive_int,
         default=DEFAULT_EPISODES,
         metavar="K",
         help=f"evaluation episodes per policy (default {DEFAULT_EPISODES})",
     )
     cp.add_argument(
         "--security-penalty",
-        type=_nonneg_float,
+        type=nonnegative_float,
         default=DEFAULT_PENALTY,
         metavar="W",
         help=f"penalty of the second PPO run (default {DEFAULT_PENALTY})",
     )
     cp.add_argument(
         "--curve-points",
-        type=_positive_int,
+        type=positive_int,
         default=5,
         metavar="N",
         help="learning-curve points per PPO run (default 5)",
     )
     cp.add_argument(
         "--curve-episodes",
-        type=_positive_int,
+        type=positive_int,
         default=3,
         metavar="K",
         help="episodes per learning-curve point (default 3)",
