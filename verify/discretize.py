@@ -36,8 +36,6 @@ from .rollout import Rollout
 
 __all__ = ["DiscretePath", "discretize", "transition_matrices", "apply_semantics"]
 
-_CHUNK = 1 << 17  # points per locate() call (bounds the temporary membership arrays)
-
 
 @dataclass(frozen=True, eq=False)
 class DiscretePath:
@@ -216,74 +214,208 @@ def _discrete(rollout: Rollout, wts: tuple[WTS, ...]) -> DiscretePath:
 # continuous samples
 
 
-_STRIDE = 32  # samples between full point locations in the first pass
+_STRIDE = 16  # samples between anchors (fully located samples) in the first pass
+_BLOCK = 1 << 16  # points per kernel call (bounds the temporary arrays)
 
 
-def _locate_all(partition, x: np.ndarray, tol: float = FACET_TOL) -> np.ndarray:
+class _Locator:
+    """``Partition.locate`` with the same results, faster on many points.
+
+    Facet distances ``b - A x`` are computed elementwise (no skinny matrix products) against
+    the regions' stacked H-representations.  A distance within ``margin`` of the tolerance
+    boundary ``-tol`` is *ambiguous* (rounding could decide it either way); only points with
+    an ambiguous distance are passed to ``Partition.locate`` itself, so every decision is the
+    one ``Partition.locate`` makes.  ``margin`` bounds the rounding of both formulas (and of
+    the path lengths of :func:`_locate_all`) by a factor of ~10^4.
+    """
+
+    def __init__(self, partition, x: np.ndarray, tol: float) -> None:
+        self.partition = partition
+        self.tol = tol
+        R = partition.regions
+        n = partition.dim
+        k = max((r.n_facets for r in R), default=1)
+        A = np.empty((len(R), k, n))
+        b = np.empty((len(R), k))
+        for j, r in enumerate(R):  # pad with copies of row 0 (the minimum is unchanged)
+            A[j], b[j] = r.A[0], r.b[0]
+            A[j, : r.n_facets], b[j, : r.n_facets] = r.A, r.b
+        self.A, self.b = A, b
+        # largest |coordinate| without a temporary (NaN samples, which lie nowhere, ignored)
+        xmax = max(
+            float(np.fmax.reduce(x, axis=None, initial=0.0)),
+            -float(np.fmin.reduce(x, axis=None, initial=0.0)),
+        )
+        scale = 1.0 + float(np.abs(b).max(initial=0.0)) + n * xmax
+        self.margin = 1e-11 * scale
+
+    def depth_all(self, pts: np.ndarray) -> np.ndarray:
+        """``min_f (b_f - A_f x)`` of every point (shape (N, n)) in every region: (N, p)."""
+        N, n = pts.shape
+        out = np.empty((N, self.A.shape[0]))
+        cols = [np.ascontiguousarray(pts[:, d]) for d in range(n)]
+        acc = np.empty(N)
+        tmp = np.empty(N)
+        for j in range(self.A.shape[0]):
+            for f in range(self.A.shape[1]):
+                np.multiply(cols[0], -self.A[j, f, 0], out=acc)
+                for d in range(1, n):
+                    acc += np.multiply(cols[d], -self.A[j, f, d], out=tmp)
+                acc += self.b[j, f]
+                if f == 0:
+                    out[:, j] = acc
+                else:
+                    np.minimum(out[:, j], acc, out=out[:, j])
+        return out
+
+    def depth_in(self, pts: np.ndarray, regs: np.ndarray) -> np.ndarray:
+        """``min_f (b_f - A_f x)`` of every point (shape (N, n)) in its region ``regs[k]``."""
+        N, n = pts.shape
+        cols = [np.ascontiguousarray(pts[:, d]) for d in range(n)]
+        out = np.full(N, np.inf)
+        for f in range(self.A.shape[1]):  # per facet: gathers from (p,) tables
+            acc = self.b[:, f].take(regs)
+            for d in range(n):
+                acc -= self.A[:, f, d].take(regs) * cols[d]
+            np.minimum(out, acc, out=out)
+        return out
+
+    def locate(self, points: np.ndarray, previous=None) -> np.ndarray:
+        """``partition.locate(points, previous, tol)`` (points of shape (N, n))."""
+        pts = np.asarray(points, dtype=float).reshape(-1, self.partition.dim)
+        N = pts.shape[0]
+        prev = (
+            np.full(N, -1, dtype=np.int64)
+            if previous is None
+            else np.broadcast_to(np.asarray(previous, dtype=np.int64), (N,))
+        )
+        out = np.full(N, -1, dtype=np.int64)
+        p = self.A.shape[0]
+        if p == 0:
+            return out
+        for s in range(0, N, _BLOCK):
+            P, pv = pts[s : s + _BLOCK], prev[s : s + _BLOCK]
+            dep = self.depth_all(P)
+            inside = dep >= -self.tol + self.margin
+            unsure = np.abs(dep + self.tol) < self.margin
+            res = np.where(inside.any(axis=1), inside.argmax(axis=1), -1)
+            ok = (pv >= 0) & (pv < p)
+            keep = np.zeros(len(P), dtype=bool)
+            keep[ok] = inside[np.nonzero(ok)[0], pv[ok]]
+            res = np.where(keep, pv, res)
+            amb = np.nonzero(unsure.any(axis=1))[0]
+            if amb.size:
+                res[amb] = self.partition.locate(P[amb], previous=pv[amb], tol=self.tol)
+            out[s : s + _BLOCK] = res
+        return out
+
+
+def _locate_all(partition, x: np.ndarray, tol: float = FACET_TOL, loc=None) -> np.ndarray:
     """For every point of ``x`` (shape (T, M, n)) *a* region holding it, or -1 outside all.
 
-    Sample 0 gets ``partition.locate`` (the lowest-index region).  The others exploit that an
-    agent stays in one region for many samples: the samples are cut into windows of
-    ``_STRIDE``, the first sample of every window is located in full, every sample is then
-    tested against the region of its window's first sample, then of the next window's (one
-    region's facets instead of all, one matrix product per region), and only the samples
-    failing both tests are located in full.  The facet rule is applied afterwards by
-    :func:`_hysteresis`, which needs just this.
+    Sample 0 gets the lowest-index region (as ``partition.locate``).  The others exploit that
+    an agent stays in one region for many samples: every ``_STRIDE``-th sample (an *anchor*)
+    is located in full, with its depth ``h`` (the smallest facet distance) in its deepest
+    region; the facet rows have unit length, so a sample that the agent reaches from an anchor
+    over a path shorter (in the 1-norm of the steps, an upper bound of every facet distance's
+    change) than ``h + tol`` lies in that anchor's region.  Every sample between two anchors is
+    tested this way against both (a cumulative sum and two comparisons per sample, no facet
+    arithmetic, in cache-sized blocks of windows); the samples neither proves are tested
+    against the two anchors' regions directly, and only the rest are located in full.  The
+    facet rule is applied afterwards by :func:`_hysteresis`, which needs just this.
     """
+    x = np.ascontiguousarray(x, dtype=np.float64)
     T, M, n = x.shape
     S = _STRIDE
-    W = -(-T // S)  # windows of S samples per agent; window w starts at a located sample
-    pad = np.concatenate([x, np.repeat(x[-1:], W * S - T, axis=0)])  # (W*S, M, n)
-    X = np.ascontiguousarray(pad.transpose(1, 0, 2)).reshape(M * W, S, n)
-    coarse = np.asarray(partition.locate(X[:, 0]), dtype=np.int64).reshape(M, W)
-    nxt = np.concatenate([coarse[:, 1:], coarse[:, -1:]], axis=1).reshape(-1)
-    res = np.full((M * W, S), -1, dtype=np.int32)
+    loc = _Locator(partition, x, tol) if loc is None else loc
+    W = (T - 1) // S  # full windows; anchors at samples 0, S, ..., W*S
+    if W < 2 or not partition.regions:
+        return loc.locate(x).reshape(T, M)
+    anchors = np.ascontiguousarray(x[: W * S + 1 : S]).reshape(-1, n)  # ((W+1)*M, n)
+    depth = np.concatenate(
+        [loc.depth_all(anchors[s : s + _BLOCK]) for s in range(0, len(anchors), _BLOCK)]
+    )
+    c = depth.argmax(axis=1)
+    h = depth[np.arange(len(c)), c]
+    robust = h >= -tol + loc.margin
+    thr = np.where(robust, h + (tol - loc.margin), -np.inf).reshape(W + 1, M)
+    c = np.where(robust, c, -2).reshape(W + 1, M)
+    thr, c = thr.T.copy(), c.T.copy()  # (M, W + 1): agent-major, like everything below
+    rT = np.empty((M, T), dtype=np.int64)  # returned as its (T, M) view
+    B = max(1, _BLOCK // (S * M))  # windows per block
+    dist = np.empty((M, B * S))
+    tmp = np.empty((M, B * S))
+    fwd = np.empty((M, B, S), dtype=bool)
+    bwd = np.empty((M, B, S), dtype=bool)
+    unknown = []
+    for w0 in range(0, W, B):
+        nb = min(B, W - w0)
+        xb = x[w0 * S : (w0 + nb) * S + 1]
+        d, e = dist[:, : nb * S], tmp[:, : nb * S]
+        # 1-norm of the steps, summed within each window: d3[i, w, s] = path length of agent i
+        # from anchor w to sample w*S + s + 1
+        np.subtract(xb[1:, :, 0].T, xb[:-1, :, 0].T, out=d)
+        np.abs(d, out=d)
+        for k in range(1, n):
+            np.subtract(xb[1:, :, k].T, xb[:-1, :, k].T, out=e)
+            np.abs(e, out=e)
+            d += e
+        d3 = d.reshape(M, nb, S)
+        np.cumsum(d3, axis=2, out=d3)
+        f3, b3, e3 = fwd[:, :nb], bwd[:, :nb], e.reshape(M, nb, S)
+        np.less_equal(d3, thr[:, w0 : w0 + nb, None], out=f3)
+        np.subtract(d3[:, :, -1:], thr[:, w0 + 1 : w0 + nb + 1, None], out=e3)
+        np.greater_equal(d3, e3, out=b3)
+        body = rT[:, w0 * S + 1 : (w0 + nb) * S + 1].reshape(M, nb, S)
+        body[...] = -2
+        np.copyto(body, c[:, w0 + 1 : w0 + nb + 1, None], where=b3)
+        np.copyto(body, c[:, w0 : w0 + nb, None], where=f3)
+        np.logical_or(f3, b3, out=f3)
+        ai, wi, si = np.nonzero(~f3)
+        if ai.size:
+            unknown.append(((w0 + wi) * S + si + 1, ai, w0 + wi))
+    r = rT.T
+    r[: W * S + 1 : S] = c.T
+    r[W * S + 1 :] = -2  # the tail after the last anchor
+    r[0] = partition.locate(x[0], tol=tol)  # the lowest-index region
+    ia, wa = np.nonzero(c[:, 1:] == -2)  # anchors without a robust region
+    tail = np.arange(W * S + 1, T)
+    rest_k = [(wa + 1) * S, np.repeat(tail, M)]
+    rest_i = [ia, np.tile(np.arange(M), tail.size)]
+    if unknown:
+        k, i, w = (np.concatenate(v) for v in zip(*unknown, strict=True))
+        pts = x[k, i]
+        for nxt in (0, 1):  # the two anchors' regions first
+            cand = c[i, w + nxt]
+            ok = cand >= 0
+            hit = np.zeros(k.size, dtype=bool)
+            hit[ok] = loc.depth_in(pts[ok], cand[ok]) >= -tol + loc.margin
+            r[k[hit], i[hit]] = cand[hit]
+            k, i, w, pts = k[~hit], i[~hit], w[~hit], pts[~hit]
+        rest_k.append(k)
+        rest_i.append(i)
+    k, i = np.concatenate(rest_k), np.concatenate(rest_i)  # the rest (and the tail) in full
+    if k.size:
+        r[k, i] = loc.locate(x[k, i])
+    return r
 
-    def inside(j: int, w: np.ndarray) -> np.ndarray:
-        reg = partition.regions[j]
-        d = X[w] @ reg.A.T - reg.b  # (len(w), S, k) facet violations
-        worst = d[..., 0]
-        for f in range(1, d.shape[2]):  # a max over a short axis, without ufunc.reduce
-            worst = np.maximum(worst, d[..., f])
-        return worst <= tol
 
-    g0 = coarse.reshape(-1)
-    step = max(1, _CHUNK // S)
-    for j in np.unique(g0[g0 >= 0]).tolist():  # each window against its first sample's region
-        sel = np.nonzero(g0 == j)[0]
-        for s in range(0, sel.size, step):
-            w = sel[s : s + step]
-            res[w] = np.where(inside(j, w), j, -1)
-    open_ = np.nonzero((res < 0).any(axis=1) & (nxt >= 0))[0]
-    for j in np.unique(nxt[open_]).tolist():  # the rest against the next window's region
-        w = open_[nxt[open_] == j]
-        sub = res[w]
-        sub[(sub < 0) & inside(j, w)] = j
-        res[w] = sub
-    r = res.reshape(M, W * S)[:, :T].T.astype(np.int64)  # (T, M)
-    miss = np.argwhere(r < 0)
-    if miss.size:
-        r[miss[:, 0], miss[:, 1]] = partition.locate(x[miss[:, 0], miss[:, 1]])
-    r[0] = partition.locate(x[0])
-    out = r
-    return out
-
-
-def _hysteresis(partition, pts: np.ndarray, r: np.ndarray, prev0: int) -> np.ndarray:
+def _hysteresis(locator, pts: np.ndarray, r: np.ndarray, prev0: int) -> np.ndarray:
     """Apply the facet rule along one agent's samples.
 
     ``r`` holds, for every sample, *some* region containing it (or -1); the result ``s``
     satisfies ``s[k] = locate(pts[k], previous=s[k-1])`` and ``s[0] = locate(pts[0], prev0)``.
     A sample whose region equals its predecessor's is already settled (that region holds it),
     so only switching samples are evaluated, and a change is propagated forward.
+    ``locator`` is the partition or a :class:`_Locator` of it (same results).
     """
     r = r.copy()
     T = r.shape[0]
     if prev0 >= 0:
-        r[0] = partition.locate(pts[:1], previous=np.array([prev0]))[0]
+        r[0] = locator.locate(pts[:1], previous=np.array([prev0]))[0]
     cand = np.nonzero(r[1:] != r[:-1])[0] + 1
     while cand.size:
-        new = np.asarray(partition.locate(pts[cand], previous=r[cand - 1]), dtype=np.int64)
+        new = np.asarray(locator.locate(pts[cand], previous=r[cand - 1]), dtype=np.int64)
         moved = new != r[cand]
         changed = cand[moved]
         r[changed] = new[moved]
@@ -294,7 +426,7 @@ def _hysteresis(partition, pts: np.ndarray, r: np.ndarray, prev0: int) -> np.nda
 
 
 def _continuous(rollout: Rollout, wts: tuple[WTS, ...], partition) -> DiscretePath:
-    t, x = rollout.t, rollout.x
+    t, x = rollout.t, np.ascontiguousarray(rollout.x, dtype=np.float64)
     T, M, n = x.shape
     if n != partition.dim:
         raise RolloutError(
@@ -303,10 +435,11 @@ def _continuous(rollout: Rollout, wts: tuple[WTS, ...], partition) -> DiscretePa
             line=rollout.line_of(0),
             field="x",
         )
-    first = _locate_all(partition, x)
+    loc = _Locator(partition, x, FACET_TOL)
+    first = _locate_all(partition, x, FACET_TOL, loc)
     r = np.empty_like(first)
     for i in range(M):
-        r[:, i] = _hysteresis(partition, x[:, i], first[:, i], -1)
+        r[:, i] = _hysteresis(loc, x[:, i], first[:, i], -1)
     outside = r < 0
     if outside.any():
         k, i = np.argwhere(outside)[0]
@@ -328,7 +461,7 @@ def _continuous(rollout: Rollout, wts: tuple[WTS, ...], partition) -> DiscretePa
         for i in range(M):
             prev = int(r[T - 1, i])
             for _ in range(3):
-                lap[:, i] = _hysteresis(partition, x[K:, i], r[K:, i], prev)
+                lap[:, i] = _hysteresis(loc, x[K:, i], r[K:, i], prev)
                 if lap[-1, i] == prev:
                     break
                 prev = int(lap[-1, i])
@@ -344,7 +477,10 @@ def _continuous(rollout: Rollout, wts: tuple[WTS, ...], partition) -> DiscretePa
         ext_r = np.concatenate([r, lap])
         ext_idx = np.concatenate([np.arange(T), np.arange(K, T)])
         ext_t = np.concatenate([t, t[K:] + period])
-    switch = np.concatenate([[True], np.any(ext_r[1:] != ext_r[:-1], axis=1)])
+    switch = np.ones(ext_r.shape[0], dtype=bool)
+    np.not_equal(ext_r[1:, 0], ext_r[:-1, 0], out=switch[1:])
+    for i in range(1, M):  # an `any` over the short agent axis, column by column
+        switch[1:] |= ext_r[1:, i] != ext_r[:-1, i]
     pos = np.nonzero(switch)[0]
     first_lap = pos[pos < T]
     states, record, time = ext_r[pos], ext_idx[pos], ext_t[pos]
