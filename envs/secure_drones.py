@@ -79,10 +79,24 @@ dense (every move towards the next region pays) and potential-based (Ng et al. 1
 to `phi_0 - phi_T` over an episode.  Products with more than 2e6 states fall back to
 `"progress"` with a warning.  The WTSs can be passed as `wts` (default: built from the scenario).
 
+## Invalid moves
+
+At every step where some drone switches region (a step of the discrete path of Definition 4),
+each drone's move ``previous region -> new region`` (a self-loop for a drone that stays) is
+checked against its WTS (``secmarl.abstraction.build_wts``, or the ``wts`` argument): it is
+*invalid* if it is not a transition of the WTS or the two regions share no facet
+(``partition.adjacency``; e.g. a cut through a point where two regions only touch).  These are
+the verifier's two checks (``secmarl.verify``), so a log is a run of the abstraction iff no step
+flags a drone (leaving the workspace aside, which terminates the episode).  Each invalid move
+costs that drone ``invalid_move_penalty`` (default 0: off) and, with
+``terminate_on_invalid_move=True``, ends the episode (all agents).  Without ``wts`` the WTSs are
+built (one QP per candidate transition) at the first region switch.
+
 ## Episode end
 
-`terminations` when any drone leaves the workspace or touches a solid obstacle (all agents end
-together: the task is global); `truncations` at `max_cycles` steps.  `infos[agent]` holds:
+`terminations` when any drone leaves the workspace, touches a solid obstacle or (with
+`terminate_on_invalid_move`) makes an invalid move (all agents end together: the task is
+global); `truncations` at `max_cycles` steps.  `infos[agent]` holds:
 
 | key | value |
 |---|---|
@@ -95,6 +109,8 @@ together: the task is global); `truncations` at `max_cycles` steps.  `infos[agen
 | `x`, `u`, `t` | state (list of floats), applied input (list, after clipping), time |
 | `path_step` | number of discrete steps (global region switches) so far |
 | `potential` | `phi` (only with `reward="abstraction"`) |
+| `invalid_move` | this step's move of the agent is no move of its WTS (above) |
+| `invalid_moves` | invalid moves of this agent so far in the episode |
 
 ## Arguments
 
@@ -103,7 +119,8 @@ together: the task is global); `truncations` at `max_cycles` steps.  `infos[agen
 :mod:`secmarl.envs.dynamics`), `solid_obstacles`, `drone_contact`, `drone_radius`, `render_mode`
 (`"human"`, `"rgb_array"`), `reward`, `obstacle_penalty`, `acceptance_bonus`,
 `render_copies` (copy trajectories to draw, shape `(T, M, n)`, e.g. the reference plan's),
-`wts` (the agents' WTSs for `reward="abstraction"`).
+`wts` (the agents' WTSs, for `reward="abstraction"` and the move check),
+`invalid_move_penalty` (>= 0, default 0), `terminate_on_invalid_move` (default False).
 `reset(seed=..., options={"initial": {agent: region}, "x": {agent: state}})` chooses where drones
 start (default: the centroid of an initial region drawn from `np_random`).
 
@@ -291,6 +308,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         acceptance_bonus: float = 1.0,
         render_copies: np.ndarray | None = None,
         wts: Any = None,
+        invalid_move_penalty: float = 0.0,
+        terminate_on_invalid_move: bool = False,
     ) -> None:
         super().__init__()
         from secmarl.ltl import translate
@@ -320,6 +339,14 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.reward_kind = reward
         self.obstacle_penalty = float(obstacle_penalty)
         self.acceptance_bonus = float(acceptance_bonus)
+        penalty = float(invalid_move_penalty)
+        if not np.isfinite(penalty) or penalty < 0:
+            raise InputError(
+                f"must be a finite number >= 0, got {invalid_move_penalty!r}",
+                field="invalid_move_penalty",
+            )
+        self.invalid_move_penalty = penalty
+        self.terminate_on_invalid_move = bool(terminate_on_invalid_move)
         self.render_copies = None if render_copies is None else np.asarray(render_copies)
 
         self.n = int(self.dynamics.Ad.shape[1])
@@ -341,6 +368,15 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         )
 
         self.task = TaskTracker(translate(sc.task.ltl))
+        if wts is not None:
+            wts = tuple(wts)
+            if len(wts) != self.n_agents or any(int(w.n_states) != self.p for w in wts):
+                raise InputError(
+                    f"wts must be {self.n_agents} WTSs over the scenario's {self.p} regions",
+                    field="wts",
+                )
+        self.wts = wts  # built on the first region switch if not given (move check)
+        self._allowed: np.ndarray | None = None  # (M, p, p) moves of Definition 4, lazily
         self.potential = None
         if self.reward_kind == "abstraction":
             self.potential = self._build_potential(wts)
@@ -391,6 +427,10 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.cycles = 0
         self.path_step = 0
         self.contacts = np.zeros(M, dtype=np.int64)
+        self._no_invalid = np.zeros(M, dtype=bool)
+        self._no_invalid.flags.writeable = False  # shared by every step without a switch
+        self.invalid_step = self._no_invalid
+        self.invalid_moves = np.zeros(M, dtype=np.int64)
         self.last_u = np.zeros((M, self.m))
         self.trail: list[np.ndarray] = []
         self._renderer = None
@@ -459,6 +499,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.cycles = 0
         self.path_step = 0
         self.contacts[:] = 0
+        self.invalid_step = self._no_invalid
+        self.invalid_moves = np.zeros(self.n_agents, dtype=np.int64)
         self.last_u = np.zeros((self.n_agents, self.m))
         self.nba_laps = self.task.step_laps(None, self._letter(self.regions))
         self.nba = frozenset(self.nba_laps)
@@ -543,7 +585,11 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
 
         d_prev = self.task.best_distance(self.nba)
         accepted = False
+        self.invalid_step = self._no_invalid
         if not outside.any() and not np.array_equal(self.regions, previous):
+            agents = np.arange(self.n_agents)
+            self.invalid_step = ~self._moves()[agents, previous, self.regions]
+            self.invalid_moves += self.invalid_step
             self.nba_laps = self.task.step_laps(self.nba_laps, self._letter(self.regions))
             self.nba = frozenset(self.nba_laps)
             self.path_step += 1
@@ -566,7 +612,11 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
                 self._phi = phi
             pen = (shared - self.obstacle_penalty * entered_obs).tolist()
             rewards = dict(zip(self.possible_agents, pen, strict=True))
+        if self.invalid_move_penalty and self.invalid_step.any():
+            for i in np.flatnonzero(self.invalid_step).tolist():
+                rewards[self.possible_agents[i]] -= self.invalid_move_penalty
         end = bool(outside.any() or moved.hit_obstacle.any())
+        end |= self.terminate_on_invalid_move and bool(self.invalid_step.any())
         trunc = self.cycles >= self.max_cycles
         terminations = dict.fromkeys(self.possible_agents, end)
         truncations = dict.fromkeys(self.possible_agents, trunc and not end)
@@ -580,6 +630,29 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         return observations, rewards, terminations, truncations, infos
 
     # ------------------------------------------------------------------ helpers
+    def _moves(self) -> np.ndarray:
+        """``allowed[i, a, b]``: agent ``i`` may go ``a -> b`` in one step of Definition 4.
+
+        True iff ``a -> b`` is a transition of agent ``i``'s WTS and the regions are equal or
+        share a facet (``partition.adjacency``), the two checks of the verifier
+        (``secmarl.verify``).  The WTSs are built on first use unless given as ``wts``.
+        """
+        if self._allowed is None:
+            if self.wts is None:
+                from secmarl.abstraction import build_wts
+
+                self.wts = tuple(build_wts(self.scenario))
+            p = self.p
+            adjacent = np.eye(p, dtype=bool)
+            for a, b in self.partition.adjacency:
+                adjacent[a, b] = adjacent[b, a] = True
+            allowed = np.zeros((self.n_agents, p, p), dtype=bool)
+            for i, w in enumerate(self.wts):
+                for tr in w.transitions:
+                    allowed[i, int(tr.source), int(tr.target)] = True
+            self._allowed = allowed & adjacent
+        return self._allowed
+
     def _build_potential(self, wts: Any) -> Any:
         """The product potential of ``reward="abstraction"``, or ``None`` if too large."""
         from secmarl.envs.shaping import MAX_PRODUCT_STATES, AbstractionPotential
@@ -595,9 +668,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         if wts is None:
             from secmarl.abstraction import build_wts
 
-            wts = build_wts(self.scenario)
-        if len(wts) != M or any(int(w.n_states) != p for w in wts):
-            raise InputError(f"wts must be {M} WTSs over the scenario's {p} regions", field="wts")
+            wts = self.wts = tuple(build_wts(self.scenario))
         return AbstractionPotential.build(
             wts,
             self.task.automaton,
@@ -656,6 +727,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         regions = self.regions.tolist()
         contacts = self.contacts.tolist()
         step_contacts = contacts_step.tolist()
+        invalid_step = self.invalid_step.tolist()
+        invalid_moves = self.invalid_moves.tolist()
         out = {}
         for i, agent in enumerate(self.possible_agents):
             r = regions[i]
@@ -672,6 +745,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
                 "t": float(self.t),
                 "path_step": int(self.path_step),
                 "nba_laps": int(self.laps),
+                "invalid_move": invalid_step[i],
+                "invalid_moves": invalid_moves[i],
             }
             if self.potential is not None:
                 info["potential"] = float(self._phi)

@@ -155,6 +155,28 @@ def compare(x, wts, loop=None):
     return "ok"
 
 
+def slow_trajectory(rng: random.Random, T: int, M: int) -> np.ndarray:
+    """Long walks on a 1/32 lattice: many samples per region, many exactly on facets."""
+    pos = [[rng.randint(0, 64), rng.randint(0, 64)] for _ in range(M)]
+    xs = []
+    for _ in range(T):
+        for p in pos:
+            axis, step = rng.randrange(2), rng.choice([-1, 0, 0, 1])
+            p[axis] = min(64, max(0, p[axis] + step))
+        xs.append([[p[0] / 32, p[1] / 32] for p in pos])
+    return np.array(xs, dtype=float)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_long_slow_runs_match_oracle(seed):
+    """Thousands of samples, so the windowed fast path of the locator is exercised."""
+    rng = random.Random(900 + seed)
+    M = rng.randint(1, 3)
+    T = rng.randint(2000, 4000)
+    x = slow_trajectory(rng, T, M)
+    assert compare(x, make_wts(None, M), loop=None if seed % 2 else rng.randrange(T)) == "ok"
+
+
 @pytest.mark.parametrize("seed", range(60))
 def test_finite_matches_oracle(seed):
     rng = random.Random(seed)

@@ -23,7 +23,7 @@ DEFAULT_SCENARIO = "two_drones"
 def register(subparsers: Any) -> None:
     """Add ``rl`` with its ``train``, ``eval`` and ``compare`` sub-commands."""
     from secmarl.rl.compare import DEFAULT_EPISODES, DEFAULT_PENALTY, DEFAULT_STEPS
-    from secmarl.rl.factory import DEFAULT_REWARD, REWARDS
+    from secmarl.rl.factory import DEFAULT_INVALID_MOVE_PENALTY, DEFAULT_REWARD, REWARDS
 
     rl = subparsers.add_parser(
         "rl",
@@ -71,6 +71,16 @@ def register(subparsers: Any) -> None:
             help="environment reward: abstraction (potential-based shaping with the distance in "
             "the abstraction x automaton product), progress (automaton distance) or acceptance "
             f"(default {DEFAULT_REWARD}; `eval` of a model uses the model's own)",
+        )
+        p.add_argument(
+            "--invalid-move-penalty",
+            type=nonnegative_float,
+            default=DEFAULT_INVALID_MOVE_PENALTY,
+            metavar="W",
+            help="reward subtracted from a drone whose region switch is not a move of its WTS "
+            "(e.g. a corner cut through a point where two regions only touch), which makes the "
+            "run no run of the abstraction; 0 turns it off "
+            f"(default {DEFAULT_INVALID_MOVE_PENALTY})",
         )
 
     tr = sub.add_parser("train", help="train PPO, SAC or TD3 as a centralized controller")
@@ -180,6 +190,7 @@ def _train(args: argparse.Namespace) -> int:
         security_penalty=args.security_penalty,
         process_noise=args.process_noise,
         input_disturbance=args.input_disturbance,
+        invalid_move_penalty=args.invalid_move_penalty,
     )
     out = args.out or f"rl_runs/{args.algo}"
     result = train(
@@ -230,6 +241,7 @@ def _eval(args: argparse.Namespace) -> int:
         security_penalty=args.security_penalty,
         process_noise=args.process_noise,
         input_disturbance=args.input_disturbance,
+        invalid_move_penalty=args.invalid_move_penalty,
     )
     policies = evaluate_specs(
         specs,
@@ -288,6 +300,7 @@ def _compare(args: argparse.Namespace) -> int:
         process_noise=args.process_noise,
         input_disturbance=args.input_disturbance,
         reward=args.reward,
+        invalid_move_penalty=args.invalid_move_penalty,
         out=args.out,
         curve_points=args.curve_points,
         curve_episodes=args.curve_episodes,

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from secmarl.errors import InputError
-from secmarl.rl.factory import DEFAULT_REWARD, EnvConfig
+from secmarl.rl.factory import DEFAULT_INVALID_MOVE_PENALTY, DEFAULT_REWARD, EnvConfig
 
 __all__ = [
     "ComparisonResult",
@@ -64,6 +64,7 @@ _TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("path_cost", "path cost", "mean"),
     ("return", "return", "mean"),
     ("contacts", "contacts", "mean"),
+    ("invalid_moves", "inv. moves", "mean"),
     ("accepting_visits", "acc. visits", "mean"),
 )
 
@@ -150,6 +151,7 @@ def evaluate_specs(
                     scenario=config.scenario,
                     max_cycles=config.max_cycles,
                     security_penalty=config.security_penalty,
+                    invalid_move_penalty=config.invalid_move_penalty,
                     process_noise=config.process_noise,
                     input_disturbance=config.input_disturbance,
                 )
@@ -256,22 +258,24 @@ def plot_comparison(
         (ax_task, _TASK_CURVES, "learning curves: task (verifier)"),
         (ax_sec, _SECURITY_CURVES, "learning curves: security (verifier, intruder)"),
     ):
-        for name, curve in read.items():
+        for k, (name, curve) in enumerate(read.items()):
             if not curve.get("steps"):
                 continue
-            for key, label, style in keys:
+            # runs with equal rates would hide each other: shift each run's curves a little
+            shift = 0.015 * (k - (len(read) - 1) / 2)
+            for j, (key, label, style) in enumerate(keys):
                 if key in curve:
                     ax.plot(
                         curve["steps"],
-                        curve[key],
+                        np.asarray(curve[key], dtype=float) + shift,
                         style,
                         color=colour[name],
-                        marker="o",
-                        markersize=3,
+                        marker="osv"[j % 3],
+                        markersize=4,
                         label=f"{name}: {label}",
                     )
         ax.set_xlabel("training steps")
-        ax.set_ylabel("fraction of learning-curve episodes")
+        ax.set_ylabel("fraction of learning-curve episodes (runs offset by 0.015)")
         ax.set_ylim(-0.04, 1.06)
         ax.set_title(title_)
         if ax.lines:
@@ -330,7 +334,8 @@ def _markdown(
         f"{budget['episodes']} evaluation episodes per policy (seeds {budget['seed']}.."
         f"{budget['seed'] + budget['episodes'] - 1}) of {budget['max_cycles']} control periods, "
         f"process noise {budget['process_noise']}, input disturbance "
-        f"{budget['input_disturbance']}, reward `{budget.get('reward', 'progress')}`; "
+        f"{budget['input_disturbance']}, reward `{budget.get('reward', 'progress')}`, "
+        f"invalid-move penalty {budget.get('invalid_move_penalty', 0.0)}; "
         f"wall time {budget['seconds']:.0f} s on {budget['threads']} torch thread(s).",
         "",
         "Rates: fraction of episodes with 95% Wilson interval; other columns: mean with 95% "
@@ -357,6 +362,7 @@ def compare(
     process_noise: float = 0.0,
     input_disturbance: float = 0.0,
     reward: str = DEFAULT_REWARD,
+    invalid_move_penalty: float = DEFAULT_INVALID_MOVE_PENALTY,
     out: str | os.PathLike = "rl_compare",
     curve_points: int = 5,
     curve_episodes: int = 3,
@@ -385,6 +391,9 @@ def compare(
         Noise of the environment (training and evaluation; 0: the deterministic case study).
     reward
         The environment's reward (training and the reported return), see :class:`EnvConfig`.
+    invalid_move_penalty
+        Penalty of a region switch that is no move of the abstraction (training and the
+        reported return), see :class:`EnvConfig`.
     out
         Output folder.
     curve_points, curve_episodes
@@ -408,6 +417,7 @@ def compare(
         process_noise=process_noise,
         input_disturbance=input_disturbance,
         reward=reward,
+        invalid_move_penalty=invalid_move_penalty,
     )
     runs: dict[str, Path] = {}
     for name, penalty, folder in (
@@ -452,6 +462,7 @@ def compare(
         "process_noise": process_noise,
         "input_disturbance": input_disturbance,
         "reward": reward,
+        "invalid_move_penalty": invalid_move_penalty,
         "seconds": seconds,
         "threads": int(require_torch().get_num_threads()),
     }
@@ -459,7 +470,7 @@ def compare(
         f"secmarl rl compare --scenario {scenario} --steps {steps} --episodes {episodes} "
         f"--seed {seed} --security-penalty {security_penalty} --max-cycles {max_cycles} "
         f"--process-noise {process_noise} --input-disturbance {input_disturbance} "
-        f"--reward {reward} --out {out}"
+        f"--reward {reward} --invalid-move-penalty {invalid_move_penalty} --out {out}"
     )
     md = out_dir / "comparison.md"
     _atomic_text(md, _markdown(policies, budget, cmd))

@@ -32,6 +32,10 @@ judged by the same code.  Per episode:
     environment was built with).
 ``contacts``
     Physical contacts (walls, obstacles, drones) reported by the environment.
+``invalid_moves``
+    Region switches, summed over the drones, that are no move of the drone's WTS
+    (``infos[agent]["invalid_moves"]`` of the environment at the end of the episode; ``nan``
+    without it).  Any such switch makes the log no run of the abstraction (``valid`` false).
 ``accepting_visits``
     How often one run of the environment's task automaton visited an accepting state
     (``infos["nba_laps"]``; environments without it: region switches into a tracked set with an
@@ -94,6 +98,7 @@ MEAN_FIELDS: tuple[tuple[str, str], ...] = (
     ("path_cost", "path_cost"),
     ("return", "ret"),
     ("contacts", "contacts"),
+    ("invalid_moves", "invalid_moves"),
     ("accepting_visits", "accepting_visits"),
     ("steps", "steps"),
 )
@@ -128,6 +133,9 @@ class EpisodeLog:
     task_dead : bool
         The environment's automaton tracker ended with no state left (``infos["nba_state"]``
         empty): the finite trace already violates the task.
+    invalid_moves : float
+        Region switches that are no move of the drones' WTSs (``infos[agent]["invalid_moves"]``
+        summed over the drones); ``nan`` without that information.
     """
 
     seed: int
@@ -142,6 +150,7 @@ class EpisodeLog:
     terminated: bool
     accepting_visits: float = float("nan")
     task_dead: bool = False
+    invalid_moves: float = float("nan")
 
     @property
     def steps(self) -> int:
@@ -172,6 +181,7 @@ class EpisodeScore:
     contacts: float
     steps: int
     accepting_visits: float = float("nan")
+    invalid_moves: float = float("nan")
     rollout: str | None = None
     error: str | None = None
 
@@ -230,6 +240,8 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
     ret = 0.0
     detected: bool | None = None
     contacts = {a: 0.0 for a in agents}
+    invalid = {a: 0.0 for a in agents}
+    has_invalid = "invalid_moves" in infos.get(agents[0], {})
     terminated = False
     first = infos.get(agents[0], {})
     has_acc = "nba_accepting" in first and "path_step" in first
@@ -259,6 +271,7 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
             visits += bool(info0.get("nba_accepting"))
         for agent, info in infos.items():
             contacts[agent] = _contacts(info)
+            invalid[agent] = float(info.get("invalid_moves", invalid[agent]))
             intr = info.get("intruder")
             if isinstance(intr, Mapping) and "detected" in intr:
                 detected = bool(detected) or bool(intr["detected"])
@@ -284,6 +297,7 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
         terminated=terminated,
         accepting_visits=float(visits) if has_acc else float("nan"),
         task_dead=bool(has_nba and not last_nba),
+        invalid_moves=float(sum(invalid.values())) if has_invalid else float("nan"),
     )
 
 
@@ -383,6 +397,7 @@ def score_episode(
         "contacts": float(log.contacts),
         "steps": log.steps,
         "accepting_visits": log.accepting_visits,
+        "invalid_moves": log.invalid_moves,
         "rollout": str(rollout_path),
     }
     try:

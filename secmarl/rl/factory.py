@@ -26,10 +26,16 @@ __all__ = [
     "scenario_and_wts",
     "REWARDS",
     "DEFAULT_REWARD",
+    "DEFAULT_INVALID_MOVE_PENALTY",
 ]
 
 REWARDS = ("abstraction", "progress", "acceptance")
 DEFAULT_REWARD = "abstraction"
+#: Reward subtracted from a drone at a step where its region switch is not a move of its WTS
+#: (``invalid_move_penalty`` of the environment).  Cutting a corner through a vertex saves at
+#: most one move of the abstraction, worth at most about 1 in the potential of
+#: ``reward="abstraction"``, so a penalty of 2 makes every cut a net loss.
+DEFAULT_INVALID_MOVE_PENALTY = 2.0
 
 
 @dataclass(frozen=True)
@@ -55,6 +61,12 @@ class EnvConfig:
         PPO variants of a comparison use the same value, so they differ only in the penalty.
     process_noise, input_disturbance : float
         Noise levels passed to the environment (0: the deterministic case study).
+    invalid_move_penalty : float
+        The environment's ``invalid_move_penalty``: subtracted from a drone's reward at a step
+        where it switches region by a move that is not a transition of its WTS (e.g. through a
+        point where two regions only touch), a step that makes the log no run of the
+        abstraction.  Default :data:`DEFAULT_INVALID_MOVE_PENALTY`; 0 turns it off.  Configs
+        saved before this field existed load with the default.
     """
 
     scenario: str = "two_drones"
@@ -64,6 +76,7 @@ class EnvConfig:
     intruder_in_observation: bool = True
     process_noise: float = 0.0
     input_disturbance: float = 0.0
+    invalid_move_penalty: float = DEFAULT_INVALID_MOVE_PENALTY
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able dict."""
@@ -98,6 +111,10 @@ def make_parallel_env(config: EnvConfig, *, render_mode: str | None = None) -> A
         )
     if config.security_penalty < 0:
         raise InputError(f"must be >= 0, got {config.security_penalty}", field="security_penalty")
+    if not config.invalid_move_penalty >= 0:  # also rejects NaN
+        raise InputError(
+            f"must be >= 0, got {config.invalid_move_penalty}", field="invalid_move_penalty"
+        )
     from secmarl.envs import secure_drones_v0
     from secmarl.envs.intruder import IntruderObservationWrapper
 
@@ -111,6 +128,7 @@ def make_parallel_env(config: EnvConfig, *, render_mode: str | None = None) -> A
         reward=config.reward,
         render_mode=render_mode,
         wts=wts,
+        invalid_move_penalty=config.invalid_move_penalty,
     )
     return IntruderObservationWrapper(
         env,

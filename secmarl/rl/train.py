@@ -13,8 +13,9 @@
     SB3's training log, plus the ``verify/*`` rates of the learning curve.
 ``learning_curve.csv``
     ``steps, ltl_rate, ltl3_satisfied_rate, ltl3_violated_rate, type_a_rate, type_b_rate,
-    detection_rate, valid_rate, return, accepting_visits``: the current deterministic policy
-    scored by the verifier every ``eval_freq`` steps on ``eval_episodes`` fixed seeds.
+    detection_rate, valid_rate, return, accepting_visits, invalid_moves``: the current
+    deterministic policy scored by the verifier every ``eval_freq`` steps on ``eval_episodes``
+    fixed seeds.
 
 Seeding: ``seed`` seeds Python, NumPy and torch (SB3 ``set_random_seed``), the model, the training
 environment's first reset, and the learning-curve episodes (seeds ``10_000 + seed + k``, disjoint
@@ -52,6 +53,7 @@ CURVE_FIELDS = (
     "valid_rate",
     "return",
     "accepting_visits",
+    "invalid_moves",
 )
 CURVE_SEED_OFFSET = 10_000
 
