@@ -153,116 +153,20 @@ import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec, wrappers
 
+from secmarl.envs._moves import _Locator, allowed_moves
 from secmarl.envs.dynamics import AffineZOH, NoiseModel
 from secmarl.envs.physics import PhysicsLayer
+from secmarl.envs.task import TaskTracker
 from secmarl.errors import InputError
 from secmarl.labels import global_letter
-from secmarl.partition import FACET_TOL
+from secmarl.partition import FACET_TOL  # noqa: F401 (importable from here before the split)
 
+# TaskTracker (envs/task.py) and _Locator (envs/_moves.py) stay importable from this module.
 __all__ = ["raw_env", "env", "parallel_env", "TaskTracker", "OBSTACLE_LABEL"]
 
 OBSTACLE_LABEL = "obs"
 DEFAULT_MAX_CYCLES = 400
 REWARDS = ("progress", "acceptance", "abstraction")
-
-
-class TaskTracker:
-    """The set of Büchi states reachable on a trace, fed one global state at a time.
-
-    Parameters
-    ----------
-    automaton : BuchiAutomaton
-        From ``secmarl.ltl.translate``.
-
-    Notes
-    -----
-    ``distance[s]`` is the length of the shortest edge path from ``s`` to an accepting state
-    that lies on a cycle (so that it can be visited infinitely often), from
-    ``BuchiAutomaton.distance_to_accepting``; ``S`` (the number of states) stands for
-    "unreachable".
-    """
-
-    def __init__(self, automaton: Any) -> None:
-        self.automaton = automaton
-        self.n_states = int(automaton.n_states)
-        self.accepting = frozenset(int(s) for s in automaton.accepting)
-        self.aps = frozenset(automaton.aps)
-        self.distance = np.array(
-            [d if np.isfinite(d) else self.n_states for d in automaton.distance_to_accepting()],
-            dtype=np.int64,
-        )
-        self._cache: dict[tuple[frozenset[int], frozenset[str]], frozenset[int]] = {}
-        self._best: dict[frozenset[int], int] = {}
-
-    def step(self, states: frozenset[int] | None, letter: frozenset[str]) -> frozenset[int]:
-        """States after reading ``letter``; ``None`` means "before the first letter"."""
-        src = frozenset(int(s) for s in self.automaton.initial) if states is None else states
-        key = (src, letter)
-        out = self._cache.get(key)
-        if out is None:
-            out = frozenset(int(s) for s in self.automaton.step(src, letter))
-            self._cache[key] = out
-        return out
-
-    def step_laps(self, laps: Mapping[int, int] | None, letter: frozenset[str]) -> dict[int, int]:
-        """Per reachable state, the most accepting visits of one run reaching it.
-
-        ``laps`` maps the current states to their counts (``None``: before the first letter).
-        A *set* of tracked states can meet ``F`` again and again without any single run doing so
-        (one run waits in a state while another accepts), so acceptance is counted per run: the
-        result's maximum is the number of times one automaton run has visited ``F``.
-        """
-        if laps is None:
-            laps = {int(s): 0 for s in self.automaton.initial}
-        out: dict[int, int] = {}
-        for s, k in laps.items():
-            for t in self.step(frozenset((s,)), letter):
-                v = k + (t in self.accepting)
-                if out.get(t, -1) < v:
-                    out[t] = v
-        return out
-
-    def best_distance(self, states: frozenset[int]) -> int:
-        """Least ``distance`` over ``states`` (``S`` for the empty set)."""
-        d = self._best.get(states)
-        if d is None:
-            d = self._best[states] = int(
-                min((self.distance[s] for s in states), default=self.n_states)
-            )
-        return d
-
-
-class _Locator:
-    """Vectorised point location with the partition's facet rule (``Partition.locate``).
-
-    All regions' half-spaces are stacked into one matrix, so one product locates every drone.
-    """
-
-    def __init__(self, partition: Any, tol: float = FACET_TOL) -> None:
-        regions = partition.regions
-        k = max(len(r.b) for r in regions)
-        n = np.asarray(regions[0].A).shape[1]
-        H = np.zeros((len(regions), k, n))
-        h = np.ones((len(regions), k))  # padding rows 0 x <= 1 always hold
-        for i, r in enumerate(regions):
-            H[i, : len(r.b)] = r.A
-            h[i, : len(r.b)] = r.b
-        self._Ht = np.ascontiguousarray(H.reshape(-1, n).T)
-        self._h = (h + tol).reshape(-1)
-        self._shape = (len(regions), k)
-
-    def __call__(self, x: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
-        member = ~(x @ self._Ht > self._h).reshape(len(x), *self._shape).any(axis=2)
-        if previous is not None and previous.min() >= 0:
-            keep = member[np.arange(len(x)), previous]
-            if keep.all():  # the common case: every drone still in its previous region
-                return previous
-        out = np.where(member.any(axis=1), member.argmax(axis=1), -1)
-        if previous is not None:
-            ok = previous >= 0
-            keep = ok & member[np.arange(len(x)), np.where(ok, previous, 0)]
-            out = np.where(keep, previous, out)
-        return out
 
 
 def _load(scenario: Any) -> Any:
@@ -384,7 +288,6 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
                 self.reward_kind = "progress"
         self._phi = 0.0
         self._letters: dict[tuple[int, ...], frozenset[str]] = {}
-        self._nba_vectors: dict[tuple[frozenset[int], frozenset[int]], np.ndarray] = {}
 
         verts = np.asarray(self.partition.workspace.vertices, dtype=float)
         self.x_low = verts.min(axis=0)
@@ -505,7 +408,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.nba_laps = self.task.step_laps(None, self._letter(self.regions))
         self.nba = frozenset(self.nba_laps)
         self.laps = max(self.nba_laps.values(), default=0)
-        self.leaders = self._leaders()
+        self.leaders = self.task.leaders(self.nba_laps)
         if self.potential is not None:
             self._phi = self.potential.potential(self.regions, self.leaders, self.x)
         self.trail = [self.x.copy()]
@@ -596,7 +499,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             laps = max(self.nba_laps.values(), default=0)
             accepted = laps > self.laps  # one run visited F once more than any run before
             self.laps = max(self.laps, laps)
-            self.leaders = self._leaders()
+            self.leaders = self.task.leaders(self.nba_laps)
         d_new = self.task.best_distance(self.nba)
         entered_obs = (~outside) & self._is_obstacle[np.maximum(self.regions, 0)]
         entered_obs &= self.regions != previous
@@ -642,15 +545,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
                 from secmarl.abstraction import build_wts
 
                 self.wts = tuple(build_wts(self.scenario))
-            p = self.p
-            adjacent = np.eye(p, dtype=bool)
-            for a, b in self.partition.adjacency:
-                adjacent[a, b] = adjacent[b, a] = True
-            allowed = np.zeros((self.n_agents, p, p), dtype=bool)
-            for i, w in enumerate(self.wts):
-                for tr in w.transitions:
-                    allowed[i, int(tr.source), int(tr.target)] = True
-            self._allowed = allowed & adjacent
+            self._allowed = allowed_moves(self.partition, self.wts)
         return self._allowed
 
     def _build_potential(self, wts: Any) -> Any:
@@ -685,22 +580,6 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             self._letters[key] = letter
         return letter
 
-    def _leaders(self) -> frozenset[int]:
-        """Tracked states reached by a run with the most accepting visits."""
-        top = max(self.nba_laps.values(), default=0)
-        return frozenset(s for s, k in self.nba_laps.items() if k == top)
-
-    def _nba_vector(self) -> np.ndarray:
-        key = (self.nba, self.leaders)
-        v = self._nba_vectors.get(key)
-        if v is None:
-            v = np.zeros(self.task.n_states, dtype=np.float32)
-            if self.nba:
-                v[list(self.nba)] = 0.5
-                v[list(self.leaders)] = 1.0
-            self._nba_vectors[key] = v
-        return v
-
     def _observations(self) -> dict[str, np.ndarray]:
         M, lay = self.n_agents, self.observation_layout
         rows = np.zeros((M, self._obs_low.shape[0]), dtype=np.float32)
@@ -715,7 +594,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             inside = r >= 0
             rows[inside, lay["region"]] = self._eye_p[r[inside]]
             rows[inside, lay["labels"]] = self._label_matrix[r[inside]]
-        rows[:, lay["nba"]] = self._nba_vector()
+        rows[:, lay["nba"]] = self.task.vector(self.nba, self.leaders)
         return {a: rows[i] for i, a in enumerate(self.possible_agents)}
 
     def _infos(self, contacts_step: np.ndarray, *, with_u: bool) -> dict[str, dict[str, Any]]:
@@ -758,7 +637,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
     def state(self) -> np.ndarray:
         """Global state: all positions (agent order) and the automaton vector, float32."""
         pos = np.clip(self.x, self.x_low, self.x_high).reshape(-1)
-        return np.concatenate([pos, self._nba_vector()]).astype(np.float32)
+        return np.concatenate([pos, self.task.vector(self.nba, self.leaders)]).astype(np.float32)
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
