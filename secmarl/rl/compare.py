@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from secmarl._atomic import atomic_path
 from secmarl.errors import InputError
 from secmarl.rl.factory import DEFAULT_INVALID_MOVE_PENALTY, DEFAULT_REWARD, EnvConfig
 
@@ -305,10 +306,9 @@ def plot_comparison(
     if title:
         fig.suptitle(title)
     out = Path(path)
-    tmp = out.with_name(out.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=120)
+    with atomic_path(out, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=120)
     plt.close(fig)
-    os.replace(tmp, out)
     return out
 
 
@@ -316,9 +316,8 @@ def plot_comparison(
 
 
 def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
 
 
 def _markdown(

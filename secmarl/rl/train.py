@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from secmarl._atomic import atomic_path
 from secmarl.errors import InputError
 from secmarl.rl._deps import require_sb3, require_torch
 from secmarl.rl.factory import EnvConfig, make_centralized_env, make_parallel_env, scenario_and_wts
@@ -78,9 +79,8 @@ def default_hyperparameters(algo: str, steps: int) -> dict[str, Any]:
 
 
 def _write_json(path: Path, data: Mapping[str, Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
 
 
 def _learning_curve_callback(**kwargs: Any) -> Any:
@@ -141,12 +141,10 @@ def _learning_curve_callback(**kwargs: Any) -> Any:
                 self.logger.record(f"verify/{key}", row[key])
             self.rows.append(row)
             self._next = self.num_timesteps + self.eval_freq
-            tmp = self.path.with_name(self.path.name + ".tmp")
-            with tmp.open("w", newline="") as fh:
+            with atomic_path(self.path) as tmp, tmp.open("w", newline="") as fh:
                 writer = csv.DictWriter(fh, fieldnames=list(CURVE_FIELDS))
                 writer.writeheader()
                 writer.writerows(self.rows)
-            os.replace(tmp, self.path)
 
     return VerifiedCurve(**kwargs)
 
@@ -266,9 +264,8 @@ def train(
     model.learn(total_timesteps=steps, callback=CallbackList(callbacks), progress_bar=progress_bar)
     seconds = time.perf_counter() - started
     model_path = out_dir / "model.zip"
-    tmp = out_dir / "model.tmp.zip"
-    model.save(str(tmp))
-    os.replace(tmp, model_path)
+    with atomic_path(model_path, suffix=".zip") as tmp:
+        model.save(str(tmp))
     env.close()
 
     import stable_baselines3
