@@ -28,6 +28,8 @@ def test_compare_writes_table_figure_and_json(tmp_path, capsys):
         "1",
         "--curve-episodes",
         "1",
+        "--seeds",
+        "1",
         "--no-progress",
     ]
     assert main(argv) == 0
@@ -38,6 +40,8 @@ def test_compare_writes_table_figure_and_json(tmp_path, capsys):
     assert data["budget"]["steps"] == 128 and data["budget"]["episodes"] == 2
     ref = data["policies"]["reference"]
     assert ref["ltl_rate"] == 1.0 and ref["type_a_rate"] == 1.0 and ref["type_b_rate"] == 1.0
+    # the planner's two laps per episode are the verifier's finite-log task (K = 2)
+    assert ref["laps"] >= 2 and ref["task_rate"] == 1.0 and ref["secure_task_rate"] == 1.0
     md = (out / "comparison.md").read_text()
     for name in data["policies"]:
         assert f"| {name} | 2 |" in md
@@ -57,3 +61,61 @@ def test_compare_rejects_a_zero_penalty(tmp_path, capsys):
     argv = ["rl", "compare", "--steps", "64", "--security-penalty", "0", "--out", str(tmp_path)]
     assert main(argv) == 2
     assert "security_penalty" in capsys.readouterr().err
+
+
+def test_compare_over_training_seeds(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    argv = ["rl", "compare", "--steps", "64", "--episodes", "1", "--seeds", "2", "--seed", "3"]
+    argv += ["--curve-points", "1", "--curve-episodes", "1", "--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    data = json.loads((out / "comparison.json").read_text())
+    assert data["budget"]["training_seeds"] == [3, 4]
+    assert set(data["budget"]["train_seconds"]) == {"ppo", "ppo+sec"}
+    for name, folder in (("ppo", "ppo"), ("ppo+sec", "ppo_sec")):
+        rec = data["policies"][name]
+        assert rec["training_seeds"] == [3, 4] and rec["episodes"] == 2
+        for s in (3, 4):
+            train = json.loads((out / folder / f"seed-{s}" / "train.json").read_text())
+            assert train["seed"] == s
+        per = [rec["per_seed"][str(s)] for s in (3, 4)]
+        for key in ("task_rate", "type_b_rate", "energy", "return"):
+            vals = [p[key] for p in per]
+            assert rec[f"{key}_seeds"] == vals
+            assert abs(rec[key] - sum(vals) / 2) < 1e-9
+            lo, hi = rec[f"{key}_ci95"]
+            assert lo <= rec[key] + 1e-12 and rec[key] <= hi + 1e-12
+    assert "training seeds 3, 4" in (out / "comparison.md").read_text()
+
+
+def test_aggregate_seeds_intervals_are_over_seeds():
+    from secmarl.rl.compare import aggregate_seeds
+    from secmarl.rl.evaluate import EpisodeScore, summarize
+
+    def score(seed, ok):
+        return EpisodeScore(
+            seed=seed,
+            ltl=False,
+            ltl3="inconclusive",
+            type_a=True,
+            type_b=ok,
+            ok=False,
+            detected=False,
+            valid=True,
+            energy=float(seed),
+            path_cost=1.0,
+            ret=0.0,
+            contacts=0.0,
+            steps=10,
+            task=ok,
+            secure_task=ok,
+            safety=True,
+            laps=2.0 * ok,
+        )
+
+    per = {0: summarize([score(0, True), score(1, True)]), 1: summarize([score(0, False)] * 2)}
+    rec = aggregate_seeds(per)
+    assert rec["task_rate"] == 0.5 and rec["task_rate_seeds"] == [1.0, 0.0]
+    # two seeds at 100% and 0%: the t interval over seeds covers [0, 1] (clipped)
+    assert rec["task_rate_ci95"] == [0.0, 1.0]
+    assert rec["task_rate_episodes_ci95"][0] > 0.0  # pooled Wilson over 4 episodes is narrower
+    assert rec["episodes"] == 4 and rec["laps"] == 1.0

@@ -87,7 +87,11 @@ def test_table_has_one_row_per_policy_and_percentages():
     table = format_table({"reference": s, "random": s})
     lines = table.strip().splitlines()
     assert len(lines) == 4
-    assert lines[2].startswith("| reference | 1 | 100% [")
+    assert lines[2].startswith("| reference | 1 | ")
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    row = [c.strip() for c in lines[2].strip("|").split("|")]
+    assert row[header.index("LTL")].startswith("100% [")
+    assert row[header.index("task (>=K laps, safe)")].startswith("0% [")  # no laps recorded
 
 
 def test_json_safe_gives_strict_json():

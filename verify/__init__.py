@@ -20,6 +20,7 @@ Examples
 
 from .api import SECURITY_KINDS, SEMANTICS, resolve_scenario, verify
 from .discretize import DiscretePath, apply_semantics, discretize
+from .finite import DEFAULT_LAPS, FiniteScores, finite_scores, laps_of
 from .rollout import FORMAT, Rollout, read_rollout
 from .security import type_a, type_a_agent, type_b
 from .verdict import VERDICT_FORMAT, LTLResult, TypeAResult, TypeBResult, Verdict
@@ -46,4 +47,8 @@ __all__ = [
     "type_b",
     "SECURITY_KINDS",
     "SEMANTICS",
+    "FiniteScores",
+    "finite_scores",
+    "laps_of",
+    "DEFAULT_LAPS",
 ]

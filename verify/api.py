@@ -32,6 +32,7 @@ import numpy as np
 from secmarl.errors import RolloutError, ScenarioError
 
 from .discretize import DiscretePath, apply_semantics, discretize
+from .finite import DEFAULT_LAPS, FiniteScores, finite_scores
 from .rollout import Rollout, read_rollout
 from .security import type_a, type_b
 from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
@@ -52,6 +53,7 @@ def verify(
     *,
     security: str | None = None,
     semantics: str = "stutter",
+    laps: int = DEFAULT_LAPS,
 ) -> Verdict:
     """Verify one rollout against its scenario's task and security requirement.
 
@@ -68,6 +70,11 @@ def verify(
         For finite logs: ``"stutter"`` (the last global state repeats forever, Definition 4's
         convention; the default) or ``"finite"`` (LTL3 verdict, security on the finite path).
         Lasso logs are always checked exactly (``semantics = "lasso"`` in the verdict).
+        With ``"finite"`` the verdict also carries :attr:`Verdict.finite`
+        (:class:`~secmarl.verify.finite.FiniteScores`: verified accepting laps, safety part,
+        Type-A/B on the logged path, ``task``), for lasso logs on the logged records alone.
+    laps
+        The lap threshold ``k`` of ``Verdict.finite.task`` (default 2).
 
     Returns
     -------
@@ -106,6 +113,9 @@ def verify(
     ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
     tb = _type_b(path, wts, sc, names) if "B" in kind else TypeBResult("not_checked")
     ok = ltl.verdict == "satisfied" and "insecure" not in (ta.verdict, tb.verdict)
+    finite = None
+    if semantics == "finite":
+        finite = _finite(sc, wts, path, kind, laps, (ltl, ta, tb) if used == "finite" else None)
     return Verdict(
         ok=ok,
         semantics=used,
@@ -117,6 +127,7 @@ def verify(
         rollout=ro.file,
         scenario=sc.name,
         warnings=tuple(warnings),
+        finite=finite,
     )
 
 
@@ -348,3 +359,22 @@ def _type_b(path: DiscretePath, wts, sc, names) -> TypeBResult:
         region=names[q],
         observation=wts[out.agent].observations[q],
     )
+
+
+def _finite(sc, wts, path: DiscretePath, kind: str, k: int, done) -> FiniteScores:
+    """Finite-log scores of ``path`` read as a finite path (its loop, if any, dropped);
+    ``done`` = the ``(ltl, type_a, type_b)`` already computed on exactly that finite path."""
+    from dataclasses import replace
+
+    formula = (sc.task.ltl or "").strip() or "true"
+    aut = _automaton(formula)
+    if done is None:
+        path = replace(path, loop=None, stutter=False)
+        names = wts[0].states
+        ltl = _check_ltl(sc, wts, path)
+        ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
+        tb = _type_b(path, wts, sc, names) if "B" in kind else TypeBResult("not_checked")
+    else:
+        ltl, ta, tb = done
+    letters = _letters(path, wts, frozenset(aut.aps))
+    return finite_scores(letters, aut, ltl.verdict, ta.verdict, tb.verdict, k=k)

@@ -137,6 +137,10 @@ class Verdict:
     warnings : tuple of str
         Notes (e.g. a stutter state without self-loop, agent names that differ from the
         scenario's).
+    finite : FiniteScores or None
+        With ``semantics="finite"`` requested: the scores a finite log can earn (verified
+        accepting laps, safety part, Type-A/B on the logged prefix, ``task``;
+        :mod:`secmarl.verify.finite`), computed on the logged path without its loop.
     """
 
     ok: bool
@@ -149,6 +153,7 @@ class Verdict:
     rollout: str | None = None
     scenario: str | None = None
     warnings: tuple[str, ...] = field(default=())
+    finite: Any = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``secmarl.verdict/1`` JSON object (see ``docs/formats.md``)."""
@@ -164,6 +169,7 @@ class Verdict:
             "type_a": self.type_a.to_dict(),
             "type_b": self.type_b.to_dict(),
             "warnings": list(self.warnings),
+            **({"finite": self.finite.to_dict()} if self.finite is not None else {}),
         }
 
     def to_json(self, **kwargs: Any) -> str:

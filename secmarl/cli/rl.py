@@ -22,7 +22,7 @@ DEFAULT_SCENARIO = "two_drones"
 
 def register(subparsers: Any) -> None:
     """Add ``rl`` with its ``train``, ``eval`` and ``compare`` sub-commands."""
-    from secmarl.rl.compare import DEFAULT_EPISODES, DEFAULT_PENALTY, DEFAULT_STEPS
+    from secmarl.rl.compare import DEFAULT_EPISODES, DEFAULT_PENALTY, DEFAULT_SEEDS, DEFAULT_STEPS
     from secmarl.rl.factory import DEFAULT_INVALID_MOVE_PENALTY, DEFAULT_REWARD, REWARDS
 
     rl = subparsers.add_parser(
@@ -174,6 +174,14 @@ def register(subparsers: Any) -> None:
         metavar="K",
         help="episodes per learning-curve point (default 3)",
     )
+    cp.add_argument(
+        "--seeds",
+        type=positive_int,
+        default=DEFAULT_SEEDS,
+        metavar="N",
+        help="training seeds per learner (seed .. seed+N-1); tables give the mean and a 95%% "
+        f"t interval over them, curves a min-max band (default {DEFAULT_SEEDS})",
+    )
     cp.add_argument("--out", default="rl_compare", metavar="DIR", help="default: rl_compare")
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cp.set_defaults(func=_compare)
@@ -306,6 +314,7 @@ def _compare(args: argparse.Namespace) -> int:
         curve_episodes=args.curve_episodes,
         progress_bar=not args.no_progress,
         command=None if argv is None else f"secmarl {argv}",
+        seeds=args.seeds,
     )
     sys.stdout.write(result.markdown.read_text())
     print(f"\nwritten: {result.markdown}, {result.figure}, {result.json}")

@@ -22,6 +22,7 @@ verifier on the same evaluation seeds, and writes into ``out``:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -45,15 +46,22 @@ __all__ = [
     "DEFAULT_STEPS",
     "DEFAULT_EPISODES",
     "DEFAULT_PENALTY",
+    "DEFAULT_SEEDS",
+    "aggregate_seeds",
 ]
 
 COMPARISON_FORMAT = "secmarl.rl-comparison/1"
 DEFAULT_STEPS = 50_000
 DEFAULT_EPISODES = 10
 DEFAULT_PENALTY = 1.0
+DEFAULT_SEEDS = 3
 
 _TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     # (json key, header, kind)
+    ("task_rate", "task (>=K laps, safe)", "rate"),
+    ("secure_task_rate", "secure task", "rate"),
+    ("laps", "verified laps", "mean"),
+    ("safety_rate", "safety part", "rate"),
     ("ltl_rate", "LTL", "rate"),
     ("ltl3_satisfied_rate", "LTL3 sat.", "rate"),
     ("ltl3_violated_rate", "LTL3 viol.", "rate"),
@@ -179,16 +187,57 @@ def evaluate_specs(
     return results
 
 
+def aggregate_seeds(per_seed: Mapping[int, Mapping[str, Any]]) -> dict[str, Any]:
+    """One learner's record over training seeds from its per-seed :func:`summarize` records.
+
+    Every rate and mean becomes the mean over training seeds, and ``<key>_ci95`` the 95%
+    Student-t interval over the seeds' values (rates clipped to ``[0, 1]``): the spread a new
+    training run would show, not the evaluation noise.  The pooled interval over all episodes
+    stays available as ``<key>_episodes_ci95`` for rates (Wilson), the per-seed values as
+    ``<key>_seeds``; ``per_seed`` keeps the full records.
+    """
+    from secmarl.rl.evaluate import MEAN_FIELDS, RATE_FIELDS
+    from secmarl.rl.stats import mean_interval, rate_interval
+
+    seeds = sorted(per_seed)
+    recs = [per_seed[k] for k in seeds]
+    episodes = sum(int(r["episodes"]) for r in recs)
+    out: dict[str, Any] = {"episodes": episodes, "training_seeds": seeds}
+    for key, kind in [(k, "rate") for k, _ in RATE_FIELDS] + [(k, "mean") for k, _ in MEAN_FIELDS]:
+        vals = [float(r[key]) if r.get(key) is not None else math.nan for r in recs]
+        m = mean_interval(vals)
+        lo, hi = m.low, m.high
+        if kind == "rate":
+            lo, hi = max(0.0, lo), min(1.0, hi)
+            succ = sum(
+                round(v * int(r["episodes"]))
+                for v, r in zip(vals, recs, strict=True)
+                if math.isfinite(v)
+            )
+            out[f"{key}_episodes_ci95"] = rate_interval(int(succ), episodes).as_list()
+        out[key] = m.mean
+        out[f"{key}_ci95"] = [lo, hi]
+        out[f"{key}_seeds"] = vals
+    out["ltl3"] = {v: sum(r["ltl3"][v] for r in recs) for v in recs[0]["ltl3"]}
+    out["seeds"] = recs[0]["seeds"]
+    out["invalid_runs"] = sorted({e for r in recs for e in r.get("invalid_runs", [])})[:3]
+    out["per_seed"] = {str(k): dict(r) for k, r in zip(seeds, recs, strict=True)}
+    return out
+
+
 # -- figure -------------------------------------------------------------------------------------
 
 _BAR_KEYS = (
+    ("task_rate", "task"),
+    ("secure_task_rate", "secure task"),
     ("ltl_rate", "LTL"),
     ("type_a_rate", "Type-A"),
     ("type_b_rate", "Type-B"),
     ("detection_rate", "detected"),
 )
 _TASK_CURVES = (
-    ("ltl_rate", "LTL", "-"),
+    ("task_rate", "task (>=K laps, safe)", "-"),
+    ("ltl_rate", "LTL", "-."),
     ("ltl3_violated_rate", "LTL3 violated", ":"),
     ("valid_rate", "run of the abstraction", "--"),
 )
@@ -209,14 +258,45 @@ def _read_curve(path: Path) -> dict[str, list[float]]:
     return {k: [float(r[k]) for r in rows] for k in (rows[0].keys() if rows else [])}
 
 
+def _seeded(read: Mapping[str, Any]) -> bool:
+    return any(n > 1 for _, _, _, n in read.values())
+
+
+def _mean_curve(paths: Path | str | Sequence[Path | str]):
+    """``(mean, low, high, n)`` of the learning curves of ``n`` training seeds, per column
+    (min and max over seeds as the band), cut to the points all runs have."""
+    import numpy as np
+
+    if isinstance(paths, str | os.PathLike):
+        paths = [paths]
+    curves = [c for c in (_read_curve(Path(p)) for p in paths) if c.get("steps")]
+    if not curves:
+        return {}, {}, {}, 0
+    length = min(len(c["steps"]) for c in curves)
+    keys = [k for k in curves[0] if all(k in c for c in curves)]
+    stack = {k: np.array([c[k][:length] for c in curves], dtype=float) for k in keys}
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-nan columns stay nan
+        mean = {k: np.nanmean(v, axis=0).tolist() for k, v in stack.items()}
+        low = {k: np.nanmin(v, axis=0).tolist() for k, v in stack.items()}
+        high = {k: np.nanmax(v, axis=0).tolist() for k, v in stack.items()}
+    return mean, low, high, len(curves)
+
+
 def plot_comparison(
     policies: Mapping[str, Mapping[str, Any]],
-    curves: Mapping[str, Path],
+    curves: Mapping[str, Path | Sequence[Path]],
     path: str | Path,
     *,
     title: str = "",
 ) -> Path:
-    """Write the two-panel comparison figure (bars with 95% intervals, learning curves)."""
+    """Write the comparison figure (labelled bars with 95% intervals, learning curves).
+
+    ``curves`` maps a learner to its ``learning_curve.csv`` or to one per training seed (then
+    the mean is drawn with a min-max band over the seeds).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -239,7 +319,7 @@ def plot_comparison(
         lo = np.array([rec[f"{key}_ci95"][0] for key, _ in _BAR_KEYS], dtype=float)
         hi = np.array([rec[f"{key}_ci95"][1] for key, _ in _BAR_KEYS], dtype=float)
         yerr = np.vstack([np.clip(vals - lo, 0, None), np.clip(hi - vals, 0, None)])
-        ax_bar.bar(
+        bars = ax_bar.bar(
             x + (k - (len(names) - 1) / 2) * width,
             np.nan_to_num(vals),
             width,
@@ -248,18 +328,25 @@ def plot_comparison(
             color=colour[name],
             label=f"{name} (n={rec['episodes']})",
         )
+        ax_bar.bar_label(
+            bars,
+            labels=["–" if not np.isfinite(v) else f"{100 * v:.0f}" for v in vals],
+            padding=2,
+            fontsize=6,
+            rotation=90,
+        )
     ax_bar.set_xticks(x, [label for _, label in _BAR_KEYS])
-    ax_bar.set_ylim(0, 1.05)
+    ax_bar.set_ylim(0, 1.18)
     ax_bar.set_ylabel("fraction of evaluation episodes")
-    ax_bar.set_title("verified outcomes (bars: 95% Wilson intervals)")
+    ax_bar.set_title("verified outcomes in % (bars: 95% Wilson intervals)")
     ax_bar.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
 
-    read = {name: _read_curve(Path(p)) for name, p in curves.items()}
+    read = {name: _mean_curve(p) for name, p in curves.items()}
     for ax, keys, title_ in (
         (ax_task, _TASK_CURVES, "learning curves: task (verifier)"),
         (ax_sec, _SECURITY_CURVES, "learning curves: security (verifier, intruder)"),
     ):
-        for k, (name, curve) in enumerate(read.items()):
+        for k, (name, (curve, low, high, n)) in enumerate(read.items()):
             if not curve.get("steps"):
                 continue
             # runs with equal rates would hide each other: shift each run's curves a little
@@ -273,16 +360,24 @@ def plot_comparison(
                         color=colour[name],
                         marker="osv"[j % 3],
                         markersize=4,
-                        label=f"{name}: {label}",
+                        label=f"{name}: {label}" + (f" (mean of {n} seeds)" if n > 1 else ""),
                     )
+                    if n > 1:
+                        ax.fill_between(
+                            curve["steps"],
+                            np.asarray(low[key], dtype=float) + shift,
+                            np.asarray(high[key], dtype=float) + shift,
+                            color=colour[name],
+                            alpha=0.12,
+                        )
         ax.set_xlabel("training steps")
         ax.set_ylabel("fraction of learning-curve episodes (runs offset by 0.015)")
         ax.set_ylim(-0.04, 1.06)
-        ax.set_title(title_)
+        ax.set_title(title_ + ("; bands: min-max over training seeds" if _seeded(read) else ""))
         if ax.lines:
             ax.legend(fontsize=7, loc="best")
 
-    for name, curve in read.items():
+    for name, (curve, low, high, n) in read.items():
         if curve.get("steps") and "accepting_visits" in curve:
             ax_acc.plot(
                 curve["steps"],
@@ -290,8 +385,16 @@ def plot_comparison(
                 "-o",
                 color=colour[name],
                 markersize=3,
-                label=f"{name} (learning curve)",
+                label=f"{name} (learning curve" + (f", mean of {n} seeds)" if n > 1 else ")"),
             )
+            if n > 1:
+                ax_acc.fill_between(
+                    curve["steps"],
+                    low["accepting_visits"],
+                    high["accepting_visits"],
+                    color=colour[name],
+                    alpha=0.12,
+                )
     for name in names:
         if name in read:
             continue
@@ -315,9 +418,31 @@ def plot_comparison(
 # -- the experiment -----------------------------------------------------------------------------
 
 
+def _versions() -> dict[str, str]:
+    import importlib.metadata as md
+    import platform
+
+    out = {"python": platform.python_version()}
+    for pkg in ("secmarl", "stable-baselines3", "torch", "gymnasium", "pettingzoo", "numpy"):
+        with contextlib.suppress(md.PackageNotFoundError):
+            out[pkg] = md.version(pkg)
+    return out
+
+
 def _atomic_text(path: Path, text: str) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+
+
+def _seed_text(budget: Mapping[str, Any]) -> str:
+    seeds = budget.get("training_seeds") or [budget["seed"]]
+    return ", ".join(str(s) for s in seeds)
+
+
+def _train_text(budget: Mapping[str, Any]) -> str:
+    per = budget.get("train_seconds") or {}
+    total = sum(sum(v) for v in per.values())
+    return f"{total:.0f} s for {sum(len(v) for v in per.values())} runs"
 
 
 def _markdown(
@@ -329,14 +454,27 @@ def _markdown(
         f"Command: `{command}`",
         "",
         f"Budget: PPO {budget['steps']} steps per run (centralized controller, "
-        f"seed {budget['seed']}), security penalty {budget['security_penalty']} for `ppo+sec`; "
+        f"training seeds {_seed_text(budget)}), security penalty "
+        f"{budget['security_penalty']} for `ppo+sec`; "
         f"{budget['episodes']} evaluation episodes per policy (seeds {budget['seed']}.."
         f"{budget['seed'] + budget['episodes'] - 1}) of {budget['max_cycles']} control periods, "
         f"process noise {budget['process_noise']}, input disturbance "
         f"{budget['input_disturbance']}, reward `{budget.get('reward', 'progress')}`, "
         f"invalid-move penalty {budget.get('invalid_move_penalty', 0.0)}; "
-        f"wall time {budget['seconds']:.0f} s on {budget['threads']} torch thread(s).",
+        f"wall time {budget['seconds']:.0f} s on {budget['threads']} torch thread(s) "
+        f"(training {_train_text(budget)}, evaluation {budget.get('eval_seconds', 0):.0f} s); "
+        f"versions: {', '.join(f'{k} {v}' for k, v in budget.get('versions', {}).items())}.",
         "",
+        "Task (>=K laps, safe): the verifier's finite-log score (docs/rl.md, K = 2 accepting laps "
+        "of one live run of the task automaton, safety part of the task never violated); "
+        "secure task: and Type-A/B secure on the logged prefix.  "
+        + (
+            f"PPO rows: mean over {len(budget['training_seeds'])} training seeds with the 95% "
+            "Student-t interval over the seeds (rates clipped to [0, 1]); reference and random "
+            "rows: intervals over evaluation episodes.  "
+            if len(budget.get("training_seeds", [0])) > 1
+            else ""
+        ),
         "Rates: fraction of episodes with 95% Wilson interval; other columns: mean with 95% "
         "Student-t interval.  LTL is verified on the infinite run (lasso for the reference "
         "planner, stutter convention otherwise); LTL3 is the three-valued verdict of the finite "
@@ -369,6 +507,7 @@ def compare(
     hyperparameters: Mapping[str, Any] | None = None,
     command: str | None = None,
     log: Callable[[str], None] | None = None,
+    seeds: int = DEFAULT_SEEDS,
 ) -> ComparisonResult:
     """Train PPO without and with the security penalty and compare with reference and random.
 
@@ -397,6 +536,11 @@ def compare(
         Output folder.
     curve_points, curve_episodes
         Learning-curve points per run and episodes per point.
+    seeds
+        Training seeds per learner (``seed .. seed + seeds - 1``, default 3).  With more than
+        one, each learner's runs go to ``<run>/seed-<s>/`` and its table row is the mean over
+        training seeds with a 95% t interval over them (:func:`aggregate_seeds`); with one,
+        the run is ``<run>/`` and the intervals are over evaluation episodes.
     """
     from secmarl.rl._deps import require_torch
     from secmarl.rl.evaluate import json_safe
@@ -406,6 +550,8 @@ def compare(
         raise InputError(f"must be > 0, got {security_penalty}", field="security_penalty")
     if episodes < 1:
         raise InputError(f"must be >= 1, got {episodes}", field="episodes")
+    if seeds < 1:
+        raise InputError(f"must be >= 1, got {seeds}", field="seeds")
     say = log or (lambda msg: print(msg, file=sys.stderr))
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -418,30 +564,37 @@ def compare(
         reward=reward,
         invalid_move_penalty=invalid_move_penalty,
     )
-    runs: dict[str, Path] = {}
+    train_seeds = [seed + k for k in range(seeds)]
+    runs: dict[str, dict[int, Path]] = {}
+    train_seconds: dict[str, list[float]] = {}
     for name, penalty, folder in (
         ("ppo", 0.0, "ppo"),
         ("ppo+sec", security_penalty, "ppo_sec"),
     ):
-        say(f"training {name} ({steps} steps, security penalty {penalty}) -> {out_dir / folder}")
-        result = train(
-            config.with_(security_penalty=penalty),
-            algo="ppo",
-            steps=steps,
-            seed=seed,
-            out=out_dir / folder,
-            progress_bar=progress_bar,
-            eval_freq=max(1, steps // max(1, curve_points)),
-            eval_episodes=curve_episodes,
-            hyperparameters=hyperparameters,
-            label=name,
-        )
-        runs[name] = result.out
-    say(f"evaluating 4 policies x {episodes} episodes")
-    specs = [("reference", "reference"), ("random", "random")] + [
-        (name, str(path / "model.zip")) for name, path in runs.items()
-    ]
-    policies = evaluate_specs(
+        for s in train_seeds:
+            where = out_dir / folder if seeds == 1 else out_dir / folder / f"seed-{s}"
+            say(f"training {name} ({steps} steps, security penalty {penalty}, seed {s}) -> {where}")
+            result = train(
+                config.with_(security_penalty=penalty),
+                algo="ppo",
+                steps=steps,
+                seed=s,
+                out=where,
+                progress_bar=progress_bar,
+                eval_freq=max(1, steps // max(1, curve_points)),
+                eval_episodes=curve_episodes,
+                hyperparameters=hyperparameters,
+                label=name,
+            )
+            runs.setdefault(name, {})[s] = result.out
+            train_seconds.setdefault(name, []).append(round(result.seconds, 3))
+    trained = time.perf_counter()
+    say(f"evaluating {2 + len(runs) * seeds} policies x {episodes} episodes")
+    specs = [("reference", "reference"), ("random", "random")]
+    for name, by_seed in runs.items():
+        for s, path in by_seed.items():
+            specs.append((name if seeds == 1 else f"{name}/seed-{s}", str(path / "model.zip")))
+    scored = evaluate_specs(
         specs,
         config,
         episodes=episodes,
@@ -449,6 +602,12 @@ def compare(
         rollout_dir=out_dir / "rollouts",
         progress=lambda name, k, n: say(f"  {name}: episode {k}/{n}") if k == n else None,
     )
+    policies = {k: scored[k] for k in ("reference", "random")}
+    for name, by_seed in runs.items():
+        if seeds == 1:
+            policies[name] = scored[name]
+        else:
+            policies[name] = aggregate_seeds({s: scored[f"{name}/seed-{s}"] for s in by_seed})
     seconds = time.perf_counter() - started
     budget = {
         "scenario": scenario,
@@ -464,12 +623,17 @@ def compare(
         "invalid_move_penalty": invalid_move_penalty,
         "seconds": seconds,
         "threads": int(require_torch().get_num_threads()),
+        "training_seeds": train_seeds,
+        "train_seconds": train_seconds,
+        "eval_seconds": round(time.perf_counter() - trained, 3),
+        "versions": _versions(),
     }
     cmd = command or (
         f"secmarl rl compare --scenario {scenario} --steps {steps} --episodes {episodes} "
         f"--seed {seed} --security-penalty {security_penalty} --max-cycles {max_cycles} "
         f"--process-noise {process_noise} --input-disturbance {input_disturbance} "
-        f"--reward {reward} --invalid-move-penalty {invalid_move_penalty} --out {out}"
+        f"--reward {reward} --invalid-move-penalty {invalid_move_penalty} --seeds {seeds} "
+        f"--out {out}"
     )
     md = out_dir / "comparison.md"
     _atomic_text(md, _markdown(policies, budget, cmd))
@@ -492,9 +656,12 @@ def compare(
     )
     png = plot_comparison(
         policies,
-        {name: path / "learning_curve.csv" for name, path in runs.items()},
+        {
+            name: [p / "learning_curve.csv" for p in by_seed.values()]
+            for name, by_seed in runs.items()
+        },
         out_dir / "comparison.png",
-        title=f"{scenario}: PPO {steps} steps/run (reward {reward}), "
-        f"{episodes} evaluation episodes per policy",
+        title=f"{scenario}: PPO {steps} steps/run x {seeds} training seed(s) (reward {reward}), "
+        f"{episodes} evaluation episodes per policy and seed",
     )
     return ComparisonResult(out=out_dir, markdown=md, figure=png, json=js, policies=policies)

@@ -44,6 +44,13 @@ judged by the same code.  Per episode:
     tracked *set* can meet an accepting state at every re-entry of one region while no single
     run does (a policy that farmed that got 182 "visits" per episode without ever repeating the
     task's scan).
+``laps``, ``safety``, ``task``, ``secure_task``
+    The verifier's finite-log scores (:mod:`secmarl.verify.finite`, ``Verdict.finite``):
+    accepting visits of one live run of the task automaton on the logged path (each checked
+    against the automaton), the safety part of the task never violated (the log has a
+    satisfying extension), ``task`` = at least ``K`` laps (default 2) and no safety violation,
+    ``secure_task`` = ``task`` and Type-A/B secure on the logged prefix.  An invalid run
+    scores ``nan`` laps and fails all three.
 ``valid``
     The log is a run of the abstraction (no jump between non-adjacent regions, no infeasible
     transition, stays in the workspace); an invalid run counts as failing LTL and both
@@ -91,6 +98,9 @@ RATE_FIELDS: tuple[tuple[str, str], ...] = (
     ("ok_rate", "ok"),
     ("detection_rate", "detected"),
     ("valid_rate", "valid"),
+    ("task_rate", "task"),
+    ("secure_task_rate", "secure_task"),
+    ("safety_rate", "safety"),
 )
 #: Continuous per-episode quantities reported as means.
 MEAN_FIELDS: tuple[tuple[str, str], ...] = (
@@ -100,6 +110,7 @@ MEAN_FIELDS: tuple[tuple[str, str], ...] = (
     ("contacts", "contacts"),
     ("invalid_moves", "invalid_moves"),
     ("accepting_visits", "accepting_visits"),
+    ("laps", "laps"),
     ("steps", "steps"),
 )
 
@@ -184,6 +195,10 @@ class EpisodeScore:
     invalid_moves: float = float("nan")
     rollout: str | None = None
     error: str | None = None
+    laps: float = float("nan")
+    safety: bool = False
+    task: bool = False
+    secure_task: bool = False
 
     @property
     def ltl3_satisfied(self) -> bool:
@@ -353,6 +368,7 @@ def score_episode(
     wts: Sequence[Any] | None = None,
     scenario_ref: str | None = None,
     metadata: Mapping[str, Any] | None = None,
+    laps: int = 2,
 ) -> EpisodeScore:
     """Write ``log`` as a ``secmarl.rollout/1`` file and score it with the verifier.
 
@@ -370,6 +386,8 @@ def score_episode(
         The agents' WTSs for the path cost (``None``: path cost is ``nan``).
     scenario_ref
         The scenario string written into the rollout header.
+    laps
+        The lap threshold ``K`` of ``task`` (:func:`secmarl.verify.verify`'s ``laps``).
     """
     from secmarl.verify import read_rollout, verify, write_rollout
 
@@ -407,7 +425,9 @@ def score_episode(
         finite_log = (
             dataclasses.replace(rollout, loop=None) if rollout.loop is not None else rollout
         )
-        finite = _as_dict(verify(finite_log, scenario, security=security, semantics="finite"))
+        finite = _as_dict(
+            verify(finite_log, scenario, security=security, semantics="finite", laps=laps)
+        )
     except RolloutError as err:
         # Not a run of the abstraction (e.g. a corner cut between regions that only touch): the
         # verifier gives no verdict; the three-valued one falls back to the environment's own
@@ -428,7 +448,12 @@ def score_episode(
     type_b = _sub_verdict(main, "type_b") in ("secure", "not_checked")
     path = [list(row) for row in (main.get("path") or [])]
     cost = _path_cost(path, wts) if wts is not None and path else math.nan
+    fin = finite.get("finite") or {}
     return EpisodeScore(
+        laps=float(fin.get("laps", math.nan)),
+        safety=bool(fin.get("safety", False)),
+        task=bool(fin.get("task", False)),
+        secure_task=bool(fin.get("secure_task", False)),
         ltl=ltl,
         ltl3=_sub_verdict(finite, "ltl"),
         type_a=type_a,
@@ -454,12 +479,13 @@ def evaluate_policy(
     progress: Callable[[int, int], None] | None = None,
     lasso: bool = True,
     name: str | None = None,
+    laps: int = 2,
 ) -> list[EpisodeScore]:
     """Run and score ``episodes`` episodes with seeds ``seed, seed + 1, ...``.
 
     Rollouts go to ``rollout_dir`` as ``<policy>-<seed>.jsonl`` (a temporary folder that is
     removed afterwards when ``None``), ``<policy>`` being ``name`` or the policy's ``name``.
-    ``lasso`` as in :func:`run_episode`.
+    ``lasso`` as in :func:`run_episode`; ``laps`` is the threshold ``K`` of ``task``.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -484,6 +510,7 @@ def evaluate_policy(
                     wts=wts,
                     scenario_ref=scenario_ref,
                     metadata={"policy": name},
+                    laps=laps,
                 )
             )
             if progress is not None:

@@ -13,7 +13,8 @@
     SB3's training log, plus the ``verify/*`` rates of the learning curve.
 ``learning_curve.csv``
     ``steps, ltl_rate, ltl3_satisfied_rate, ltl3_violated_rate, type_a_rate, type_b_rate,
-    detection_rate, valid_rate, return, accepting_visits, invalid_moves``: the current
+    detection_rate, valid_rate, return, accepting_visits, invalid_moves, task_rate,
+    secure_task_rate, laps``: the current
     deterministic policy scored by the verifier every ``eval_freq`` steps on ``eval_episodes``
     fixed seeds.
 
@@ -55,6 +56,9 @@ CURVE_FIELDS = (
     "return",
     "accepting_visits",
     "invalid_moves",
+    "task_rate",
+    "secure_task_rate",
+    "laps",
 )
 CURVE_SEED_OFFSET = 10_000
 
