@@ -36,7 +36,7 @@ def test_compare_writes_table_figure_and_json(tmp_path, capsys):
     printed = capsys.readouterr().out
     data = json.loads((out / "comparison.json").read_text())
     assert data["format"] == "secmarl.rl-comparison/1"
-    assert list(data["policies"]) == ["reference", "random", "ppo", "ppo+sec"]
+    assert list(data["policies"]) == ["reference", "random", "ppo", "ppo+sec", "ppo+shield"]
     assert data["budget"]["steps"] == 128 and data["budget"]["episodes"] == 2
     ref = data["policies"]["reference"]
     assert ref["ltl_rate"] == 1.0 and ref["type_a_rate"] == 1.0 and ref["type_b_rate"] == 1.0
@@ -49,7 +49,9 @@ def test_compare_writes_table_figure_and_json(tmp_path, capsys):
     assert md in printed
     png = (out / "comparison.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-    for run in ("ppo", "ppo_sec"):
+    assert data["policies"]["ppo+shield"]["type_b_rate"] == 1.0  # secure by construction
+    assert json.loads((out / "ppo_shield" / "train.json").read_text())["env"]["shield"]
+    for run in ("ppo", "ppo_sec", "ppo_shield"):
         record = json.loads((out / run / "train.json").read_text())
         assert record["steps"] == 128
         assert (out / run / "learning_curve.csv").is_file()
@@ -67,6 +69,7 @@ def test_compare_over_training_seeds(tmp_path, capsys):
     out = tmp_path / "cmp"
     argv = ["rl", "compare", "--steps", "64", "--episodes", "1", "--seeds", "2", "--seed", "3"]
     argv += ["--curve-points", "1", "--curve-episodes", "1", "--out", str(out), "--no-progress"]
+    argv += ["--no-shield"]
     assert main(argv) == 0
     data = json.loads((out / "comparison.json").read_text())
     assert data["budget"]["training_seeds"] == [3, 4]

@@ -94,6 +94,12 @@ def register(subparsers: Any) -> None:
         metavar="W",
         help="weight of the intruder wrapper's security penalty (default 0)",
     )
+    tr.add_argument(
+        "--shield",
+        action="store_true",
+        help="train inside the security shield (inputs that would leave the secure product "
+        "are replaced; the model is then always evaluated shielded)",
+    )
     tr.add_argument("--out", default=None, metavar="DIR", help="default: rl_runs/<algo>")
     tr.add_argument(
         "--eval-freq",
@@ -137,7 +143,9 @@ def register(subparsers: Any) -> None:
     ev.add_argument("--json", action="store_true", help='print {"policies": {...}} as JSON')
     ev.set_defaults(func=_eval)
 
-    cp = sub.add_parser("compare", help="reference vs random vs PPO without/with penalty")
+    cp = sub.add_parser(
+        "compare", help="reference vs random vs PPO (plain, security penalty, shield)"
+    )
     common(cp)
     cp.add_argument(
         "--steps",
@@ -182,6 +190,11 @@ def register(subparsers: Any) -> None:
         help="training seeds per learner (seed .. seed+N-1); tables give the mean and a 95%% "
         f"t interval over them, curves a min-max band (default {DEFAULT_SEEDS})",
     )
+    cp.add_argument(
+        "--no-shield",
+        action="store_true",
+        help="skip the third learner, PPO inside the security shield (ppo+shield)",
+    )
     cp.add_argument("--out", default="rl_compare", metavar="DIR", help="default: rl_compare")
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cp.set_defaults(func=_compare)
@@ -199,6 +212,7 @@ def _train(args: argparse.Namespace) -> int:
         process_noise=args.process_noise,
         input_disturbance=args.input_disturbance,
         invalid_move_penalty=args.invalid_move_penalty,
+        shield=args.shield,
     )
     out = args.out or f"rl_runs/{args.algo}"
     result = train(
@@ -315,6 +329,7 @@ def _compare(args: argparse.Namespace) -> int:
         progress_bar=not args.no_progress,
         command=None if argv is None else f"secmarl {argv}",
         seeds=args.seeds,
+        shield=not args.no_shield,
     )
     sys.stdout.write(result.markdown.read_text())
     print(f"\nwritten: {result.markdown}, {result.figure}, {result.json}")

@@ -1,7 +1,8 @@
-"""The one-command experiment: reference planner vs. random vs. PPO without / with security penalty.
+"""The one-command experiment: reference planner vs. random vs. PPO (plain, penalised, shielded).
 
-:func:`compare` trains PPO twice in the same environment (identical observation, seeds and
-budget; only the intruder wrapper's security penalty differs), scores the four policies with the
+:func:`compare` trains PPO three times in the same environment (identical observation, seeds and
+budget): plain, with the intruder wrapper's security penalty, and inside the security shield
+(:mod:`secmarl.rl.shield`), each with ``seeds`` training seeds; it scores all policies with the
 verifier on the same evaluation seeds, and writes into ``out``:
 
 ``comparison.md``
@@ -14,8 +15,9 @@ verifier on the same evaluation seeds, and writes into ``out``:
     Type-B, intruder detection).
 ``comparison.json``
     ``{"format": "secmarl.rl-comparison/1", "budget": {...}, "policies": {...}}``.
-``ppo/``, ``ppo_sec/``
-    The two training runs (see :mod:`secmarl.rl.train`).
+``ppo/``, ``ppo_sec/``, ``ppo_shield/``
+    The training runs (see :mod:`secmarl.rl.train`), one ``seed-<s>/`` folder per training
+    seed when ``seeds > 1``.
 ``rollouts/<policy>/``
     Every evaluation episode as a ``secmarl.rollout/1`` log, to re-check with ``secmarl verify``.
 """
@@ -508,6 +510,7 @@ def compare(
     command: str | None = None,
     log: Callable[[str], None] | None = None,
     seeds: int = DEFAULT_SEEDS,
+    shield: bool = True,
 ) -> ComparisonResult:
     """Train PPO without and with the security penalty and compare with reference and random.
 
@@ -541,6 +544,9 @@ def compare(
         one, each learner's runs go to ``<run>/seed-<s>/`` and its table row is the mean over
         training seeds with a 95% t interval over them (:func:`aggregate_seeds`); with one,
         the run is ``<run>/`` and the intervals are over evaluation episodes.
+    shield
+        Also train ``ppo+shield`` (``ppo_shield/``): PPO without penalty inside the security
+        shield (:mod:`secmarl.rl.shield`), trained and evaluated shielded.
     """
     from secmarl.rl._deps import require_torch
     from secmarl.rl.evaluate import json_safe
@@ -567,15 +573,15 @@ def compare(
     train_seeds = [seed + k for k in range(seeds)]
     runs: dict[str, dict[int, Path]] = {}
     train_seconds: dict[str, list[float]] = {}
-    for name, penalty, folder in (
-        ("ppo", 0.0, "ppo"),
-        ("ppo+sec", security_penalty, "ppo_sec"),
-    ):
+    learners = [("ppo", 0.0, False, "ppo"), ("ppo+sec", security_penalty, False, "ppo_sec")]
+    if shield:
+        learners.append(("ppo+shield", 0.0, True, "ppo_shield"))
+    for name, penalty, shielded, folder in learners:
         for s in train_seeds:
             where = out_dir / folder if seeds == 1 else out_dir / folder / f"seed-{s}"
             say(f"training {name} ({steps} steps, security penalty {penalty}, seed {s}) -> {where}")
             result = train(
-                config.with_(security_penalty=penalty),
+                config.with_(security_penalty=penalty, shield=shielded),
                 algo="ppo",
                 steps=steps,
                 seed=s,

@@ -51,6 +51,9 @@ judged by the same code.  Per episode:
     satisfying extension), ``task`` = at least ``K`` laps (default 2) and no safety violation,
     ``secure_task`` = ``task`` and Type-A/B secure on the logged prefix.  An invalid run
     scores ``nan`` laps and fails all three.
+``shield_interventions``
+    Control periods in which the security shield changed the policy's inputs (``nan``
+    without a shield); ``energy`` counts the inputs the environment applied.
 ``valid``
     The log is a run of the abstraction (no jump between non-adjacent regions, no infeasible
     transition, stays in the workspace); an invalid run counts as failing LTL and both
@@ -111,6 +114,7 @@ MEAN_FIELDS: tuple[tuple[str, str], ...] = (
     ("invalid_moves", "invalid_moves"),
     ("accepting_visits", "accepting_visits"),
     ("laps", "laps"),
+    ("shield_interventions", "shield_interventions"),
     ("steps", "steps"),
 )
 
@@ -147,6 +151,9 @@ class EpisodeLog:
     invalid_moves : float
         Region switches that are no move of the drones' WTSs (``infos[agent]["invalid_moves"]``
         summed over the drones); ``nan`` without that information.
+    shield_interventions : float
+        Control periods in which a :class:`~secmarl.rl.shield.SecurityShield` changed the
+        inputs; ``nan`` without a shield.
     """
 
     seed: int
@@ -162,6 +169,7 @@ class EpisodeLog:
     accepting_visits: float = float("nan")
     task_dead: bool = False
     invalid_moves: float = float("nan")
+    shield_interventions: float = float("nan")
 
     @property
     def steps(self) -> int:
@@ -199,6 +207,7 @@ class EpisodeScore:
     safety: bool = False
     task: bool = False
     secure_task: bool = False
+    shield_interventions: float = float("nan")
 
     @property
     def ltl3_satisfied(self) -> bool:
@@ -264,6 +273,7 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
     visits = 0
     has_nba = "nba_state" in first
     last_nba = first.get("nba_state")
+    interventions = 0.0 if isinstance(first.get("shield"), Mapping) else float("nan")
     while env.agents:
         actions = policy(observations, infos)
         applied = {
@@ -274,7 +284,18 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
         observations, rewards, terms, truncs, infos = env.step(
             {a: u.astype(spaces[a].dtype) for a, u in applied.items()}
         )
-        us.append(np.stack([applied.get(a, np.zeros(spaces[a].shape)).ravel() for a in agents]))
+        # the input the environment applied (a shield may have changed the policy's)
+        us.append(
+            np.stack(
+                [
+                    np.asarray(
+                        infos.get(a, {}).get("u", applied.get(a, np.zeros(spaces[a].shape))),
+                        dtype=np.float64,
+                    ).ravel()
+                    for a in agents
+                ]
+            )
+        )
         xs.append(_positions(infos, agents, xs[-1]))
         ret += float(sum(float(r) for r in rewards.values()))
         info0 = infos.get(agents[0], {})
@@ -285,6 +306,9 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
             path_step = info0["path_step"]
             visits += bool(info0.get("nba_accepting"))
         for agent, info in infos.items():
+            shield = info.get("shield")
+            if isinstance(shield, Mapping):
+                interventions = float(shield.get("interventions", 0))
             contacts[agent] = _contacts(info)
             invalid[agent] = float(info.get("invalid_moves", invalid[agent]))
             intr = info.get("intruder")
@@ -313,6 +337,7 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
         accepting_visits=float(visits) if has_acc else float("nan"),
         task_dead=bool(has_nba and not last_nba),
         invalid_moves=float(sum(invalid.values())) if has_invalid else float("nan"),
+        shield_interventions=interventions,
     )
 
 
@@ -416,6 +441,7 @@ def score_episode(
         "steps": log.steps,
         "accepting_visits": log.accepting_visits,
         "invalid_moves": log.invalid_moves,
+        "shield_interventions": log.shield_interventions,
         "rollout": str(rollout_path),
     }
     try:

@@ -67,6 +67,9 @@ class EnvConfig:
         point where two regions only touch), a step that makes the log no run of the
         abstraction.  Default :data:`DEFAULT_INVALID_MOVE_PENALTY`; 0 turns it off.  Configs
         saved before this field existed load with the default.
+    shield : bool
+        Wrap the environment in :class:`secmarl.rl.shield.SecurityShield` (every input is
+        filtered so that the run stays in the secure product; training and evaluation).
     """
 
     scenario: str = "two_drones"
@@ -77,6 +80,7 @@ class EnvConfig:
     process_noise: float = 0.0
     input_disturbance: float = 0.0
     invalid_move_penalty: float = DEFAULT_INVALID_MOVE_PENALTY
+    shield: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able dict."""
@@ -130,12 +134,17 @@ def make_parallel_env(config: EnvConfig, *, render_mode: str | None = None) -> A
         wts=wts,
         invalid_move_penalty=config.invalid_move_penalty,
     )
-    return IntruderObservationWrapper(
+    wrapped = IntruderObservationWrapper(
         env,
         security_penalty=config.security_penalty,
         in_observation=config.intruder_in_observation,
         wts=wts,
     )
+    if config.shield:
+        from secmarl.rl.shield import SecurityShield
+
+        return SecurityShield(wrapped, wts=wts)
+    return wrapped
 
 
 _CACHE: dict[str, tuple[Any, tuple[Any, ...]]] = {}
