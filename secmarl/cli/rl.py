@@ -117,8 +117,12 @@ def register(subparsers: Any) -> None:
         "--policy",
         action="append",
         required=True,
-        metavar="reference|random|PATH",
-        help="policy to score (repeatable); PATH is a model zip from `secmarl rl train`",
+        metavar="reference|random|PATH|shared:PATH|per-agent:A=PATH,...|module:callable",
+        help="policy to score (repeatable): PATH is a centralized model zip from `secmarl rl "
+        "train`; shared:PATH one SB3 model acting for every drone on its own observation "
+        "(agent indicator appended if the model expects it); per-agent:drone1=A.zip,"
+        "drone2=B.zip one model per drone; module:callable a policy class/factory called with "
+        "the parallel env, or a function act(agent, observation) -> input (docs/rl.md)",
     )
     ev.add_argument("--episodes", type=positive_int, required=True, metavar="K")
     ev.add_argument(
@@ -236,15 +240,27 @@ def _eval(args: argparse.Namespace) -> int:
     from secmarl.rl.compare import evaluate_specs, format_table
     from secmarl.rl.evaluate import json_safe
     from secmarl.rl.factory import EnvConfig
+    from secmarl.rl.policies import model_spec_kind, spec_model_path
 
     specs: list[tuple[str, str]] = []
     for spec in args.policy:
-        if spec in ("reference", "random"):
+        kind = model_spec_kind(spec)
+        if kind in ("reference", "random"):
             name = spec
+        elif kind == "callable":
+            name = spec.partition(":")[2]
         else:
-            if not Path(spec).is_file():
-                raise InputError("no such model file", file=spec, field="--policy")
-            name = _model_label(spec)
+            paths = [spec] if kind == "centralized" else []
+            if kind == "shared":
+                paths = [spec.partition(":")[2]]
+            elif kind == "per-agent":
+                paths = [i.partition("=")[2] for i in spec.partition(":")[2].split(",")]
+            for path in paths:
+                if not Path(path).is_file():
+                    raise InputError("no such model file", file=path, field="--policy")
+            name = _model_label(spec_model_path(spec) or spec)
+            if kind != "centralized":
+                name = f"{kind}:{name}"
         base, k = name, 2
         while name in dict(specs):
             name, k = f"{base}-{k}", k + 1
@@ -253,7 +269,7 @@ def _eval(args: argparse.Namespace) -> int:
     if scenario is None:  # a model's own scenario, else the case study
         from secmarl.rl.policies import read_train_record
 
-        models = [spec for _, spec in specs if spec not in ("reference", "random")]
+        models = [p for p in (spec_model_path(spec) for _, spec in specs) if p is not None]
         record = (read_train_record(models[0]) or {}) if models else {}
         scenario = record.get("env", {}).get("scenario") or DEFAULT_SCENARIO
     config = EnvConfig(

@@ -145,7 +145,7 @@ def evaluate_specs(
     """
     from secmarl.rl.evaluate import evaluate_policy, summarize
     from secmarl.rl.factory import make_parallel_env, scenario_and_wts
-    from secmarl.rl.policies import load_policy, read_train_record
+    from secmarl.rl.policies import load_policy, read_train_record, spec_model_path
 
     scenario, wts = scenario_and_wts(config.scenario)
     # rollout headers name the scenario by absolute path (the verifier resolves relative paths
@@ -154,8 +154,9 @@ def evaluate_specs(
     results: dict[str, dict[str, Any]] = {}
     for name, spec in specs:
         cfg = config
-        if spec not in ("reference", "random"):
-            record = read_train_record(spec)
+        model_path = spec_model_path(spec)
+        if model_path is not None:
+            record = read_train_record(model_path)
             if record is not None and "env" in record:
                 trained = EnvConfig.from_dict(record["env"], file=str(Path(spec).parent))
                 cfg = trained.with_(

@@ -208,13 +208,49 @@ def load_model(path: str | Path, algo: str | None = None) -> Any:
     )
 
 
+def model_spec_kind(spec: str) -> str:
+    """``"reference"``, ``"random"``, ``"shared"``, ``"per-agent"``, ``"callable"`` or
+    ``"centralized"`` (a model path) for a ``--policy`` value."""
+    if spec in ("reference", "random"):
+        return spec
+    for kind in ("shared", "per-agent"):
+        if spec.startswith(kind + ":"):
+            return kind
+    if ":" in spec and not Path(spec).exists():
+        module, _, attr = spec.partition(":")
+        if (
+            module
+            and attr
+            and all(p.isidentifier() for p in (*module.split("."), *attr.split(".")))
+        ):
+            return "callable"
+    return "centralized"
+
+
+def spec_model_path(spec: str) -> str | None:
+    """The model file whose ``train.json`` describes a ``--policy`` value (``None``: none)."""
+    kind = model_spec_kind(spec)
+    if kind == "centralized":
+        return spec
+    if kind == "shared":
+        return spec.partition(":")[2]
+    if kind == "per-agent":
+        first = spec.partition(":")[2].split(",")[0]
+        return first.partition("=")[2] or None
+    return None
+
+
 def load_policy(spec: str, parallel_env: Any, *, scenario: str, security: str | None = None) -> Any:
     """The policy named by the CLI's ``--policy``: ``reference``, ``random`` or a model path.
 
     Parameters
     ----------
     spec
-        ``"reference"``, ``"random"``, or the path of a model zip saved by ``secmarl rl train``.
+        ``"reference"``, ``"random"``, the path of a model zip saved by ``secmarl rl train``
+        (centralized), ``"shared:PATH"`` (one SB3 model acting for every drone on its own
+        observation, e.g. from :func:`secmarl.rl.shared.train_shared`),
+        ``"per-agent:AGENT=PATH,..."`` (one model per drone) or ``"module:callable"`` (a
+        user's policy, see :func:`secmarl.rl.shared.callable_policy`).
     parallel_env
         The evaluation environment (for action spaces and the centralized layout).
     scenario
@@ -229,6 +265,15 @@ def load_policy(spec: str, parallel_env: Any, *, scenario: str, security: str | 
         return ReferencePolicy(sc, security=security, wts=wts)
     if spec == "random":
         return RandomPolicy({a: parallel_env.action_space(a) for a in parallel_env.possible_agents})
+    kind = model_spec_kind(spec)
+    if kind in ("shared", "per-agent"):
+        from secmarl.rl.shared import load_decentralized
+
+        return load_decentralized(spec, parallel_env)
+    if kind == "callable":
+        from secmarl.rl.shared import callable_policy
+
+        return callable_policy(spec, parallel_env)
     from secmarl.rl.centralized import CentralizedEnv
 
     model = load_model(spec)

@@ -1,0 +1,110 @@
+"""The RL target of issue 15: a learned policy doing the task securely on the case study.
+
+Target: on ``two_drones`` with security AB, a learned policy (shielded or not) reaches a task
+rate >= 80 % (the verifier's finite-log ``task``: >= K = 2 verified accepting laps, safety part
+never violated) with Type-A and Type-B secure in >= 80 % of 20 evaluation episodes, within
+300 000 environment steps and 20 minutes on 2 cores.
+
+This script trains PPO inside the security shield (``--learner ppo+shield``, the default) or
+plain PPO (``--learner ppo``) with one training seed, evaluates it on ``--episodes`` seeds with
+the verifier and writes ``<out>/target.json`` (command, versions, budget, wall time, the
+summary, whether each target is met).  Run it with ``nice`` on a shared machine::
+
+    nice -n 10 .venv/bin/python benchmarks/rl_target.py --steps 300000 --out /tmp/rl_target
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="two_drones", help="scenario (default two_drones)")
+    ap.add_argument("--learner", choices=("ppo+shield", "ppo", "ppo+sec"), default="ppo+shield")
+    ap.add_argument("--steps", type=int, default=300_000, help="training steps (default 300k)")
+    ap.add_argument("--episodes", type=int, default=20, help="evaluation episodes (default 20)")
+    ap.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    ap.add_argument("--curve-points", type=int, default=10, help="learning-curve points")
+    ap.add_argument("--out", default="rl_target", help="output folder")
+    args = ap.parse_args(argv)
+
+    from secmarl.rl.compare import _versions, evaluate_specs
+    from secmarl.rl.factory import EnvConfig
+    from secmarl.rl.train import train
+
+    started = time.perf_counter()
+    config = EnvConfig(scenario=args.scenario)
+    run_cfg = config.with_(
+        shield=args.learner == "ppo+shield",
+        security_penalty=1.0 if args.learner == "ppo+sec" else 0.0,
+    )
+    out = Path(args.out)
+    run = train(
+        run_cfg,
+        algo="ppo",
+        steps=args.steps,
+        seed=args.seed,
+        out=out / args.learner.replace("+", "_"),
+        progress_bar=False,
+        eval_freq=max(1, args.steps // args.curve_points),
+        eval_episodes=3,
+        label=args.learner,
+    )
+    policies = evaluate_specs(
+        [(args.learner, str(run.model_path))],
+        config,
+        episodes=args.episodes,
+        seed=args.seed,
+        security="AB",
+        rollout_dir=out / "rollouts",
+    )
+    rec = policies[args.learner]
+    seconds = time.perf_counter() - started
+    result = {
+        "command": "python benchmarks/rl_target.py "
+        + " ".join(sys.argv[1:] if argv is None else argv),
+        "versions": _versions(),
+        "scenario": args.scenario,
+        "learner": args.learner,
+        "steps": args.steps,
+        "seed": args.seed,
+        "episodes": args.episodes,
+        "train_seconds": round(run.seconds, 1),
+        "seconds": round(seconds, 1),
+        "targets": {
+            "task_rate>=0.8": rec["task_rate"] >= 0.8,
+            "type_a_rate>=0.8": rec["type_a_rate"] >= 0.8,
+            "type_b_rate>=0.8": rec["type_b_rate"] >= 0.8,
+            "steps<=300000": args.steps <= 300_000,
+            "seconds<=1200": seconds <= 1200,
+        },
+        "summary": {
+            k: rec[k]
+            for k in (
+                "task_rate",
+                "secure_task_rate",
+                "laps",
+                "type_a_rate",
+                "type_b_rate",
+                "valid_rate",
+                "accepting_visits",
+                "shield_interventions",
+                "energy",
+                "return",
+            )
+        },
+    }
+    from secmarl.rl.evaluate import json_safe
+
+    (out / "target.json").write_text(json.dumps(json_safe(result), indent=2) + "\n")
+    print(json.dumps(json_safe(result), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
