@@ -83,8 +83,31 @@ def register(subparsers: Any) -> None:
             f"(default {DEFAULT_INVALID_MOVE_PENALTY})",
         )
 
-    tr = sub.add_parser("train", help="train PPO, SAC or TD3 as a centralized controller")
+    tr = sub.add_parser(
+        "train", help="train PPO, SAC or TD3 (centralized, SB3) or shared-policy PPO (RLlib)"
+    )
     common(tr)
+    tr.add_argument(
+        "--engine",
+        choices=("sb3", "rllib"),
+        default="sb3",
+        help="sb3: stable-baselines3, one centralized controller (default); rllib: Ray RLlib "
+        "multi-agent PPO with one policy shared by the drones (extra `rllib`, --algo ppo)",
+    )
+    tr.add_argument(
+        "--num-env-runners",
+        type=int,
+        default=0,
+        metavar="N",
+        help="rllib: Ray actors sampling the environment (default 0: the driver samples)",
+    )
+    tr.add_argument(
+        "--address",
+        default=None,
+        metavar="ADDR",
+        help="rllib: Ray cluster to join (`auto` after `ray start --head` on this machine, or "
+        "ray://HOST:10001); default: start a local Ray instance",
+    )
     tr.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
     tr.add_argument("--steps", type=positive_int, required=True, metavar="N")
     tr.add_argument(
@@ -218,6 +241,24 @@ def _train(args: argparse.Namespace) -> int:
         invalid_move_penalty=args.invalid_move_penalty,
         shield=args.shield,
     )
+    if args.engine == "rllib":
+        from secmarl.rl.rllib import train_rllib
+
+        if args.algo != "ppo":
+            raise InputError("the rllib engine trains ppo only", field="--algo")
+        if args.num_env_runners < 0:
+            raise InputError(f"must be >= 0, got {args.num_env_runners}", field="--num-env-runners")
+        checkpoint = train_rllib(
+            config,
+            steps=args.steps,
+            seed=args.seed,
+            out=args.out or "rl_runs/rllib_ppo",
+            num_env_runners=args.num_env_runners,
+            address=args.address,
+        )
+        print(f"checkpoint: {checkpoint}")
+        print(f"record: {checkpoint.parent / 'train.json'}")
+        return 0
     out = args.out or f"rl_runs/{args.algo}"
     result = train(
         config,
@@ -251,6 +292,8 @@ def _eval(args: argparse.Namespace) -> int:
             name = spec.partition(":")[2]
         else:
             paths = [spec] if kind == "centralized" else []
+            if kind == "rllib":
+                paths = []
             if kind == "shared":
                 paths = [spec.partition(":")[2]]
             elif kind == "per-agent":
@@ -259,7 +302,7 @@ def _eval(args: argparse.Namespace) -> int:
                 if not Path(path).is_file():
                     raise InputError("no such model file", file=path, field="--policy")
             name = _model_label(spec_model_path(spec) or spec)
-            if kind != "centralized":
+            if kind not in ("centralized", "rllib"):
                 name = f"{kind}:{name}"
         base, k = name, 2
         while name in dict(specs):

@@ -216,6 +216,8 @@ def model_spec_kind(spec: str) -> str:
     for kind in ("shared", "per-agent"):
         if spec.startswith(kind + ":"):
             return kind
+    if Path(spec).is_dir() and (Path(spec) / "rllib_checkpoint.json").is_file():
+        return "rllib"
     if ":" in spec and not Path(spec).exists():
         module, _, attr = spec.partition(":")
         if (
@@ -230,7 +232,7 @@ def model_spec_kind(spec: str) -> str:
 def spec_model_path(spec: str) -> str | None:
     """The model file whose ``train.json`` describes a ``--policy`` value (``None``: none)."""
     kind = model_spec_kind(spec)
-    if kind == "centralized":
+    if kind in ("centralized", "rllib"):
         return spec
     if kind == "shared":
         return spec.partition(":")[2]
@@ -250,7 +252,8 @@ def load_policy(spec: str, parallel_env: Any, *, scenario: str, security: str | 
         (centralized), ``"shared:PATH"`` (one SB3 model acting for every drone on its own
         observation, e.g. from :func:`secmarl.rl.shared.train_shared`),
         ``"per-agent:AGENT=PATH,..."`` (one model per drone) or ``"module:callable"`` (a
-        user's policy, see :func:`secmarl.rl.shared.callable_policy`).
+        user's policy, see :func:`secmarl.rl.shared.callable_policy`) or an RLlib checkpoint
+        folder from ``secmarl rl train --engine rllib``.
     parallel_env
         The evaluation environment (for action spaces and the centralized layout).
     scenario
@@ -274,6 +277,13 @@ def load_policy(spec: str, parallel_env: Any, *, scenario: str, security: str | 
         from secmarl.rl.shared import callable_policy
 
         return callable_policy(spec, parallel_env)
+    if kind == "rllib":
+        from secmarl.rl.rllib import RLlibPolicy
+
+        record = read_train_record(Path(spec) / "model") or {}
+        return RLlibPolicy(
+            spec, parallel_env, normalize_actions=record.get("normalize_actions", True)
+        )
     from secmarl.rl.centralized import CentralizedEnv
 
     model = load_model(spec)

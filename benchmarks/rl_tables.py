@@ -1,0 +1,113 @@
+"""Regenerate the result tables of docs/rl.md from recorded runs (nothing typed by hand).
+
+Reads a ``secmarl rl compare`` output (``comparison.json``) and, optionally, the target
+benchmark's ``target.json`` (``benchmarks/rl_target.py``), and replaces the text between
+``<!-- rl-tables:begin -->`` and ``<!-- rl-tables:end -->`` in docs/rl.md::
+
+    python benchmarks/rl_tables.py --compare /tmp/cmp/comparison.json \
+        [--target /tmp/rl_target/target.json] [--machine "2 shared cores, loaded"] [--check]
+
+``--check`` exits 1 if the file would change (for CI or review), without writing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+BEGIN, END = "<!-- rl-tables:begin -->", "<!-- rl-tables:end -->"
+DOC = Path(__file__).resolve().parent.parent / "docs" / "rl.md"
+
+
+def _compare_section(data: dict, machine: str, date: str) -> list[str]:
+    from secmarl.rl.compare import format_table
+
+    b = data["budget"]
+    versions = ", ".join(f"{k} {v}" for k, v in b.get("versions", {}).items())
+    seeds = b.get("training_seeds", [b["seed"]])
+    per = b.get("train_seconds", {})
+    runs = sum(len(v) for v in per.values())
+    total = sum(sum(v) for v in per.values())
+    return [
+        f"### `secmarl rl compare` on `{b['scenario']}`",
+        "",
+        f"Command: `{data['command']}`; measured {date} on {machine}; {versions}; "
+        f"{b['threads']} torch thread(s).  PPO {b['steps']} steps per run, training seeds "
+        f"{', '.join(map(str, seeds))}, {b['episodes']} evaluation episodes per policy and seed "
+        f"(seeds {b['seed']}..{b['seed'] + b['episodes'] - 1}) of {b['max_cycles']} control "
+        f"periods, reward `{b['reward']}`, security penalty {b['security_penalty']} for "
+        f"`ppo+sec`, invalid-move penalty {b['invalid_move_penalty']}, process noise "
+        f"{b['process_noise']}, input disturbance {b['input_disturbance']}.  Wall time "
+        f"{b['seconds']:.0f} s ({runs} training runs {total:.0f} s, evaluation "
+        f"{b.get('eval_seconds', float('nan')):.0f} s).",
+        "",
+        "PPO rows: mean over the training seeds, interval = 95% Student-t over the seeds "
+        "(rates clipped to [0, 1]) when there are several; reference and random: 95% intervals "
+        "over evaluation episodes (Wilson for rates).",
+        "",
+        format_table(data["policies"]).rstrip(),
+        "",
+    ]
+
+
+def _target_section(t: dict, machine: str, date: str) -> list[str]:
+    s = t["summary"]
+    met = t["targets"]
+    versions = ", ".join(f"{k} {v}" for k, v in t.get("versions", {}).items())
+
+    def pct(x):
+        return "–" if x is None else f"{100 * x:.0f}%"
+
+    si = s.get("shield_interventions")
+    shield = "–" if si is None else f"{si:.3g}"
+    rows = [
+        "| learner | steps | episodes | task rate | secure task | verified laps | Type-A | "
+        "Type-B | valid run | shield interventions | wall time |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+        f"| {t['learner']} | {t['steps']} | {t['episodes']} | {pct(s['task_rate'])} | "
+        f"{pct(s['secure_task_rate'])} | {s['laps']:.3g} | {pct(s['type_a_rate'])} | "
+        f"{pct(s['type_b_rate'])} | {pct(s['valid_rate'])} | "
+        f"{shield} | {t['seconds']:.0f} s |",
+    ]
+    verdict = ", ".join(f"{k}: {'met' if v else 'NOT met'}" for k, v in met.items())
+    return [
+        "### Target benchmark (issue 15)",
+        "",
+        f"Command: `{t['command']}`; measured {date} on {machine}; {versions}.  Targets: "
+        f"{verdict}.",
+        "",
+        *rows,
+        "",
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--compare", required=True, help="comparison.json of secmarl rl compare")
+    ap.add_argument("--target", default=None, help="target.json of benchmarks/rl_target.py")
+    ap.add_argument("--machine", default="the 2-core development machine, shared and loaded")
+    ap.add_argument("--date", required=True, help="date of the runs (YYYY-MM-DD)")
+    ap.add_argument("--doc", default=str(DOC), help="the Markdown file to update")
+    ap.add_argument("--check", action="store_true", help="exit 1 if the doc would change")
+    args = ap.parse_args(argv)
+    lines = _compare_section(json.loads(Path(args.compare).read_text()), args.machine, args.date)
+    if args.target:
+        lines += _target_section(json.loads(Path(args.target).read_text()), args.machine, args.date)
+    doc = Path(args.doc)
+    text = doc.read_text()
+    if BEGIN not in text or END not in text:
+        print(f"error: {doc} has no {BEGIN} ... {END} block", file=sys.stderr)
+        return 2
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    new = head + BEGIN + "\n" + "\n".join(lines) + END + tail
+    if args.check:
+        return int(new != text)
+    doc.write_text(new)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
