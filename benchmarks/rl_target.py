@@ -31,6 +31,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     ap.add_argument("--curve-points", type=int, default=10, help="learning-curve points")
     ap.add_argument("--out", default="rl_target", help="output folder")
+    ap.add_argument(
+        "--checkpoint",
+        default=None,
+        metavar="ZIP",
+        help="score this checkpoint of an earlier (possibly still running) run of this script "
+        "instead of training; its steps are read from the name (<algo>_<steps>_steps.zip) and "
+        "its training time from the run's logs/progress.csv",
+    )
+    ap.add_argument(
+        "--unshielded",
+        action="store_true",
+        help="with --checkpoint: evaluate without the shield (is the learnt policy secure alone?)",
+    )
     args = ap.parse_args(argv)
 
     from secmarl.rl.compare import _versions, evaluate_specs
@@ -44,20 +57,29 @@ def main(argv: list[str] | None = None) -> int:
         security_penalty=1.0 if args.learner == "ppo+sec" else 0.0,
     )
     out = Path(args.out)
-    run = train(
-        run_cfg,
-        algo="ppo",
-        steps=args.steps,
-        seed=args.seed,
-        out=out / args.learner.replace("+", "_"),
-        progress_bar=False,
-        eval_freq=max(1, args.steps // args.curve_points),
-        eval_episodes=3,
-        label=args.learner,
-    )
+    out.mkdir(parents=True, exist_ok=True)
+    if args.checkpoint is None:
+        run = train(
+            run_cfg,
+            algo="ppo",
+            steps=args.steps,
+            seed=args.seed,
+            out=out / args.learner.replace("+", "_"),
+            progress_bar=False,
+            eval_freq=max(1, args.steps // args.curve_points),
+            eval_episodes=3,
+            label=args.learner,
+        )
+        model, steps, train_seconds, eval_cfg = str(run.model_path), args.steps, run.seconds, config
+    else:
+        model = args.checkpoint
+        steps = int(Path(model).stem.split("_")[-2])
+        train_seconds = _elapsed(Path(model).parent.parent / "logs" / "progress.csv", steps)
+        # a checkpoint has no train.json yet: evaluate in the learner's environment
+        eval_cfg = run_cfg.with_(shield=run_cfg.shield and not args.unshielded)
     policies = evaluate_specs(
-        [(args.learner, str(run.model_path))],
-        config,
+        [(args.learner, model)],
+        eval_cfg,
         episodes=args.episodes,
         seed=args.seed,
         security="AB",
@@ -71,17 +93,18 @@ def main(argv: list[str] | None = None) -> int:
         "versions": _versions(),
         "scenario": args.scenario,
         "learner": args.learner,
-        "steps": args.steps,
+        "steps": steps,
         "seed": args.seed,
         "episodes": args.episodes,
-        "train_seconds": round(run.seconds, 1),
-        "seconds": round(seconds, 1),
+        "evaluated_shielded": bool(eval_cfg.shield),
+        "train_seconds": round(train_seconds, 1),
+        "seconds": round(train_seconds + seconds, 1),
         "targets": {
             "task_rate>=0.8": rec["task_rate"] >= 0.8,
             "type_a_rate>=0.8": rec["type_a_rate"] >= 0.8,
             "type_b_rate>=0.8": rec["type_b_rate"] >= 0.8,
-            "steps<=300000": args.steps <= 300_000,
-            "seconds<=1200": seconds <= 1200,
+            "steps<=300000": steps <= 300_000,
+            "seconds<=1200": train_seconds + seconds <= 1200,
         },
         "summary": {
             k: rec[k]
@@ -101,9 +124,25 @@ def main(argv: list[str] | None = None) -> int:
     }
     from secmarl.rl.evaluate import json_safe
 
-    (out / "target.json").write_text(json.dumps(json_safe(result), indent=2) + "\n")
+    name = "target.json" if args.checkpoint is None else f"target-{steps}.json"
+    if args.unshielded:
+        name = name.replace(".json", "-unshielded.json")
+    (out / name).write_text(json.dumps(json_safe(result), indent=2) + "\n")
     print(json.dumps(json_safe(result), indent=2))
     return 0
+
+
+def _elapsed(progress: Path, steps: int) -> float:
+    """Training seconds at ``steps`` from SB3's progress.csv (``time/time_elapsed``)."""
+    import csv
+
+    best = float("nan")
+    with progress.open(newline="") as fh:
+        for row in csv.DictReader(fh):
+            t, n = row.get("time/time_elapsed"), row.get("time/total_timesteps")
+            if t and n and int(float(n)) <= steps:
+                best = float(t)
+    return best
 
 
 if __name__ == "__main__":
