@@ -52,41 +52,49 @@ def _compare_section(data: dict, machine: str, date: str) -> list[str]:
     ]
 
 
-def _target_section(t: dict, machine: str, date: str) -> list[str]:
-    s = t["summary"]
-    met = t["targets"]
-    versions = ", ".join(f"{k} {v}" for k, v in t.get("versions", {}).items())
-
+def _target_section(targets: list[dict], machine: str, date: str) -> list[str]:
     def pct(x):
         return "–" if x is None else f"{100 * x:.0f}%"
 
-    si = s.get("shield_interventions")
-    shield = "–" if si is None else f"{si:.3g}"
-    rows = [
-        "| learner | steps | episodes | task rate | secure task | verified laps | Type-A | "
-        "Type-B | valid run | shield interventions | wall time |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-        f"| {t['learner']} | {t['steps']} | {t['episodes']} | {pct(s['task_rate'])} | "
-        f"{pct(s['secure_task_rate'])} | {s['laps']:.3g} | {pct(s['type_a_rate'])} | "
-        f"{pct(s['type_b_rate'])} | {pct(s['valid_rate'])} | "
-        f"{shield} | {t['seconds']:.0f} s |",
+    lines = ["### Target benchmark (issue 15)", ""]
+    for t in targets:
+        versions = ", ".join(f"{k} {v}" for k, v in t.get("versions", {}).items())
+        verdict = ", ".join(f"{k}: {'met' if v else 'NOT met'}" for k, v in t["targets"].items())
+        how = "with" if t.get("evaluated_shielded") else "without"
+        lines.append(f"* `{t['command']}` (evaluated {how} the shield): {verdict}; {versions}.")
+    lines += [
+        "",
+        f"Measured {date} on {machine}. `wall time` = training time up to the evaluated "
+        "model (SB3's `time/time_elapsed`) plus the evaluation.",
+        "",
+        "| learner | evaluated | steps | episodes | task rate | secure task | verified laps | "
+        "Type-A | Type-B | valid run | shield interventions | energy | wall time |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    verdict = ", ".join(f"{k}: {'met' if v else 'NOT met'}" for k, v in met.items())
-    return [
-        "### Target benchmark (issue 15)",
-        "",
-        f"Command: `{t['command']}`; measured {date} on {machine}; {versions}.  Targets: "
-        f"{verdict}.",
-        "",
-        *rows,
-        "",
-    ]
+    for t in targets:
+        s = t["summary"]
+        si = s.get("shield_interventions")
+        lines.append(
+            f"| {t['learner']} | {'shielded' if t.get('evaluated_shielded') else 'unshielded'} | "
+            f"{t['steps']} | {t['episodes']} | {pct(s['task_rate'])} | "
+            f"{pct(s['secure_task_rate'])} | {s['laps']:.3g} | {pct(s['type_a_rate'])} | "
+            f"{pct(s['type_b_rate'])} | {pct(s['valid_rate'])} | "
+            f"{'–' if si is None else format(si, '.3g')} | {s['energy']:.3g} | "
+            f"{t['seconds']:.0f} s |"
+        )
+    lines.append("")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--compare", required=True, help="comparison.json of secmarl rl compare")
-    ap.add_argument("--target", default=None, help="target.json of benchmarks/rl_target.py")
+    ap.add_argument(
+        "--target",
+        action="append",
+        default=[],
+        help="target*.json of benchmarks/rl_target.py (repeatable: one table row each)",
+    )
     ap.add_argument("--machine", default="the 2-core development machine, shared and loaded")
     ap.add_argument("--date", required=True, help="date of the runs (YYYY-MM-DD)")
     ap.add_argument("--doc", default=str(DOC), help="the Markdown file to update")
@@ -94,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     lines = _compare_section(json.loads(Path(args.compare).read_text()), args.machine, args.date)
     if args.target:
-        lines += _target_section(json.loads(Path(args.target).read_text()), args.machine, args.date)
+        targets = [json.loads(Path(t).read_text()) for t in args.target]
+        lines += _target_section(targets, args.machine, args.date)
     doc = Path(args.doc)
     text = doc.read_text()
     if BEGIN not in text or END not in text:
