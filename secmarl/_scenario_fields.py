@@ -19,7 +19,7 @@ Examples
 ...     _number(ctx, "x", "task.beta")
 ... except _Abort:
 ...     print(ctx.errors[0])
-demo.toml:4: task.beta: must be a finite number, got 'x'
+demo.toml:4: task.beta: must be a finite number with |value| <= 1e9, got 'x'
 """
 
 from __future__ import annotations
@@ -38,6 +38,12 @@ __all__: list[str] = []  # private module; the names are used by secmarl.scenari
 
 _LABEL = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _RESERVED = {"U", "R", "W", "M", "V", "xor"}
+
+#: Largest magnitude of any number in a scenario (coordinates, matrices, weights, ...).  Far
+#: beyond any physical setting, small enough that products and sums of a few thousand terms
+#: stay finite and that Qhull / the QP solver work in their accurate range.
+MAX_ABS = 1e9
+_MAX_TEXT = "1e9"
 
 
 def _valid_label(label: str) -> bool:
@@ -151,10 +157,31 @@ def _string(ctx: _Context, v: Any, fld: str) -> str:
     return v
 
 
-def _number(ctx: _Context, v: Any, fld: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ctx.fail(fld, f"must be a finite number, got {v!r}")
-    return float(v)
+def _is_real(v: Any) -> bool:
+    """A TOML/JSON number (int or float, not a boolean) inside ``[-MAX_ABS, MAX_ABS]``."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False
+    if isinstance(v, float) and not math.isfinite(v):
+        return False
+    return -MAX_ABS <= v <= MAX_ABS  # exact for huge ints: no float conversion
+
+
+def _show(v: Any) -> str:
+    """``repr`` of a value for messages, cut short (a 400-digit integer is not echoed)."""
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _number(
+    ctx: _Context, v: Any, fld: str, lo: float | None = None, hi: float | None = None
+) -> float:
+    """A real number in ``[-MAX_ABS, MAX_ABS]`` (and ``[lo, hi]`` when given)."""
+    if not _is_real(v):
+        raise ctx.fail(fld, f"must be a finite number with |value| <= {_MAX_TEXT}, got {_show(v)}")
+    x = float(v)
+    if (lo is not None and x < lo) or (hi is not None and x > hi):
+        raise ctx.fail(fld, f"must lie in [{lo:g}, {hi:g}], got {_show(v)}")
+    return x
 
 
 def _string_list(ctx: _Context, v: Any, fld: str) -> tuple[str, ...]:
@@ -167,11 +194,16 @@ def _string_list(ctx: _Context, v: Any, fld: str) -> tuple[str, ...]:
 
 def _matrix(ctx: _Context, v: Any, fld: str, shape: tuple[int | None, ...]) -> np.ndarray:
     """A numeric array whose shape must match ``shape`` (``None`` = any size)."""
+    bad = _bad_leaf(v)
+    if bad is not None:
+        raise ctx.fail(
+            fld,
+            f"must be a numeric array of shape {_shape(shape)} with entries |value| <= "
+            f"{_MAX_TEXT} (strings and booleans are not numbers), got {_show(bad)}",
+        )
     try:
-        if isinstance(v, bool | str):
-            raise ValueError
         arr = np.array(v, dtype=float)
-    except (ValueError, TypeError):
+    except (ValueError, TypeError):  # ragged
         raise ctx.fail(fld, f"must be a numeric array of shape {_shape(shape)}") from None
     if arr.ndim != len(shape) or any(
         s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
@@ -183,6 +215,18 @@ def _matrix(ctx: _Context, v: Any, fld: str, shape: tuple[int | None, ...]) -> n
     return arr
 
 
+def _bad_leaf(v: Any) -> Any:
+    """The first entry of a nested list that is not a number in range (``None``: all good)."""
+    stack = [v]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, list):
+            stack.extend(reversed(item))
+        elif not _is_real(item):
+            return item
+    return None
+
+
 def _shape(shape: tuple[int | None, ...]) -> str:
     return (
         "("
@@ -192,13 +236,23 @@ def _shape(shape: tuple[int | None, ...]) -> str:
     )
 
 
-def _polytope(ctx: _Context, spec: Mapping, fld: str, dim: int | None) -> Polytope:
-    """``vertices`` (2-D) / ``halfspaces`` / ``bounds`` in ``spec`` -> Polytope."""
-    keys = [k for k in ("vertices", "halfspaces", "bounds") if k in spec]
+def _polytope(
+    ctx: _Context,
+    spec: Mapping,
+    fld: str,
+    dim: int | None,
+    kinds: tuple[str, ...] = ("vertices", "halfspaces", "bounds"),
+) -> Polytope:
+    """``vertices`` (2-D) / ``halfspaces`` / ``bounds`` in ``spec`` -> Polytope.
+
+    ``kinds`` are the geometry keys the table allows (the workspace has no ``vertices``).
+    """
+    keys = [k for k in kinds if k in spec]
     if len(keys) != 1:
+        names = [repr(k) for k in kinds]
         raise ctx.fail(
             fld,
-            "needs exactly one of 'vertices', 'halfspaces' or 'bounds'"
+            f"needs exactly one of {', '.join(names[:-1])} or {names[-1]}"
             + (f", got {keys}" if keys else ""),
         )
     key = keys[0]
@@ -216,8 +270,8 @@ def _polytope(ctx: _Context, spec: Mapping, fld: str, dim: int | None) -> Polyto
         A = _matrix(ctx, hs["A"], f"{sub}.A", (None, dim if dim is not None else None))
         b = _matrix(ctx, hs["b"], f"{sub}.b", (A.shape[0],))
         return Polytope.from_halfspaces(A, b)
-    except ValueError as err:
-        raise ctx.fail(sub, str(err)) from None
+    except (ValueError, RuntimeError) as err:  # RuntimeError: scipy's QhullError
+        raise ctx.fail(sub, str(err).splitlines()[0] if str(err) else type(err).__name__) from None
 
 
 def _get(ctx: _Context, table: Mapping, key: str, fld: str):

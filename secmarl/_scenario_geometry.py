@@ -41,7 +41,11 @@ def _parse_dynamics(ctx, spec, dyn, fld, dim) -> dict[str, np.ndarray]:
     u_max = _matrix(ctx, v, f2, (m,))
     if np.any(u_min > u_max):
         k = int(np.argmax(u_min > u_max))
-        raise ctx.fail(f, f"u_min > u_max in component {k} ({u_min[k]} > {u_max[k]})")
+        # report the per-agent value (it overrides the shared table); both alike: u_min
+        where = f2 if f2.startswith("agents") and not f.startswith("agents") else f
+        raise ctx.fail(
+            where, f"u_min > u_max in component {k} ({float(u_min[k])!r} > {float(u_max[k])!r})"
+        )
     return {"A": A, "B": B, "b": b, "u_min": u_min, "u_max": u_max}
 
 

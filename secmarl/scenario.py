@@ -25,6 +25,8 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import importlib.resources
 import os
 import re
@@ -46,6 +48,7 @@ from secmarl._scenario_fields import (  # noqa: F401  (re-exported: importable a
     _number,
     _polytope,
     _shape,
+    _show,
     _string,
     _string_list,
     _table,
@@ -58,6 +61,12 @@ from secmarl._scenario_geometry import (  # noqa: F401  (re-exported: importable
     _find_gap_point,
     _geometry_key,
     _parse_dynamics,
+)
+from secmarl._scenario_limits import (
+    MAX_GAMMA,
+    MAX_HORIZON,
+    MAX_STEPS,
+    check_dynamics_limits,
 )
 from secmarl.errors import ScenarioError
 from secmarl.labels import is_agent_suffixed
@@ -74,6 +83,7 @@ __all__ = [
     "load_scenario",
     "loads_scenario",
     "packaged_scenarios",
+    "packaged_path",
 ]
 
 FORMAT = "secmarl.scenario/1"
@@ -217,6 +227,8 @@ class Scenario:
     task: Task
     control: Control
     _partition: Partition | None = field(default=None, repr=False, compare=False)
+    #: SHA-256 (hex) of the file's bytes as read, ``None`` for text given in memory.
+    sha256: str | None = field(default=None, repr=False, compare=False)
 
     def region_index(self, name: str) -> int:
         """Index of region ``name`` (``KeyError`` if unknown)."""
@@ -241,6 +253,18 @@ def packaged_scenarios() -> tuple[str, ...]:
     """Names of the scenarios shipped in ``secmarl.envs.scenarios``."""
     root = importlib.resources.files("secmarl.envs.scenarios")
     return tuple(sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml")))
+
+
+def packaged_path(name: str) -> Path | None:
+    """The file of packaged scenario ``name`` (``"two_drones"`` or ``"two_drones.toml"``).
+
+    ``None`` if there is no such packaged scenario; the working folder is never consulted.
+    """
+    if not name or "/" in name or os.sep in name or name.startswith("."):
+        return None
+    stem = name[:-5] if name.endswith(".toml") else name
+    candidate = importlib.resources.files("secmarl.envs.scenarios") / f"{stem}.toml"
+    return Path(str(candidate)) if candidate.is_file() else None
 
 
 def _resolve(source: str | os.PathLike) -> Path:
@@ -279,10 +303,12 @@ def load_scenario(source: str | os.PathLike) -> Scenario:
     """
     path = _resolve(source)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise ScenarioError(f"cannot read the file: {err}", file=os.fspath(source)) from None
-    return loads_scenario(text, source=os.fspath(source), path=path)
+    sc = loads_scenario(text, source=os.fspath(source), path=path)
+    return dataclasses.replace(sc, sha256=hashlib.sha256(raw).hexdigest())
 
 
 def loads_scenario(text: str, *, source: str | None = None, path: Path | None = None) -> Scenario:
@@ -294,6 +320,12 @@ def loads_scenario(text: str, *, source: str | None = None, path: Path | None = 
         raise ScenarioError(
             f"invalid TOML: {err}", file=source, line=int(m.group(1)) if m else None
         ) from None
+    except RecursionError:
+        raise ScenarioError(
+            "invalid TOML: arrays or tables nested too deeply", file=source
+        ) from None
+    except ValueError as err:  # an integer of more than 4300 digits
+        raise ScenarioError(f"invalid TOML: {err}".split(";")[0], file=source) from None
     ctx = _Context(text, source)
     scenario = _parse(data, ctx, path)
     ctx.raise_if_any()
@@ -356,7 +388,7 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
         ctx.error("name", f"must be a non-empty string, got {name!r}")
         name = "scenario"
     kind = data.get("kind", "geometric" if "workspace" in data else "abstract")
-    if kind not in ("geometric", "abstract"):
+    if not isinstance(kind, str) or kind not in ("geometric", "abstract"):
         ctx.error("kind", f"must be 'geometric' or 'abstract', got {kind!r}")
         kind = "geometric" if "workspace" in data else "abstract"
     geometric = kind == "geometric"
@@ -374,7 +406,7 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     if geometric and "workspace" in data:
         try:
             ws = _table(ctx, data, "workspace", "workspace", {"bounds", "halfspaces"})
-            workspace = _polytope(ctx, ws, "workspace", None)
+            workspace = _polytope(ctx, ws, "workspace", None, ("halfspaces", "bounds"))
         except _Abort:
             pass
     dim = workspace.dim if workspace is not None else None
@@ -391,6 +423,8 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
             "[[transitions]] is for abstract scenarios",
         )
     agents = _parse_agents(ctx, data, geometric, dim, regions, bool(transitions))
+    if geometric and agents is not None and not ctx.errors:
+        check_dynamics_limits(ctx, data["agents"], agents, control, dim)
 
     partition = None
     if (
@@ -481,7 +515,7 @@ def _parse_task(ctx, data) -> Task | None:
             raise ctx.fail("task", "a [task] table with 'ltl' is required")
         ltl = _string(ctx, _get(ctx, t, "ltl", "task.ltl"), "task.ltl")
         security = t.get("security", "none")
-        if security not in SECURITY_KINDS:
+        if not isinstance(security, str) or security not in SECURITY_KINDS:
             ctx.error(
                 "task.security",
                 f"unknown security kind {security!r} (one of {', '.join(SECURITY_KINDS)})",
@@ -500,11 +534,15 @@ def _parse_control(ctx, data) -> Control | None:
         c = _table(ctx, data, "control", "control", set(CONTROL_DEFAULTS))
         v = {**CONTROL_DEFAULTS, **c}
         horizon = _number(ctx, v["horizon"], "control.horizon")
-        if horizon <= 0:
-            raise ctx.fail("control.horizon", f"must be > 0, got {horizon}")
+        if not 0 < horizon <= MAX_HORIZON:
+            raise ctx.fail(
+                "control.horizon", f"must lie in (0, {MAX_HORIZON:g}] seconds, got {horizon!r}"
+            )
         steps = v["steps"]
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 2:
-            raise ctx.fail("control.steps", f"must be an integer >= 2, got {steps!r}")
+        if isinstance(steps, bool) or not isinstance(steps, int) or not 2 <= steps <= MAX_STEPS:
+            raise ctx.fail(
+                "control.steps", f"must be an integer in [2, {MAX_STEPS}], got {_show(steps)}"
+            )
         crossing = _number(ctx, v["crossing"], "control.crossing")
         kc = round(crossing * steps)
         if not 0.0 < crossing < 1.0 or not 1 <= kc <= steps - 1:
@@ -513,7 +551,7 @@ def _parse_control(ctx, data) -> Control | None:
                 f"must lie in (0, 1) with 1 <= round(crossing * "
                 f"steps) <= steps - 1, got {crossing}",
             )
-        gamma = _number(ctx, v["gamma"], "control.gamma")
+        gamma = _number(ctx, v["gamma"], "control.gamma", hi=MAX_GAMMA)
         if gamma <= 0:
             raise ctx.fail("control.gamma", f"must be > 0, got {gamma}")
         if gamma * horizon / steps > 1.0:
@@ -522,11 +560,11 @@ def _parse_control(ctx, data) -> Control | None:
                 f"gamma * dt = {gamma * horizon / steps:.3g} must "
                 "be <= 1 for the discrete-time CBF (raise steps or lower gamma)",
             )
-        epsilon = _number(ctx, v["epsilon"], "control.epsilon")
+        epsilon = _number(ctx, v["epsilon"], "control.epsilon", hi=MAX_GAMMA)
         if epsilon < 0:
             raise ctx.fail("control.epsilon", f"must be >= 0, got {epsilon}")
         weight = v["weight"]
-        if weight not in WEIGHT_KINDS:
+        if not isinstance(weight, str) or weight not in WEIGHT_KINDS:
             raise ctx.fail("control.weight", f"must be one of {WEIGHT_KINDS}, got {weight!r}")
         return Control(horizon, steps, crossing, gamma, epsilon, weight)
     except _Abort:

@@ -5,8 +5,10 @@ turn the records into a global path (Definition 4, :mod:`.discretize`), close it
 the semantics, then check the task formula (Büchi automaton product with the lasso, or LTL3 on
 a finite path) and Type-A / Type-B security (:mod:`.security`).
 
-Scenario resolution for a header ``"scenario": s``: an absolute path; else a file ``s`` relative
-to the log's folder; else a packaged scenario name (``load_scenario`` accepts names).
+Scenario resolution for a header ``"scenario": s`` follows ``docs/formats.md`` only: an absolute
+path; else a file ``s`` relative to the log's folder; else a packaged scenario name.  The working
+folder is never searched (an in-memory log, which has no folder, is the exception).  The verdict
+records the file used and its SHA-256.
 
 Examples
 --------
@@ -29,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from secmarl.errors import RolloutError, ScenarioError
+from secmarl.errors import RolloutError
 
 from .discretize import DiscretePath, apply_semantics, discretize
 from .rollout import Rollout, read_rollout
@@ -117,6 +119,8 @@ def verify(
         rollout=ro.file,
         scenario=sc.name,
         warnings=tuple(warnings),
+        scenario_file=None if sc.path is None else str(Path(sc.path).resolve()),
+        scenario_sha256=_sha256_of(sc),
     )
 
 
@@ -126,7 +130,7 @@ def verify(
 
 def resolve_scenario(ro: Rollout, scenario: Any = None):
     """The scenario of a rollout: the argument if given, else the header's reference."""
-    from secmarl.scenario import Scenario, load_scenario
+    from secmarl.scenario import Scenario, load_scenario, packaged_path, packaged_scenarios
 
     if isinstance(scenario, Scenario):
         return scenario
@@ -138,24 +142,38 @@ def resolve_scenario(ro: Rollout, scenario: Any = None):
         raise RolloutError(
             'the header names no scenario: add "scenario" to it or pass --scenario', **where
         )
-    candidates = [Path(ref)] if os.path.isabs(ref) else []
-    if not candidates:  # relative: to the log's folder (to the working folder for in-memory logs)
-        candidates.append(ro.path.parent / ref if ro.path is not None else Path(ref))
-    for c in candidates:
-        if c.is_file():
-            return _load_cached(c, load_scenario)
+    if os.path.isabs(ref):
+        candidate = Path(ref)
+    elif ro.path is not None:  # relative: to the log's folder, never to the working folder
+        candidate = ro.path.parent / ref
+    else:  # an in-memory log has no folder: the working folder stands in for it
+        candidate = Path(ref)
+    if candidate.is_file():
+        return _load_cached(candidate, load_scenario)
     if os.path.isabs(ref) or "/" in ref or os.sep in ref:
         raise RolloutError(f"scenario file {ref!r} not found", **where)
+    packaged = packaged_path(ref)
+    if packaged is None:
+        known = ", ".join(packaged_scenarios())
+        raise RolloutError(
+            f"scenario {ref!r} is neither a file next to the log nor a packaged scenario "
+            f"(packaged: {known})",
+            **where,
+        )
+    return _load_cached(packaged, load_scenario)
+
+
+def _sha256_of(sc) -> str | None:
+    """The SHA-256 of the bytes ``sc`` was loaded from (``None``: built in memory)."""
+    digest = getattr(sc, "sha256", None)
+    if digest is not None or sc.path is None:
+        return digest
+    import hashlib
+
     try:
-        return _load_cached(None, load_scenario, name=ref)
-    except ScenarioError as err:
-        if err.file == ref and err.line is None:  # not found (rather than malformed)
-            raise RolloutError(
-                f"scenario {ref!r} is neither a file next to the log nor a packaged scenario "
-                f"({err.message})",
-                **where,
-            ) from None
-        raise
+        return hashlib.sha256(Path(sc.path).read_bytes()).hexdigest()
+    except OSError:
+        return None
 
 
 def _load_cached(path: Path | None, load, name: str | None = None):

@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 import zipfile
 import zlib
 from collections.abc import Callable
@@ -42,6 +43,12 @@ from secmarl.errors import RolloutError
 __all__ = ["FORMAT", "Rollout", "read_rollout"]
 
 FORMAT = "secmarl.rollout/1"
+
+#: Largest JSON Lines text read (after gzip decompression), in bytes: 1 GiB.  A bigger
+#: (or a bomb-like) log is refused with the numbers; long logs belong in the npz variant.
+MAX_TEXT_BYTES = 1024**3
+#: Largest total size of the arrays an npz log declares, in bytes: 4 GiB.
+MAX_NPZ_BYTES = 4 * 1024**3
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,9 +145,15 @@ def read_rollout(path: str | os.PathLike) -> Rollout:
         return _read_npz(p)
     truncated = False
     try:
+        if p.stat().st_size > MAX_TEXT_BYTES:
+            raise RolloutError(
+                f"{p.stat().st_size} bytes, above the limit of {MAX_TEXT_BYTES} bytes for JSON "
+                "Lines logs (write long logs as .npz)",
+                file=str(p),
+            )
         raw = p.read_bytes()
         if p.name.endswith(".gz"):
-            raw, truncated = _gunzip(raw)
+            raw, truncated = _gunzip(raw, str(p))
     except (zlib.error, OSError) as err:
         raise RolloutError(f"cannot read ({err}); corrupt file?", file=str(p)) from err
     try:
@@ -157,12 +170,29 @@ def read_rollout(path: str | os.PathLike) -> Rollout:
     return _parse_jsonl(text, p)
 
 
-def _gunzip(data: bytes) -> tuple[bytes, bool]:
-    """Decompress (possibly concatenated) gzip members; ``(data, truncated)``."""
-    out = []
+def _gunzip(data: bytes, file: str) -> tuple[bytes, bool]:
+    """Decompress (possibly concatenated) gzip members; ``(data, truncated)``.
+
+    Streams in chunks and stops with a :class:`RolloutError` as soon as the output would pass
+    :data:`MAX_TEXT_BYTES` (a decompression bomb never gets allocated).
+    """
+    out: list[bytes] = []
+    size = 0
     while data:
         d = zlib.decompressobj(wbits=31)
-        out.append(d.decompress(data))
+        chunk = d.decompress(data, 1 << 24)
+        while True:
+            size += len(chunk)
+            if size > MAX_TEXT_BYTES:
+                raise RolloutError(
+                    f"the gzip stream expands to more than {MAX_TEXT_BYTES} bytes "
+                    f"(from {len(data)} compressed bytes); refused (write long logs as .npz)",
+                    file=file,
+                )
+            out.append(chunk)
+            if d.eof or not d.unconsumed_tail:
+                break
+            chunk = d.decompress(d.unconsumed_tail, 1 << 24)
         if not d.eof:
             return b"".join(out), True
         data = d.unused_data
@@ -208,13 +238,19 @@ def _loads_line(s: str, file: str, line: int, *, last: bool) -> Any:
         raise RolloutError(
             f"invalid JSON: {err.msg} at column {err.colno}", file=file, line=line
         ) from err
+    except RecursionError:
+        raise RolloutError("invalid JSON: nested too deeply", file=file, line=line) from None
+    except ValueError as err:  # an integer of more than 4300 digits
+        raise RolloutError(
+            f"invalid JSON: {str(err).split(';')[0]}", file=file, line=line
+        ) from None
 
 
 def _fast_records(joined: str, n_lines: int) -> list[Any] | None:
     """Parse all record lines in one C call; ``None`` if anything looks off (slow path)."""
     try:
         records = json.loads("[" + joined + "]")
-    except (json.JSONDecodeError, RecursionError):
+    except (ValueError, RecursionError):  # JSONDecodeError, a 4300+ digit integer, deep nesting
         return None
     if len(records) != n_lines:
         return None
@@ -249,11 +285,9 @@ def _check_header(h: Any, file: str, line: int) -> dict[str, Any]:
     if len(set(agents)) != len(agents):
         raise RolloutError("agent names must be unique", file=file, line=line, field="agents")
     dt = h.get("dt")
-    if dt is not None and (
-        isinstance(dt, bool) or not isinstance(dt, int | float) or not math.isfinite(dt) or dt <= 0
-    ):
+    if dt is not None and (not _is_number(dt) or dt <= 0):
         raise RolloutError(
-            f"must be a positive number of seconds or null, got {dt!r}",
+            f"must be a positive finite number of seconds or null, got {_show(dt)}",
             file=file,
             line=line,
             field="dt",
@@ -261,7 +295,10 @@ def _check_header(h: Any, file: str, line: int) -> dict[str, Any]:
     loop = h.get("loop")
     if loop is not None and (isinstance(loop, bool) or not isinstance(loop, int) or loop < 0):
         raise RolloutError(
-            f"must be a record index >= 0 or null, got {loop!r}", file=file, line=line, field="loop"
+            f"must be a record index >= 0 or null, got {_show(loop)}",
+            file=file,
+            line=line,
+            field="loop",
         )
     sc = h.get("scenario")
     if sc is not None and (not isinstance(sc, str) or not sc):
@@ -350,7 +387,9 @@ def _continuous_records(
                 line=line,
             )
         if not _is_number(r["t"]):
-            raise RolloutError(f"must be a number, got {r['t']!r}", file=file, line=line, field="t")
+            raise RolloutError(
+                f"must be a finite number, got {_show(r['t'])}", file=file, line=line, field="t"
+            )
         n = _check_matrix(r["x"], M, n, "x", file, line)
         if ("u" in r) != has_u:
             raise RolloutError(
@@ -388,7 +427,21 @@ def _fast_continuous(
 
 
 def _is_number(v: Any) -> bool:
-    return not isinstance(v, bool) and isinstance(v, int | float)
+    """A JSON number that is a finite float64 (booleans are not numbers)."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False
+    if isinstance(v, int):
+        return -_FLOAT_MAX <= v <= _FLOAT_MAX  # exact: no conversion of huge integers
+    return math.isfinite(v)
+
+
+_FLOAT_MAX = sys.float_info.max
+
+
+def _show(v: Any) -> str:
+    """``repr`` for messages, cut short (a 400-digit integer is not echoed)."""
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _check_matrix(v: Any, M: int, n: int | None, name: str, file: str, line: int) -> int:
@@ -403,7 +456,10 @@ def _check_matrix(v: Any, M: int, n: int | None, name: str, file: str, line: int
     for i, row in enumerate(v):
         if not isinstance(row, list) or not row or not all(_is_number(c) for c in row):
             raise RolloutError(
-                "must be a non-empty list of numbers", file=file, line=line, field=f"{name}[{i}]"
+                "must be a non-empty list of finite numbers",
+                file=file,
+                line=line,
+                field=f"{name}[{i}]",
             )
         if n is None:
             n = len(row)
@@ -451,7 +507,7 @@ def _check_arrays(
         if bad.any():
             k = int(np.argmax(bad)) + 1
             raise RolloutError(
-                f"times must increase: t = {t[k]!r} after {t[k - 1]!r} (record {k})",
+                f"times must increase: t = {float(t[k])!r} after {float(t[k - 1])!r} (record {k})",
                 field="t",
                 **where(k),
             )
@@ -464,6 +520,7 @@ def _check_arrays(
 def _read_npz(p: Path) -> Rollout:
     file = str(p)
     try:
+        _check_npz_sizes(p)
         with np.load(p, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as err:
@@ -477,6 +534,11 @@ def _read_npz(p: Path) -> Rollout:
         header = json.loads(str(h.reshape(())))
     except json.JSONDecodeError as err:
         raise RolloutError(f"invalid JSON: {err.msg}", file=file, field="header") from err
+    except RecursionError:
+        raise RolloutError("invalid JSON: nested too deeply", file=file, field="header") from None
+    except ValueError as err:  # an integer of more than 4300 digits
+        msg = f"invalid JSON: {str(err).split(';')[0]}"
+        raise RolloutError(msg, file=file, field="header") from None
     header = _check_header(header, file, None)
     agents = tuple(header["agents"])
     M = len(agents)
@@ -513,3 +575,48 @@ def _read_npz(p: Path) -> Rollout:
     if loop is not None and loop >= t.shape[0]:
         raise RolloutError(f"loop = {loop} but only {t.shape[0]} records", file=file, field="loop")
     return Rollout(p, header, "continuous", agents, float(header["dt"]), loop, t=t, x=x, u=u)
+
+
+def _check_npz_sizes(p: Path) -> None:
+    """Refuse arrays whose declared size exceeds their stored data or :data:`MAX_NPZ_BYTES`.
+
+    Reads only each member's ``.npy`` header, before numpy allocates anything: an npz whose
+    header declares shape ``(10**12,)`` would otherwise ask for terabytes.
+    """
+    file = str(p)
+    total = 0
+    with zipfile.ZipFile(p) as zf:
+        for info in zf.infolist():
+            name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+            with zf.open(info) as fh:
+                try:
+                    version = np.lib.format.read_magic(fh)
+                    read = (
+                        np.lib.format.read_array_header_1_0
+                        if version == (1, 0)
+                        else np.lib.format.read_array_header_2_0
+                    )
+                    shape, _, dtype = read(fh)
+                except (ValueError, EOFError, SyntaxError, TypeError) as err:
+                    raise RolloutError(
+                        f"not a valid .npy array header ({err})", file=file, field=name
+                    ) from None
+                header_len = fh.tell()
+            count = math.prod(shape)
+            need = count * dtype.itemsize
+            stored = info.file_size - header_len
+            if dtype.hasobject:
+                raise RolloutError("object arrays are not allowed", file=file, field=name)
+            if need > stored:
+                raise RolloutError(
+                    f"declares shape {shape} ({need} bytes) but stores only {stored} bytes",
+                    file=file,
+                    field=name,
+                )
+            total += need
+            if total > MAX_NPZ_BYTES:
+                raise RolloutError(
+                    f"the arrays declare {total} bytes, above the limit of {MAX_NPZ_BYTES}",
+                    file=file,
+                    field=name,
+                )

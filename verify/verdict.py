@@ -137,6 +137,9 @@ class Verdict:
     warnings : tuple of str
         Notes (e.g. a stutter state without self-loop, agent names that differ from the
         scenario's).
+    scenario_file, scenario_sha256 : str or None
+        The scenario file the verifier used (absolute path) and the SHA-256 of its bytes;
+        ``None`` for a scenario built in memory.
     """
 
     ok: bool
@@ -149,6 +152,8 @@ class Verdict:
     rollout: str | None = None
     scenario: str | None = None
     warnings: tuple[str, ...] = field(default=())
+    scenario_file: str | None = None
+    scenario_sha256: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``secmarl.verdict/1`` JSON object (see ``docs/formats.md``)."""
@@ -157,6 +162,8 @@ class Verdict:
             "ok": self.ok,
             "rollout": self.rollout,
             "scenario": self.scenario,
+            "scenario_file": self.scenario_file,
+            "scenario_sha256": self.scenario_sha256,
             "semantics": self.semantics,
             "path": [list(s) for s in self.path],
             "loop": self.loop,

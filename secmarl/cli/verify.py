@@ -13,6 +13,7 @@ import argparse
 import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from secmarl.errors import InputError
@@ -56,6 +57,7 @@ def _one(job: tuple[str, str | None, str | None, str]) -> dict[str, Any]:
     path, scenario, security, semantics = job
     try:
         v = verify(path, scenario, security=security, semantics=semantics)
+        return {"verdict": v.to_dict()}
     except InputError as err:
         return {
             "error": {
@@ -66,7 +68,52 @@ def _one(job: tuple[str, str | None, str | None, str]) -> dict[str, Any]:
                 "type": type(err).__name__,
             }
         }
-    return {"verdict": v.to_dict()}
+    except (Exception, RecursionError, MemoryError) as err:  # noqa: BLE001  never lose the batch
+        return _unexpected(path, err)
+
+
+def _unexpected(path: str, err: BaseException) -> dict[str, Any]:
+    """The error entry of a log whose verification failed in an unexpected way."""
+    kind = type(err).__name__
+    text = str(err).splitlines()[0][:200] if str(err) else ""
+    return {
+        "error": {
+            "message": f"{path}: unexpected error while verifying ({kind}: {text}); "
+            "please report it with this log",
+            "file": path,
+            "line": None,
+            "field": None,
+            "type": kind,
+        }
+    }
+
+
+def _run_pool(jobs: list, workers: int) -> list[dict[str, Any]]:
+    """Verify in worker processes; a crashed worker costs only its own log's verdict.
+
+    When a worker dies (killed for memory, say), the pool breaks and every pending log fails
+    with it: those are retried one by one in a fresh single-worker pool, so only the log that
+    kills its worker again is reported (as an unexpected error).
+    """
+    results: list[dict[str, Any] | None] = [None] * len(jobs)
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(_one, j) for j in jobs]
+        for k, fut in enumerate(futures):
+            try:
+                results[k] = fut.result()
+            except BrokenProcessPool:
+                results[k] = None
+            except Exception as err:  # noqa: BLE001  pickling and the like
+                results[k] = _unexpected(jobs[k][0], err)
+    for k, res in enumerate(results):
+        if res is not None:
+            continue
+        try:
+            with ProcessPoolExecutor(max_workers=1) as pool:
+                results[k] = pool.submit(_one, jobs[k]).result()
+        except Exception as err:  # noqa: BLE001
+            results[k] = _unexpected(jobs[k][0], err)
+    return results  # type: ignore[return-value]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -75,8 +122,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("must be >= 1", field="--jobs")
     jobs = [(p, args.scenario, args.security, args.semantics) for p in args.rollouts]
     if args.jobs > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=min(args.jobs, len(jobs))) as pool:
-            results = list(pool.map(_one, jobs))
+        results = _run_pool(jobs, min(args.jobs, len(jobs)))
     else:
         results = [_one(j) for j in jobs]
     code = 0
