@@ -50,6 +50,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from secmarl._budget import current as current_budget
 from secmarl.labels import global_letter, split_proposition
 from secmarl.twin import initial_problem
 from secmarl.wts import WTS
@@ -391,8 +392,11 @@ def _cycle(model: _Model, a: tuple, budget: float):
             dist[v] = w
             parent[v] = start
             heapq.heappush(heap, (f, next(tick), w, v))
+    guard = current_budget()
     while heap:
         f, _, d, u = heapq.heappop(heap)
+        if guard is not None:
+            guard.check("suffix search", len(dist))
         if f >= budget:
             return None
         if d > dist[u]:
@@ -485,8 +489,11 @@ def _solve(wts, automaton, security: str, beta: float) -> FastResult | tuple[str
     lb = model.cycle_lb if model.cycle_lb < _INF else 0.0
     accepting_seen = searches = 0
     settled: dict[tuple, list[tuple]] = {}
+    guard = current_budget()
     while heap:
         f, _, d, u = heapq.heappop(heap)
+        if guard is not None:
+            guard.check("prefix search", len(dist))
         if u in done or d > dist[u]:
             continue
         if beta * f + (1.0 - beta) * lb >= best:

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 
+from secmarl._budget import current as current_budget
 from secmarl.product import GlobalWTS, letter_of, product
 from secmarl.twin import TwinWTS, initial_problem, secure_system
 from secmarl.wts import WTS, Transition
@@ -82,7 +83,10 @@ def _qp_filter(system, wts: Sequence[WTS], scenario) -> tuple[object, int]:
     partition = partition_of(scenario)
     qps = 0
     edges = {}
+    guard = current_budget()
     for x in system.states:
+        if guard is not None:
+            guard.check_time("QP filter", len(edges))
         kept = []
         for x2, _ in system.edges[x]:
             moves = []

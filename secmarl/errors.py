@@ -25,6 +25,8 @@ __all__ = [
     "BackendUnavailableError",
     "NoPlanError",
     "SolverError",
+    "OutputError",
+    "BudgetExceededError",
 ]
 
 
@@ -150,3 +152,31 @@ def _rebuild_noplan(message, stage):
 
 class SolverError(SecmarlError, RuntimeError):
     """A numerical solver failed in a way that is not an infeasibility verdict."""
+
+
+class OutputError(InputError):
+    """An output path cannot be used: a folder, a non-regular file, one of the command's inputs,
+    a folder that is missing or not writable.  Checked before the work starts (exit code 2)."""
+
+
+class BudgetExceededError(InputError):
+    """A stage ran past its budget (``--max-states``, ``--timeout``): exit code 2.
+
+    Parameters
+    ----------
+    message
+        What was exceeded, with the size reached.
+    stage
+        The stage that stopped, e.g. ``"product"``, ``"search"``, ``"translation"``.
+    """
+
+    def __init__(self, message: str, *, stage: str, **where) -> None:
+        self.stage = stage
+        super().__init__(message, **where)
+
+    def __reduce__(self):
+        return (_rebuild_budget, (self.message, self.stage, self.file, self.line, self.field))
+
+
+def _rebuild_budget(message, stage, file, line, field):
+    return BudgetExceededError(message, stage=stage, file=file, line=line, field=field)

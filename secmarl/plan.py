@@ -191,7 +191,25 @@ def _inputs(scenario, security, wts, automaton, beta):
         t = time.perf_counter()
         automaton = _translate(scenario.task.ltl)
         seconds["ltl"] = time.perf_counter() - t
+    _check_weights(wts)
     return security, tuple(wts), automaton, float(beta), qps, seconds
+
+
+#: Largest transition weight: any sum of up to 1e200 of them stays a finite float.
+MAX_WEIGHT = 1e100
+
+
+def _check_weights(wts) -> None:
+    """Costs that would overflow to ``inf`` are bad input, not "no plan" (issue 11)."""
+    for w in wts:
+        for t in w.transitions:
+            if not (0.0 <= t.weight <= MAX_WEIGHT):  # also rejects NaN
+                raise InputError(
+                    f"agent {w.agent!r}: transition {w.states[t.source]} -> "
+                    f"{w.states[t.target]} has weight {t.weight!r}; weights must be finite "
+                    f"and at most {MAX_WEIGHT:g} so that plan costs cannot overflow",
+                    field="weight",
+                )
 
 
 def plan(

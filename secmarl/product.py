@@ -37,12 +37,14 @@ Examples
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 import networkx as nx
 
+from secmarl._budget import current as current_budget
 from secmarl.labels import global_letter
 from secmarl.wts import WTS
 
@@ -134,6 +136,9 @@ def global_wts(wts: Sequence[WTS]) -> GlobalWTS:
     Every agent takes one transition per step; ``w_g`` is the sum of the agents' weights.
     """
     wts = tuple(wts)
+    guard = current_budget()
+    if guard is not None:  # refuse up front: the state tuple below is built whole
+        guard.check("global WTS", math.prod(w.n_states for w in wts))
     states = tuple(itertools.product(*(range(w.n_states) for w in wts)))
     initial = tuple(sorted(itertools.product(*(w.initial for w in wts))))
     edges: dict[GlobalState, tuple[tuple[GlobalState, float], ...]] = {}
@@ -141,6 +146,8 @@ def global_wts(wts: Sequence[WTS]) -> GlobalWTS:
         local = [w.successors(qi) for w, qi in zip(wts, q, strict=True)]
         out = []
         for combo in itertools.product(*local):
+            if guard is not None:  # counts edges: a state can have prod_i |succ_i| of them
+                guard.check("global WTS", len(edges) + len(out))
             target = tuple(t for t, _ in combo)
             out.append((target, float(sum(wt for _, wt in combo))))
         edges[q] = tuple(out)
@@ -192,7 +199,12 @@ def product(
     for x in system.states:
         for s in range(n):
             graph.add_node((x, s))
+    guard = current_budget()
+    if guard is not None:
+        guard.check("product", len(letters) * n)
     for x in system.states:
+        if guard is not None:
+            guard.check("product", graph.number_of_nodes())
         for x2, w in system.edges[x]:
             lt = letters[x2]
             for s in range(n):

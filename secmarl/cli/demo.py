@@ -17,9 +17,12 @@ Exit code 0 when the verifier says ``ok`` and the environment reproduced the pla
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
+import shutil
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +32,7 @@ import numpy as np
 
 from secmarl._atomic import atomic_path
 from secmarl.cli._args import nonnegative_float, positive_int
+from secmarl.errors import OutputError
 
 __all__ = ["register", "run_demo", "DemoResult"]
 
@@ -150,7 +154,122 @@ def run_demo(
     Returns
     -------
     DemoResult
+
+    Raises
+    ------
+    OutputError
+        ``out`` is unusable (see :func:`check_out_folder`); checked before any work.
+
+    Notes
+    -----
+    Everything is written into a temporary sibling folder, which then takes the place of
+    ``out`` (the old folder is removed): an interrupted run leaves ``out`` as it was.
     """
+    seconds: dict[str, float] = {}
+    t_all = time.perf_counter()
+    final = check_out_folder(out)
+    out = Path(tempfile.mkdtemp(prefix=f".{final.name}.new-", dir=final.parent))
+    try:
+        result = _run_demo_in(
+            out,
+            final,
+            scenario,
+            security,
+            laps,
+            frames,
+            seed,
+            process_noise,
+            input_disturbance,
+            gif,
+            png,
+            progress,
+            report,
+            seconds,
+            t_all,
+        )
+        _swap_folder(out, final)
+    except BaseException:
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+    report("  wrote  " + ", ".join(result.files.values()))
+    return result
+
+
+#: The files ``secmarl demo`` writes; an existing ``--out`` holding anything else is refused.
+DEMO_FILES = ("rollout.jsonl", "verdict.json", "trajectories.png", "episode.gif")
+
+
+def check_out_folder(out: str | os.PathLike) -> Path:
+    """Validate ``--out`` before any work; returns the folder that will be replaced.
+
+    ``--out`` may be missing (it is created), or an existing folder holding only the demo's
+    own files (:data:`DEMO_FILES`); a symlink to a folder is followed.  Refused: an existing
+    file, a folder with other files in it, the working folder or one of its parents, a parent
+    folder that is missing or not writable.
+
+    Raises
+    ------
+    OutputError
+    """
+    given = os.fspath(out)
+    where = {"file": given, "field": "--out"}
+    path = Path(os.path.realpath(given))
+    if path.exists() and not path.is_dir():
+        raise OutputError("exists and is not a folder: give a folder name", **where)
+    cwd = Path.cwd().resolve()
+    if path == cwd or path in cwd.parents:
+        raise OutputError(
+            "is the working folder (or one of its parents): give a subfolder", **where
+        )
+    if path.is_dir():
+        foreign = sorted(e.name for e in path.iterdir() if e.name not in DEMO_FILES)
+        if foreign:
+            shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
+            raise OutputError(
+                f"holds files the demo did not write ({shown}); the demo replaces the whole "
+                "folder: choose a new or empty --out",
+                **where,
+            )
+    parent = path.parent
+    if not parent.is_dir():
+        raise OutputError(f"the folder {str(parent)!r} does not exist", **where)
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"the folder {str(parent)!r} is not writable", **where)
+    return path
+
+
+def _swap_folder(new: Path, final: Path) -> None:
+    """Put the finished folder ``new`` in place of ``final``: never half old, half new."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(new, 0o777 & ~umask)
+    if not final.exists():
+        os.rename(new, final)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
+    os.rename(final, old / final.name)  # the old folder leaves first ...
+    os.rename(new, final)  # ... then the new one takes its name
+    shutil.rmtree(old, ignore_errors=True)  # symlinks inside are removed, never followed
+
+
+def _run_demo_in(
+    out,
+    final,
+    scenario,
+    security,
+    laps,
+    frames,
+    seed,
+    process_noise,
+    input_disturbance,
+    gif,
+    png,
+    progress,
+    report,
+    seconds,
+    t_all,
+) -> DemoResult:
+    """The demo's work, writing into the temporary folder ``out`` (renamed to ``final``)."""
     from secmarl.abstraction import build_wts
     from secmarl.envs import secure_drones_v0
     from secmarl.envs.intruder import IntruderObservationWrapper
@@ -161,10 +280,6 @@ def run_demo(
     from secmarl.trajectory import plan_trajectory
     from secmarl.verify import verify
 
-    seconds: dict[str, float] = {}
-    t_all = time.perf_counter()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     sc = _load(scenario)
     wts = build_wts(sc)
@@ -229,10 +344,12 @@ def run_demo(
 
     t = time.perf_counter()
     verdict = verify(rollout_path, sc, security=plan.security)
+    verdict = dataclasses.replace(verdict, rollout=str(final / "rollout.jsonl"))
     seconds["verify"] = time.perf_counter() - t
-    (out / "verdict.json").write_text(verdict.to_json(indent=2) + "\n", encoding="utf-8")
+    with atomic_path(out / "verdict.json") as tmp:
+        tmp.write_text(verdict.to_json(indent=2) + "\n", encoding="utf-8")
     online = {"type_a": intruder.type_a_secure, "type_b": intruder.type_b_secure}
-    files = {"rollout": str(rollout_path), "verdict": str(out / "verdict.json")}
+    files = {"rollout": str(final / "rollout.jsonl"), "verdict": str(final / "verdict.json")}
     if png:
         t = time.perf_counter()
         x_copy = policy.copy_states(episode.x.shape[0])
@@ -245,12 +362,12 @@ def run_demo(
             f"{sc.name}: security {plan.security}, J = {plan.cost:.3f}",
         )
         seconds["png"] = time.perf_counter() - t
-        files["trajectories"] = str(out / "trajectories.png")
+        files["trajectories"] = str(final / "trajectories.png")
     if gif and images:
         t = time.perf_counter()
         _write_gif(out / "episode.gif", images, fps=10)
         seconds["gif"] = time.perf_counter() - t
-        files["gif"] = str(out / "episode.gif")
+        files["gif"] = str(final / "episode.gif")
     base.close()
     seconds["total"] = time.perf_counter() - t_all
 
@@ -275,7 +392,6 @@ def run_demo(
         )
     )
     report("  times  " + ", ".join(f"{k} {v:.2f} s" for k, v in seconds.items()))
-    report("  wrote  " + ", ".join(files.values()))
     return DemoResult(ok, verdict, plan, max_error, online, seconds, files, steps, policy.qp_calls)
 
 

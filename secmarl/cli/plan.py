@@ -16,12 +16,15 @@ import os
 import sys
 from pathlib import Path
 
-from secmarl.errors import InputError, PlanFormatError
+from secmarl.cli._args import nonnegative_int, positive_float
+from secmarl.errors import InputError, OutputError, PlanFormatError
 
 __all__ = ["register", "plan_document", "read_lasso_document", "PLAN_FORMAT", "EVAL_FORMAT"]
 
 PLAN_FORMAT = "secmarl.plan/1"
 EVAL_FORMAT = "secmarl.plan-evaluation/1"
+#: Default of ``--max-states``: stops a blown-up search after a few GB instead of being killed.
+DEFAULT_MAX_STATES = 2_000_000
 
 
 def register(subparsers) -> None:
@@ -51,6 +54,22 @@ def register(subparsers) -> None:
         "--evaluate",
         metavar="LASSO.json",
         help="evaluate a plan document's lasso instead of planning",
+    )
+    p.add_argument(
+        "--max-states",
+        type=nonnegative_int,
+        default=DEFAULT_MAX_STATES,
+        metavar="N",
+        help="stop with exit 2 once a stage (global WTS, product, prefix or suffix search) "
+        f"holds more than N states or edges (default {DEFAULT_MAX_STATES}, a few GB; "
+        "0: no limit)",
+    )
+    p.add_argument(
+        "--timeout",
+        type=positive_float,
+        default=None,
+        metavar="SECONDS",
+        help="stop with exit 2 once planning has run SECONDS seconds (default: no limit)",
     )
     p.set_defaults(func=_run)
 
@@ -124,10 +143,18 @@ def read_lasso_document(path: str | os.PathLike, wts) -> dict:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as err:
         raise PlanFormatError(f"cannot read: {err.strerror}", file=file) from err
+    except UnicodeDecodeError as err:
+        raise PlanFormatError(
+            f"not UTF-8 text (byte {err.start}: {err.reason})", file=file
+        ) from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as err:
         raise PlanFormatError(f"invalid JSON: {err.msg}", file=file, line=err.lineno) from err
+    except RecursionError:
+        raise PlanFormatError("invalid JSON: nested too deeply", file=file) from None
+    except ValueError as err:  # an integer of more than 4300 digits
+        raise PlanFormatError(f"invalid JSON: {str(err).split(';')[0]}", file=file) from None
     if not isinstance(doc, dict):
         raise PlanFormatError("must be a JSON object (a plan document)", file=file)
     fmt = doc.get("format", PLAN_FORMAT)
@@ -149,11 +176,13 @@ def read_lasso_document(path: str | os.PathLike, wts) -> dict:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from secmarl._budget import Budget, budget_scope
     from secmarl.abstraction import build_wts
     from secmarl.plan import evaluate, plan
     from secmarl.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    _check_outputs(args, scenario)
     if args.evaluate:
         wts = build_wts(scenario)
         lasso = read_lasso_document(args.evaluate, wts)
@@ -194,14 +223,9 @@ def _run(args: argparse.Namespace) -> int:
                 f"{where}: {ev.reason}"
             )
         return 0 if ev.ok else 1
-    for out in (args.rollout, args.plot):
-        if out is not None and not Path(out).parent.resolve().is_dir():
-            raise InputError("the folder does not exist", file=out)
-    if args.plot and scenario.kind != "geometric":
-        raise InputError(
-            "needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
-        )
-    p = plan(scenario, security=args.security, algorithm=args.algorithm)
+    budget = Budget(max_states=args.max_states or None, timeout=args.timeout)
+    with budget_scope(budget):
+        p = plan(scenario, security=args.security, algorithm=args.algorithm)
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
         print(json.dumps(plan_document(p, name), indent=2))
@@ -212,6 +236,43 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot:
         _plot(args.plot, p, scenario)
     return 0
+
+
+def _check_outputs(args: argparse.Namespace, scenario) -> None:
+    """Every output path is checked before planning (folder, type, not an input, writable)."""
+    from secmarl._atomic import check_output
+
+    inputs = [scenario.path, args.evaluate]
+    seen: dict[Path, str] = {}
+    for flag, out in (("--rollout", args.rollout), ("--plot", args.plot)):
+        if out is None:
+            continue
+        target = check_output(out, inputs=inputs, field=flag)
+        key = Path(os.path.realpath(target))
+        if key in seen:
+            raise OutputError(f"is also the {seen[key]} output", file=out, field=flag)
+        seen[key] = flag
+    if args.plot:
+        if scenario.kind != "geometric":
+            raise InputError(
+                "needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
+            )
+        if scenario.workspace.dim != 2:
+            raise InputError(
+                f"only 2-D workspaces can be plotted (this one is {scenario.workspace.dim}-D)",
+                field="--plot",
+            )
+        from matplotlib.figure import Figure
+
+        kinds = Figure().canvas.get_supported_filetypes()
+        suffix = Path(args.plot).suffix
+        if suffix.lstrip(".").lower() not in kinds:
+            raise InputError(
+                f"unsupported image type {suffix or '(none)'!r}; use one of "
+                f"{', '.join(sorted(kinds))}",
+                file=args.plot,
+                field="--plot",
+            )
 
 
 def _fmt(regions, seq) -> str:
