@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from secmarl.errors import RolloutError
+from secmarl.errors import RolloutError, ScenarioError
 
 from .discretize import DiscretePath, apply_semantics, discretize
 from .rollout import Rollout, read_rollout
@@ -104,7 +104,14 @@ def verify(
                     "(for the copy as well), not a transition"
                 )
     names = wts[0].states
-    ltl = _check_ltl(sc, wts, path)
+    try:
+        ltl = _check_ltl(sc, wts, path)
+    except RecursionError:  # the LTL parser / translator: bad input in the scenario's task
+        raise ScenarioError(
+            "the formula is nested too deeply to translate (simplify it)",
+            file=None if sc.path is None else str(sc.path),
+            field="task.ltl",
+        ) from None
     ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
     tb = _type_b(path, wts, sc, names) if "B" in kind else TypeBResult("not_checked")
     ok = ltl.verdict == "satisfied" and "insecure" not in (ta.verdict, tb.verdict)

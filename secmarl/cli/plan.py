@@ -183,6 +183,7 @@ def _run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     _check_outputs(args, scenario)
+    automaton = _task_automaton(scenario)
     if args.evaluate:
         wts = build_wts(scenario)
         lasso = read_lasso_document(args.evaluate, wts)
@@ -194,6 +195,7 @@ def _run(args: argparse.Namespace) -> int:
             copy_suffix=lasso["copy_suffix"],
             security=args.security,
             wts=wts,
+            automaton=automaton,
         )
         security = args.security or scenario.task.security
         if args.json:
@@ -225,7 +227,7 @@ def _run(args: argparse.Namespace) -> int:
         return 0 if ev.ok else 1
     budget = Budget(max_states=args.max_states or None, timeout=args.timeout)
     with budget_scope(budget):
-        p = plan(scenario, security=args.security, algorithm=args.algorithm)
+        p = plan(scenario, security=args.security, algorithm=args.algorithm, automaton=automaton)
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
         print(json.dumps(plan_document(p, name), indent=2))
@@ -236,6 +238,41 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot:
         _plot(args.plot, p, scenario)
     return 0
+
+
+def _task_automaton(scenario):
+    """Translate ``task.ltl``; any failure is bad input naming the scenario's ``task.ltl``."""
+    from secmarl.errors import LTLSyntaxError
+    from secmarl.ltl import translate
+
+    file = None if scenario.path is None else str(scenario.path)
+    line = _ltl_line(scenario.path)
+    try:
+        return translate(scenario.task.ltl)
+    except LTLSyntaxError as err:
+        if err.file is not None or err.field is not None:
+            raise
+        raise LTLSyntaxError(
+            err.message, err.formula, err.position, file=file, line=line, field="task.ltl"
+        ) from None
+    except RecursionError:
+        raise InputError(
+            "the formula is nested too deeply to translate (simplify it)",
+            file=file,
+            line=line,
+            field="task.ltl",
+        ) from None
+
+
+def _ltl_line(path) -> int | None:
+    if path is None:
+        return None
+    from secmarl._scenario_fields import _Context
+
+    try:
+        return _Context(Path(path).read_text(encoding="utf-8"), None).line_of("task.ltl")
+    except (OSError, UnicodeDecodeError):
+        return None
 
 
 def _check_outputs(args: argparse.Namespace, scenario) -> None:

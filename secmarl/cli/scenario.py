@@ -116,9 +116,10 @@ def _show(args: argparse.Namespace) -> int:
     if errors:
         return _report(errors)
     if args.plot:
+        from secmarl._atomic import check_output
+
         out = Path(args.plot)
-        if not out.parent.is_dir():
-            raise InputError(f"directory {str(out.parent)!r} does not exist", field="--plot")
+        check_output(out, inputs=[scenario.path], field="--plot")
         from matplotlib.figure import Figure
 
         kinds = Figure().canvas.get_supported_filetypes()
