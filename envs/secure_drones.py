@@ -165,7 +165,7 @@ from secmarl.partition import FACET_TOL  # noqa: F401 (importable from here befo
 __all__ = ["raw_env", "env", "parallel_env", "TaskTracker", "OBSTACLE_LABEL"]
 
 OBSTACLE_LABEL = "obs"
-DEFAULT_MAX_CYCLES = 400
+DEFAULT_MAX_CYCLES = 480
 REWARDS = ("progress", "acceptance", "abstraction")
 
 

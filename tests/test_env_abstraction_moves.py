@@ -104,9 +104,12 @@ def _line(a, b, step: float = 0.2) -> list[list[float]]:
     return [(a + (b - a) * j / k).tolist() for j in range(1, k + 1)]
 
 
-START = [1.5, 1.0]  # the centroid of q4, where both drones start
-# up to a point where two regions only touch, one step through it, then on
-Q4_TO_Q2_VERTEX = _line(START, [2.9, 1.9]) + [[3.1, 2.1]] + _line([3.1, 2.1], [3.5, 2.6])
+START = [1.5, 1.0]  # a point of q4, where both drones start
+# up to a point where two regions only touch, one step through it, then on: q6 and q2 touch only
+# at P = (1.5, 3.5) (where the obstacle q5 reaches q2's facet line), q4 and q7 only at (0, 2)
+Q6_TO_Q2_VERTEX = (
+    _line(START, [1.52, 2.45]) + _line([1.52, 2.45], [1.45, 3.35]) + [[1.6, 3.52]]
+) + _line([1.6, 3.52], [2.5, 3.8])
 Q4_TO_Q7_WALL = _line(START, [0.05, 1.9]) + [[0.05, 2.15]] + _line([0.05, 2.15], [0.3, 3.5])
 Q4_TO_Q6_FACET = _line(START, [1.5, 2.4])  # q4 and q6 share y = 2, 0 <= x <= 3
 STAY = [START] * 12
@@ -145,16 +148,16 @@ def test_allowed_moves_match_the_geometry_and_the_wts(case):
         for a, b in itertools.product(range(p), repeat=2):
             facet = a == b or _shared_boundary(polys[a], polys[b]) > 1e-9
             assert allowed[i, a, b] == (facet and w.has_transition(a, b)), (i, a, b)
-    # the two corners of the finding touch at a point only
+    # the corners the scripted cuts below fly through touch at a point only
     names = [r.name for r in sc.regions]
     q2, q4, q6, q7 = (names.index(q) for q in ("q2", "q4", "q6", "q7"))
-    assert _shared_boundary(polys[q2], polys[q4]) == 0 == _shared_boundary(polys[q4], polys[q7])
+    assert _shared_boundary(polys[q2], polys[q6]) == 0 == _shared_boundary(polys[q4], polys[q7])
     assert _shared_boundary(polys[q4], polys[q6]) == pytest.approx(3.0)
 
 
 @pytest.mark.parametrize(
     ("path", "regions"),
-    [(Q4_TO_Q2_VERTEX, ("q4", "q2")), (Q4_TO_Q7_WALL, ("q4", "q7"))],
+    [(Q6_TO_Q2_VERTEX, ("q6", "q2")), (Q4_TO_Q7_WALL, ("q4", "q7"))],
 )
 def test_corner_cut_by_hand_is_flagged_and_the_verifier_rejects_it(case, tmp_path, path, regions):
     log = tmp_path / "cut.jsonl"
@@ -183,8 +186,8 @@ def test_move_across_a_facet_is_not_flagged(case, tmp_path):
 
 
 def test_penalty_is_charged_to_the_cutting_drone_only(case):
-    _, plain, _, _ = _run(_env(case), [Q4_TO_Q2_VERTEX, STAY])
-    flags, charged, _, _ = _run(_env(case, invalid_move_penalty=3.0), [Q4_TO_Q2_VERTEX, STAY])
+    _, plain, _, _ = _run(_env(case), [Q6_TO_Q2_VERTEX, STAY])
+    flags, charged, _, _ = _run(_env(case, invalid_move_penalty=3.0), [Q6_TO_Q2_VERTEX, STAY])
     assert len(plain) == len(charged)
     for k, (r0, r1) in enumerate(zip(plain, charged, strict=True)):
         for agent in r0:

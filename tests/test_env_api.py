@@ -180,7 +180,7 @@ def test_obstacle_penalty_progress_and_termination():
     q5 = sc.region_index("q5")
     part = partition_of(sc)
     env = secure_drones_v0.parallel_env(scenario=sc, obstacle_penalty=2.5)
-    start = {"drone1": [6.45, 1.0], "drone2": [1.5, 1.0]}
+    start = {"drone1": [4.6, 0.3], "drone2": [1.5, 1.0]}
     env.reset(seed=0, options={"x": start})
     _, rewards, terms, _, infos = env.step({"drone1": np.array([3.0, 0.0]), "drone2": np.zeros(2)})
     assert infos["drone1"]["region_index"] == q5
@@ -191,7 +191,7 @@ def test_obstacle_penalty_progress_and_termination():
         env.task.step(
             None,
             global_letter(
-                [sc.regions[sc.region_index("q1")].labels, sc.regions[sc.region_index("q4")].labels]
+                [sc.regions[sc.region_index("q4")].labels, sc.regions[sc.region_index("q4")].labels]
             ),
         )
     )

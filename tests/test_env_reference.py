@@ -128,15 +128,23 @@ def test_online_intruder_verdicts_equal_the_offline_verifier(case, tmp_path):
     assert ("secure", "secure") in seen and any("insecure" in s for s in seen)
 
 
-def test_type_b_violation_is_reported_online_and_offline(case, tmp_path):
-    """Drone 2 flies up into q6 (y2), then drone 1 enters the secret q1 (y1): Type-B fails."""
-    sc, policy = case
-    intruder = _env(sc, policy, 40)
+def test_type_b_violation_is_reported_online_and_offline(tmp_path):
+    """Drone 2 flies up into q6 (y2), then drone 1 enters the secret q1 (y1): Type-B fails.
+
+    Scripted on the first case-study layout ``two_drones_open``, where the start region q4
+    borders the secret q1 (in ``two_drones`` the obstacle lies between them)."""
+    from secmarl.abstraction import build_wts
+
+    sc = load_scenario("two_drones_open")
+    wts = build_wts(sc)
+    intruder = IntruderObservationWrapper(
+        secure_drones_v0.parallel_env(scenario=sc, max_cycles=40), wts=wts
+    )
     penal = IntruderObservationWrapper(
         secure_drones_v0.parallel_env(scenario=sc, max_cycles=40),
         security_penalty=5.0,
         in_observation=True,
-        wts=policy.wts,
+        wts=wts,
     )
     start = {"drone1": [2.75, 1.0], "drone2": [1.5, 1.95]}
     rec = RolloutRecorder(intruder)

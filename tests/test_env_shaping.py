@@ -246,7 +246,7 @@ def test_env_potential_and_rewards_on_the_case_study():
 
 def test_entering_the_obstacle_is_penalised_and_large_products_fall_back(monkeypatch):
     env = secure_drones_v0.parallel_env(scenario="two_drones", reward="abstraction")
-    env.reset(seed=0, options={"x": {"drone1": [6.45, 1.0], "drone2": [1.5, 1.0]}})
+    env.reset(seed=0, options={"x": {"drone1": [4.6, 0.3], "drone2": [1.5, 1.0]}})
     phi = env._phi
     _, rewards, _, _, infos = env.step({"drone1": np.array([3.0, 0.0]), "drone2": np.zeros(2)})
     assert infos["drone1"]["nba_state"] == []  # G !obs violated

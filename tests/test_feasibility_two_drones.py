@@ -1,8 +1,18 @@
-"""The reconstructed case study admits the paper's plan; the paper's claims checked directly."""
+"""The reconstructed case study admits the paper's plan; the paper's claims checked directly.
+
+Both packaged layouts are checked against the text of Section 5 and the paper's plan;
+``two_drones`` (the second reconstruction) also against the paper's plan as evidence: the routes
+it takes are shortest, the obstacle is what forces them, and the optimum is the paper's plan up
+to where drone 1 waits (issue 10).  ``two_drones_open`` (the first) is shown to be open where the
+paper's plan is not."""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+import json
+from collections import deque
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,7 +20,11 @@ import pytest
 from secmarl.abstraction import build_wts
 from secmarl.labels import global_letter
 from secmarl.partition import partition_of
+from secmarl.plan import evaluate, plan
 from secmarl.scenario import load_scenario
+
+LAYOUTS = ("two_drones", "two_drones_open")
+PAPER_PLAN = Path(__file__).parent / "data" / "paper_plan.json"
 
 REAL_PREFIX = [
     ("q4", "q4"),
@@ -36,9 +50,21 @@ COPY_PREFIX = [
 COPY_CYCLE = [("q4", "q4"), ("q6", "q6")]
 
 
+@pytest.fixture(scope="module", params=LAYOUTS)
+def case(request):
+    sc = load_scenario(request.param)
+    return sc, build_wts(sc)
+
+
 @pytest.fixture(scope="module")
-def case():
+def new():
     sc = load_scenario("two_drones")
+    return sc, build_wts(sc)
+
+
+@pytest.fixture(scope="module")
+def open_():
+    sc = load_scenario("two_drones_open")
     return sc, build_wts(sc)
 
 
@@ -132,3 +158,103 @@ def test_case_study_facts(case):
     assert np.allclose(a.u_min, -3) and np.allclose(a.u_max, 3)
     assert sc.control.gamma == 1.0 and sc.control.epsilon == 0.01 and sc.task.beta == 0.5
     assert sc.task.security == "AB"
+
+
+# ---------------------------------------------------------------------------------------------
+# The paper's plan as evidence (issue 10)
+
+
+def _hops(sc, wts, source):
+    """Fewest moves from ``source`` to every region in drone 1's WTS, avoiding obstacles (BFS)."""
+    w = wts[0]
+    free = [i for i, r in enumerate(sc.regions) if "obs" not in r.labels]
+    dist = {w.index(source): 0}
+    todo = deque(dist)
+    while todo:
+        q = todo.popleft()
+        for t, _ in w.successors(q):
+            if t in free and t not in dist:
+                dist[t] = dist[q] + 1
+                todo.append(t)
+    return {sc.region_names[q]: d for q, d in dist.items()}
+
+
+def test_the_papers_routes_are_shortest_and_its_avoided_moves_are_not_transitions(new, open_):
+    sc, wts = new
+    w = wts[0]
+    # drone 1's q4 -> q6 -> q7 -> q2 -> q1 and drone 2's q4 -> q6 -> q7 -> q2 -> q3 are shortest
+    hops = _hops(sc, wts, "q4")
+    assert hops["q1"] == hops["q3"] == len(["q6", "q7", "q2", "q1"])
+    assert hops == {"q4": 0, "q6": 1, "q7": 2, "q2": 3, "q1": 4, "q3": 4}
+    for a, b in [
+        ("q4", "q1"),
+        ("q6", "q2"),
+        ("q4", "q2"),
+        ("q4", "q7"),
+        ("q6", "q3"),
+        ("q7", "q3"),
+    ]:
+        for s, t in ((a, b), (b, a)):
+            assert not w.has_transition(w.index(s), w.index(t)), (s, t)
+    # the first layout has the two shortcuts the paper's plan does not take
+    sc0, wts0 = open_
+    w0 = wts0[0]
+    for s, t in (("q4", "q1"), ("q6", "q2")):
+        assert w0.has_transition(w0.index(s), w0.index(t))
+    assert _hops(sc0, wts0, "q4")["q1"] == 1
+
+
+def _without_obstacle_conjunct(sc):
+    ltl = sc.task.ltl.replace(" & G !obs", "")
+    assert ltl != sc.task.ltl
+    return dataclasses.replace(sc, task=dataclasses.replace(sc.task, ltl=ltl))
+
+
+def _visits(sc, p, region):
+    q = sc.region_index(region)
+    return any(q in g for g in list(p.prefix) + list(p.suffix))
+
+
+def test_the_obstacle_forces_the_detour(new, open_):
+    sc, wts = new
+    with_obs = plan(sc, wts=wts)
+    free = plan(_without_obstacle_conjunct(sc), wts=wts)
+    assert not _visits(sc, with_obs, "q5")
+    assert free.cost < with_obs.cost - 1e-6 and _visits(sc, free, "q5")
+    # in the first layout G !obs constrains nothing: same optimum with and without it
+    sc0, wts0 = open_
+    assert plan(_without_obstacle_conjunct(sc0), wts=wts0).cost == pytest.approx(
+        plan(sc0, wts=wts0).cost
+    )
+
+
+def _route(run, loop, agent, n=24):
+    """Regions visited by ``agent`` on the first ``n`` states of the lasso, repeats collapsed."""
+    states = [run[j] if j < loop else run[loop + (j - loop) % (len(run) - loop)] for j in range(n)]
+    out = []
+    for g in states:
+        if not out or out[-1] != g[agent]:
+            out.append(g[agent])
+    return out
+
+
+def test_the_optimum_is_the_papers_plan_up_to_waiting(new):
+    """Issue 10's goal: the paper's plan within 2 % of the optimum, on the paper's routes."""
+    sc, wts = new
+    doc = json.loads(PAPER_PLAN.read_text())
+    ix = sc.region_index
+    real = [tuple(ix(r) for r in row) for row in doc["prefix"] + doc["suffix"]]
+    copy = [tuple(ix(r) for r in row) for row in doc["copy_prefix"] + doc["copy_suffix"]]
+    k = len(doc["prefix"])
+    ev = evaluate(sc, real[:k], real[k:], copy_prefix=copy[:k], copy_suffix=copy[k:], wts=wts)
+    best = plan(sc, wts=wts)
+    assert ev.ok and best.cost <= ev.cost + 1e-9 <= 1.02 * best.cost
+    run = list(best.prefix) + list(best.suffix)
+    for i in range(2):
+        ours = _route(run, len(best.prefix), i)
+        paper = _route(real, k, i)
+        m = min(len(ours), len(paper))
+        assert m >= 8 and ours[:m] == paper[:m], (i, ours, paper)
+    # same number of synchronous steps before the first scan, so only waiting can differ
+    first_scan = next(j for j, g in enumerate(run) if g[0] == ix("q1"))
+    assert first_scan == next(j for j, g in enumerate(real) if g[0] == ix("q1"))

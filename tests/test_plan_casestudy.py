@@ -83,6 +83,6 @@ def test_the_papers_plan_is_a_run_and_not_cheaper(case):
 def test_evaluate_rejects_a_run_that_breaks_type_b(case):
     sc, wts, _ = case
     # drone 2 alone in the secret q3 while drone 1 sits in q4 (observation y1 != y2)
-    real = _indices(sc, [["q4", "q4"], ["q4", "q6"], ["q4", "q2"], ["q4", "q3"]])
-    ev = evaluate(sc, real[:3], real[3:])
-    assert not ev.ok and ev.step == 3 and "Type-B" in ev.reason
+    real = _indices(sc, [["q4", "q4"], ["q4", "q6"], ["q4", "q7"], ["q4", "q2"], ["q4", "q3"]])
+    ev = evaluate(sc, real[:4], real[4:])
+    assert not ev.ok and ev.step == 4 and "Type-B" in ev.reason

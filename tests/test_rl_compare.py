@@ -21,7 +21,7 @@ def test_compare_writes_table_figure_and_json(tmp_path, capsys):
         "--episodes",
         "2",
         "--max-cycles",
-        "400",
+        "480",  # the default: the reference plan's prefix and one suffix lap fit
         "--out",
         str(out),
         "--curve-points",

@@ -131,7 +131,7 @@ def test_moved_secret_visit_fails_type_b(tmp_path, case, capsys):
 def test_rollout_through_obstacle_violates_ltl(tmp_path, case):
     sc, wts = case
     p = tmp_path / "obstacle.jsonl"
-    write_plan(p, sc, wts, ["q4 q4", "q1 q4", "q5 q4", "q1 q4"], ["q4 q4"])
+    write_plan(p, sc, wts, ["q4 q4", "q5 q4", "q1 q4", "q5 q4"], ["q4 q4"])
     v = verify(p)
     assert ("q5", "q4") in v.path
     assert v.ltl.verdict == "violated" and not direct_ltl(v, sc, wts) and not v.ok

@@ -46,9 +46,9 @@ def register(subparsers: Any) -> None:
         p.add_argument(
             "--max-cycles",
             type=positive_int,
-            default=400,
+            default=480,
             metavar="N",
-            help="episode length in control periods (default 400)",
+            help="episode length in control periods (default 480)",
         )
         p.add_argument(
             "--process-noise",

@@ -357,7 +357,7 @@ def compare(
     episodes: int = DEFAULT_EPISODES,
     seed: int = 0,
     security_penalty: float = DEFAULT_PENALTY,
-    max_cycles: int = 400,
+    max_cycles: int = 480,
     process_noise: float = 0.0,
     input_disturbance: float = 0.0,
     reward: str = DEFAULT_REWARD,

@@ -70,7 +70,7 @@ class EnvConfig:
     """
 
     scenario: str = "two_drones"
-    max_cycles: int = 400
+    max_cycles: int = 480
     reward: str = "abstraction"
     security_penalty: float = 0.0
     intruder_in_observation: bool = True
