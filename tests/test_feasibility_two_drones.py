@@ -186,14 +186,8 @@ def test_the_papers_routes_are_shortest_and_its_avoided_moves_are_not_transition
     hops = _hops(sc, wts, "q4")
     assert hops["q1"] == hops["q3"] == len(["q6", "q7", "q2", "q1"])
     assert hops == {"q4": 0, "q6": 1, "q7": 2, "q2": 3, "q1": 4, "q3": 4}
-    for a, b in [
-        ("q4", "q1"),
-        ("q6", "q2"),
-        ("q4", "q2"),
-        ("q4", "q7"),
-        ("q6", "q3"),
-        ("q7", "q3"),
-    ]:
+    avoided = [("q4", "q1"), ("q6", "q2"), ("q4", "q2"), ("q4", "q7"), ("q6", "q3"), ("q7", "q3")]
+    for a, b in avoided + [("q1", "q3")]:  # q3 -> q1 would let drone 2 return with drone 1
         for s, t in ((a, b), (b, a)):
             assert not w.has_transition(w.index(s), w.index(t)), (s, t)
     # the first layout has the two shortcuts the paper's plan does not take
@@ -249,6 +243,15 @@ def test_the_optimum_is_the_papers_plan_up_to_waiting(new):
     ev = evaluate(sc, real[:k], real[k:], copy_prefix=copy[:k], copy_suffix=copy[k:], wts=wts)
     best = plan(sc, wts=wts)
     assert ev.ok and best.cost <= ev.cost + 1e-9 <= 1.02 * best.cost
+    # under unit weights (every move and hover costs 1) the paper's plan is exactly optimal
+    unit = tuple(
+        dataclasses.replace(
+            w, transitions=tuple(dataclasses.replace(tr, weight=1.0) for tr in w.transitions)
+        )
+        for w in wts
+    )
+    ev1 = evaluate(sc, real[:k], real[k:], copy_prefix=copy[:k], copy_suffix=copy[k:], wts=unit)
+    assert ev1.ok and ev1.cost == pytest.approx(plan(sc, wts=unit).cost)
     run = list(best.prefix) + list(best.suffix)
     for i in range(2):
         ours = _route(run, len(best.prefix), i)
