@@ -153,7 +153,7 @@ def _unknown(ctx: _Context, table: Mapping, fld: str, allowed: set[str]) -> None
 
 def _string(ctx: _Context, v: Any, fld: str) -> str:
     if not isinstance(v, str) or not v:
-        raise ctx.fail(fld, f"must be a non-empty string, got {v!r}")
+        raise ctx.fail(fld, f"must be a non-empty string, got {_show(v)}")
     return v
 
 
@@ -188,7 +188,7 @@ def _string_list(ctx: _Context, v: Any, fld: str) -> tuple[str, ...]:
     if isinstance(v, str):
         v = [v]
     if not isinstance(v, list) or not all(isinstance(s, str) and s for s in v):
-        raise ctx.fail(fld, f"must be a list of non-empty strings, got {v!r}")
+        raise ctx.fail(fld, f"must be a list of non-empty strings, got {_show(v)}")
     return tuple(v)
 
 

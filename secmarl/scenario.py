@@ -379,17 +379,17 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     if fmt != FORMAT:
         ctx.error(
             "format",
-            f"must be {FORMAT!r}, got {fmt!r}"
+            f"must be {FORMAT!r}, got {_show(fmt)}"
             if fmt is not None
             else f"is required: add format = {FORMAT!r}",
         )
     name = data.get("name", path.stem if path is not None else "scenario")
     if not isinstance(name, str) or not name:
-        ctx.error("name", f"must be a non-empty string, got {name!r}")
+        ctx.error("name", f"must be a non-empty string, got {_show(name)}")
         name = "scenario"
     kind = data.get("kind", "geometric" if "workspace" in data else "abstract")
     if not isinstance(kind, str) or kind not in ("geometric", "abstract"):
-        ctx.error("kind", f"must be 'geometric' or 'abstract', got {kind!r}")
+        ctx.error("kind", f"must be 'geometric' or 'abstract', got {_show(kind)}")
         kind = "geometric" if "workspace" in data else "abstract"
     geometric = kind == "geometric"
     if geometric and "workspace" not in data:
@@ -487,7 +487,7 @@ def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
             obs = _string(ctx, obs, f"{fld}.observation")
             secret = spec.get("secret", False)
             if not isinstance(secret, bool):
-                raise ctx.fail(f"{fld}.secret", f"must be true or false, got {secret!r}")
+                raise ctx.fail(f"{fld}.secret", f"must be true or false, got {_show(secret)}")
             poly = None
             if geometric:
                 try:
@@ -518,7 +518,7 @@ def _parse_task(ctx, data) -> Task | None:
         if not isinstance(security, str) or security not in SECURITY_KINDS:
             ctx.error(
                 "task.security",
-                f"unknown security kind {security!r} (one of {', '.join(SECURITY_KINDS)})",
+                f"unknown security kind {_show(security)} (one of {', '.join(SECURITY_KINDS)})",
             )
             security = "none"
         beta = _number(ctx, t.get("beta", 0.5), "task.beta")
@@ -565,7 +565,7 @@ def _parse_control(ctx, data) -> Control | None:
             raise ctx.fail("control.epsilon", f"must be >= 0, got {epsilon}")
         weight = v["weight"]
         if not isinstance(weight, str) or weight not in WEIGHT_KINDS:
-            raise ctx.fail("control.weight", f"must be one of {WEIGHT_KINDS}, got {weight!r}")
+            raise ctx.fail("control.weight", f"must be one of {WEIGHT_KINDS}, got {_show(weight)}")
         return Control(horizon, steps, crossing, gamma, epsilon, weight)
     except _Abort:
         return None

@@ -165,3 +165,13 @@ def test_limits_accept_the_boundary():
     text = text.replace("gamma = 1.0", "gamma = 1e-6")
     sc = loads_scenario(text, source="s.toml")
     assert sc.control.horizon == 1e6 and sc.control.steps == 4000
+
+
+def test_long_values_are_not_echoed_whole(tmp_path, capsys):
+    text = BASE.replace('initial = ["left"]', "initial = [" + ", ".join(["1"] * 5000) + "]")
+    text = text.replace('name = "tiny"', 'name = ""').replace('ltl = "G F goal"', "ltl = 7")
+    path = tmp_path / "long.toml"
+    path.write_text(text)
+    assert main(["scenario", "check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "agents[0].initial" in err and all(len(line) < 300 for line in err.splitlines())

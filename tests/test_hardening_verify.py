@@ -77,6 +77,10 @@ def _bad_files(d):
         ),
         "deep_header": (_jsonl(d / "deep_header.jsonl", "[" * 5000 + "]" * 5000, rec), "deep"),
         "npz_bomb": (_npz_declaring(d / "bomb.npz", (10**12,)), "declares shape"),
+        "int_loop": (
+            _jsonl(d / "int_loop.jsonl", f'{json.dumps(HEAD)[:-1]}, "loop": {BIG}}}', rec),
+            "loop",
+        ),
     }
 
 

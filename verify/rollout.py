@@ -335,7 +335,10 @@ def _build_from_records(
     loop = header.get("loop")
     if loop is not None and loop >= T:
         raise RolloutError(
-            f"loop = {loop} but the rollout has only {T} records", file=file, line=1, field="loop"
+            f"loop = {_show(loop)} but the rollout has only {T} records",
+            file=file,
+            line=1,
+            field="loop",
         )
     if kind == "discrete":
         q = _discrete_records(records, len(agents), file, line_nos)
@@ -549,7 +552,7 @@ def _read_npz(p: Path) -> Rollout:
             raise RolloutError(f"must be a (T, {M}) array of region names", file=file, field="q")
         if loop is not None and loop >= qa.shape[0]:
             raise RolloutError(
-                f"loop = {loop} but only {qa.shape[0]} records", file=file, field="loop"
+                f"loop = {_show(loop)} but only {qa.shape[0]} records", file=file, field="loop"
             )
         q = tuple(tuple(str(s) for s in row) for row in qa.tolist())
         return Rollout(p, header, "discrete", agents, header.get("dt"), loop, q=q)
@@ -573,7 +576,9 @@ def _read_npz(p: Path) -> Rollout:
         )
     _check_arrays(t, x, u, M, file, lambda k: None)
     if loop is not None and loop >= t.shape[0]:
-        raise RolloutError(f"loop = {loop} but only {t.shape[0]} records", file=file, field="loop")
+        raise RolloutError(
+            f"loop = {_show(loop)} but only {t.shape[0]} records", file=file, field="loop"
+        )
     return Rollout(p, header, "continuous", agents, float(header["dt"]), loop, t=t, x=x, u=u)
 
 
