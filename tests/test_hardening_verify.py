@@ -172,3 +172,28 @@ def test_packaged_name_is_not_resolved_against_the_working_folder(tmp_path, monk
     v2 = verify(log)
     assert v2.scenario_file == str((logs / "example1").resolve())
     assert v2.scenario_sha256 == hashlib.sha256(text.encode()).hexdigest()
+
+
+def test_a_worker_that_dies_costs_only_its_own_log(tmp_path, capsys, monkeypatch):
+    import os
+
+    import secmarl.verify as sv
+
+    good = [str(_good(tmp_path / f"good{k}.jsonl")) for k in range(3)]
+    killer = str(_good(tmp_path / "killer.jsonl"))
+    real = sv.verify
+
+    def dies(path, *a, **k):
+        if str(path).endswith("killer.jsonl"):
+            os._exit(9)  # as if killed for memory
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(sv, "verify", dies)
+    files = [good[0], killer, good[1], good[2]]
+    code = main(["verify", *files, "--json", "--jobs", "2"])
+    out, err = capsys.readouterr()
+    objects = json.loads(out)
+    assert code == 2 and "Traceback" not in err
+    assert [o["rollout"] for o in objects] == files
+    assert [o["ok"] for o in objects] == [True, False, True, True]
+    assert "BrokenProcessPool" in objects[1]["error"]["message"]
