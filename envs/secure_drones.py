@@ -123,6 +123,9 @@ global); `truncations` at `max_cycles` steps.  `infos[agent]` holds:
 `invalid_move_penalty` (>= 0, default 0), `terminate_on_invalid_move` (default False).
 `reset(seed=..., options={"initial": {agent: region}, "x": {agent: state}})` chooses where drones
 start (default: the centroid of an initial region drawn from `np_random`).
+`intruder="agent"` adds the intruder as a PettingZoo agent `intruder_0` (`"builtin"`: played by
+the optimal possibilistic observer), see :mod:`secmarl.envs.security_game` and
+docs/security-game.md.
 
 ## Version History
 
@@ -682,13 +685,47 @@ def _scenario_from_state(scenario: Any) -> Any:
     return dataclasses.replace(scenario, agents=agents)
 
 
-def parallel_env(scenario: Any = "two_drones", **kwargs: Any) -> raw_env:
-    """The parallel environment (actions are clipped to the box inside ``raw_env``)."""
-    return raw_env(scenario, **kwargs)
+_GAME_OPTIONS = (
+    "intruder_name",
+    "guess",
+    "detection_reward",
+    "false_alarm_cost",
+    "intruder_security_penalty",
+    "observation_noise",
+    "knows_task",
+)
+
+
+def parallel_env(scenario: Any = "two_drones", *, intruder: str | None = None, **kwargs: Any):
+    """The parallel environment (actions are clipped to the box inside ``raw_env``).
+
+    ``intruder="agent"`` adds the intruder agent ``intruder_0`` and ``intruder="builtin"`` plays
+    it with the optimal possibilistic observer (:mod:`secmarl.envs.security_game`; its options
+    ``intruder_name``, ``guess``, ``detection_reward``, ``false_alarm_cost``,
+    ``intruder_security_penalty`` (the drones' ``security_penalty`` in the game),
+    ``observation_noise`` and ``knows_task`` are passed through).
+    """
+    game = {k: kwargs.pop(k) for k in _GAME_OPTIONS if k in kwargs}
+    base = raw_env(scenario, **kwargs)
+    if intruder is None:
+        if game:
+            raise InputError(f"{sorted(game)} need intruder='agent' or 'builtin'", field="intruder")
+        return base
+    from secmarl.envs.security_game import SecurityGameWrapper
+
+    if "intruder_security_penalty" in game:
+        game["security_penalty"] = game.pop("intruder_security_penalty")
+    return SecurityGameWrapper(base, intruder=intruder, wts=kwargs.get("wts"), **game)
 
 
 def env(scenario: Any = "two_drones", **kwargs: Any):
-    """The AEC form: ``parallel_to_aec`` with PettingZoo's out-of-bounds clipping wrapper."""
-    aec = parallel_to_aec(raw_env(scenario, **kwargs))
-    aec = wrappers.ClipOutOfBoundsWrapper(aec)
+    """The AEC form: ``parallel_to_aec`` with PettingZoo's out-of-bounds clipping wrapper.
+
+    With ``intruder="agent"`` the intruder's discrete guesses are checked by the game wrapper
+    (PettingZoo's clipping wrapper only handles ``Box`` actions, so it is not applied).
+    """
+    par = parallel_env(scenario, **kwargs)
+    aec = parallel_to_aec(par)
+    if par is par.unwrapped:
+        aec = wrappers.ClipOutOfBoundsWrapper(aec)
     return aec

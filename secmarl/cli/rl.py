@@ -33,6 +33,9 @@ def register(subparsers: Any) -> None:
     )
     sub = rl.add_subparsers(dest="rl_command", metavar="ACTION")
     sub.required = True
+    from secmarl.cli import rl_intruder
+
+    rl_intruder.register(sub)
 
     def common(p: argparse.ArgumentParser) -> None:
         p.add_argument(
