@@ -1,11 +1,15 @@
-"""Matplotlib drawings of a scenario's partition (reused by the CLI, the environment and demos).
+"""Matplotlib drawings of a scenario's partition (reused by every secmarl figure).
 
-:func:`draw_partition` draws the regions on an ``Axes``: observation zones shaded with one tint
-per symbol, initial regions green (hatched ``/``), secret regions red (hatched ``x``), obstacles
-(label ``obs``) grey, region
-names at the centroids and, if WTSs are given, the feasible transitions as arrows between
-centroids.  Abstract scenarios are drawn as a graph with the regions on a circle.
-Only ``matplotlib.figure.Figure`` is used (no pyplot), so no GUI backend is needed.
+:func:`draw_partition` draws the regions on an ``Axes`` in the style of :mod:`secmarl.style`:
+the intruder's observation symbol as the fill, secret regions hatched, obstacles (label
+``obs``) as a solid inset (the observation fill shows around it), and the initial regions as a
+green start marker -- so all four properties of a region show at once.  With ``agent=i`` the
+observations, secrets and initial regions are agent ``i``'s own (Definition 1: ``H_i``,
+``Q_S^i``, ``Q_0^i``); without it, the scenario's defaults and every agent's start.  Each region
+shows its name and its propositions (``L(q)``) away from the centroid, where paths start and end.
+If WTSs are given, the feasible transitions are drawn as arrows between centroids.  Abstract
+scenarios are drawn as a graph with the regions on a circle.  Only
+``matplotlib.figure.Figure`` is used (no pyplot), so no GUI backend is needed.
 
 Examples
 --------
@@ -23,27 +27,60 @@ from pathlib import Path
 
 import numpy as np
 
+from secmarl import style
 from secmarl._atomic import atomic_path
 from secmarl.scenario import Scenario
 from secmarl.wts import WTS
 
-__all__ = ["draw_partition", "figure_of", "save_figure", "region_style", "OBSTACLE_LABEL"]
+__all__ = [
+    "draw_partition",
+    "figure_of",
+    "save_figure",
+    "region_style",
+    "partition_handles",
+    "region_positions",
+    "observation_of",
+    "secret_of",
+    "OBSTACLE_LABEL",
+]
 
 OBSTACLE_LABEL = "obs"
-COLORS = {"initial": "#2ca02c", "secret": "#d62728", "obstacle": "#7f7f7f"}
-HATCH = {"initial": "/", "secret": "x", "obstacle": ""}
-_TINTS = ["#1f77b4", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22"]
+_OBSTACLE_INSET = 0.8  # the obstacle's solid inset: this fraction of the region, about its centroid
+
+
+def observation_of(scenario: Scenario, agent: int | None = None) -> list[str]:
+    """Observation symbol per region: agent ``agent``'s ``H_i``, or the scenario default."""
+    if agent is None:
+        return [r.observation for r in scenario.regions]
+    return [scenario.agents[agent].observation[r.name] for r in scenario.regions]
+
+
+def secret_of(scenario: Scenario, agent: int | None = None) -> list[bool]:
+    """Secret flag per region: agent ``agent``'s ``Q_S^i``, or secret for any agent."""
+    agents = scenario.agents if agent is None else [scenario.agents[agent]]
+    secret = {q for a in agents for q in a.secret} | (
+        {r.name for r in scenario.regions if r.secret} if agent is None else set()
+    )
+    return [r.name in secret for r in scenario.regions]
+
+
+def _symbols(scenario: Scenario) -> list[str]:
+    """Every observation symbol of the scenario (all agents), sorted."""
+    out = {r.observation for r in scenario.regions}
+    for a in scenario.agents:
+        out |= set(a.observation.values())
+    return sorted(out)
 
 
 def region_style(scenario: Scenario) -> list[str | None]:
     """Per region: ``"obstacle"``, ``"secret"``, ``"initial"`` or ``None`` (first that applies)."""
     initial = {q for a in scenario.agents for q in a.initial}
-    secret = {q for a in scenario.agents for q in a.secret}
+    secret = secret_of(scenario)
     out: list[str | None] = []
-    for r in scenario.regions:
+    for k, r in enumerate(scenario.regions):
         if OBSTACLE_LABEL in r.labels:
             out.append("obstacle")
-        elif r.name in secret:
+        elif secret[k]:
             out.append("secret")
         elif r.name in initial:
             out.append("initial")
@@ -52,12 +89,38 @@ def region_style(scenario: Scenario) -> list[str | None]:
     return out
 
 
-def _positions(scenario: Scenario) -> np.ndarray:
+def region_positions(scenario: Scenario) -> np.ndarray:
+    """Where paths go through each region: the centroid (2-D) or a point on a circle (abstract)."""
     if scenario.workspace is not None and scenario.workspace.dim == 2:
         return np.array([r.polytope.centroid for r in scenario.regions])
     p = len(scenario.regions)
     ang = np.pi / 2 - 2 * np.pi * np.arange(p) / max(p, 1)
     return np.stack([np.cos(ang), np.sin(ang)], axis=1)
+
+
+def _label_point(poly, fraction: float = 0.55) -> np.ndarray:
+    """A point inside ``poly`` towards its top-left vertex: labels clear of the centroid."""
+    c = np.asarray(poly.centroid, dtype=float)
+    v = np.asarray(poly.vertices, dtype=float)
+    top = v[np.lexsort((v[:, 0], -v[:, 1]))[0]]  # highest vertex, leftmost among ties
+    left = v[np.lexsort((-v[:, 1], v[:, 0]))[0]]  # leftmost vertex, highest among ties
+    corner = top if top[0] - c[0] <= 1e-9 else left
+    return c + fraction * (corner - c)
+
+
+def _corner_point(poly, fraction: float = 0.85) -> np.ndarray:
+    """A point inside ``poly`` towards its bottom-left vertex (the start marker's place)."""
+    c = np.asarray(poly.centroid, dtype=float)
+    v = np.asarray(poly.vertices, dtype=float)
+    return c + fraction * (v[np.argmin(v[:, 0] + v[:, 1])] - c)
+
+
+def _shape(scenario, k, pos, radius, **kw):
+    from matplotlib.patches import Circle, Polygon
+
+    if scenario.workspace is not None:
+        return Polygon(scenario.regions[k].polytope.vertices, closed=True, **kw)
+    return Circle(pos[k], radius, **kw)
 
 
 def draw_partition(
@@ -68,6 +131,9 @@ def draw_partition(
     agent: int | None = None,
     arrows: bool = True,
     names: bool = True,
+    legend: bool = True,
+    title: str | None = None,
+    start: bool = True,
 ):
     """Draw ``scenario`` on the matplotlib ``ax``; returns ``ax``.
 
@@ -80,45 +146,98 @@ def draw_partition(
     wts
         If given, feasible transitions (of ``agent``, or of any agent if ``None``) are drawn as
         arrows between centroids.
+    agent
+        Draw agent ``agent``'s observations, secrets and initial regions (default: the
+        scenario's, and every agent's start).
+    arrows, names
+        Draw the transitions (needs ``wts``) / the region names and propositions.
+    legend
+        Put the region legend (:func:`partition_handles`) right of the axes.
+    title
+        Axes title (default: the scenario's name).
+    start
+        Mark the initial regions with the start marker.
     """
-    from matplotlib.patches import Circle, FancyArrowPatch, Patch, Polygon
+    import matplotlib.patheffects as pe
+    from matplotlib.patches import FancyArrowPatch
 
     geometric = scenario.workspace is not None
     if geometric and scenario.workspace.dim != 2:
         raise ValueError("only 2-D workspaces can be drawn")
-    symbols = sorted({r.observation for r in scenario.regions})
-    tint = {s: _TINTS[k % len(_TINTS)] for k, s in enumerate(symbols)}
-    styles = region_style(scenario)
-    pos = _positions(scenario)
-    radius = 0.12
+    tint = style.observation_colours(_symbols(scenario))
+    obs = observation_of(scenario, agent)
+    secret = secret_of(scenario, agent)
+    pos = region_positions(scenario)
+    radius = 0.14
+    halo = [pe.withStroke(linewidth=2.5, foreground="white")]
     for k, r in enumerate(scenario.regions):
-        if geometric:
-
-            def shape(r=r, **kw):
-                return Polygon(r.polytope.vertices, closed=True, **kw)
-        else:
-
-            def shape(k=k, **kw):
-                return Circle(pos[k], radius, **kw)
-
-        ax.add_patch(shape(facecolor=tint[r.observation], alpha=0.22, edgecolor="none"))
-        style = styles[k]
-        if style == "obstacle":
-            ax.add_patch(shape(facecolor=COLORS[style], alpha=0.7, edgecolor="none"))
-        elif style is not None:
-            ax.add_patch(shape(facecolor=COLORS[style], alpha=0.25, edgecolor="none"))
+        ax.add_patch(_shape(scenario, k, pos, radius, facecolor=tint[obs[k]], edgecolor="none"))
+        if secret[k]:
             ax.add_patch(
-                shape(
+                _shape(
+                    scenario,
+                    k,
+                    pos,
+                    radius,
                     fill=False,
-                    hatch=HATCH[style],
-                    edgecolor=COLORS[style],
+                    hatch=style.SECRET_HATCH,
+                    edgecolor=style.SECRET_COLOUR,
                     linewidth=0.0,
-                    alpha=0.8,
+                    alpha=0.55,
                 )
             )
-        ax.add_patch(shape(fill=False, edgecolor="black", linewidth=1.0))
+        obstacle = OBSTACLE_LABEL in r.labels
+        if obstacle:
+            inset = _OBSTACLE_INSET * (
+                np.asarray(r.polytope.vertices) - pos[k] if geometric else radius
+            )
+            if geometric:
+                from matplotlib.patches import Polygon
+
+                ax.add_patch(Polygon(pos[k] + inset, closed=True, facecolor=style.OBSTACLE_COLOUR))
+            else:
+                from matplotlib.patches import Circle
+
+                ax.add_patch(Circle(pos[k], inset, facecolor=style.OBSTACLE_COLOUR))
+        ax.add_patch(_shape(scenario, k, pos, radius, fill=False, edgecolor="black", lw=1.0))
         if names:
-            ax.text(*pos[k], r.name, ha="center", va="center", fontsize=9, weight="bold")
+            props = sorted(r.labels)
+            text = r.name + ("\n" + ", ".join(props) if props else "")
+            where = _label_point(r.polytope) if geometric and not obstacle else pos[k]
+            if not geometric:
+                where = pos[k] * (1.0 + 1.9 * radius)  # outside the node, away from the centre
+            ax.text(
+                *where,
+                text,
+                ha="center",
+                va="center",
+                fontsize=style.FONT_SIZE - 1,
+                weight="bold",
+                color="white" if obstacle and geometric else "black",
+                linespacing=1.0,
+                zorder=6,
+                path_effects=None if obstacle and geometric else halo,
+            )
+    if start:
+        chosen = scenario.agents if agent is None else [scenario.agents[agent]]
+        initial = sorted({scenario.region_index(q) for a in chosen for q in a.initial})
+        where = np.array(
+            [
+                _corner_point(scenario.regions[k].polytope) if geometric else pos[k] * 0.8
+                for k in initial
+            ]
+        ).reshape(-1, 2)
+        ax.plot(
+            where[:, 0],
+            where[:, 1],
+            ls="none",
+            marker="s",
+            ms=9,
+            mfc=style.INITIAL_COLOUR,
+            mec="white",
+            mew=1.2,
+            zorder=4.5,
+        )
     if arrows and wts is not None:
         pairs = set()
         for i, w in enumerate(wts):
@@ -151,17 +270,58 @@ def draw_partition(
         ax.set_xlabel("$x_1$")
         ax.set_ylabel("$x_2$")
     else:
-        ax.set_xlim(-1.3, 1.3)
-        ax.set_ylim(-1.3, 1.3)
+        ax.set_xlim(-1.5, 1.5)
+        ax.set_ylim(-1.5, 1.5)
         ax.set_axis_off()
     ax.set_aspect("equal")
-    handles = [Patch(facecolor=COLORS[k], alpha=0.45, label=k) for k in COLORS if k in styles]
-    handles += [Patch(facecolor=tint[s], alpha=0.18, label=f"observation {s}") for s in symbols]
-    ax.legend(
-        handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False
-    )
-    ax.set_title(scenario.name)
+    if legend:
+        ax.legend(
+            handles=partition_handles(scenario, agent),
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            fontsize=style.FONT_SIZE - 1,
+            frameon=False,
+        )
+    ax.set_title(scenario.name if title is None else title, fontsize=style.FONT_SIZE + 1)
     return ax
+
+
+def partition_handles(scenario: Scenario, agent: int | None = None) -> list:
+    """Legend handles of :func:`draw_partition`: observations, secret, obstacle, start."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    tint = style.observation_colours(_symbols(scenario))
+    used = sorted(set(observation_of(scenario, agent)))
+    who = "" if agent is None else f" of {scenario.agents[agent].name}"
+    handles = [
+        Patch(facecolor=tint[s], edgecolor="black", lw=0.5, label=f"observation {s}") for s in used
+    ]
+    if any(secret_of(scenario, agent)):
+        handles.append(
+            Patch(
+                facecolor="white",
+                hatch=style.SECRET_HATCH,
+                edgecolor=style.SECRET_COLOUR,
+                lw=0.5,
+                label=f"secret{who}",
+            )
+        )
+    if any(OBSTACLE_LABEL in r.labels for r in scenario.regions):
+        handles.append(Patch(facecolor=style.OBSTACLE_COLOUR, label=f"obstacle ({OBSTACLE_LABEL})"))
+    handles.append(
+        Line2D(
+            [],
+            [],
+            ls="none",
+            marker="s",
+            ms=8,
+            mfc=style.INITIAL_COLOUR,
+            mec="white",
+            label=f"initial region{who}",
+        )
+    )
+    return handles
 
 
 def figure_of(scenario: Scenario, wts: Sequence[WTS] | None = None, **kwargs):
@@ -170,9 +330,9 @@ def figure_of(scenario: Scenario, wts: Sequence[WTS] | None = None, **kwargs):
 
     if scenario.workspace is not None:
         w, h = np.ptp(scenario.workspace.bbox, axis=1)[:2]
-        size = (7.0 + 2.0, 7.0 * h / w + 0.8)
+        size = (7.0 + 2.2, 7.0 * h / w + 0.8)
     else:
-        size = (7.0, 5.5)
+        size = (7.5, 5.5)
     fig = Figure(figsize=size, layout="constrained")
     draw_partition(fig.add_subplot(), scenario, wts, **kwargs)
     return fig

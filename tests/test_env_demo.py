@@ -21,6 +21,9 @@ def test_demo_writes_verified_rollout_png_and_gif(tmp_path, capsys):
     assert summary["online"] == {"type_a": True, "type_b": True}
     with Image.open(out / "trajectories.png") as png:
         assert png.size[0] > 400 and png.size[1] > 400
+    with Image.open(out / "timeline.png") as png:
+        assert png.size[0] > 400 and png.size[1] > 300
+    assert summary["files"]["timeline"].endswith("timeline.png")
     with Image.open(out / "episode.gif") as gif:
         assert 6 <= gif.n_frames <= 8
     verdict = json.loads((out / "verdict.json").read_text())

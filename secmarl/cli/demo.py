@@ -8,7 +8,8 @@ format, verify it, and write
 * ``rollout.jsonl``: the flown episode (a lasso: its last lap repeats forever);
 * ``verdict.json``: the verifier's verdict;
 * ``trajectories.png``: per drone, the real and the copy trajectory over the partition (the
-  paper's Figure 2);
+  paper's Figure 2, :mod:`secmarl.plot_paths`);
+* ``timeline.png``: the security argument step by step (:mod:`secmarl.plot_timeline`);
 * ``episode.gif``: a short animation of the episode (a few dozen frames).
 
 Exit code 0 when the verifier says ``ok`` and the environment reproduced the plan, 1 otherwise.
@@ -76,41 +77,13 @@ def _region_names(states, regions) -> str:
     return " ".join("(" + ",".join(regions[q] for q in g) + ")" for g in states)
 
 
-def _trajectories_png(path: Path, scenario, x_real, x_copy, agents, title: str) -> None:
-    from matplotlib.figure import Figure
+def _trajectories_png(path: Path, scenario, episode, x_copy, policy, title: str) -> None:
+    from secmarl.plot_paths import PathSet, trajectories_figure
+    from secmarl.plotting import save_figure
 
-    from secmarl.plotting import draw_partition, save_figure
-
-    M = len(agents)
-    w, h = np.ptp(scenario.workspace.bbox, axis=1)[:2]
-    fig = Figure(figsize=(8.5, M * (6.0 * h / w + 0.9)), layout="constrained")
-    for i, agent in enumerate(agents):
-        ax = fig.add_subplot(M, 1, i + 1)
-        draw_partition(ax, scenario, names=True)
-        ax.plot(
-            x_real[:, i, 0], x_real[:, i, 1], "-", color="tab:blue", lw=1.6, label=f"{agent} (real)"
-        )
-        if x_copy is not None:
-            ax.plot(
-                x_copy[:, i, 0],
-                x_copy[:, i, 1],
-                "--",
-                color="tab:orange",
-                lw=1.6,
-                label=f"{agent} (copy)",
-            )
-        ax.plot(*x_real[0, i, :2], "k^", ms=7, label="start")
-        ax.set_title(f"({chr(97 + i)}) {agent}: real and copy trajectories", fontsize=10)
-        handles, labels = ax.get_legend_handles_labels()
-        old = ax.get_legend()  # the partition's legend (region kinds, observation zones)
-        if old is not None:
-            handles += list(old.legend_handles)
-            labels += [t.get_text() for t in old.get_texts()]
-        ax.legend(
-            handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False
-        )
-    fig.suptitle(title, fontsize=10)
-    save_figure(fig, path)
+    period = policy.lap_samples * policy.dt
+    paths = PathSet("flown", episode.t, episode.x, x_copy, policy.prefix_samples, period)
+    save_figure(trajectories_figure(scenario, paths, title=title), path)
 
 
 def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
@@ -234,18 +207,22 @@ def run_demo(
     online = {"type_a": intruder.type_a_secure, "type_b": intruder.type_b_secure}
     files = {"rollout": str(rollout_path), "verdict": str(out / "verdict.json")}
     if png:
+        from secmarl.plot_paths import plan_title
+
         t = time.perf_counter()
         x_copy = policy.copy_states(episode.x.shape[0])
         _trajectories_png(
-            out / "trajectories.png",
-            sc,
-            episode.x,
-            x_copy,
-            [a.name for a in sc.agents],
-            f"{sc.name}: security {plan.security}, J = {plan.cost:.3f}",
+            out / "trajectories.png", sc, episode, x_copy, policy, plan_title(sc.name, plan)
+        )
+        from secmarl.plot_timeline import timeline_figure
+        from secmarl.plotting import save_figure
+
+        save_figure(
+            timeline_figure(sc, plan, title=plan_title(sc.name, plan)), out / "timeline.png"
         )
         seconds["png"] = time.perf_counter() - t
         files["trajectories"] = str(out / "trajectories.png")
+        files["timeline"] = str(out / "timeline.png")
     if gif and images:
         t = time.perf_counter()
         _write_gif(out / "episode.gif", images, fps=10)

@@ -46,7 +46,22 @@ def register(subparsers) -> None:
     )
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
-    p.add_argument("--plot", metavar="OUT.png", help="draw real and copy trajectories")
+    p.add_argument(
+        "--plot",
+        metavar="OUT.png",
+        help="draw per agent the real and the copy trajectory over the partition (paper's Fig. 2)",
+    )
+    p.add_argument(
+        "--compare-with",
+        metavar="PLAN.json",
+        help="with --plot: draw this plan document's lasso (e.g. tests/data/paper_plan.json) "
+        "beside the optimum, with both costs",
+    )
+    p.add_argument(
+        "--timeline",
+        metavar="OUT.png",
+        help="draw the security argument step by step (real / copy regions and observations)",
+    )
     p.add_argument(
         "--evaluate",
         metavar="LASSO.json",
@@ -194,9 +209,13 @@ def _run(args: argparse.Namespace) -> int:
                 f"{where}: {ev.reason}"
             )
         return 0 if ev.ok else 1
-    for out in (args.rollout, args.plot):
+    for out in (args.rollout, args.plot, args.timeline):
         if out is not None and not Path(out).parent.resolve().is_dir():
             raise InputError("the folder does not exist", file=out)
+    if args.compare_with and not args.plot:
+        raise InputError(
+            "needs --plot OUT.png (the figure to draw the comparison in)", field="--compare-with"
+        )
     if args.plot and scenario.kind != "geometric":
         raise InputError(
             "needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
@@ -210,7 +229,13 @@ def _run(args: argparse.Namespace) -> int:
     if args.rollout:
         _write_rollout(args.rollout, p, scenario, name)
     if args.plot:
-        _plot(args.plot, p, scenario)
+        _plot(args.plot, p, scenario, args.compare_with)
+    if args.timeline:
+        from secmarl.plot_paths import plan_title
+        from secmarl.plot_timeline import timeline_figure
+        from secmarl.plotting import save_figure
+
+        save_figure(timeline_figure(scenario, p, title=plan_title(scenario.name, p)), args.timeline)
     return 0
 
 
@@ -277,35 +302,54 @@ def _write_rollout(path: str, p, scenario, name: str) -> None:
     )
 
 
-def _plot(path: str, p, scenario) -> None:
-    from matplotlib.figure import Figure
+def _paths(label: str, p, wts):
+    from secmarl.plot_paths import PathSet
+    from secmarl.trajectory import plan_trajectory
 
+    tr = plan_trajectory(p, wts)
+    period = float(tr.t[-1] - tr.t[tr.loop] + (tr.t[1] - tr.t[0])) if tr.loop is not None else None
+    return PathSet(label, tr.t, tr.x, tr.copy_x, tr.loop, period)
+
+
+def _plot(path: str, p, scenario, compare_with: str | None = None) -> None:
     from secmarl.abstraction import build_wts
-    from secmarl.plotting import draw_partition, save_figure
+    from secmarl.plan import evaluate
+    from secmarl.plot_paths import comparison_figure, plan_title, trajectories_figure
+    from secmarl.plotting import save_figure
 
     if scenario.kind != "geometric":
         raise InputError(
             "--plot needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
         )
-    from secmarl.trajectory import plan_trajectory
-
-    tr = plan_trajectory(p, build_wts(scenario))
-    M = len(p.agents)
-    fig = Figure(figsize=(9.0, 4.2 * M))
-    for i in range(M):
-        ax = fig.add_subplot(M, 1, i + 1)
-        draw_partition(ax, scenario, arrows=False)
-        ax.plot(tr.x[:, i, 0], tr.x[:, i, 1], "-", color="#1f3b73", lw=2.0, label="real")
-        if tr.copy_x is not None:
-            ax.plot(
-                tr.copy_x[:, i, 0], tr.copy_x[:, i, 1], "--", color="#e07b00", lw=1.6, label="copy"
-            )
-        if tr.loop is not None:
-            ax.plot(*tr.x[tr.loop, i, :2], "o", color="#1f3b73", ms=6)
-        ax.set_title(f"{p.agents[i]} (real{' and copy' if tr.copy_x is not None else ''})")
-        ax.legend(loc="lower left", bbox_to_anchor=(1.01, 0.0), fontsize=8, frameon=False)
-    fig.tight_layout()
-    save_figure(fig, path)
+    wts = build_wts(scenario)
+    title = plan_title(scenario.name, p)
+    if compare_with is None:
+        save_figure(trajectories_figure(scenario, _paths("optimum", p, wts), title=title), path)
+        return
+    lasso = read_lasso_document(compare_with, wts)
+    ev = evaluate(
+        scenario,
+        lasso["prefix"],
+        lasso["suffix"],
+        copy_prefix=lasso["copy_prefix"],
+        copy_suffix=lasso["copy_suffix"],
+        security=p.security,
+        wts=wts,
+    )
+    if not ev.ok:
+        raise InputError(
+            f"not a run of the secure product (security {p.security}): {ev.reason}",
+            file=compare_with,
+        )
+    other = ev.plan
+    name = Path(compare_with).stem.replace("_", " ")
+    columns = [
+        _paths(f"{name}: J = {ev.cost:.4g}", other, wts),
+        _paths(f"optimum: J = {p.cost:.4g}", p, wts),
+    ]
+    gap = 100.0 * (ev.cost - p.cost) / p.cost if p.cost else 0.0
+    title += f"\n{name}: J = {ev.cost:.4g} ({gap:+.1f} % against the optimum)"
+    save_figure(comparison_figure(scenario, columns, title=title), path)
 
 
 if __name__ == "__main__":  # pragma: no cover
