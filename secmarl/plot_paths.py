@@ -218,7 +218,8 @@ def draw_agent_paths(ax, scenario: Scenario, agent: int, paths: PathSet, *, lege
     Returns
     -------
     dict
-        ``{"copy_in_obstacle": bool, "real_in_obstacle": bool}`` (what the panel had to mark).
+        ``{"copy_in_obstacle": bool, "real_in_obstacle": bool, "handles": list}``: what the
+        panel had to mark, and its legend handles.
     """
     from matplotlib.lines import Line2D
 
@@ -286,9 +287,10 @@ def draw_agent_paths(ax, scenario: Scenario, agent: int, paths: PathSet, *, lege
             + ("" if paths.period is None else "\n(+ Pk: on every suffix lap)"),
         )
     )
+    flags["handles"] = handles + partition_handles(scenario, agent)
     if legend:
         ax.legend(
-            handles=handles + partition_handles(scenario, agent),
+            handles=flags["handles"],
             loc="upper left",
             bbox_to_anchor=(1.01, 1.0),
             fontsize=style.FONT_SIZE - 1,

@@ -45,6 +45,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "LTL on the finite path (finite); lasso logs are always exact",
     )
     p.add_argument("--json", action="store_true", help="print secmarl.verdict/1 JSON")
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        help="draw the (single) rollout over the partition with the verdict and the first "
+        "failing step of each requirement (PNG, SVG or PDF by the suffix)",
+    )
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel worker processes")
     p.set_defaults(func=run)
 
@@ -73,6 +79,13 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``secmarl verify``."""
     if args.jobs < 1:
         raise InputError("must be >= 1", field="--jobs")
+    if args.plot is not None:
+        from pathlib import Path
+
+        if len(args.rollouts) != 1:
+            raise InputError("draws one rollout: give exactly one ROLLOUT", field="--plot")
+        if not Path(args.plot).parent.resolve().is_dir():
+            raise InputError("the folder does not exist", file=args.plot)
     jobs = [(p, args.scenario, args.security, args.semantics) for p in args.rollouts]
     if args.jobs > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=min(args.jobs, len(jobs))) as pool:
@@ -92,12 +105,28 @@ def run(args: argparse.Namespace) -> int:
                 print(f"secmarl verify: warning: {path}: {w}", file=sys.stderr)
             if not res["verdict"]["ok"] and code == 0:
                 code = 1
+    if args.plot is not None and code != 2:
+        _plot(args)
     if args.json:
         out = objects[0] if len(objects) == 1 else objects
         print(json.dumps(out, indent=2))
     else:
         print(_table(args.rollouts, objects))
     return code
+
+
+def _plot(args: argparse.Namespace) -> None:
+    """Draw ``args.rollouts[0]`` with its verdict into ``args.plot``."""
+    from secmarl.plot_rollout import rollout_figure
+    from secmarl.plotting import save_figure
+    from secmarl.verify import verify
+    from secmarl.verify.api import resolve_scenario
+    from secmarl.verify.rollout import read_rollout
+
+    ro = read_rollout(args.rollouts[0])
+    scenario = resolve_scenario(ro, args.scenario)
+    verdict = verify(ro, scenario, security=args.security, semantics=args.semantics)
+    save_figure(rollout_figure(ro, scenario, verdict), args.plot)
 
 
 def _table(paths: list[str], objects: list[dict[str, Any]]) -> str:
