@@ -10,7 +10,8 @@ format, verify it, and write
 * ``trajectories.png``: per drone, the real and the copy trajectory over the partition (the
   paper's Figure 2, :mod:`secmarl.plot_paths`);
 * ``timeline.png``: the security argument step by step (:mod:`secmarl.plot_timeline`);
-* ``episode.gif``: a short animation of the episode (a few dozen frames).
+* ``episode.gif``: an animation of the episode (``--frames``, default 150, from t = 0; drone
+  colours, real vs copy markers and the intruder's view in a panel beside the map).
 
 Exit code 0 when the verifier says ``ok`` and the environment reproduced the plan, 1 otherwise.
 """
@@ -34,6 +35,7 @@ from secmarl.cli._args import nonnegative_float, positive_int
 __all__ = ["register", "run_demo", "DemoResult"]
 
 REPRODUCTION_TOL = 1e-6  # largest flown-vs-planned position error accepted without noise
+GIF_FPS = 15  # episode.gif: 150 frames of a 44 s flight play in 10 s
 
 
 class _Progress:
@@ -87,10 +89,15 @@ def _trajectories_png(path: Path, scenario, episode, x_copy, policy, title: str)
 
 
 def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
+    """An animated GIF with one palette for all frames (no flicker, small deltas)."""
     from PIL import Image
 
+    picks = [frames[0], frames[len(frames) // 2], frames[-1]]
+    palette = Image.fromarray(np.concatenate(picks, axis=0)).quantize(
+        colors=255, method=Image.Quantize.MAXCOVERAGE
+    )
     images = [
-        Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE, colors=64) for f in frames
+        Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames
     ]
     with atomic_path(path, suffix=".gif") as tmp:
         images[0].save(
@@ -99,8 +106,29 @@ def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
             append_images=images[1:],
             duration=int(1000 / fps),
             loop=0,
-            optimize=True,
+            optimize=False,
         )
+
+
+class _FirstFrame:
+    """Wraps the policy so that the frame at ``t = 0`` is taken before the first step."""
+
+    def __init__(self, policy, grab) -> None:
+        self._policy, self._grab, self._calls = policy, grab, 0
+
+    def __call__(self, observations, infos):
+        if self._calls == 0:
+            self._grab()
+        self._calls += 1
+        return self._policy(observations, infos)
+
+    def reset(self) -> None:
+        self._calls = 0
+        if hasattr(self._policy, "reset"):
+            self._policy.reset()
+
+    def lasso_loop(self, n_records: int):
+        return self._policy.lasso_loop(n_records)
 
 
 def run_demo(
@@ -109,7 +137,7 @@ def run_demo(
     *,
     security: str | None = None,
     laps: int = 2,
-    frames: int = 40,
+    frames: int = 150,
     seed: int = 0,
     process_noise: float = 0.0,
     input_disturbance: float = 0.0,
@@ -176,7 +204,7 @@ def run_demo(
     )
     intruder = IntruderObservationWrapper(base, wts=wts)
     env = RolloutRecorder(intruder)
-    every = max(1, steps // max(frames, 1))
+    every = max(1, -(-steps // max(frames, 1)))  # ceil: at most `frames` frames after t = 0
     images: list[np.ndarray] = []
     bar = _Progress("flying", steps, progress)
 
@@ -187,9 +215,10 @@ def run_demo(
 
     t = time.perf_counter()
     rollout_path = out / "rollout.jsonl"
+    flown = _FirstFrame(policy, lambda: images.append(env.render())) if gif else policy
     episode = record_episode(
         env,
-        policy,
+        flown,
         rollout_path,
         seed=seed,
         steps=steps,
@@ -225,7 +254,7 @@ def run_demo(
         files["timeline"] = str(out / "timeline.png")
     if gif and images:
         t = time.perf_counter()
-        _write_gif(out / "episode.gif", images, fps=10)
+        _write_gif(out / "episode.gif", images, fps=GIF_FPS)
         seconds["gif"] = time.perf_counter() - t
         files["gif"] = str(out / "episode.gif")
     base.close()
@@ -308,7 +337,12 @@ def register(subparsers: Any) -> None:
         help="security of the plan (default: the scenario's task)",
     )
     p.add_argument("--laps", type=positive_int, default=2, help="suffix laps to fly (default 2)")
-    p.add_argument("--frames", type=positive_int, default=40, help="GIF frames (default 40)")
+    p.add_argument(
+        "--frames",
+        type=positive_int,
+        default=150,
+        help="GIF frames, about evenly spread over the episode, plus t = 0 (default 150)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--process-noise", type=nonnegative_float, default=0.0)
     p.add_argument("--input-disturbance", type=nonnegative_float, default=0.0)
