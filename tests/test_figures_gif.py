@@ -37,6 +37,12 @@ def test_frame_is_wide_with_a_legend_and_the_status_box_beside_the_map(rendered)
     assert box.x0 > r.ax.get_window_extent(renderer).x1  # outside the map
     assert box.y1 <= legend_box.y0  # under the legend, not over it
     assert r._text.get_text().startswith("t =   0.0 s")
+    from matplotlib.colors import to_hex
+
+    from secmarl import style
+
+    for i, dot in enumerate(r._dots):  # the same drone colours as every other figure
+        assert to_hex(dot.get_color()) == to_hex(style.agent_colour(i))
 
 
 def test_demo_gif_starts_at_t0_and_is_smooth(tmp_path, monkeypatch):

@@ -106,13 +106,36 @@ def test_trajectories_figure_marks_moves_waits_lap_and_the_copy_in_the_obstacle(
     assert f"s + {period:.3g}k" in times
 
 
-def test_plan_plot_title_has_cost_and_security(tmp_path, case, capsys):
+def test_plan_plot_has_cost_security_region_legend_and_the_shared_palette(
+    tmp_path, case, capsys, monkeypatch
+):
+    from matplotlib.colors import to_hex
+
+    import secmarl.plotting as plotting
+    from secmarl import style
+
     sc, p, _ = case
     out = tmp_path / "plan.png"
     assert main(["plan", "two_drones", "--plot", str(out)]) == 0
     with Image.open(out) as im:
         assert im.size[0] >= 1000 and im.size[1] >= 800
+    seen = {}
+    monkeypatch.setattr(plotting, "save_figure", lambda fig, path, dpi=120: seen.update(fig=fig))
+    assert main(["plan", "two_drones", "--plot", str(out)]) == 0
     capsys.readouterr()
+    fig = seen["fig"]
+    title = fig.get_suptitle()
+    assert f"security {p.security}" in title and f"J = {p.cost:.4g}" in title
+    for i, ax in enumerate(fig.axes):
+        labels = _legend_labels(ax)
+        name = sc.agents[i].name
+        assert {"observation y1", "observation y2", f"secret of {name}", "obstacle (obs)"} <= set(
+            labels
+        )
+        real = [
+            ln for ln in ax.get_lines() if ln.get_linestyle() == "-" and len(ln.get_xdata()) > 2
+        ]
+        assert real and to_hex(real[0].get_color()) == to_hex(style.agent_colour(i))
 
 
 def test_compare_with_draws_both_plans_and_their_costs(tmp_path, capsys, monkeypatch):
