@@ -145,10 +145,16 @@ def _direction(x: np.ndarray, k: int) -> np.ndarray:
 
 
 def _draw_moves(ax, scenario, paths, x, colour, extent, *, times: bool) -> None:
-    """Arrowheads at every crossing; merged time labels to the left of the direction."""
+    """Arrowheads at every crossing; one time label per crossing place.
+
+    Crossings of the same facet (either direction) closer than ``_MERGE * extent`` share a
+    label with one line per direction, ``"-> q6: 2, 34 s"``, on the side of the first move's
+    left that has more room.
+    """
     t = np.asarray(paths.t, dtype=float)
     loop_time = None if paths.loop is None else float(t[paths.loop])
-    groups: list[tuple[Crossing, np.ndarray, np.ndarray, list[float]]] = []
+    names = [r.name for r in scenario.regions]
+    groups: list[dict] = []
     for c in crossings(scenario, x):
         p, d = x[c.sample], _direction(x, c.sample)
         on_facet = bool(scenario.regions[c.target].polytope.contains(x[c.sample - 1], 1e-6))
@@ -160,30 +166,36 @@ def _draw_moves(ax, scenario, paths, x, colour, extent, *, times: bool) -> None:
             arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 0, "mutation_scale": 13},
             zorder=5,
         )
+        pair = frozenset((c.source, c.target))
         for g in groups:
-            if (g[0].source, g[0].target) == (c.source, c.target) and np.linalg.norm(
-                g[1] - p
-            ) < _MERGE * extent:
-                g[3].append(tc)
+            if g["pair"] == pair and np.linalg.norm(g["at"] - p) < _MERGE * extent:
+                g["times"].setdefault(c.target, []).append(tc)
                 break
         else:
-            groups.append((c, p, d, [tc]))
+            groups.append({"pair": pair, "at": p, "dir": d, "times": {c.target: [tc]}})
     if not times:
         return
-    for _, p, d, ts in groups:
+    lo, hi = scenario.workspace.bbox[:2, 0], scenario.workspace.bbox[:2, 1]
+    for g in groups:
+        p, d = g["at"], g["dir"]
+        lines = [
+            (f"\u2192{names[q]}: " if len(g["times"]) > 1 else "")
+            + _fmt_times(ts, loop_time, paths.period)
+            for q, ts in sorted(g["times"].items(), key=lambda kv: min(kv[1]))
+        ]
+        width = 0.0125 * extent * max(len(line) for line in lines)  # a rough text width
         normal = np.array([-d[1], d[0]])  # left of the direction of travel
-        lo = scenario.workspace.bbox[:2, 0]
-        hi = scenario.workspace.bbox[:2, 1]
-        cramped_left = normal[0] < 0 and p[0] - lo[0] < 0.1 * extent
-        cramped_right = normal[0] > 0 and hi[0] - p[0] < 0.1 * extent
-        if cramped_left or cramped_right:  # no room on that side of the map: the other side
-            normal = -normal
+        room_left, room_right = p[0] - lo[0], hi[0] - p[0]
+        if (normal[0] < 0 and room_left < width and room_right > room_left) or (
+            normal[0] > 0 and room_right < width and room_left > room_right
+        ):
+            normal = -normal  # no room on that side of the map: the other side
         if abs(normal[0]) >= abs(normal[1]):
             ha, va = ("left" if normal[0] > 0 else "right"), "center"
         else:
             ha, va = "center", ("bottom" if normal[1] > 0 else "top")
         ax.annotate(
-            _fmt_times(ts, loop_time, paths.period),
+            "\n".join(lines),
             xy=p,
             xytext=tuple(7 * normal),
             textcoords="offset points",
@@ -192,6 +204,7 @@ def _draw_moves(ax, scenario, paths, x, colour, extent, *, times: bool) -> None:
             fontsize=style.FONT_SIZE - 2,
             color=colour,
             zorder=7,
+            linespacing=1.1,
             bbox={"boxstyle": "round,pad=0.12", "fc": "white", "ec": "none", "alpha": 0.8},
         )
 
@@ -345,9 +358,12 @@ def comparison_figure(scenario: Scenario, columns: Sequence[PathSet], *, title: 
         layout="constrained",
     )
     for i in range(M):
+        union: dict[str, object] = {}  # the row's legend: every mark of any column, once
         for j, paths in enumerate(columns):
             ax = fig.add_subplot(M, C, i * C + j + 1)
-            draw_agent_paths(ax, scenario, i, paths, legend=j == C - 1)
+            drawn = draw_agent_paths(ax, scenario, i, paths, legend=False)
+            for h in drawn["handles"]:
+                union.setdefault(h.get_label(), h)
             ax.set_title(
                 f"({chr(97 + i * C + j)}) {scenario.agents[i].name}, {paths.label}"
                 + (f"\n{lap_note(paths)}" if paths.loop is not None else ""),
@@ -355,6 +371,13 @@ def comparison_figure(scenario: Scenario, columns: Sequence[PathSet], *, title: 
             )
             if j:
                 ax.set_ylabel("")
+        ax.legend(
+            handles=list(union.values()),
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            fontsize=style.FONT_SIZE - 1,
+            frameon=False,
+        )
     if title:
         fig.suptitle(title, fontsize=style.FONT_SIZE + 2)
     return fig
