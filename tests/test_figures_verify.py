@@ -91,3 +91,16 @@ def test_passed_log_has_verdict_and_no_star_and_the_cli_writes_it(sc, tmp_path, 
     assert main(["verify", str(path), str(path), "--plot", str(out)]) == 2
     assert "--plot" in capsys.readouterr().err
     assert main(["verify", str(path), "--plot", str(tmp_path / "no" / "v.png")]) == 2
+
+
+def test_discrete_logs_are_verified_then_refused_for_drawing(tmp_path, capsys):
+    from secmarl.verify import write_discrete_rollout
+
+    path = tmp_path / "d.jsonl"
+    write_discrete_rollout(
+        path, scenario="example1", agents=["agent1", "agent2"], states=[["D", "E"]], loop=None
+    )
+    assert main(["verify", str(path), "--plot", str(tmp_path / "d.png")]) == 2
+    cap = capsys.readouterr()
+    assert "d.jsonl" in cap.out and "geometric" in cap.err  # the verdict table is still printed
+    assert not (tmp_path / "d.png").exists()

@@ -105,13 +105,13 @@ def run(args: argparse.Namespace) -> int:
                 print(f"secmarl verify: warning: {path}: {w}", file=sys.stderr)
             if not res["verdict"]["ok"] and code == 0:
                 code = 1
-    if args.plot is not None and code != 2:
-        _plot(args)
     if args.json:
         out = objects[0] if len(objects) == 1 else objects
         print(json.dumps(out, indent=2))
     else:
         print(_table(args.rollouts, objects))
+    if args.plot is not None and code != 2:  # after the verdict, so a drawing error cannot hide it
+        _plot(args)
     return code
 
 
