@@ -22,10 +22,13 @@ Examples
 >>> import numpy as np
 >>> from secmarl.scenario import load_scenario
 >>> sc = load_scenario("two_drones")
->>> t = np.arange(3) * 1.0
->>> x = np.array([[[1.5, 1.0], [1.5, 1.0]], [[2.5, 1.0], [1.5, 1.5]], [[4.0, 1.0], [1.5, 2.5]]])
->>> [(e.sample, e.source, e.target) for e in crossings(sc, x[:, 0])]
-[(2, 3, 0)]
+>>> q4, q6 = (sc.regions[sc.region_index(q)].polytope.centroid for q in ("q4", "q6"))
+>>> t = np.arange(5) * 1.0
+>>> line = q4 + np.linspace(0, 1, 5)[:, None] * (q6 - q4)  # centroid to centroid
+>>> x = np.stack([line, np.repeat(q4[None], 5, axis=0)], axis=1)  # drone 2 stays
+>>> [(e.sample, sc.regions[e.source].name, sc.regions[e.target].name)
+...  for e in crossings(sc, x[:, 0])]
+[(3, 'q4', 'q6')]
 >>> fig = trajectories_figure(sc, PathSet("demo", t, x))
 >>> [ax.get_title() for ax in fig.axes]
 ['(a) drone1: real', '(b) drone2: real']

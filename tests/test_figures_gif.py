@@ -68,4 +68,5 @@ def test_demo_gif_starts_at_t0_and_is_smooth(tmp_path, monkeypatch):
     assert times[-1] == pytest.approx(result.steps * dt)  # ... to the last sample
     every = -(-result.steps // 30)
     assert np.diff(times).max() <= every * dt + 1e-9  # evenly spread, no jumps
-    assert 30 <= n - 1 <= 31
+    expected = result.steps // every + (1 if result.steps % every else 0)  # + the last sample
+    assert n - 1 == expected <= 30

@@ -35,7 +35,7 @@ from secmarl.cli._args import nonnegative_float, positive_int
 __all__ = ["register", "run_demo", "DemoResult"]
 
 REPRODUCTION_TOL = 1e-6  # largest flown-vs-planned position error accepted without noise
-GIF_FPS = 15  # episode.gif: 150 frames of a 44 s flight play in 10 s
+GIF_FPS = 15  # episode.gif: the default 150 frames play in 10 s
 
 
 class _Progress:
