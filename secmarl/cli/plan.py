@@ -49,7 +49,22 @@ def register(subparsers) -> None:
     )
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
-    p.add_argument("--plot", metavar="OUT.png", help="draw real and copy trajectories")
+    p.add_argument(
+        "--plot",
+        metavar="OUT.png",
+        help="draw per agent the real and the copy trajectory over the partition (paper's Fig. 2)",
+    )
+    p.add_argument(
+        "--compare-with",
+        metavar="PLAN.json",
+        help="with --plot: draw this plan document's lasso (e.g. tests/data/paper_plan.json) "
+        "beside the optimum, with both costs",
+    )
+    p.add_argument(
+        "--timeline",
+        metavar="OUT.png",
+        help="draw the security argument step by step (real / copy regions and observations)",
+    )
     p.add_argument(
         "--evaluate",
         metavar="LASSO.json",
@@ -225,6 +240,10 @@ def _run(args: argparse.Namespace) -> int:
                 f"{where}: {ev.reason}"
             )
         return 0 if ev.ok else 1
+    if args.compare_with and not args.plot:
+        raise InputError(
+            "needs --plot OUT.png (the figure to draw the comparison in)", field="--compare-with"
+        )
     budget = Budget(max_states=args.max_states or None, timeout=args.timeout)
     with budget_scope(budget):
         p = plan(scenario, security=args.security, algorithm=args.algorithm, automaton=automaton)
@@ -236,7 +255,13 @@ def _run(args: argparse.Namespace) -> int:
     if args.rollout:
         _write_rollout(args.rollout, p, scenario, name)
     if args.plot:
-        _plot(args.plot, p, scenario)
+        _plot(args.plot, p, scenario, args.compare_with)
+    if args.timeline:
+        from secmarl.plot_paths import plan_title
+        from secmarl.plot_timeline import timeline_figure
+        from secmarl.plotting import save_figure
+
+        save_figure(timeline_figure(scenario, p, title=plan_title(scenario.name, p)), args.timeline)
     return 0
 
 
@@ -279,9 +304,11 @@ def _check_outputs(args: argparse.Namespace, scenario) -> None:
     """Every output path is checked before planning (folder, type, not an input, writable)."""
     from secmarl._atomic import check_output
 
-    inputs = [scenario.path, args.evaluate]
+    inputs = [scenario.path, args.evaluate, getattr(args, "compare_with", None)]
     seen: dict[Path, str] = {}
-    for flag, out in (("--rollout", args.rollout), ("--plot", args.plot)):
+    timeline = getattr(args, "timeline", None)
+    outputs = (("--rollout", args.rollout), ("--plot", args.plot), ("--timeline", timeline))
+    for flag, out in outputs:
         if out is None:
             continue
         target = check_output(out, inputs=inputs, field=flag)
@@ -299,16 +326,17 @@ def _check_outputs(args: argparse.Namespace, scenario) -> None:
                 f"only 2-D workspaces can be plotted (this one is {scenario.workspace.dim}-D)",
                 field="--plot",
             )
-        from matplotlib.figure import Figure
+    from matplotlib.figure import Figure
 
-        kinds = Figure().canvas.get_supported_filetypes()
-        suffix = Path(args.plot).suffix
-        if suffix.lstrip(".").lower() not in kinds:
+    kinds = Figure().canvas.get_supported_filetypes()
+    for flag, out in (("--plot", args.plot), ("--timeline", timeline)):
+        suffix = Path(out).suffix if out else ""
+        if out and suffix.lstrip(".").lower() not in kinds:
             raise InputError(
                 f"unsupported image type {suffix or '(none)'!r}; use one of "
                 f"{', '.join(sorted(kinds))}",
-                file=args.plot,
-                field="--plot",
+                file=out,
+                field=flag,
             )
 
 
@@ -375,35 +403,54 @@ def _write_rollout(path: str, p, scenario, name: str) -> None:
     )
 
 
-def _plot(path: str, p, scenario) -> None:
-    from matplotlib.figure import Figure
+def _paths(label: str, p, wts):
+    from secmarl.plot_paths import PathSet
+    from secmarl.trajectory import plan_trajectory
 
+    tr = plan_trajectory(p, wts)
+    period = float(tr.t[-1] - tr.t[tr.loop] + (tr.t[1] - tr.t[0])) if tr.loop is not None else None
+    return PathSet(label, tr.t, tr.x, tr.copy_x, tr.loop, period)
+
+
+def _plot(path: str, p, scenario, compare_with: str | None = None) -> None:
     from secmarl.abstraction import build_wts
-    from secmarl.plotting import draw_partition, save_figure
+    from secmarl.plan import evaluate
+    from secmarl.plot_paths import comparison_figure, plan_title, trajectories_figure
+    from secmarl.plotting import save_figure
 
     if scenario.kind != "geometric":
         raise InputError(
             "--plot needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
         )
-    from secmarl.trajectory import plan_trajectory
-
-    tr = plan_trajectory(p, build_wts(scenario))
-    M = len(p.agents)
-    fig = Figure(figsize=(9.0, 4.2 * M))
-    for i in range(M):
-        ax = fig.add_subplot(M, 1, i + 1)
-        draw_partition(ax, scenario, arrows=False)
-        ax.plot(tr.x[:, i, 0], tr.x[:, i, 1], "-", color="#1f3b73", lw=2.0, label="real")
-        if tr.copy_x is not None:
-            ax.plot(
-                tr.copy_x[:, i, 0], tr.copy_x[:, i, 1], "--", color="#e07b00", lw=1.6, label="copy"
-            )
-        if tr.loop is not None:
-            ax.plot(*tr.x[tr.loop, i, :2], "o", color="#1f3b73", ms=6)
-        ax.set_title(f"{p.agents[i]} (real{' and copy' if tr.copy_x is not None else ''})")
-        ax.legend(loc="lower left", bbox_to_anchor=(1.01, 0.0), fontsize=8, frameon=False)
-    fig.tight_layout()
-    save_figure(fig, path)
+    wts = build_wts(scenario)
+    title = plan_title(scenario.name, p)
+    if compare_with is None:
+        save_figure(trajectories_figure(scenario, _paths("optimum", p, wts), title=title), path)
+        return
+    lasso = read_lasso_document(compare_with, wts)
+    ev = evaluate(
+        scenario,
+        lasso["prefix"],
+        lasso["suffix"],
+        copy_prefix=lasso["copy_prefix"],
+        copy_suffix=lasso["copy_suffix"],
+        security=p.security,
+        wts=wts,
+    )
+    if not ev.ok:
+        raise InputError(
+            f"not a run of the secure product (security {p.security}): {ev.reason}",
+            file=compare_with,
+        )
+    other = ev.plan
+    name = Path(compare_with).stem.replace("_", " ")
+    columns = [
+        _paths(f"{name}: J = {ev.cost:.4g}", other, wts),
+        _paths(f"optimum: J = {p.cost:.4g}", p, wts),
+    ]
+    gap = 100.0 * (ev.cost - p.cost) / p.cost if p.cost else 0.0
+    title += f"\n{name}: J = {ev.cost:.4g} ({gap:+.1f} % against the optimum)"
+    save_figure(comparison_figure(scenario, columns, title=title), path)
 
 
 if __name__ == "__main__":  # pragma: no cover
