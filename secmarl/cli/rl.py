@@ -33,6 +33,9 @@ def register(subparsers: Any) -> None:
     )
     sub = rl.add_subparsers(dest="rl_command", metavar="ACTION")
     sub.required = True
+    from secmarl.cli import rl_intruder
+
+    rl_intruder.register(sub)
 
     def common(p: argparse.ArgumentParser) -> None:
         p.add_argument(
@@ -46,9 +49,9 @@ def register(subparsers: Any) -> None:
         p.add_argument(
             "--max-cycles",
             type=positive_int,
-            default=400,
+            default=480,
             metavar="N",
-            help="episode length in control periods (default 400)",
+            help="episode length in control periods (default 480)",
         )
         p.add_argument(
             "--process-noise",
