@@ -12,6 +12,11 @@ from secmarl.cli import main  # noqa: E402
 
 
 def test_compare_writes_table_figure_and_json(tmp_path, capsys):
+    from secmarl.rl.factory import scenario_and_wts
+    from secmarl.rl.policies import ReferencePolicy
+
+    sc, wts = scenario_and_wts("two_drones")
+    cycles = ReferencePolicy(sc, wts=wts).planner.episode_length(2)  # prefix + two laps
     out = tmp_path / "cmp"
     argv = [
         "rl",
@@ -21,7 +26,7 @@ def test_compare_writes_table_figure_and_json(tmp_path, capsys):
         "--episodes",
         "2",
         "--max-cycles",
-        "480",  # the default: the reference plan's prefix and one suffix lap fit
+        str(cycles),
         "--out",
         str(out),
         "--curve-points",
@@ -88,6 +93,14 @@ def test_compare_over_training_seeds(tmp_path, capsys):
             lo, hi = rec[f"{key}_ci95"]
             assert lo <= rec[key] + 1e-12 and rec[key] <= hi + 1e-12
     assert "training seeds 3, 4" in (out / "comparison.md").read_text()
+    # --resume re-evaluates the finished runs without training them again
+    stamp = (out / "ppo" / "seed-3" / "model.zip").stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(argv + ["--resume"]) == 0
+    assert "reusing ppo (seed 3)" in capsys.readouterr().err
+    assert (out / "ppo" / "seed-3" / "model.zip").stat().st_mtime_ns == stamp
+    again = json.loads((out / "comparison.json").read_text())
+    assert again["budget"]["train_seconds"] == data["budget"]["train_seconds"]
 
 
 def test_aggregate_seeds_intervals_are_over_seeds():

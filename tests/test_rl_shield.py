@@ -40,8 +40,13 @@ def test_random_inputs_through_the_shield_are_secure(random_runs):
 
 
 def test_the_shield_leaves_a_secure_plan_alone():
-    # every move of the secure planner stays in the secure product: nothing to hold
-    _, ref = _scores(True, policy="reference", episodes=1)
+    # every move of the secure planner stays in the secure product: nothing to hold; an
+    # episode of the plan's prefix and two suffix laps holds two laps of the product run
+    from secmarl.rl.policies import ReferencePolicy
+
+    sc, wts = scenario_and_wts("two_drones")
+    n = ReferencePolicy(sc, wts=wts).planner.episode_length(2)
+    _, ref = _scores(True, policy="reference", episodes=1, max_cycles=n)
     assert ref[0].shield_interventions == 0 and ref[0].task and ref[0].secure_task
     assert np.isfinite(ref[0].energy)
 

@@ -225,6 +225,12 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="skip the third learner, PPO inside the security shield (ppo+shield)",
     )
+    cp.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse finished runs in --out with the same steps, seed, penalty and shield "
+        "(e.g. after an interrupted evaluation) instead of training them again",
+    )
     cp.add_argument("--out", default="rl_compare", metavar="DIR", help="default: rl_compare")
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cp.set_defaults(func=_compare)
@@ -392,6 +398,7 @@ def _compare(args: argparse.Namespace) -> int:
         command=None if argv is None else f"secmarl {argv}",
         seeds=args.seeds,
         shield=not args.no_shield,
+        resume=args.resume,
     )
     sys.stdout.write(result.markdown.read_text())
     print(f"\nwritten: {result.markdown}, {result.figure}, {result.json}")

@@ -421,6 +421,25 @@ def plot_comparison(
 # -- the experiment -----------------------------------------------------------------------------
 
 
+def _finished_run(
+    where: Path, steps: int, seed: int, penalty: float, shield: bool
+) -> dict[str, Any] | None:
+    """The ``train.json`` of a finished run in ``where`` with this budget, else ``None``."""
+    try:
+        record = json.loads((where / "train.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    env = record.get("env", {})
+    same = (
+        record.get("steps") == steps
+        and record.get("seed") == seed
+        and float(env.get("security_penalty", -1)) == float(penalty)
+        and bool(env.get("shield", False)) == bool(shield)
+        and (where / "model.zip").is_file()
+    )
+    return record if same else None
+
+
 def _versions() -> dict[str, str]:
     import importlib.metadata as md
     import platform
@@ -512,6 +531,7 @@ def compare(
     log: Callable[[str], None] | None = None,
     seeds: int = DEFAULT_SEEDS,
     shield: bool = True,
+    resume: bool = False,
 ) -> ComparisonResult:
     """Train PPO without and with the security penalty and compare with reference and random.
 
@@ -548,6 +568,10 @@ def compare(
     shield
         Also train ``ppo+shield`` (``ppo_shield/``): PPO without penalty inside the security
         shield (:mod:`secmarl.rl.shield`), trained and evaluated shielded.
+    resume
+        Reuse a finished run already in ``out`` (its ``train.json`` has the same steps, seed,
+        security penalty and shield) instead of training it again, e.g. after an interrupted
+        evaluation; its recorded training time is reported.
     """
     from secmarl.rl._deps import require_torch
     from secmarl.rl.evaluate import json_safe
@@ -580,6 +604,12 @@ def compare(
     for name, penalty, shielded, folder in learners:
         for s in train_seeds:
             where = out_dir / folder if seeds == 1 else out_dir / folder / f"seed-{s}"
+            done = _finished_run(where, steps, s, penalty, shielded) if resume else None
+            if done is not None:
+                say(f"reusing {name} (seed {s}) from {where}")
+                runs.setdefault(name, {})[s] = where
+                train_seconds.setdefault(name, []).append(float(done["seconds"]))
+                continue
             say(f"training {name} ({steps} steps, security penalty {penalty}, seed {s}) -> {where}")
             result = train(
                 config.with_(security_penalty=penalty, shield=shielded),
