@@ -341,7 +341,12 @@ def plot_comparison(
     ax_bar.set_xticks(x, [label for _, label in _BAR_KEYS])
     ax_bar.set_ylim(0, 1.18)
     ax_bar.set_ylabel("fraction of evaluation episodes")
-    ax_bar.set_title("verified outcomes in % (bars: 95% Wilson intervals)")
+    seeded = any(len(rec.get("training_seeds", [])) > 1 for rec in policies.values())
+    ax_bar.set_title(
+        "verified outcomes in % (95% intervals: "
+        + ("t over training seeds for learners, " if seeded else "")
+        + "Wilson over episodes otherwise)"
+    )
     ax_bar.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
 
     read = {name: _mean_curve(p) for name, p in curves.items()}
