@@ -140,6 +140,7 @@ def grid_scenario_text(
         f'ltl = "{ltl}"',
         f'security = "{security}"',
         "beta = 0.5",
+        *(() if goals else ("allow_unknown = true  # the grid has no room for a goal cell",)),
         "",
         "[control]",
         f"horizon = {_fmt(horizon)}",

@@ -59,6 +59,7 @@ from secmarl._scenario_geometry import (  # noqa: F401  (re-exported: importable
     _geometry_key,
     _parse_dynamics,
 )
+from secmarl._scenario_task import check_task, task_problems, unknown_propositions
 from secmarl.errors import ScenarioError
 from secmarl.labels import is_agent_suffixed
 from secmarl.partition import Partition, Polytope
@@ -74,6 +75,8 @@ __all__ = [
     "load_scenario",
     "loads_scenario",
     "packaged_scenarios",
+    "task_problems",
+    "unknown_propositions",
 ]
 
 FORMAT = "secmarl.scenario/1"
@@ -174,11 +177,16 @@ class Agent:
 
 @dataclass(frozen=True)
 class Task:
-    """``[task]``: the LTL formula (Spot syntax), the security kind and ``beta``."""
+    """``[task]``: the LTL formula (Spot syntax), the security kind and ``beta``.
+
+    ``allow_unknown`` lets ``ltl`` use propositions no region carries (false everywhere);
+    without it they are an error at load time.
+    """
 
     ltl: str
     security: Literal["none", "A", "B", "AB"] = "none"
     beta: float = 0.5
+    allow_unknown: bool = False
 
 
 @dataclass(frozen=True)
@@ -391,6 +399,8 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
             "[[transitions]] is for abstract scenarios",
         )
     agents = _parse_agents(ctx, data, geometric, dim, regions, bool(transitions))
+    if task is not None and regions is not None and agents is not None:
+        check_task(ctx, task, regions, agents, ctx.line_of("task.ltl"))
 
     partition = None
     if (
@@ -476,7 +486,9 @@ def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
 
 def _parse_task(ctx, data) -> Task | None:
     try:
-        t = _table(ctx, data, "task", "task", {"ltl", "security", "beta", "description"})
+        t = _table(
+            ctx, data, "task", "task", {"ltl", "security", "beta", "allow_unknown", "description"}
+        )
         if "task" not in data:
             raise ctx.fail("task", "a [task] table with 'ltl' is required")
         ltl = _string(ctx, _get(ctx, t, "ltl", "task.ltl"), "task.ltl")
@@ -490,7 +502,10 @@ def _parse_task(ctx, data) -> Task | None:
         beta = _number(ctx, t.get("beta", 0.5), "task.beta")
         if not 0.0 <= beta <= 1.0:
             raise ctx.fail("task.beta", f"must lie in [0, 1], got {beta}")
-        return Task(ltl, security, beta)
+        allow = t.get("allow_unknown", False)
+        if not isinstance(allow, bool):
+            raise ctx.fail("task.allow_unknown", f"must be true or false, got {allow!r}")
+        return Task(ltl, security, beta, allow)
     except _Abort:
         return None
 

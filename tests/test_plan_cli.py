@@ -106,10 +106,10 @@ def test_no_plan_exits_1(capsys, tmp_path):
     sc.write_text(
         'format = "secmarl.scenario/1"\nname = "lonely"\nkind = "abstract"\n'
         '[[regions]]\nname = "s"\nobservation = "y"\nsecret = true\n'
-        '[[regions]]\nname = "n"\nobservation = "z"\n'
+        '[[regions]]\nname = "n"\nobservation = "z"\nlabels = ["free"]\n'
         '[[transitions]]\nfrom = "s"\nto = ["s", "n"]\n[[transitions]]\nfrom = "n"\nto = ["n"]\n'
         '[[agents]]\nname = "a1"\ninitial = ["s"]\n[[agents]]\nname = "a2"\ninitial = ["n"]\n'
-        '[task]\nltl = "G F !s"\nsecurity = "B"\nbeta = 0.5\n'
+        '[task]\nltl = "G F free"\nsecurity = "B"\nbeta = 0.5\n'
     )
     rc = main(["plan", str(sc)])
     err = capsys.readouterr().err

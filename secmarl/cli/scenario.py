@@ -61,6 +61,15 @@ def _check(args: argparse.Namespace) -> int:
     scenario, errors = _load(args.file)
     if errors:
         return _report(errors)
+    from secmarl.scenario import unknown_propositions
+
+    unknown = unknown_propositions(scenario.task.ltl, scenario.regions)
+    if unknown:  # only possible with task.allow_unknown = true
+        print(
+            f"secmarl scenario: warning: task.ltl: {', '.join(unknown)} hold in no region "
+            "(always false; allowed by task.allow_unknown)",
+            file=sys.stderr,
+        )
     print(
         f"{args.file}: ok ({scenario.kind}, {len(scenario.regions)} regions, "
         f"{len(scenario.agents)} agents)"
