@@ -134,18 +134,21 @@ class NoPlanError(SecmarlError, RuntimeError):
         Human readable reason.
     stage
         Which stage emptied the search, e.g. ``"type_b"``, ``"twin"``, ``"prefix"``, ``"suffix"``.
+    diagnosis
+        A :class:`secmarl.diagnose.Diagnosis` (which requirement fails and why), if computed.
     """
 
-    def __init__(self, message: str, *, stage: str) -> None:
+    def __init__(self, message: str, *, stage: str, diagnosis=None) -> None:
         self.stage = stage
+        self.diagnosis = diagnosis
         super().__init__(message)
 
     def __reduce__(self):
-        return (_rebuild_noplan, (str(self), self.stage))
+        return (_rebuild_noplan, (str(self), self.stage, self.diagnosis))
 
 
-def _rebuild_noplan(message, stage):
-    return NoPlanError(message, stage=stage)
+def _rebuild_noplan(message, stage, diagnosis=None):
+    return NoPlanError(message, stage=stage, diagnosis=diagnosis)
 
 
 class SolverError(SecmarlError, RuntimeError):

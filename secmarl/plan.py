@@ -202,6 +202,7 @@ def plan(
     wts: Sequence[WTS] | None = None,
     automaton=None,
     beta: float | None = None,
+    diagnose: bool = True,
 ) -> Plan:
     """The optimal secure plan of a scenario (Algorithm 1).
 
@@ -220,6 +221,9 @@ def plan(
         Default: the translation of the scenario's ``task.ltl``.
     beta : float, optional
         Default: the scenario's ``task.beta``.
+    diagnose : bool
+        When there is no plan, find the failing requirement by relaxation
+        (:func:`secmarl.diagnose.diagnose`; up to three more plans) and name it in the error.
 
     Returns
     -------
@@ -228,7 +232,8 @@ def plan(
     Raises
     ------
     NoPlanError
-        No secure satisfying lasso exists; ``stage`` names what emptied the search.
+        No secure satisfying lasso exists; ``stage`` names what emptied the search and
+        ``diagnosis`` (with ``diagnose=True``) which requirement fails and why.
     InputError
         Unknown security or algorithm, beta outside [0, 1].
     """
@@ -245,7 +250,16 @@ def plan(
         res = solve_paper(wts, automaton, security, beta, scenario=scenario)
     if isinstance(res, tuple):
         stage, message = res
-        raise NoPlanError(f"{message} (security {security})", stage=stage)
+        if not diagnose:
+            raise NoPlanError(f"{message} (security {security})", stage=stage)
+        from secmarl.diagnose import diagnose as _diagnose
+
+        d = _diagnose(
+            None, security=security, wts=wts, automaton=automaton, beta=beta, algorithm=algorithm
+        )
+        raise NoPlanError(
+            f"{d.summary} (security {security}; search: {message})", stage=stage, diagnosis=d
+        )
     total = time.perf_counter() - t0
     sec = dict(seconds)
     sec["qp"] += res.seconds.get("qp", 0.0)

@@ -5,7 +5,9 @@ its continuous trajectory in the verifier's rollout format (a discrete rollout f
 scenarios); ``--plot out.png`` draws per agent the real and the copy trajectory over the
 partition; ``--evaluate LASSO.json`` instead checks that a plan document's ``prefix``/``suffix``
 (and ``copy_prefix``/``copy_suffix`` if present) is a run of the secure product and prints its
-cost under the planner's objective.  Exit codes: 0 ok, 1 no plan / not a run, 2 bad input.
+cost under the planner's objective; ``--explain`` prints, when there is no plan, which
+requirement fails (diagnosis by relaxation: task, Type-B, Type-A) and why.  Exit codes: 0 ok,
+1 no plan / not a run, 2 bad input.
 """
 
 from __future__ import annotations
@@ -16,12 +18,13 @@ import os
 import sys
 from pathlib import Path
 
-from secmarl.errors import InputError, PlanFormatError
+from secmarl.errors import InputError, NoPlanError, PlanFormatError
 
 __all__ = ["register", "plan_document", "read_lasso_document", "PLAN_FORMAT", "EVAL_FORMAT"]
 
 PLAN_FORMAT = "secmarl.plan/1"
 EVAL_FORMAT = "secmarl.plan-evaluation/1"
+DIAGNOSIS_FORMAT = "secmarl.plan-diagnosis/1"
 
 
 def register(subparsers) -> None:
@@ -47,6 +50,12 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
     p.add_argument("--plot", metavar="OUT.png", help="draw real and copy trajectories")
+    p.add_argument(
+        "--explain",
+        action="store_true",
+        help="when there is no plan, print the long diagnosis: which requirement fails (task, "
+        "Type-B, Type-A) and why (agents, regions, observations, unreachable Büchi states)",
+    )
     p.add_argument(
         "--evaluate",
         metavar="LASSO.json",
@@ -201,7 +210,12 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(
             "needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
         )
-    p = plan(scenario, security=args.security, algorithm=args.algorithm)
+    try:
+        p = plan(scenario, security=args.security, algorithm=args.algorithm)
+    except NoPlanError as err:
+        if args.explain and err.diagnosis is not None:
+            _print_diagnosis(err.diagnosis, scenario.name, args.json)
+        raise
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
         print(json.dumps(plan_document(p, name), indent=2))
@@ -212,6 +226,24 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot:
         _plot(args.plot, p, scenario)
     return 0
+
+
+def _print_diagnosis(d, name: str, as_json: bool) -> None:
+    if as_json:
+        doc = {
+            "format": DIAGNOSIS_FORMAT,
+            "scenario": name,
+            "security": d.security,
+            "failing": d.failing,
+            "relaxations": [{"security": k, "plan": ok} for k, ok in d.relaxations],
+            "summary": d.summary,
+            "details": list(d.details),
+        }
+        print(json.dumps(doc, indent=2))
+        return
+    print(f"{name}: no plan (security {d.security}); failing requirement: {d.failing}")
+    for line in d.details:
+        print(f"  - {line}")
 
 
 def _fmt(regions, seq) -> str:
