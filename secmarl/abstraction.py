@@ -21,9 +21,10 @@ Examples
 
 from __future__ import annotations
 
+import os
 import weakref
 
-from secmarl.scenario import Agent, Scenario
+from secmarl.scenario import Agent, Scenario, as_scenario
 from secmarl.wts import WTS, Rejected, Transition
 
 __all__ = ["build_wts", "DEFAULT_WEIGHT"]
@@ -32,13 +33,13 @@ DEFAULT_WEIGHT = 1.0
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def build_wts(scenario: Scenario, *, cache: bool = True) -> tuple[WTS, ...]:
+def build_wts(scenario: Scenario | str | os.PathLike, *, cache: bool = True) -> tuple[WTS, ...]:
     """One WTS per agent, in ``[[agents]]`` order (cached per scenario object).
 
     Parameters
     ----------
     scenario
-        A scenario from :func:`secmarl.scenario.load_scenario`.
+        A :class:`~secmarl.scenario.Scenario`, a scenario file path or a packaged name.
     cache
         Reuse (and store) the result for this scenario object; ``False`` rebuilds (solving
         every QP again), e.g. for timing.
@@ -49,6 +50,7 @@ def build_wts(scenario: Scenario, *, cache: bool = True) -> tuple[WTS, ...]:
         ``states`` are the region names in file order; labels, observations and secrets are
         the agent's (after per-agent overrides).
     """
+    scenario = as_scenario(scenario)
     cached = _CACHE.get(scenario) if cache else None
     if cached is not None:
         return cached

@@ -99,8 +99,9 @@ def diagnose(
     and A all have plans).  If every kind tried has a plan the diagnosis says so with
     ``failing = ""``.
     """
-    from secmarl.plan import _inputs, plan
+    from secmarl.plan import _as_scenario, _inputs, plan
 
+    scenario = _as_scenario(scenario)
     security, wts, automaton, beta, _, _ = _inputs(scenario, security, wts, automaton, beta)
     kinds = _ORDER.get(security, (security,))
     plans: dict[str, object] = {}

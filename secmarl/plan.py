@@ -78,13 +78,21 @@ class PlanStats:
 class Plan:
     """An optimal secure plan ``prefix + suffix^omega``.
 
+    The run fields hold region *indices*; the ``named_*`` properties give the same runs with
+    region *names* (what the CLI and the plan document print), and ``str(plan)`` is a readable
+    summary::
+
+        plan.prefix        == ((3, 3), (4, 2))          # index tuples, state i is regions[i]
+        plan.named_prefix  == (("q4", "q4"), ("q5", "q3"))
+
     Attributes
     ----------
     prefix, suffix : tuple of GlobalState
-        The real run; ``prefix`` may be empty when the optimal cycle starts at an initial state
-        (then ``suffix[0]`` is initial), otherwise ``prefix[0]`` is initial.
+        The real run as region indices (one per agent); ``prefix`` may be empty when the
+        optimal cycle starts at an initial state (then ``suffix[0]`` is initial), otherwise
+        ``prefix[0]`` is initial.
     copy_prefix, copy_suffix : tuple of GlobalState or None
-        The copy run (Type-A, same lengths), ``None`` without Type-A.
+        The copy run (Type-A, same lengths) as region indices, ``None`` without Type-A.
     cost, prefix_cost, suffix_cost : float
         ``J = beta J_prefix + (1 - beta) J_suffix``; ``J_prefix`` sums ``w_g`` over
         ``prefix[0] -> ... -> prefix[-1] -> suffix[0]``, ``J_suffix`` over one lap of the suffix.
@@ -108,6 +116,51 @@ class Plan:
     agents: tuple[str, ...] = ()
     regions: tuple[str, ...] = ()
     beta: float = 0.5
+
+    def _named(self, seq) -> tuple[tuple[str, ...], ...] | None:
+        if seq is None:
+            return None
+        return tuple(tuple(self.regions[i] for i in q) for q in seq)
+
+    @property
+    def named_prefix(self) -> tuple[tuple[str, ...], ...]:
+        """``prefix`` with region names instead of indices."""
+        return self._named(self.prefix)
+
+    @property
+    def named_suffix(self) -> tuple[tuple[str, ...], ...]:
+        """``suffix`` with region names instead of indices."""
+        return self._named(self.suffix)
+
+    @property
+    def named_copy_prefix(self) -> tuple[tuple[str, ...], ...] | None:
+        """``copy_prefix`` with region names (``None`` without Type-A)."""
+        return self._named(self.copy_prefix)
+
+    @property
+    def named_copy_suffix(self) -> tuple[tuple[str, ...], ...] | None:
+        """``copy_suffix`` with region names (``None`` without Type-A)."""
+        return self._named(self.copy_suffix)
+
+    def __str__(self) -> str:
+        def run(p, s) -> str:
+            fmt = " ".join("(" + ", ".join(q) + ")" for q in p)
+            return (
+                (fmt + " " if fmt else "")
+                + "["
+                + " ".join("(" + ", ".join(q) + ")" for q in s)
+                + "]^w"
+            )
+
+        lines = [
+            f"Plan(security {self.security}, cost {self.cost:.6g} = {self.beta:g} * "
+            f"{self.prefix_cost:.6g} + {1 - self.beta:g} * {self.suffix_cost:.6g}; "
+            f"agents {', '.join(self.agents)})",
+            f"  real {run(self.named_prefix, self.named_suffix)}",
+        ]
+        if self.copy_suffix is not None:
+            lines.append(f"  copy {run(self.named_copy_prefix, self.named_copy_suffix)}")
+        return "\n".join(lines)
 
 
 @dataclass(frozen=True)
@@ -164,6 +217,14 @@ def _translate(text: str):
     return translate(text)
 
 
+def _as_scenario(scenario):
+    if scenario is None:
+        return None
+    from secmarl.scenario import as_scenario
+
+    return as_scenario(scenario)
+
+
 def _inputs(scenario, security, wts, automaton, beta):
     """Resolve defaults; returns (security, wts, automaton, beta, qps, seconds)."""
     seconds = {"qp": 0.0, "ltl": 0.0}
@@ -208,9 +269,9 @@ def plan(
 
     Parameters
     ----------
-    scenario : Scenario or None
-        The scenario (``None`` is allowed when ``security``, ``wts``, ``automaton`` and
-        ``beta`` are all given).
+    scenario : Scenario, path, packaged name or None
+        The scenario (``plan("two_drones")`` works; ``None`` is allowed when ``security``,
+        ``wts``, ``automaton`` and ``beta`` are all given).
     security : {"none", "A", "B", "AB"}, optional
         Default: the scenario's ``task.security``.
     algorithm : {"fast", "paper"}
@@ -238,6 +299,7 @@ def plan(
         Unknown security or algorithm, beta outside [0, 1].
     """
     t0 = time.perf_counter()
+    scenario = _as_scenario(scenario)
     security, wts, automaton, beta, qps, seconds = _inputs(scenario, security, wts, automaton, beta)
     _check_args(security, algorithm, beta)
     if algorithm == "fast":
@@ -338,6 +400,7 @@ def evaluate(
     the cheapest lasso of this restricted product (Algorithm 1 on it), which may go round the
     suffix ``laps > 1`` times when the copy or the automaton needs a longer period.
     """
+    scenario = _as_scenario(scenario)
     security, wts, automaton, beta, _, _ = _inputs(scenario, security, wts, automaton, beta)
     _check_args(security, "fast", beta)
     prefix = [tuple(q) for q in prefix]

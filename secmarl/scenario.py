@@ -74,6 +74,7 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "loads_scenario",
+    "as_scenario",
     "packaged_scenarios",
     "task_problems",
     "unknown_propositions",
@@ -264,6 +265,29 @@ def _resolve(source: str | os.PathLike) -> Path:
     known = ", ".join(packaged_scenarios())
     raise ScenarioError(
         f"no such scenario file or packaged scenario (packaged: {known})", file=text
+    )
+
+
+def as_scenario(source: Scenario | str | os.PathLike) -> Scenario:
+    """``source`` itself if it is a :class:`Scenario`, else :func:`load_scenario` of it.
+
+    Every public entry point that takes a scenario (``plan``, ``evaluate``, ``build_wts``,
+    ``plan_trajectory``, ``diagnose``, ``verify``, the environment) accepts a path, a packaged
+    name or a :class:`Scenario` through this function.
+
+    Raises
+    ------
+    ScenarioError
+        ``source`` is neither (the message names its type), or the file is invalid.
+    """
+    if isinstance(source, Scenario):
+        return source
+    if isinstance(source, str | os.PathLike):
+        return load_scenario(source)
+    raise ScenarioError(
+        "expected a Scenario, a scenario file path or a packaged scenario name, got "
+        f"{type(source).__name__}",
+        field="scenario",
     )
 
 

@@ -92,15 +92,16 @@ def _stack(seq, steps, wts: Sequence[WTS], who: str):
     return xs, us
 
 
-def plan_trajectory(plan, wts: Sequence[WTS], *, laps: int = 1) -> Trajectory:
+def plan_trajectory(plan, wts, *, laps: int = 1) -> Trajectory:
     """Concatenate the QP segments of a plan's prefix and ``laps`` laps of its suffix.
 
     Parameters
     ----------
     plan : Plan
         From :func:`secmarl.plan.plan` (geometric scenario).
-    wts : sequence of WTS
-        The agents' WTSs the plan was computed on (they carry the segments).
+    wts : sequence of WTS, or Scenario, path or packaged name
+        The agents' WTSs the plan was computed on (they carry the segments), or the scenario
+        (its WTSs are built with :func:`secmarl.abstraction.build_wts`, cached per object).
     laps : int
         Number of suffix laps (>= 1).
 
@@ -115,6 +116,14 @@ def plan_trajectory(plan, wts: Sequence[WTS], *, laps: int = 1) -> Trajectory:
     """
     if laps < 1:
         raise InputError(f"must be >= 1, not {laps}", field="laps")
+    if not (
+        isinstance(wts, Sequence)
+        and not isinstance(wts, str)
+        and all(isinstance(w, WTS) for w in wts)
+    ):
+        from secmarl.abstraction import build_wts
+
+        wts = build_wts(wts)
     steps = _steps(plan, laps)
     real = list(plan.prefix) + list(plan.suffix)
     xs, us = _stack(real, steps, wts, "real")
