@@ -88,9 +88,14 @@ def verify(
     kind = sc.task.security if security is None else security
     if kind not in SECURITY_KINDS:
         raise ValueError(f"security must be one of {SECURITY_KINDS}, got {kind!r}")
-    warnings = list(_agent_warnings(ro, sc))
+    warnings = list(_agent_warnings(ro, sc)) + _time_warnings(ro)
     path = discretize(ro, sc, wts, partition if ro.kind == "continuous" else None)
     path, used = apply_semantics(path, semantics)
+    if semantics == "finite" and used == "lasso":
+        warnings.append(
+            f"semantics 'finite' does not apply: the log is a lasso (loop = {ro.loop}), "
+            "checked exactly as the infinite run prefix (cycle)^omega"
+        )
     warnings += path.warnings
     if path.stutter:
         last = path.states[-1]
@@ -226,6 +231,24 @@ def _agent_warnings(ro: Rollout, sc) -> list[str]:
             field="agents",
         )
     return [f"log agents {list(ro.agents)} taken by position as the scenario's {list(names)}"]
+
+
+def _time_warnings(ro: Rollout) -> list[str]:
+    """A continuous log whose ``t`` steps disagree with its header's ``dt``."""
+    if ro.kind != "continuous" or ro.t is None or len(ro.t) < 2 or not ro.dt:
+        return []
+    steps = np.diff(np.asarray(ro.t, dtype=float))
+    bad = np.abs(steps - ro.dt) > 1e-6 + 1e-3 * ro.dt
+    if not bad.any():
+        return []
+    k = int(np.argmax(bad))
+    line = ro.line_of(k + 1) if ro.lines is not None else None
+    where = f" (line {line})" if line is not None else ""
+    return [
+        f"t steps disagree with dt = {ro.dt:g}: t[{k + 1}] - t[{k}] = {steps[k]:g}{where}, "
+        f"{int(bad.sum())} of {len(steps)} steps differ; reported times are the log's t, and "
+        "a loop closes dt after the last sample"
+    ]
 
 
 # ----------------------------------------------------------------------------------------------
