@@ -321,16 +321,26 @@ def _after(aut, prefix: list[frozenset[str]]):
 def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
     from secmarl.ltl import accepts_lasso, ltl3
 
+    from .counterexample import counterexample
+
     formula = (sc.task.ltl or "").strip() or "true"
     if path.loop is None:
         letters = _letters(path, wts, None)
-        return LTLResult(ltl3(formula, letters), formula, "ltl3")
+        verdict = ltl3(formula, letters)
+        cx = None
+        if verdict != "satisfied":
+            aut = _automaton(formula)
+            cx = counterexample(formula, aut, [a & aut.aps for a in letters], None)
+        return LTLResult(verdict, formula, "ltl3", cx)
     aut = _automaton(formula)
     letters = _letters(path, wts, frozenset(aut.aps))
     ids: dict[frozenset[str], int] = {}
     n, k = fold_lasso(np.array([ids.setdefault(a, len(ids)) for a in letters]), path.loop)
     ok = accepts_lasso(_after(aut, letters[:k]), [], letters[k:n])
-    return LTLResult("satisfied" if ok else "violated", formula, "automaton")
+    if ok:
+        return LTLResult("satisfied", formula, "automaton")
+    cx = counterexample(formula, aut, letters, path.loop)
+    return LTLResult("violated", formula, "automaton", cx)
 
 
 def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:

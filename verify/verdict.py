@@ -35,14 +35,22 @@ class LTLResult:
         The task formula that was checked.
     method : str
         ``"automaton"`` (product of the Büchi automaton with the lasso) or ``"ltl3"``.
+    counterexample : dict or None
+        When not satisfied: why (:func:`secmarl.verify.counterexample.counterexample`: the
+        Büchi states along the path, the first step after which no continuation can satisfy
+        the task, the verdict of each top-level conjunct).
     """
 
     verdict: Literal["satisfied", "violated", "inconclusive"]
     formula: str
     method: str = "automaton"
+    counterexample: dict[str, Any] | None = field(default=None, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"verdict": self.verdict, "formula": self.formula, "method": self.method}
+        d = {"verdict": self.verdict, "formula": self.formula, "method": self.method}
+        if self.counterexample is not None:
+            d["counterexample"] = self.counterexample
+        return d
 
 
 @dataclass(frozen=True)

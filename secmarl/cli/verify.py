@@ -124,6 +124,10 @@ def _table(paths: list[str], objects: list[dict[str, Any]]) -> str:
     lines = [
         "  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip() for r in rows
     ]
+    for path, o in zip(paths, objects, strict=True):
+        cx = o.get("ltl", {}).get("counterexample")
+        if cx is not None:
+            lines.append(f"{path}: ltl {o['ltl']['verdict']}: {cx['reason']}")
     n_ok = sum(1 for o in objects if o.get("ok"))
     n_err = sum(1 for o in objects if "error" in o)
     lines.append(
