@@ -30,7 +30,9 @@ Added to ``infos[agent]["intruder"]``:
 
 Options: ``security_penalty`` is subtracted from a drone's reward at every step its Type-B check
 fails and once when its ``C_i`` becomes empty; ``in_observation=True`` appends
-``[multi-hot C_i over the regions, type_a_ok, type_b_ok]`` to each drone's observation.
+``[multi-hot C_i over the regions, type_a_ok, type_b_ok]`` to each drone's observation, and
+the wrapper's ``observation_layout`` names these slices too (``copy_states``, ``type_a_ok``,
+``type_b_ok``) after the inner environment's.
 :attr:`IntruderObservationWrapper.intruder_log` is the stream the intruder saw, one record per
 sample: ``{"t", "path_step", "observations": [H_1, ..., H_M]}``.
 
@@ -128,6 +130,23 @@ class IntruderObservationWrapper(BaseParallelWrapper):
                 low = np.concatenate([inner.low, np.zeros(p + 2, dtype=np.float32)])
                 high = np.concatenate([inner.high, np.ones(p + 2, dtype=np.float32)])
                 self._spaces[a] = gymnasium.spaces.Box(low, high, dtype=np.float32)
+
+    @property
+    def observation_layout(self) -> dict[str, slice]:
+        """Named slices of the observation this wrapper returns (every value is covered).
+
+        The inner environment's layout, plus with ``in_observation=True`` ``copy_states``
+        (multi-hot ``C_i`` over the regions), ``type_a_ok`` and ``type_b_ok`` (one value each).
+        """
+        inner = dict(self.env.observation_layout)
+        if not self.in_observation:
+            return inner
+        n0 = int(self.env.observation_space(self._agents[0]).shape[0])
+        p = len(self._names)
+        inner["copy_states"] = slice(n0, n0 + p)
+        inner["type_a_ok"] = slice(n0 + p, n0 + p + 1)
+        inner["type_b_ok"] = slice(n0 + p + 1, n0 + p + 2)
+        return inner
 
     # ----------------------------------------------------------------- verdicts
     @property

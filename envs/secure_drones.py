@@ -46,7 +46,8 @@ accepting visit pays the bonus, see Rewards; before the first acceptance every t
 
 ## Actions
 
-The input `u_i`, held over one period.  Out-of-box actions are clipped.  With
+The input `u_i`, held over one period.  Every live agent needs an action (a missing one is an
+`InputError`, as PettingZoo's parallel API expects).  Out-of-box actions are clipped.  With
 `normalize_actions=True` an action `a in [-1, 1]^m` maps affinely onto `[u_min, u_max]`.
 
 ## Rewards
@@ -111,6 +112,12 @@ global); `truncations` at `max_cycles` steps.  `infos[agent]` holds:
 | `potential` | `phi` (only with `reward="abstraction"`) |
 | `invalid_move` | this step's move of the agent is no move of its WTS (above) |
 | `invalid_moves` | invalid moves of this agent so far in the episode |
+| `termination_reason` | last step: `left_workspace`, `obstacle`, `invalid_move`, `max_cycles` |
+| `termination_agents` | last step only: the agents that caused the end (`[]` for `max_cycles`) |
+| `terminated_by_self` | last step only: this agent is in `termination_agents` |
+
+`termination_reason` is the first that applies, in the order above (`obstacle`: touched a solid
+obstacle; `max_cycles` is the truncation).
 
 ## Arguments
 
@@ -450,15 +457,22 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         """Apply one input per agent for one control period."""
         if not self.agents:
             return {}, {}, {}, {}, {}
-        try:
-            u = np.array([actions[a] for a in self.possible_agents], dtype=float)
-            u = u.reshape(self.n_agents, self.m)
-        except (KeyError, ValueError):  # missing agents act with zero input
-            u = np.zeros((self.n_agents, self.m))
-            for i, agent in enumerate(self.possible_agents):
-                a = actions.get(agent)
-                if a is not None:
-                    u[i] = np.asarray(a, dtype=float).reshape(self.m)
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise InputError(
+                f"no action for {missing}: give one action per live agent "
+                f"({list(self.agents)}), as PettingZoo's parallel API expects",
+                field="actions",
+            )
+        u = np.zeros((self.n_agents, self.m))
+        for i, agent in enumerate(self.possible_agents):
+            try:
+                u[i] = np.asarray(actions[agent], dtype=float).reshape(self.m)
+            except (TypeError, ValueError):
+                raise InputError(
+                    f"action of {agent} must be {self.m} numbers, got {actions[agent]!r}",
+                    field="actions",
+                ) from None
         if not np.isfinite(u).all():
             bad = [
                 a
@@ -518,8 +532,16 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         if self.invalid_move_penalty and self.invalid_step.any():
             for i in np.flatnonzero(self.invalid_step).tolist():
                 rewards[self.possible_agents[i]] -= self.invalid_move_penalty
-        end = bool(outside.any() or moved.hit_obstacle.any())
-        end |= self.terminate_on_invalid_move and bool(self.invalid_step.any())
+        reasons = [
+            (name, np.flatnonzero(flags).tolist())
+            for name, flags in (
+                ("left_workspace", outside),
+                ("obstacle", moved.hit_obstacle),
+                ("invalid_move", self.invalid_step if self.terminate_on_invalid_move else ()),
+            )
+            if np.any(flags)
+        ]
+        end = bool(reasons)
         trunc = self.cycles >= self.max_cycles
         terminations = dict.fromkeys(self.possible_agents, end)
         truncations = dict.fromkeys(self.possible_agents, trunc and not end)
@@ -527,6 +549,12 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         observations = self._observations()
         infos = self._infos(moved.contacts, with_u=True)
         if end or trunc:
+            reason = reasons[0][0] if end else "max_cycles"
+            culprits = [self.possible_agents[i] for i in reasons[0][1]] if end else []
+            for agent, info in infos.items():
+                info["termination_reason"] = reason
+                info["termination_agents"] = culprits
+                info["terminated_by_self"] = agent in culprits
             self.agents = []
         if self.render_mode == "human":
             self.render()
