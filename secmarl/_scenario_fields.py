@@ -100,6 +100,8 @@ class _Context:
         return start + 1 if table else None
 
     def error(self, fld: str, message: str) -> None:
+        if any(e.field == fld and e.message == message for e in self.errors):
+            return  # e.g. a shared [dynamics] value checked once per agent: report it once
         self.errors.append(
             ScenarioError(message, file=self.source, line=self.line_of(fld), field=fld)
         )

@@ -332,9 +332,21 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--laps", type=positive_int, default=2, help="suffix laps to fly (default 2)")
     p.add_argument("--frames", type=positive_int, default=40, help="GIF frames (default 40)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--process-noise", type=nonnegative_float, default=0.0)
-    p.add_argument("--input-disturbance", type=nonnegative_float, default=0.0)
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="environment seed (default 0)")
+    p.add_argument(
+        "--process-noise",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="SIGMA",
+        help="std of the environment's Gaussian state noise per period (default 0)",
+    )
+    p.add_argument(
+        "--input-disturbance",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="SIGMA",
+        help="std of the environment's Gaussian input disturbance (default 0)",
+    )
     p.add_argument("--no-gif", action="store_true", help="skip episode.gif")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--json", action="store_true", help="also print a JSON summary")

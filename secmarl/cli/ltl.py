@@ -27,15 +27,30 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="ltl_command", metavar="ACTION")
     sub.required = True
 
-    t = sub.add_parser("translate", help="print the Büchi automaton of a formula")
+    t = sub.add_parser(
+        "translate",
+        help="print the Büchi automaton of a formula",
+        description="Translate an LTL formula (Spot syntax) to a Büchi automaton and print it "
+        "(text, --dot Graphviz or --json).",
+    )
     t.add_argument("formula", metavar="FORMULA", help="LTL formula in Spot's syntax")
-    t.add_argument("--backend", choices=sorted(BACKENDS), default="builtin")
+    t.add_argument(
+        "--backend",
+        choices=sorted(BACKENDS),
+        default="builtin",
+        help="translator: builtin (default) or spot (needs Spot's Python bindings)",
+    )
     fmt = t.add_mutually_exclusive_group()
     fmt.add_argument("--dot", action="store_true", help="Graphviz output")
     fmt.add_argument("--json", action="store_true", help="JSON output")
     t.set_defaults(func=_translate)
 
-    c = sub.add_parser("check", help="does a lasso word satisfy a formula?")
+    c = sub.add_parser(
+        "check",
+        help="does a lasso word satisfy a formula?",
+        description="Check whether a lasso word (prefix, then the cycle forever) satisfies an "
+        "LTL formula.",
+    )
     c.add_argument("formula", metavar="FORMULA", help="LTL formula in Spot's syntax")
     c.add_argument(
         "--word",
@@ -49,7 +64,12 @@ def register(subparsers) -> None:
         default="automaton",
         help="automaton acceptance (default) or direct evaluation of the semantics",
     )
-    c.add_argument("--backend", choices=sorted(BACKENDS), default="builtin")
+    c.add_argument(
+        "--backend",
+        choices=sorted(BACKENDS),
+        default="builtin",
+        help="translator: builtin (default) or spot (needs Spot's Python bindings)",
+    )
     c.set_defaults(func=_check)
 
 

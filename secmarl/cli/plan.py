@@ -32,7 +32,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "plan",
         help="optimal secure plan of a scenario (Algorithm 1)",
-        description=__doc__.split("\n\n")[1].replace("\n", " "),
+        description=__doc__.split("\n\n")[1].replace("\n", " ").replace("``", ""),
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file or packaged name")
     p.add_argument(

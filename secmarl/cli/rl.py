@@ -83,10 +83,28 @@ def register(subparsers: Any) -> None:
             f"(default {DEFAULT_INVALID_MOVE_PENALTY})",
         )
 
-    tr = sub.add_parser("train", help="train PPO, SAC or TD3 as a centralized controller")
+    tr = sub.add_parser(
+        "train",
+        help="train PPO, SAC or TD3 as a centralized controller",
+        description="Train a stable-baselines3 PPO, SAC or TD3 agent as one centralized "
+        "controller of all drones in secure_drones_v0 and save the model, its metadata and a "
+        "learning curve to --out.",
+    )
     common(tr)
-    tr.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
-    tr.add_argument("--steps", type=positive_int, required=True, metavar="N")
+    tr.add_argument(
+        "--algo",
+        choices=("ppo", "sac", "td3"),
+        default="ppo",
+        help="stable-baselines3 algorithm (default ppo)",
+    )
+    tr.add_argument(
+        "--steps",
+        type=positive_int,
+        required=True,
+        metavar="N",
+        help="environment steps to train; PPO trains in whole rollouts of n_steps, so it may "
+        "train (and its progress bar count) up to one rollout more than N",
+    )
     tr.add_argument(
         "--security-penalty",
         type=nonnegative_float,
@@ -105,7 +123,13 @@ def register(subparsers: Any) -> None:
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(func=_train)
 
-    ev = sub.add_parser("eval", help="score policies with the verifier")
+    ev = sub.add_parser(
+        "eval",
+        help="score policies with the verifier",
+        description="Run episodes of each policy (the secure reference planner, a random "
+        "policy or a trained model) and score every logged rollout with secmarl verify: task "
+        "satisfaction, Type-A/B security, runs of the abstraction.",
+    )
     common(ev)
     ev.add_argument(
         "--policy",
@@ -114,7 +138,13 @@ def register(subparsers: Any) -> None:
         metavar="reference|random|PATH",
         help="policy to score (repeatable); PATH is a model zip from `secmarl rl train`",
     )
-    ev.add_argument("--episodes", type=positive_int, required=True, metavar="K")
+    ev.add_argument(
+        "--episodes",
+        type=positive_int,
+        required=True,
+        metavar="K",
+        help="episodes per policy (seeds seed, seed+1, ...)",
+    )
     ev.add_argument(
         "--security",
         choices=("none", "A", "B", "AB"),
@@ -137,7 +167,13 @@ def register(subparsers: Any) -> None:
     ev.add_argument("--json", action="store_true", help='print {"policies": {...}} as JSON')
     ev.set_defaults(func=_eval)
 
-    cp = sub.add_parser("compare", help="reference vs random vs PPO without/with penalty")
+    cp = sub.add_parser(
+        "compare",
+        help="reference vs random vs PPO without/with penalty",
+        description="The comparison of docs/rl.md in one command: train PPO without and with "
+        "the security penalty, evaluate it against the reference planner and a random policy "
+        "with the verifier, and write the table, JSON and comparison.png to --out.",
+    )
     common(cp)
     cp.add_argument(
         "--steps",

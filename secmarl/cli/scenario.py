@@ -28,14 +28,25 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "scenario",
         help="check or show a scenario file",
-        description=__doc__.split("\n\n")[1].replace("\n", " "),
+        description=__doc__.split("\n\n")[1].replace("\n", " ").replace("``", ""),
     )
     sub = p.add_subparsers(dest="action", metavar="ACTION")
     sub.required = True
-    c = sub.add_parser("check", help="validate a scenario file (exit 0 ok, 2 bad input)")
+    c = sub.add_parser(
+        "check",
+        help="validate a scenario file (exit 0 ok, 2 bad input)",
+        description="Validate a scenario file, task formula included (syntax, propositions no "
+        "region carries, agent indices); every problem as file:line: field: message. Exit 0 "
+        "ok, 2 bad input.",
+    )
     c.add_argument("file", metavar="FILE", help="scenario TOML file or packaged name")
     c.set_defaults(func=_check)
-    s = sub.add_parser("show", help="regions, adjacency and QP-checked transitions")
+    s = sub.add_parser(
+        "show",
+        help="regions, adjacency and QP-checked transitions",
+        description="Build the per-agent WTSs (solving the feasibility QPs of geometric "
+        "scenarios) and print the regions, the adjacency and every candidate transition.",
+    )
     s.add_argument("file", metavar="FILE", help="scenario TOML file or packaged name")
     s.add_argument("--json", action="store_true", help=f"print the {ABSTRACTION_FORMAT} JSON")
     s.add_argument("--plot", metavar="OUT.png", help="draw the partition to this image file")
