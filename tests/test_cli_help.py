@@ -52,7 +52,7 @@ def test_default_output_folders_are_ignored():
     ignored = set((root / ".gitignore").read_text().split())
     parser = build_parser()
     defaults = {"demo-out/"}
-    for path, p in _parsers(parser):
+    for _path, p in _parsers(parser):
         for action in p._actions:
             if action.dest == "out" and isinstance(action.default, str):
                 defaults.add(action.default.split("/")[0] + "/")
