@@ -41,7 +41,7 @@ Examples
 >>> from secmarl.envs import secure_drones_v0
 >>> env = IntruderObservationWrapper(secure_drones_v0.parallel_env())
 >>> obs, infos = env.reset(seed=0)
->>> infos["drone1"]["intruder"]["type_a_ok"], infos["drone1"]["intruder"]["copy_states"]
+>>> infos["drone_1"]["intruder"]["type_a_ok"], infos["drone_1"]["intruder"]["copy_states"]
 (True, ['q4'])
 """
 

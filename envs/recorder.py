@@ -182,7 +182,7 @@ class RolloutRecorder(BaseParallelWrapper):
         write_rollout(
             path,
             scenario=scenario_reference(base.scenario),
-            agents=list(self._agents),
+            agents=[getattr(base, "scenario_agent_names", {}).get(a, a) for a in self._agents],
             dt=self.dt,
             t=ep.t,
             x=ep.x,

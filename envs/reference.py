@@ -108,7 +108,11 @@ class SecurePlannerPolicy:
 
             trajectory = plan_trajectory(plan, self.wts, laps=1)
         self.trajectory = trajectory
-        self.agents = tuple(a.name for a in sc.agents)
+        from secmarl.envs.secure_drones import pettingzoo_agent_names
+
+        # the environment's default agent ids; observations keyed by the scenario's own names
+        # (agent_names="scenario") are understood as well
+        self.agents = pettingzoo_agent_names([a.name for a in sc.agents])
         self.dt = float(sc.control.horizon) / int(sc.control.steps)
         self.dynamics = AffineZOH.from_agents(sc.agents, self.dt)
         self.u_min = np.stack([np.asarray(a.u_min, dtype=float) for a in sc.agents])
@@ -201,12 +205,22 @@ class SecurePlannerPolicy:
         self.k += 1
         if self.normalize_actions:
             u = (2.0 * u - (self.u_max + self.u_min)) / (self.u_max - self.u_min)
-        return {a: u[i].astype(self.dtype) for i, a in enumerate(self.agents) if a in observations}
+        out = {}
+        for i, a in enumerate(self.agents):
+            key = a if a in observations else self._scenario_name(i)
+            if key in observations:
+                out[key] = u[i].astype(self.dtype)
+        return out
+
+    def _scenario_name(self, i: int) -> str:
+        return self.scenario.agents[i].name
 
     def _states(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> np.ndarray:
         n = self._x.shape[2]
         rows = []
         for i, a in enumerate(self.agents):
+            if a not in observations and a not in infos:
+                a = self._scenario_name(i)
             info = infos.get(a)
             if info is not None and "x" in info:
                 rows.append(np.asarray(info["x"], dtype=float))

@@ -5,7 +5,7 @@
 | import | `from secmarl.envs import secure_drones_v0` |
 | registered id | `secmarl/secure_drones-v0` (`pettingzoo.make("parallel" or "aec", ...)`) |
 | API | Parallel (`parallel_env`, `raw_env`) and AEC (`env`) |
-| agents | the scenario's `[[agents]]` (case study: `drone1`, `drone2`) |
+| agents | the scenario's `[[agents]]` as PettingZoo ids (case study: `drone_1`, `drone_2`) |
 | action space | `Box(u_min, u_max, (m,), float32)` or `Box(-1, 1)` with `normalize_actions=True` |
 | observation space | `Box(float32)`, layout below |
 | control period | `dt = control.horizon / control.steps` of the scenario |
@@ -17,6 +17,16 @@ zero-order hold (matrix exponential, :mod:`secmarl.envs.dynamics`), so the plann
 trajectories are reproduced to rounding error.  A pymunk layer (:mod:`secmarl.envs.physics`)
 carries the workspace walls and, as options, solid obstacle regions and drone-drone contact; with
 no contact a step lands exactly on the affine solution.
+
+## Agent names
+
+The scenario file's agent names are the user's choice; the environment's agent ids follow
+PettingZoo's `<descriptor>_<number>` convention (so `pettingzoo.test.api_test` does not warn):
+a scenario name of that form is kept, any other becomes `<descriptor>_<k>` with `k` the agent's
+1-based position, the `k` of the task's `label_k` propositions (`drone1` -> `drone_1`; see
+`pettingzoo_agent_names`).  `env.scenario_agent_names` maps ids to the scenario's names, which
+the rollout logs (and so the verifier's verdicts) use; `agent_names="scenario"` keeps the
+scenario's names as ids.  `reset(options=...)` accepts either name.
 
 ## Observations
 
@@ -127,7 +137,8 @@ obstacle; `max_cycles` is the truncation).
 (`"human"`, `"rgb_array"`), `reward`, `obstacle_penalty`, `acceptance_bonus`,
 `render_copies` (copy trajectories to draw, shape `(T, M, n)`, e.g. the reference plan's),
 `wts` (the agents' WTSs, for `reward="abstraction"` and the move check),
-`invalid_move_penalty` (>= 0, default 0), `terminate_on_invalid_move` (default False).
+`invalid_move_penalty` (>= 0, default 0), `terminate_on_invalid_move` (default False),
+`agent_names` (`"pettingzoo"`, default, or `"scenario"`, see Agent names).
 `reset(seed=..., options={"initial": {agent: region}, "x": {agent: state}})` chooses where drones
 start (default: the centroid of an initial region drawn from `np_random`).
 
@@ -140,7 +151,9 @@ Examples
 >>> from secmarl.envs import secure_drones_v0
 >>> env = secure_drones_v0.parallel_env()
 >>> obs, infos = env.reset(seed=0)
->>> infos["drone1"]["region"]
+>>> env.possible_agents
+['drone_1', 'drone_2']
+>>> infos["drone_1"]["region"]
 'q4'
 >>> actions = {a: env.action_space(a).sample() for a in env.agents}
 >>> obs, rewards, terms, truncs, infos = env.step(actions)
@@ -150,8 +163,9 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
@@ -169,11 +183,47 @@ from secmarl.labels import global_letter
 from secmarl.partition import FACET_TOL  # noqa: F401 (importable from here before the split)
 
 # TaskTracker (envs/task.py) and _Locator (envs/_moves.py) stay importable from this module.
-__all__ = ["raw_env", "env", "parallel_env", "TaskTracker", "OBSTACLE_LABEL"]
+__all__ = [
+    "raw_env",
+    "env",
+    "parallel_env",
+    "TaskTracker",
+    "OBSTACLE_LABEL",
+    "pettingzoo_agent_names",
+]
 
 OBSTACLE_LABEL = "obs"
 DEFAULT_MAX_CYCLES = 400
 REWARDS = ("progress", "acceptance", "abstraction")
+
+
+_PZ_NAME = re.compile(r"[a-z]+_[0-9]+")
+
+
+def pettingzoo_agent_names(names: Sequence[str]) -> tuple[str, ...]:
+    """Environment agent ids for the scenario's agent ``names``, in PettingZoo's convention.
+
+    A name already of the form ``<descriptor>_<number>`` (``drone_1``) is kept; any other
+    becomes ``<descriptor>_<k>`` with ``k`` its 1-based position (the ``k`` of the task's
+    ``label_k`` propositions) and the descriptor its lower-case letters without the trailing
+    digits (``drone1`` -> ``drone_1``, ``Scout-A`` -> ``scouta_1``; ``agent`` if none).  If that
+    gives duplicates, every agent is ``agent_<k>``.
+
+    >>> pettingzoo_agent_names(["drone1", "drone2"])
+    ('drone_1', 'drone_2')
+    >>> pettingzoo_agent_names(["drone_1", "relay"])
+    ('drone_1', 'relay_2')
+    """
+    out = []
+    for k, name in enumerate(names, start=1):
+        if _PZ_NAME.fullmatch(name):
+            out.append(name)
+            continue
+        descriptor = re.sub(r"[^a-z]", "", name.lower().rstrip("0123456789")) or "agent"
+        out.append(f"{descriptor}_{k}")
+    if len(set(out)) != len(out):
+        out = [f"agent_{k}" for k in range(1, len(names) + 1)]
+    return tuple(out)
 
 
 def _load(scenario: Any) -> Any:
@@ -221,6 +271,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         wts: Any = None,
         invalid_move_penalty: float = 0.0,
         terminate_on_invalid_move: bool = False,
+        agent_names: str = "pettingzoo",
     ) -> None:
         super().__init__()
         from secmarl.ltl import translate
@@ -238,7 +289,17 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.scenario = sc = _load(scenario)
         self.partition = partition_of(sc)
         self._locate = _Locator(self.partition)
-        self.possible_agents = [a.name for a in sc.agents]
+        if agent_names not in ("pettingzoo", "scenario"):
+            raise InputError(
+                f"must be 'pettingzoo' or 'scenario', got {agent_names!r}", field="agent_names"
+            )
+        names = [a.name for a in sc.agents]
+        if agent_names == "pettingzoo":
+            names = list(pettingzoo_agent_names(names))
+        self.possible_agents = names
+        self.scenario_agent_names = {
+            env_id: a.name for env_id, a in zip(names, sc.agents, strict=True)
+        }
         self.agents: list[str] = []
         self.n_agents = len(sc.agents)
         self.dt = float(sc.control.horizon) / int(sc.control.steps)
@@ -427,17 +488,20 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         initial = options.get("initial") or {}
         given = options.get("x") or {}
         for i, agent in enumerate(self.scenario.agents):
-            if agent.name in given:
-                xi = np.asarray(given[agent.name], dtype=float).reshape(-1)
+            env_id = self.possible_agents[i]
+            key = env_id if env_id in given else agent.name  # either name is accepted
+            if key in given:
+                xi = np.asarray(given[key], dtype=float).reshape(-1)
                 if xi.shape != (self.n,) or not np.all(np.isfinite(xi)):
                     raise InputError(
-                        f"initial state of {agent.name} must be {self.n} finite numbers",
+                        f"initial state of {env_id} must be {self.n} finite numbers",
                         field="options.x",
                     )
                 x[i] = xi
                 continue
-            if agent.name in initial:
-                name = initial[agent.name]
+            key = env_id if env_id in initial else agent.name
+            if key in initial:
+                name = initial[key]
             else:
                 name = agent.initial[int(self.np_random.integers(len(agent.initial)))]
             if name not in self.region_names:

@@ -15,6 +15,7 @@ from pettingzoo.test import parallel_api_test
 from secmarl.envs import secure_drones_v0
 from secmarl.envs.recorder import RolloutRecorder, record_episode
 from secmarl.envs.reference import SecurePlannerPolicy
+from secmarl.envs.secure_drones import pettingzoo_agent_names
 from secmarl.errors import InputError, RolloutError
 from secmarl.partition import partition_of
 from secmarl.scenario import load_scenario
@@ -161,23 +162,25 @@ def test_corner_cut_by_hand_is_flagged_and_the_verifier_rejects_it(case, tmp_pat
     flags, _, infos, _ = _run(_env(case), [path, STAY], log)
     expected = _expected_cuts(case[0], path)
     cut = expected.index(True)
-    assert sum(expected) == 1 and infos["drone1"]["region"] != "q4"
-    d1 = [f["drone1"][0] for f in flags]
+    assert sum(expected) == 1 and infos["drone_1"]["region"] != "q4"
+    d1 = [f["drone_1"][0] for f in flags]
     assert d1[: len(expected)] == expected and not any(d1[len(expected) :])
-    assert flags[-1]["drone1"][1] == 1
-    assert all(not f["drone2"][0] for f in flags) and flags[-1]["drone2"][1] == 0
+    assert flags[-1]["drone_1"][1] == 1
+    assert all(not f["drone_2"][0] for f in flags) and flags[-1]["drone_2"][1] == 0
     with pytest.raises(RolloutError) as err:
         verify(log, case[0])
     msg = str(err.value)
     a, b = regions
-    assert "drone1" in msg and a in msg and b in msg and "not a run of the abstraction" in msg
+    log_name = case[0].agents[0].name  # rollout logs carry the scenario's agent names
+    assert f"'{log_name}'" in msg and a in msg and b in msg
+    assert "not a run of the abstraction" in msg
     assert f"between samples {cut - 1} and {cut}" in msg
 
 
 def test_move_across_a_facet_is_not_flagged(case, tmp_path):
     log = tmp_path / "ok.jsonl"
     flags, _, infos, _ = _run(_env(case), [Q4_TO_Q6_FACET, STAY], log)
-    assert infos["drone1"]["region"] == "q6"
+    assert infos["drone_1"]["region"] == "q6"
     assert all(not f[a][0] and f[a][1] == 0 for f in flags for a in f)
     verify(log, case[0])  # a run of the abstraction: no RolloutError
 
@@ -190,7 +193,7 @@ def test_penalty_is_charged_to_the_cutting_drone_only(case):
         for agent in r0:
             expected = r0[agent] - 3.0 * flags[k + 1][agent][0]
             assert r1[agent] == pytest.approx(expected, abs=1e-12)
-    assert sum(r["drone1"] for r in charged) == pytest.approx(sum(r["drone1"] for r in plain) - 3)
+    assert sum(r["drone_1"] for r in charged) == pytest.approx(sum(r["drone_1"] for r in plain) - 3)
 
 
 def test_terminate_on_invalid_move(case):
@@ -198,7 +201,7 @@ def test_terminate_on_invalid_move(case):
     flags, rewards, infos, terms = _run(env, [Q4_TO_Q7_WALL, STAY])
     assert len(rewards) == _expected_cuts(case[0], Q4_TO_Q7_WALL).index(True)
     assert all(terms.values()) and not env.agents
-    assert infos["drone1"]["invalid_move"] and infos["drone1"]["region"] == "q7"
+    assert infos["drone_1"]["invalid_move"] and infos["drone_1"]["region"] == "q7"
 
 
 def test_defaults_and_bad_options(case):
@@ -274,7 +277,9 @@ def test_flags_agree_with_the_verifier(case, tmp_path, seed):
         assert m is not None and int(m.group(2)) == first
         agent = next(a for a, v in flags[first].items() if v[0])
         bad = [a for a, v in flags[first].items() if v[0]]
-        assert any(f"'{a}'" in str(err.value) for a in bad), (agent, str(err.value))
+        names = [a.name for a in sc.agents]
+        log_name = dict(zip(pettingzoo_agent_names(names), names, strict=True))
+        assert any(f"'{log_name[a]}'" in str(err.value) for a in bad), (agent, str(err.value))
 
 
 def test_the_oracle_walks_include_invalid_and_valid_runs(case):

@@ -72,14 +72,14 @@ def test_pickle_round_trip_continues_identically(name):
 
 def test_registration_and_spaces():
     env = pettingzoo.make("parallel", ENV_ID, scenario="two_drones")
-    assert env.possible_agents == ["drone1", "drone2"]
-    assert env.action_space("drone1") is env.action_space("drone1")
-    assert env.observation_space("drone1") is env.observation_space("drone1")
-    box = env.action_space("drone1")
+    assert env.possible_agents == ["drone_1", "drone_2"]
+    assert env.action_space("drone_1") is env.action_space("drone_1")
+    assert env.observation_space("drone_1") is env.observation_space("drone_1")
+    box = env.action_space("drone_1")
     assert box.dtype == np.float32 and box.low.tolist() == [-3, -3] and box.high.tolist() == [3, 3]
     aec = pettingzoo.make("aec", ENV_ID)
     aec.reset(seed=0)
-    assert aec.agents == ["drone1", "drone2"]
+    assert aec.agents == ["drone_1", "drone_2"]
     assert env.dt == pytest.approx(0.1)
 
 
@@ -137,7 +137,7 @@ def test_automaton_state_set_follows_the_discrete_trace():
         return global_letter(labels)
 
     expected = _subset_oracle(aut, frozenset(aut.initial), letter(infos))
-    assert infos["drone1"]["nba_state"] == sorted(expected)
+    assert infos["drone_1"]["nba_state"] == sorted(expected)
     last = tuple(infos[a]["region_index"] for a in env.possible_agents)
     rng = np.random.default_rng(7)
     steps = 0
@@ -150,8 +150,8 @@ def test_automaton_state_set_follows_the_discrete_trace():
             expected = _subset_oracle(aut, expected, letter(infos))
             steps += 1
             last = now
-        assert infos["drone1"]["nba_state"] == sorted(expected)
-        assert infos["drone2"]["path_step"] == steps
+        assert infos["drone_1"]["nba_state"] == sorted(expected)
+        assert infos["drone_2"]["path_step"] == steps
     assert steps > 3
 
 
@@ -162,17 +162,17 @@ def test_exact_step_and_normalised_actions():
     for norm, action, u in ((False, [1.0, -2.0], [1.0, -2.0]), (True, [-1.0, 0.5], [-3.0, 1.5])):
         env = secure_drones_v0.parallel_env(scenario=sc, normalize_actions=norm)
         _, infos = env.reset(seed=0)
-        x0 = np.array(infos["drone1"]["x"])
+        x0 = np.array(infos["drone_1"]["x"])
         act = np.array(action, dtype=np.float32)
-        _, _, _, _, infos = env.step({"drone1": act, "drone2": act})
+        _, _, _, _, infos = env.step({"drone_1": act, "drone_2": act})
         np.testing.assert_allclose(
-            infos["drone1"]["x"], Ad @ x0 + Bd @ np.array(u) + cd, rtol=1e-13
+            infos["drone_1"]["x"], Ad @ x0 + Bd @ np.array(u) + cd, rtol=1e-13
         )
-        assert infos["drone1"]["u"] == pytest.approx(u)
+        assert infos["drone_1"]["u"] == pytest.approx(u)
     env = secure_drones_v0.parallel_env(scenario=sc)
     env.reset(seed=0)
-    _, _, _, _, infos = env.step({"drone1": np.array([50.0, -50.0]), "drone2": np.zeros(2)})
-    assert infos["drone1"]["u"] == [3.0, -3.0]  # clipped to the box
+    _, _, _, _, infos = env.step({"drone_1": np.array([50.0, -50.0]), "drone_2": np.zeros(2)})
+    assert infos["drone_1"]["u"] == [3.0, -3.0]  # clipped to the box
 
 
 def test_obstacle_penalty_progress_and_termination():
@@ -180,13 +180,15 @@ def test_obstacle_penalty_progress_and_termination():
     q5 = sc.region_index("q5")
     part = partition_of(sc)
     env = secure_drones_v0.parallel_env(scenario=sc, obstacle_penalty=2.5)
-    start = {"drone1": [6.45, 1.0], "drone2": [1.5, 1.0]}
+    start = {"drone_1": [6.45, 1.0], "drone_2": [1.5, 1.0]}
     env.reset(seed=0, options={"x": start})
-    _, rewards, terms, _, infos = env.step({"drone1": np.array([3.0, 0.0]), "drone2": np.zeros(2)})
-    assert infos["drone1"]["region_index"] == q5
-    assert part.regions[q5].contains(np.array([infos["drone1"]["x"]]))[0]
+    _, rewards, terms, _, infos = env.step(
+        {"drone_1": np.array([3.0, 0.0]), "drone_2": np.zeros(2)}
+    )
+    assert infos["drone_1"]["region_index"] == q5
+    assert part.regions[q5].contains(np.array([infos["drone_1"]["x"]]))[0]
     # entering obs violates G !obs: the automaton set empties, distance jumps to S
-    assert infos["drone1"]["nba_state"] == []
+    assert infos["drone_1"]["nba_state"] == []
     d_before = env.task.best_distance(
         env.task.step(
             None,
@@ -196,28 +198,30 @@ def test_obstacle_penalty_progress_and_termination():
         )
     )
     shared = d_before - env.task.n_states
-    assert rewards["drone1"] == pytest.approx(shared - 2.5)
-    assert rewards["drone2"] == pytest.approx(shared)
+    assert rewards["drone_1"] == pytest.approx(shared - 2.5)
+    assert rewards["drone_2"] == pytest.approx(shared)
     assert not any(terms.values())
     solid = secure_drones_v0.parallel_env(scenario=sc, solid_obstacles=True)
     solid.reset(seed=0, options={"x": start})
-    _, _, terms, truncs, infos = solid.step({"drone1": np.array([3.0, 0.0]), "drone2": np.zeros(2)})
+    _, _, terms, truncs, infos = solid.step(
+        {"drone_1": np.array([3.0, 0.0]), "drone_2": np.zeros(2)}
+    )
     assert all(terms.values()) and not any(truncs.values()) and solid.agents == []
-    assert infos["drone1"]["contacts"] >= 1
+    assert infos["drone_1"]["contacts"] >= 1
 
 
 def test_truncation_and_cumulative_contacts():
     env = secure_drones_v0.parallel_env(scenario="two_drones", max_cycles=15)
-    env.reset(seed=0, options={"x": {"drone1": [9.9, 4.0], "drone2": [1.0, 1.0]}})
+    env.reset(seed=0, options={"x": {"drone_1": [9.9, 4.0], "drone_2": [1.0, 1.0]}})
     n = 0
     while env.agents:
         _, _, terms, truncs, infos = env.step(
-            {"drone1": np.array([3.0, 0.0], np.float32), "drone2": np.zeros(2, np.float32)}
+            {"drone_1": np.array([3.0, 0.0], np.float32), "drone_2": np.zeros(2, np.float32)}
         )
         n += 1
     assert n == 15 and all(truncs.values()) and not any(terms.values())
-    assert infos["drone1"]["contacts"] >= 10 and infos["drone2"]["contacts"] == 0
-    assert infos["drone1"]["x"][0] <= 10.0 + 1e-6
+    assert infos["drone_1"]["contacts"] >= 10 and infos["drone_2"]["contacts"] == 0
+    assert infos["drone_1"]["x"][0] <= 10.0 + 1e-6
 
 
 def test_bad_arguments_are_input_errors():
@@ -231,10 +235,10 @@ def test_bad_arguments_are_input_errors():
         secure_drones_v0.parallel_env(max_cycles=0)
     env = secure_drones_v0.parallel_env()
     with pytest.raises(InputError, match="region"):
-        env.reset(options={"initial": {"drone1": "nowhere"}})
+        env.reset(options={"initial": {"drone_1": "nowhere"}})
     env.reset(seed=0)
-    with pytest.raises(InputError, match="drone2"):
-        env.step({"drone1": np.zeros(2), "drone2": np.array([np.nan, 0.0])})
+    with pytest.raises(InputError, match="drone_2"):
+        env.step({"drone_1": np.zeros(2), "drone_2": np.array([np.nan, 0.0])})
 
 
 LINE = """
@@ -275,15 +279,16 @@ def test_one_dimensional_workspace_terminates_on_leaving():
     env = secure_drones_v0.parallel_env(scenario=sc, max_cycles=100)
     assert not env.physics.enabled  # pymunk is 2-D: pass-through, no walls
     _, infos = env.reset(seed=0)
-    assert infos["a1"]["x"] == [1.0] and infos["a1"]["region"] == "left"
+    assert env.possible_agents == ["a_1"]  # scenario name "a1" in PettingZoo form
+    assert infos["a_1"]["x"] == [1.0] and infos["a_1"]["region"] == "left"
     steps, accepted = 0, False
     while env.agents:
-        _, rewards, terms, truncs, infos = env.step({"a1": np.array([1.0])})
+        _, rewards, terms, truncs, infos = env.step({"a_1": np.array([1.0])})
         steps += 1
-        accepted |= infos["a1"]["nba_accepting"]
+        accepted |= infos["a_1"]["nba_accepting"]
     # x = 1 + 0.1 k leaves [0, 4] at k = 31; "right" (goal) was reached on the way
-    assert steps == 31 and terms["a1"] and not truncs["a1"]
-    assert infos["a1"]["region"] is None and infos["a1"]["x"][0] > 4.0 and accepted
+    assert steps == 31 and terms["a_1"] and not truncs["a_1"]
+    assert infos["a_1"]["region"] is None and infos["a_1"]["x"][0] > 4.0 and accepted
     with pytest.raises(InputError, match="2-D"):
         secure_drones_v0.parallel_env(scenario=sc, render_mode="rgb_array")
     with pytest.raises(InputError, match="2-D"):

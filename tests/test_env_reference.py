@@ -95,7 +95,11 @@ def _compare(intruder, path, sc):
     assert v.type_a.verdict == a_online, (v.to_json(), intruder.first_type_a_failure)
     assert v.type_b.verdict == b_online, (v.to_json(), intruder.first_type_b_failure)
     if b_online == "insecure":
-        assert (v.type_b.agent, v.type_b.step) == intruder.first_type_b_failure
+        env_id, step = intruder.first_type_b_failure
+        assert (v.type_b.agent, v.type_b.step) == (
+            intruder.unwrapped.scenario_agent_names[env_id],
+            step,
+        )
     if a_online == "insecure":
         assert v.type_a.step == intruder.first_type_a_failure[1]
     return a_online, b_online
@@ -138,26 +142,26 @@ def test_type_b_violation_is_reported_online_and_offline(case, tmp_path):
         in_observation=True,
         wts=policy.wts,
     )
-    start = {"drone1": [2.75, 1.0], "drone2": [1.5, 1.95]}
+    start = {"drone_1": [2.75, 1.0], "drone_2": [1.5, 1.95]}
     rec = RolloutRecorder(intruder)
     rec.reset(seed=0, options={"x": start})
     obs, _ = penal.reset(seed=0, options={"x": start})
-    assert penal.observation_space("drone1").contains(obs["drone1"])
+    assert penal.observation_space("drone_1").contains(obs["drone_1"])
     zero = np.zeros(2)
     for push in (
-        {"drone1": zero, "drone2": np.array([0.0, 3.0])},
-        {"drone1": np.array([3.0, 0.0]), "drone2": zero},
+        {"drone_1": zero, "drone_2": np.array([0.0, 3.0])},
+        {"drone_1": np.array([3.0, 0.0]), "drone_2": zero},
     ):
         _, _, _, _, infos = rec.step(push)
         obs, rewards, _, _, _ = penal.step(push)
-    assert penal.observation_space("drone1").contains(obs["drone1"])
-    assert [infos[a]["region"] for a in ("drone1", "drone2")] == ["q1", "q6"]
-    view = infos["drone1"]["intruder"]
+    assert penal.observation_space("drone_1").contains(obs["drone_1"])
+    assert [infos[a]["region"] for a in ("drone_1", "drone_2")] == ["q1", "q6"]
+    view = infos["drone_1"]["intruder"]
     assert view["secret"] and not view["type_b_ok"] and view["detected"] and view["type_a_ok"]
-    assert view["observation"] == "y1" and infos["drone2"]["intruder"]["observation"] == "y2"
-    assert rewards["drone1"] <= rewards["drone2"] - 5.0 + 1e-9
+    assert view["observation"] == "y1" and infos["drone_2"]["intruder"]["observation"] == "y2"
+    assert rewards["drone_1"] <= rewards["drone_2"] - 5.0 + 1e-9
     assert intruder.intruder_log[-1]["observations"] == ["y1", "y2"]
-    assert intruder.first_type_b_failure == ("drone1", 2)
+    assert intruder.first_type_b_failure == ("drone_1", 2)
     path = tmp_path / "typeb.jsonl"
     rec.write(path)
     assert _compare(intruder, path, sc) == ("secure", "insecure")
@@ -186,7 +190,7 @@ def test_normalised_policy_acts_identically(case):
     for _ in range(50):
         o1, _, _, _, i1 = e1.step(policy(o1, i1))
         o2, _, _, _, i2 = e2.step(norm(o2, i2))
-    np.testing.assert_allclose(i1["drone1"]["x"], i2["drone1"]["x"], atol=1e-5)
+    np.testing.assert_allclose(i1["drone_1"]["x"], i2["drone_1"]["x"], atol=1e-5)
 
 
 def test_recorder_names_file_scenarios_by_absolute_path(tmp_path):

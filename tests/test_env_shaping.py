@@ -226,15 +226,15 @@ def test_env_potential_and_rewards_on_the_case_study():
 
     c0 = min(np.mean([frac(t) for t in x2 if t != q4]) for x2 in nxt)
     assert 0 < c0 < 1
-    assert infos["drone1"]["potential"] == pytest.approx(d0 + c0)
+    assert infos["drone_1"]["potential"] == pytest.approx(d0 + c0)
     policy.reset()
     total, accepted, step = 0.0, 0, 0
     while env.agents:
         obs, rewards, _, _, infos = env.step(policy(obs, infos))
-        info = infos["drone1"]
+        info = infos["drone_1"]
         accepted += int(info["path_step"] > step and info["nba_accepting"])  # entered F
         step = info["path_step"]
-        total += rewards["drone1"]
+        total += rewards["drone_1"]
         phi = info["potential"]
         assert 0 <= phi <= env.potential.unreachable
     # telescoping: sum of rewards = phi_0 - phi_T + bonus * acceptances (no obstacle visit)
@@ -246,16 +246,16 @@ def test_env_potential_and_rewards_on_the_case_study():
 
 def test_entering_the_obstacle_is_penalised_and_large_products_fall_back(monkeypatch):
     env = secure_drones_v0.parallel_env(scenario="two_drones", reward="abstraction")
-    env.reset(seed=0, options={"x": {"drone1": [6.45, 1.0], "drone2": [1.5, 1.0]}})
+    env.reset(seed=0, options={"x": {"drone_1": [6.45, 1.0], "drone_2": [1.5, 1.0]}})
     phi = env._phi
-    _, rewards, _, _, infos = env.step({"drone1": np.array([3.0, 0.0]), "drone2": np.zeros(2)})
-    assert infos["drone1"]["nba_state"] == []  # G !obs violated
-    assert infos["drone1"]["potential"] == env.potential.unreachable > phi
+    _, rewards, _, _, infos = env.step({"drone_1": np.array([3.0, 0.0]), "drone_2": np.zeros(2)})
+    assert infos["drone_1"]["nba_state"] == []  # G !obs violated
+    assert infos["drone_1"]["potential"] == env.potential.unreachable > phi
     assert (
-        rewards["drone2"] == pytest.approx(phi - env.potential.unreachable)
-        and rewards["drone2"] < 0
+        rewards["drone_2"] == pytest.approx(phi - env.potential.unreachable)
+        and rewards["drone_2"] < 0
     )
-    assert rewards["drone1"] == pytest.approx(rewards["drone2"] - env.obstacle_penalty)
+    assert rewards["drone_1"] == pytest.approx(rewards["drone_2"] - env.obstacle_penalty)
 
     import secmarl.envs.shaping as shaping
 

@@ -6,6 +6,8 @@ from the scenario's geometry."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -110,3 +112,51 @@ def test_intruder_layout_names_every_slice(grid):
             ]
         else:
             assert "copy_states" not in env.observation_layout
+
+
+def test_pettingzoo_names():
+    from secmarl.envs.secure_drones import pettingzoo_agent_names
+
+    assert pettingzoo_agent_names(["drone1", "drone2"]) == ("drone_1", "drone_2")
+    assert pettingzoo_agent_names(["drone_7", "Scout-A", "x"]) == ("drone_7", "scouta_2", "x_3")
+    assert pettingzoo_agent_names(["9"]) == ("agent_1",)
+    assert pettingzoo_agent_names(["drone_2", "drone2"]) == ("agent_1", "agent_2")  # clash
+
+
+@pytest.mark.parametrize("scenario", ["two_drones", "warehouse_3drones"])
+def test_api_test_does_not_warn_about_names(scenario):
+    import warnings
+
+    from pettingzoo.test import parallel_api_test
+
+    env = secure_drones_v0.parallel_env(scenario, max_cycles=20)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        parallel_api_test(env, num_cycles=5)
+    assert not [w for w in caught if "named" in str(w.message)], [str(w.message) for w in caught]
+    assert all(re.fullmatch(r"[a-z]+_[0-9]+", a) for a in env.possible_agents)
+
+
+def test_scenario_names_option_and_recorded_logs(grid, tmp_path):
+    from secmarl.envs import RolloutRecorder
+    from secmarl.verify import read_rollout, verify
+
+    scenario_names = [a.name for a in grid.agents]
+    assert scenario_names == ["agent1", "agent2"]
+    env = secure_drones_v0.parallel_env(grid, max_cycles=3)
+    assert env.possible_agents == ["agent_1", "agent_2"]
+    assert env.scenario_agent_names == dict(zip(env.possible_agents, scenario_names, strict=True))
+    kept = secure_drones_v0.parallel_env(grid, agent_names="scenario")
+    assert kept.possible_agents == scenario_names
+    with pytest.raises(InputError, match="agent_names"):
+        secure_drones_v0.parallel_env(grid, agent_names="nope")
+    rec = RolloutRecorder(env)
+    start = {"agent1": env.centroids[0].tolist()}  # either name works in options
+    rec.reset(seed=0, options={"x": start})
+    assert rec.unwrapped.x[0].tolist() == start["agent1"]
+    while rec.agents:
+        rec.step({a: np.zeros(2) for a in rec.agents})
+    path = tmp_path / "ep.jsonl"
+    rec.write(path)
+    assert list(read_rollout(path).agents) == scenario_names  # the verifier's names
+    assert not any("taken by position" in w for w in verify(path, grid).warnings)

@@ -23,19 +23,19 @@ def test_default_config_trains_on_the_abstraction_potential():
 def test_centralized_reward_is_the_team_sum_of_potential_differences():
     env = make_centralized_env(EnvConfig(max_cycles=120))
     _, info = env.reset(seed=1)
-    phi = info["agents"]["drone1"]["potential"]
+    phi = info["agents"]["drone_1"]["potential"]
     rng = np.random.default_rng(0)
     checked = 0
     done = False
     while not done:
         _, reward, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
         done = term or trunc
-        d1 = info["agents"]["drone1"]
+        d1 = info["agents"]["drone_1"]
         new = d1["potential"]
         events = (
             d1["nba_accepting"]
             or "obs" in d1["labels"]
-            or "obs" in (info["agents"]["drone2"]["labels"])
+            or "obs" in (info["agents"]["drone_2"]["labels"])
         )
         if not events:  # no acceptance bonus, no obstacle: only the shaping term, per drone
             assert reward == pytest.approx(2 * (phi - new))

@@ -29,7 +29,7 @@ Examples
 >>> obs.shape, env.action_space.shape          # two drones: 2 x 21 observations, 2 x 2 inputs
 ((42,), (4,))
 >>> obs, reward, terminated, truncated, info = env.step(np.ones(4, dtype=np.float32))
->>> info["actions"]["drone1"]                   # +1 is the top of the input box [-3, 3]
+>>> info["actions"]["drone_1"]                   # +1 is the top of the input box [-3, 3]
 array([3., 3.], dtype=float32)
 """
 
