@@ -193,7 +193,7 @@ __all__ = [
 ]
 
 OBSTACLE_LABEL = "obs"
-DEFAULT_MAX_CYCLES = 400
+DEFAULT_MAX_CYCLES = 480
 REWARDS = ("progress", "acceptance", "abstraction")
 
 
