@@ -50,7 +50,7 @@ from secmarl.wts import WTS
 
 __all__ = ["Diagnosis", "diagnose", "PRODUCT_LIMIT"]
 
-PRODUCT_LIMIT = 200_000
+PRODUCT_LIMIT = 20_000
 """Product states explored at most by the explicit reachability analysis of the long form."""
 
 _ORDER = {"none": ("none",), "B": ("none", "B"), "A": ("none", "A"), "AB": ("none", "B", "A")}

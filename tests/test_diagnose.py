@@ -220,3 +220,15 @@ def test_random_relaxations_and_claims(seed):
     if d.failing:
         first_bad = next(k for k, ok in d.relaxations if not ok)
         assert d.failing == {"none": "task"}.get(first_bad, first_bad)
+
+
+def test_explicit_analysis_stops_at_the_limit(monkeypatch):
+    import secmarl.diagnose as dg
+
+    monkeypatch.setattr(dg, "PRODUCT_LIMIT", 1)
+    sc = _scenario(TWO, "G F spare_2", "none")
+    d = dg.diagnose(sc)
+    assert d.failing == "task"
+    assert any("explored the first 1 product states only" in x for x in d.details)
+    assert not any("no accepting Büchi state is reachable" in x for x in d.details)  # unproven
+    assert "spare_2 is never true" in d.summary  # the per-agent claim needs no product
