@@ -78,13 +78,21 @@ class PlanStats:
 class Plan:
     """An optimal secure plan ``prefix + suffix^omega``.
 
+    The run fields hold region *indices*; the ``named_*`` properties give the same runs with
+    region *names* (what the CLI and the plan document print), and ``str(plan)`` is a readable
+    summary::
+
+        plan.prefix        == ((3, 3), (4, 2))          # index tuples, state i is regions[i]
+        plan.named_prefix  == (("q4", "q4"), ("q5", "q3"))
+
     Attributes
     ----------
     prefix, suffix : tuple of GlobalState
-        The real run; ``prefix`` may be empty when the optimal cycle starts at an initial state
-        (then ``suffix[0]`` is initial), otherwise ``prefix[0]`` is initial.
+        The real run as region indices (one per agent); ``prefix`` may be empty when the
+        optimal cycle starts at an initial state (then ``suffix[0]`` is initial), otherwise
+        ``prefix[0]`` is initial.
     copy_prefix, copy_suffix : tuple of GlobalState or None
-        The copy run (Type-A, same lengths), ``None`` without Type-A.
+        The copy run (Type-A, same lengths) as region indices, ``None`` without Type-A.
     cost, prefix_cost, suffix_cost : float
         ``J = beta J_prefix + (1 - beta) J_suffix``; ``J_prefix`` sums ``w_g`` over
         ``prefix[0] -> ... -> prefix[-1] -> suffix[0]``, ``J_suffix`` over one lap of the suffix.
@@ -108,6 +116,51 @@ class Plan:
     agents: tuple[str, ...] = ()
     regions: tuple[str, ...] = ()
     beta: float = 0.5
+
+    def _named(self, seq) -> tuple[tuple[str, ...], ...] | None:
+        if seq is None:
+            return None
+        return tuple(tuple(self.regions[i] for i in q) for q in seq)
+
+    @property
+    def named_prefix(self) -> tuple[tuple[str, ...], ...]:
+        """``prefix`` with region names instead of indices."""
+        return self._named(self.prefix)
+
+    @property
+    def named_suffix(self) -> tuple[tuple[str, ...], ...]:
+        """``suffix`` with region names instead of indices."""
+        return self._named(self.suffix)
+
+    @property
+    def named_copy_prefix(self) -> tuple[tuple[str, ...], ...] | None:
+        """``copy_prefix`` with region names (``None`` without Type-A)."""
+        return self._named(self.copy_prefix)
+
+    @property
+    def named_copy_suffix(self) -> tuple[tuple[str, ...], ...] | None:
+        """``copy_suffix`` with region names (``None`` without Type-A)."""
+        return self._named(self.copy_suffix)
+
+    def __str__(self) -> str:
+        def run(p, s) -> str:
+            fmt = " ".join("(" + ", ".join(q) + ")" for q in p)
+            return (
+                (fmt + " " if fmt else "")
+                + "["
+                + " ".join("(" + ", ".join(q) + ")" for q in s)
+                + "]^w"
+            )
+
+        lines = [
+            f"Plan(security {self.security}, cost {self.cost:.6g} = {self.beta:g} * "
+            f"{self.prefix_cost:.6g} + {1 - self.beta:g} * {self.suffix_cost:.6g}; "
+            f"agents {', '.join(self.agents)})",
+            f"  real {run(self.named_prefix, self.named_suffix)}",
+        ]
+        if self.copy_suffix is not None:
+            lines.append(f"  copy {run(self.named_copy_prefix, self.named_copy_suffix)}")
+        return "\n".join(lines)
 
 
 @dataclass(frozen=True)
@@ -162,6 +215,14 @@ def _translate(text: str):
     from secmarl.ltl import translate
 
     return translate(text)
+
+
+def _as_scenario(scenario):
+    if scenario is None:
+        return None
+    from secmarl.scenario import as_scenario
+
+    return as_scenario(scenario)
 
 
 def _inputs(scenario, security, wts, automaton, beta):
@@ -220,14 +281,15 @@ def plan(
     wts: Sequence[WTS] | None = None,
     automaton=None,
     beta: float | None = None,
+    diagnose: bool = True,
 ) -> Plan:
     """The optimal secure plan of a scenario (Algorithm 1).
 
     Parameters
     ----------
-    scenario : Scenario or None
-        The scenario (``None`` is allowed when ``security``, ``wts``, ``automaton`` and
-        ``beta`` are all given).
+    scenario : Scenario, path, packaged name or None
+        The scenario (``plan("two_drones")`` works; ``None`` is allowed when ``security``,
+        ``wts``, ``automaton`` and ``beta`` are all given).
     security : {"none", "A", "B", "AB"}, optional
         Default: the scenario's ``task.security``.
     algorithm : {"fast", "paper"}
@@ -238,6 +300,9 @@ def plan(
         Default: the translation of the scenario's ``task.ltl``.
     beta : float, optional
         Default: the scenario's ``task.beta``.
+    diagnose : bool
+        When there is no plan, find the failing requirement by relaxation
+        (:func:`secmarl.diagnose.diagnose`; up to three more plans) and name it in the error.
 
     Returns
     -------
@@ -246,11 +311,13 @@ def plan(
     Raises
     ------
     NoPlanError
-        No secure satisfying lasso exists; ``stage`` names what emptied the search.
+        No secure satisfying lasso exists; ``stage`` names what emptied the search and
+        ``diagnosis`` (with ``diagnose=True``) which requirement fails and why.
     InputError
         Unknown security or algorithm, beta outside [0, 1].
     """
     t0 = time.perf_counter()
+    scenario = _as_scenario(scenario)
     security, wts, automaton, beta, qps, seconds = _inputs(scenario, security, wts, automaton, beta)
     _check_args(security, algorithm, beta)
     if algorithm == "fast":
@@ -263,7 +330,16 @@ def plan(
         res = solve_paper(wts, automaton, security, beta, scenario=scenario)
     if isinstance(res, tuple):
         stage, message = res
-        raise NoPlanError(f"{message} (security {security})", stage=stage)
+        if not diagnose:
+            raise NoPlanError(f"{message} (security {security})", stage=stage)
+        from secmarl.diagnose import diagnose as _diagnose
+
+        d = _diagnose(
+            None, security=security, wts=wts, automaton=automaton, beta=beta, algorithm=algorithm
+        )
+        raise NoPlanError(
+            f"{d.summary} (security {security}; search: {message})", stage=stage, diagnosis=d
+        )
     total = time.perf_counter() - t0
     sec = dict(seconds)
     sec["qp"] += res.seconds.get("qp", 0.0)
@@ -342,6 +418,7 @@ def evaluate(
     the cheapest lasso of this restricted product (Algorithm 1 on it), which may go round the
     suffix ``laps > 1`` times when the copy or the automaton needs a longer period.
     """
+    scenario = _as_scenario(scenario)
     security, wts, automaton, beta, _, _ = _inputs(scenario, security, wts, automaton, beta)
     _check_args(security, "fast", beta)
     prefix = [tuple(q) for q in prefix]

@@ -68,6 +68,7 @@ from secmarl._scenario_limits import (
     MAX_STEPS,
     check_dynamics_limits,
 )
+from secmarl._scenario_task import check_task, task_problems, unknown_propositions
 from secmarl.errors import ScenarioError
 from secmarl.labels import is_agent_suffixed
 from secmarl.partition import Partition, Polytope
@@ -82,8 +83,11 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "loads_scenario",
+    "as_scenario",
     "packaged_scenarios",
     "packaged_path",
+    "task_problems",
+    "unknown_propositions",
 ]
 
 FORMAT = "secmarl.scenario/1"
@@ -184,11 +188,16 @@ class Agent:
 
 @dataclass(frozen=True)
 class Task:
-    """``[task]``: the LTL formula (Spot syntax), the security kind and ``beta``."""
+    """``[task]``: the LTL formula (Spot syntax), the security kind and ``beta``.
+
+    ``allow_unknown`` lets ``ltl`` use propositions no region carries (false everywhere);
+    without it they are an error at load time.
+    """
 
     ltl: str
     security: Literal["none", "A", "B", "AB"] = "none"
     beta: float = 0.5
+    allow_unknown: bool = False
 
 
 @dataclass(frozen=True)
@@ -280,6 +289,29 @@ def _resolve(source: str | os.PathLike) -> Path:
     known = ", ".join(packaged_scenarios())
     raise ScenarioError(
         f"no such scenario file or packaged scenario (packaged: {known})", file=text
+    )
+
+
+def as_scenario(source: Scenario | str | os.PathLike) -> Scenario:
+    """``source`` itself if it is a :class:`Scenario`, else :func:`load_scenario` of it.
+
+    Every public entry point that takes a scenario (``plan``, ``evaluate``, ``build_wts``,
+    ``plan_trajectory``, ``diagnose``, ``verify``, the environment) accepts a path, a packaged
+    name or a :class:`Scenario` through this function.
+
+    Raises
+    ------
+    ScenarioError
+        ``source`` is neither (the message names its type), or the file is invalid.
+    """
+    if isinstance(source, Scenario):
+        return source
+    if isinstance(source, str | os.PathLike):
+        return load_scenario(source)
+    raise ScenarioError(
+        "expected a Scenario, a scenario file path or a packaged scenario name, got "
+        f"{type(source).__name__}",
+        field="scenario",
     )
 
 
@@ -425,6 +457,8 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     agents = _parse_agents(ctx, data, geometric, dim, regions, bool(transitions))
     if geometric and agents is not None and not ctx.errors:
         check_dynamics_limits(ctx, data["agents"], agents, control, dim)
+    if task is not None and regions is not None and agents is not None:
+        check_task(ctx, task, regions, agents, ctx.line_of("task.ltl"))
 
     partition = None
     if (
@@ -510,7 +544,9 @@ def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
 
 def _parse_task(ctx, data) -> Task | None:
     try:
-        t = _table(ctx, data, "task", "task", {"ltl", "security", "beta", "description"})
+        t = _table(
+            ctx, data, "task", "task", {"ltl", "security", "beta", "allow_unknown", "description"}
+        )
         if "task" not in data:
             raise ctx.fail("task", "a [task] table with 'ltl' is required")
         ltl = _string(ctx, _get(ctx, t, "ltl", "task.ltl"), "task.ltl")
@@ -524,7 +560,10 @@ def _parse_task(ctx, data) -> Task | None:
         beta = _number(ctx, t.get("beta", 0.5), "task.beta")
         if not 0.0 <= beta <= 1.0:
             raise ctx.fail("task.beta", f"must lie in [0, 1], got {beta}")
-        return Task(ltl, security, beta)
+        allow = t.get("allow_unknown", False)
+        if not isinstance(allow, bool):
+            raise ctx.fail("task.allow_unknown", f"must be true or false, got {allow!r}")
+        return Task(ltl, security, beta, allow)
     except _Abort:
         return None
 

@@ -234,7 +234,8 @@ def test_builtin_observer_detects_at_the_verifiers_type_a_failure(tmp_path):
     v = verify(path, sc, semantics="finite")
     assert v.type_a.verdict == "insecure"
     first = ep.infos[env.drones[0]]["intruder_game"]["builtin_first_detection"]
-    assert first[v.type_a.agent] == v.type_a.step
+    ids = {name: a for a, name in env.unwrapped.scenario_agent_names.items()}
+    assert first[ids[v.type_a.agent]] == v.type_a.step
     assert all(s is None or s >= v.type_a.step for s in first.values())
 
 

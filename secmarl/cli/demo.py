@@ -459,9 +459,21 @@ def register(subparsers: Any) -> None:
         default=150,
         help="GIF frames, about evenly spread over the episode, plus t = 0 (default 150)",
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--process-noise", type=nonnegative_float, default=0.0)
-    p.add_argument("--input-disturbance", type=nonnegative_float, default=0.0)
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="environment seed (default 0)")
+    p.add_argument(
+        "--process-noise",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="SIGMA",
+        help="std of the environment's Gaussian state noise per period (default 0)",
+    )
+    p.add_argument(
+        "--input-disturbance",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="SIGMA",
+        help="std of the environment's Gaussian input disturbance (default 0)",
+    )
     p.add_argument("--no-gif", action="store_true", help="skip episode.gif")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--json", action="store_true", help="also print a JSON summary")

@@ -5,7 +5,9 @@ its continuous trajectory in the verifier's rollout format (a discrete rollout f
 scenarios); ``--plot out.png`` draws per agent the real and the copy trajectory over the
 partition; ``--evaluate LASSO.json`` instead checks that a plan document's ``prefix``/``suffix``
 (and ``copy_prefix``/``copy_suffix`` if present) is a run of the secure product and prints its
-cost under the planner's objective.  Exit codes: 0 ok, 1 no plan / not a run, 2 bad input.
+cost under the planner's objective; ``--explain`` prints, when there is no plan, which
+requirement fails (diagnosis by relaxation: task, Type-B, Type-A) and why.  Exit codes: 0 ok,
+1 no plan / not a run, 2 bad input.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import sys
 from pathlib import Path
 
 from secmarl.cli._args import nonnegative_int, positive_float
-from secmarl.errors import InputError, OutputError, PlanFormatError
+from secmarl.errors import InputError, NoPlanError, OutputError, PlanFormatError
 
 __all__ = ["register", "plan_document", "read_lasso_document", "PLAN_FORMAT", "EVAL_FORMAT"]
 
@@ -26,13 +28,15 @@ EVAL_FORMAT = "secmarl.plan-evaluation/1"
 #: Default of ``--max-states``: stops a blown-up search after a few GB instead of being killed.
 DEFAULT_MAX_STATES = 2_000_000
 
+DIAGNOSIS_FORMAT = "secmarl.plan-diagnosis/1"
+
 
 def register(subparsers) -> None:
     """Add the ``plan`` sub-command."""
     p = subparsers.add_parser(
         "plan",
         help="optimal secure plan of a scenario (Algorithm 1)",
-        description=__doc__.split("\n\n")[1].replace("\n", " "),
+        description=__doc__.split("\n\n")[1].replace("\n", " ").replace("``", ""),
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file or packaged name")
     p.add_argument(
@@ -64,6 +68,12 @@ def register(subparsers) -> None:
         "--timeline",
         metavar="OUT.png",
         help="draw the security argument step by step (real / copy regions and observations)",
+    )
+    p.add_argument(
+        "--explain",
+        action="store_true",
+        help="when there is no plan, print the long diagnosis: which requirement fails (task, "
+        "Type-B, Type-A) and why (agents, regions, observations, unreachable Büchi states)",
     )
     p.add_argument(
         "--evaluate",
@@ -245,8 +255,15 @@ def _run(args: argparse.Namespace) -> int:
             "needs --plot OUT.png (the figure to draw the comparison in)", field="--compare-with"
         )
     budget = Budget(max_states=args.max_states or None, timeout=args.timeout)
-    with budget_scope(budget):
-        p = plan(scenario, security=args.security, algorithm=args.algorithm, automaton=automaton)
+    try:
+        with budget_scope(budget):
+            p = plan(
+                scenario, security=args.security, algorithm=args.algorithm, automaton=automaton
+            )
+    except NoPlanError as err:
+        if args.explain and err.diagnosis is not None:
+            _print_diagnosis(err.diagnosis, scenario.name, args.json)
+        raise
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
         print(json.dumps(plan_document(p, name), indent=2))
@@ -338,6 +355,24 @@ def _check_outputs(args: argparse.Namespace, scenario) -> None:
                 file=out,
                 field=flag,
             )
+
+
+def _print_diagnosis(d, name: str, as_json: bool) -> None:
+    if as_json:
+        doc = {
+            "format": DIAGNOSIS_FORMAT,
+            "scenario": name,
+            "security": d.security,
+            "failing": d.failing,
+            "relaxations": [{"security": k, "plan": ok} for k, ok in d.relaxations],
+            "summary": d.summary,
+            "details": list(d.details),
+        }
+        print(json.dumps(doc, indent=2))
+        return
+    print(f"{name}: no plan (security {d.security}); failing requirement: {d.failing}")
+    for line in d.details:
+        print(f"  - {line}")
 
 
 def _fmt(regions, seq) -> str:
