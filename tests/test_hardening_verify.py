@@ -158,7 +158,9 @@ def test_packaged_name_is_not_resolved_against_the_working_folder(tmp_path, monk
     log = _good(logs / "run.jsonl")
     packaged = packaged_path("example1")
     # a relabelled copy in the working folder, named exactly like the header's reference
+    # (the task then names a label no region has: opt in, so the copy is a valid scenario)
     text = packaged.read_text().replace('labels = ["base"]', 'labels = ["other"]')
+    text = text.replace("[task]\n", "[task]\nallow_unknown = true\n", 1)
     (work / "example1").write_text(text)
     (work / "example1.toml").write_text(text)
     monkeypatch.chdir(work)
