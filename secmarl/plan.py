@@ -41,9 +41,20 @@ from secmarl.product import GlobalState, is_type_b, letter_of, observation
 from secmarl.twin import SECURITY_KINDS
 from secmarl.wts import WTS
 
-__all__ = ["Plan", "PlanStats", "Evaluation", "plan", "evaluate", "lasso_costs", "ALGORITHMS"]
+__all__ = [
+    "Plan",
+    "PlanStats",
+    "Evaluation",
+    "plan",
+    "evaluate",
+    "lasso_costs",
+    "run_split",
+    "ALGORITHMS",
+    "OBJECTIVES",
+]
 
 ALGORITHMS = ("fast", "paper")
+OBJECTIVES = ("lasso", "run")
 
 
 @dataclass(frozen=True)
@@ -94,6 +105,13 @@ class Plan:
     agents, regions : tuple of str
         Agent names and region names (state ``i`` is ``regions[i]``).
     beta : float
+    objective : {"lasso", "run"}
+        ``lasso`` (Algorithm 1): the costs are those of the listed lasso.  ``run``: the listed
+        twin lasso is one description of the run; ``prefix_cost`` and ``suffix_cost`` are those
+        of the *real* run's own split (:func:`run_split`).
+    run_prefix, run_period : int
+        The real run's shortest pre-period and period (states), so that its own split is
+        ``states[:run_prefix]`` and ``states[run_prefix:run_prefix + run_period]``.
     """
 
     prefix: tuple[GlobalState, ...]
@@ -108,6 +126,9 @@ class Plan:
     agents: tuple[str, ...] = ()
     regions: tuple[str, ...] = ()
     beta: float = 0.5
+    objective: str = "lasso"
+    run_prefix: int = 0
+    run_period: int = 0
 
 
 @dataclass(frozen=True)
@@ -145,7 +166,40 @@ def lasso_costs(
     return pc, sc
 
 
-def _check_args(security: str, algorithm: str, beta: float) -> None:
+def run_split(prefix: Sequence[GlobalState], suffix: Sequence[GlobalState]) -> tuple[int, int]:
+    """``(k, n)``: shortest pre-period and period of the infinite run ``prefix suffix^omega``.
+
+    >>> run_split([(0,), (1,), (2,)], [(1,), (2,)])
+    (1, 2)
+    >>> run_split([], [(0,), (1,), (0,), (1,)])
+    (0, 2)
+    """
+    seq = [tuple(q) for q in prefix] + [tuple(q) for q in suffix]
+    k, n = len(prefix), len(suffix)
+    period = next(
+        d
+        for d in range(1, n + 1)
+        if n % d == 0 and all(seq[k + j] == seq[k + (j + d) % n] for j in range(n))
+    )
+    while k > 0 and seq[k - 1] == seq[k - 1 + period]:
+        k -= 1
+    return k, period
+
+
+def _run_costs(wts, prefix, suffix) -> tuple[float, float, int, int]:
+    """``(J_prefix, J_suffix, k, n)`` of the real run at its own split (:func:`run_split`)."""
+    k, n = run_split(prefix, suffix)
+    seq = [tuple(q) for q in prefix] + [tuple(q) for q in suffix]
+    seq = seq + seq[len(prefix) :] * 2  # long enough for k + n
+    pc, sc = lasso_costs(wts, seq[:k], seq[k : k + n])
+    return pc, sc, k, n
+
+
+def _check_args(security: str, algorithm: str, beta: float, objective: str = "lasso") -> None:
+    if objective not in OBJECTIVES:
+        raise InputError(
+            f"must be one of {', '.join(OBJECTIVES)}, not {objective!r}", field="objective"
+        )
     if security not in SECURITY_KINDS:
         raise InputError(
             f"must be one of {', '.join(SECURITY_KINDS)}, not {security!r}", field="security"
@@ -202,6 +256,7 @@ def plan(
     wts: Sequence[WTS] | None = None,
     automaton=None,
     beta: float | None = None,
+    objective: str = "lasso",
 ) -> Plan:
     """The optimal secure plan of a scenario (Algorithm 1).
 
@@ -220,6 +275,11 @@ def plan(
         Default: the translation of the scenario's ``task.ltl``.
     beta : float, optional
         Default: the scenario's ``task.beta``.
+    objective : {"lasso", "run"}
+        ``lasso`` (default): Algorithm 1, the cheapest product lasso whose suffix starts at an
+        accepting state.  ``run``: the cheapest secure accepting run, each run scored at its
+        own split (shortest pre-period and period of the real run, ``J_suffix`` one real
+        period); never above ``lasso`` (docs/planning.md).  Fast algorithm only.
 
     Returns
     -------
@@ -230,12 +290,23 @@ def plan(
     NoPlanError
         No secure satisfying lasso exists; ``stage`` names what emptied the search.
     InputError
-        Unknown security or algorithm, beta outside [0, 1].
+        Unknown security, algorithm or objective, beta outside [0, 1].
     """
     t0 = time.perf_counter()
     security, wts, automaton, beta, qps, seconds = _inputs(scenario, security, wts, automaton, beta)
-    _check_args(security, algorithm, beta)
-    if algorithm == "fast":
+    _check_args(security, algorithm, beta, objective)
+    if objective == "run" and algorithm != "fast":
+        raise InputError("objective 'run' needs the fast algorithm", field="algorithm")
+    if objective == "run":
+        from secmarl._fast import solve_fast
+        from secmarl._run import solve_run
+
+        res = solve_fast(wts, automaton, security, beta)  # Algorithm 1's plan bounds the run's
+        if not isinstance(res, tuple):
+            pc, sc, _, _ = _run_costs(wts, [r for r, _ in res.prefix], [r for r, _ in res.suffix])
+            better = solve_run(wts, automaton, security, beta, bound=beta * pc + (1 - beta) * sc)
+            res = res if better is None else better
+    elif algorithm == "fast":
         from secmarl._fast import solve_fast
 
         res = solve_fast(wts, automaton, security, beta)
@@ -256,16 +327,20 @@ def plan(
         stats = PlanStats(res.states, res.edges, qps, sec, "fast", res.nodes)
     else:
         stats = PlanStats(res.states, res.edges, qps + res.qps, sec, "paper", res.states)
-    return _make_plan(wts, res.prefix, res.suffix, security, beta, stats)
+    return _make_plan(wts, res.prefix, res.suffix, security, beta, stats, objective)
 
 
-def _make_plan(wts, prefix, suffix, security, beta, stats) -> Plan:
+def _make_plan(wts, prefix, suffix, security, beta, stats, objective="lasso") -> Plan:
     real_p = tuple(tuple(r) for r, _ in prefix)
     real_s = tuple(tuple(r) for r, _ in suffix)
     type_a = security in ("A", "AB")
     copy_p = tuple(tuple(c) for _, c in prefix) if type_a else None
     copy_s = tuple(tuple(c) for _, c in suffix) if type_a else None
-    pc, sc = lasso_costs(wts, real_p, real_s)
+    if objective == "run":
+        pc, sc, k, n = _run_costs(wts, real_p, real_s)
+    else:
+        pc, sc = lasso_costs(wts, real_p, real_s)
+        k, n = len(real_p), len(real_s)
     return Plan(
         prefix=real_p,
         suffix=real_s,
@@ -279,6 +354,9 @@ def _make_plan(wts, prefix, suffix, security, beta, stats) -> Plan:
         agents=tuple(w.agent for w in wts),
         regions=tuple(wts[0].states) if wts else (),
         beta=beta,
+        objective=objective,
+        run_prefix=k,
+        run_period=n,
     )
 
 
@@ -316,16 +394,19 @@ def evaluate(
     wts: Sequence[WTS] | None = None,
     automaton=None,
     beta: float | None = None,
+    objective: str = "lasso",
 ) -> Evaluation:
     """Check a lasso is a run of the secure product and give its cost under the plan objective.
 
     The product is restricted to runs whose real projection is ``prefix + suffix^omega`` (and
     whose copy projection is ``copy_prefix + copy_suffix^omega`` if given); the cost is that of
     the cheapest lasso of this restricted product (Algorithm 1 on it), which may go round the
-    suffix ``laps > 1`` times when the copy or the automaton needs a longer period.
+    suffix ``laps > 1`` times when the copy or the automaton needs a longer period.  With
+    ``objective="run"`` the cost is instead that of the real run at its own split
+    (:func:`run_split`), whatever product lasso realises it.
     """
     security, wts, automaton, beta, _, _ = _inputs(scenario, security, wts, automaton, beta)
-    _check_args(security, "fast", beta)
+    _check_args(security, "fast", beta, objective)
     prefix = [tuple(q) for q in prefix]
     suffix = [tuple(q) for q in suffix]
     if not suffix:
@@ -369,6 +450,9 @@ def evaluate(
         return Evaluation(False, reason=why)
     j, ppath, cpath, pc, sc = best
     laps = sum(1 for v in cpath if v[0] == cpath[0][0])
+    if objective == "run":
+        pc, sc, _, _ = _run_costs(wts, prefix, suffix)
+        j = beta * pc + (1.0 - beta) * sc
     pl = _make_plan(
         wts,
         [(seq[v[0]], v[1]) for v in ppath],

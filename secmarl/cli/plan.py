@@ -44,6 +44,13 @@ def register(subparsers) -> None:
         default="fast",
         help="fast (default) or the paper's Algorithm 1 as written (slow baseline)",
     )
+    p.add_argument(
+        "--objective",
+        choices=("lasso", "run"),
+        default="lasso",
+        help="lasso (default): Algorithm 1; run: the cheapest run, each run at its own split"
+        " (shortest pre-period and period; docs/planning.md)",
+    )
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
     p.add_argument("--plot", metavar="OUT.png", help="draw real and copy trajectories")
@@ -75,6 +82,9 @@ def plan_document(plan, scenario_name: str) -> dict:
         "suffix": _names(plan.regions, plan.suffix),
         "copy_prefix": _names(plan.regions, plan.copy_prefix),
         "copy_suffix": _names(plan.regions, plan.copy_suffix),
+        "objective": plan.objective,
+        "run_prefix": plan.run_prefix,
+        "run_period": plan.run_period,
         "stats": {
             "algorithm": s.algorithm,
             "product_states": s.product_states,
@@ -165,6 +175,7 @@ def _run(args: argparse.Namespace) -> int:
             copy_suffix=lasso["copy_suffix"],
             security=args.security,
             wts=wts,
+            objective=args.objective,
         )
         security = args.security or scenario.task.security
         if args.json:
@@ -201,7 +212,7 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(
             "needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
         )
-    p = plan(scenario, security=args.security, algorithm=args.algorithm)
+    p = plan(scenario, security=args.security, algorithm=args.algorithm, objective=args.objective)
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
         print(json.dumps(plan_document(p, name), indent=2))
@@ -225,6 +236,11 @@ def _print_plan(p, name: str) -> None:
         f"  cost {p.cost:.6g} = {p.beta:g} * {p.prefix_cost:.6g} + {1 - p.beta:g} * "
         f"{p.suffix_cost:.6g}"
     )
+    if p.objective == "run":
+        print(
+            f"  objective run: the real run's own split has {p.run_prefix} prefix state(s) and"
+            f" period {p.run_period}"
+        )
     print(f"  real   {_fmt(p.regions, p.prefix)} [{_fmt(p.regions, p.suffix)}]^w")
     if p.copy_prefix is not None:
         print(f"  copy   {_fmt(p.regions, p.copy_prefix)} [{_fmt(p.regions, p.copy_suffix)}]^w")
