@@ -176,6 +176,13 @@ class _Model:
         self._relaxed_values(wts, automaton)
         self._hd: dict[tuple[int, int, int], float] = {}
 
+    def restrict_copies(self, masks: Sequence[int]) -> None:
+        """Credible copies: agent ``i``'s copy only in the regions of ``masks[i]`` (before any
+        search: the post-image caches are cleared)."""
+        self.allowed = [[a & m for a in row] for row, m in zip(self.allowed, masks, strict=True)]
+        self._post = [{} for _ in range(self.M)]
+        self._rpost = [{} for _ in range(self.M)]
+
     def _relaxed_values(self, wts, automaton) -> None:
         """Per-agent relaxations of the product for a consistent A* bound.
 
@@ -443,32 +450,40 @@ def _copy_run(model: _Model, reals: list[list[int]], first: list[int], last: lis
 
 
 def solve_fast(
-    wts: Sequence[WTS], automaton, security: str, beta: float
+    wts: Sequence[WTS], automaton, security: str, beta: float, copy_masks=None
 ) -> FastResult | tuple[str, str]:
     """Cheapest lasso of ``secure_system(wts, security) x automaton`` under ``J``.
 
     Returns a :class:`FastResult`, or ``(stage, message)`` when no lasso exists.  The cyclic
     garbage collector is paused during the search: it only allocates acyclic tuples, and with
     millions of live dictionary keys the collector's passes would dominate the run time.
+    ``copy_masks`` (per agent, regions a copy may visit) restricts the copies
+    (``copies="task-safe"``, :mod:`secmarl._credible`).
     """
     enabled = gc.isenabled()
     gc.disable()
     try:
-        return _solve(wts, automaton, security, beta)
+        return _solve(wts, automaton, security, beta, copy_masks)
     finally:
         if enabled:
             gc.enable()
 
 
-def _solve(wts, automaton, security: str, beta: float) -> FastResult | tuple[str, str]:
+def _solve(
+    wts, automaton, security: str, beta: float, copy_masks=None
+) -> FastResult | tuple[str, str]:
     t0 = time.perf_counter()
     problem = initial_problem(wts, security)
     if problem is not None:
         return problem
     model = _Model(wts, automaton, type_a=security in ("A", "AB"), type_b=security in ("B", "AB"))
+    if copy_masks is not None and model.type_a:
+        model.restrict_copies(copy_masks)
     init = model.initial_nodes()
     t1 = time.perf_counter()
     if not init:
+        if copy_masks is not None and model.type_a:
+            return ("twin", "no initial copy satisfies the task's invariants (copies task-safe)")
         return ("prefix", "the automaton rejects the first letter of every initial state")
     # A* on the prefix with the consistent bound h = to_accepting: nodes are settled with exact
     # prefix costs, ordered by g + h; a node can still lead to a lasso with

@@ -281,7 +281,7 @@ class _LapSearch:
 
 
 def solve_run(
-    wts, automaton, security: str, beta: float, bound: float = _INF
+    wts, automaton, security: str, beta: float, bound: float = _INF, copy_masks=None
 ) -> FastResult | tuple[str, str] | None:
     """Cheapest secure accepting run under ``J_run`` (see the module docstring).
 
@@ -295,6 +295,8 @@ def solve_run(
     if problem is not None:
         return problem
     model = _Model(wts, automaton, type_a=security in ("A", "AB"), type_b=security in ("B", "AB"))
+    if copy_masks is not None and model.type_a:
+        model.restrict_copies(copy_masks)
     laps = _Laps(model)
     init = model.initial_nodes()
     t1 = time.perf_counter()

@@ -112,6 +112,13 @@ class Plan:
     run_prefix, run_period : int
         The real run's shortest pre-period and period (states), so that its own split is
         ``states[:run_prefix]`` and ``states[run_prefix:run_prefix + run_period]``.
+    copies : {"paper", "task-safe"}
+        ``task-safe``: the copy was required to keep the task's invariants
+        (:mod:`secmarl._credible`).
+    credible : bool or None
+        Whether the listed copy keeps the task's invariants (``None``: no Type-A, no task
+        formula known, or a task outside the supported fragment).  With ``copies="paper"`` the
+        planner still breaks ties between copies of the same real run towards credible ones.
     """
 
     prefix: tuple[GlobalState, ...]
@@ -129,6 +136,8 @@ class Plan:
     objective: str = "lasso"
     run_prefix: int = 0
     run_period: int = 0
+    copies: str = "paper"
+    credible: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -257,6 +266,8 @@ def plan(
     automaton=None,
     beta: float | None = None,
     objective: str = "lasso",
+    copies: str = "paper",
+    ltl: str | None = None,
 ) -> Plan:
     """The optimal secure plan of a scenario (Algorithm 1).
 
@@ -280,6 +291,14 @@ def plan(
         accepting state.  ``run``: the cheapest secure accepting run, each run scored at its
         own split (shortest pre-period and period of the real run, ``J_suffix`` one real
         period); never above ``lasso`` (docs/planning.md).  Fast algorithm only.
+    copies : {"paper", "task-safe"}
+        ``paper`` (default): Definition 5's copies, ties between copies of the plan's real run
+        broken towards copies that keep the task's invariants.  ``task-safe``: only credible
+        copies (they keep the invariants ``G b`` of the task, :mod:`secmarl._credible`); the
+        plan is optimal among those.  Fast algorithm only.
+    ltl : str, optional
+        The task formula (default: the scenario's ``task.ltl``); needed for ``task-safe``
+        without a scenario.
 
     Returns
     -------
@@ -297,15 +316,24 @@ def plan(
     _check_args(security, algorithm, beta, objective)
     if objective == "run" and algorithm != "fast":
         raise InputError("objective 'run' needs the fast algorithm", field="algorithm")
+    masks, invariants = _copy_masks(scenario, wts, copies, ltl, algorithm)
+    if security not in ("A", "AB"):
+        masks = invariants = None
     if objective == "run":
         from secmarl._fast import solve_fast
         from secmarl._run import solve_run
 
-        res = solve_fast(wts, automaton, security, beta)  # Algorithm 1's plan bounds the run's
+        res = solve_fast(wts, automaton, security, beta, masks)  # Algorithm 1 bounds the run
         if not isinstance(res, tuple):
             pc, sc, _, _ = _run_costs(wts, [r for r, _ in res.prefix], [r for r, _ in res.suffix])
-            better = solve_run(wts, automaton, security, beta, bound=beta * pc + (1 - beta) * sc)
+            better = solve_run(
+                wts, automaton, security, beta, bound=beta * pc + (1 - beta) * sc, copy_masks=masks
+            )
             res = res if better is None else better
+    elif masks is not None:
+        from secmarl._fast import solve_fast
+
+        res = solve_fast(wts, automaton, security, beta, masks)
     elif algorithm == "fast":
         from secmarl._fast import solve_fast
 
@@ -327,10 +355,59 @@ def plan(
         stats = PlanStats(res.states, res.edges, qps, sec, "fast", res.nodes)
     else:
         stats = PlanStats(res.states, res.edges, qps + res.qps, sec, "paper", res.states)
-    return _make_plan(wts, res.prefix, res.suffix, security, beta, stats, objective)
+    prefix, suffix, credible = res.prefix, res.suffix, None
+    if invariants is not None:
+        prefix, suffix, credible = _prefer_credible(wts, prefix, suffix, invariants)
+    return _make_plan(wts, prefix, suffix, security, beta, stats, objective, copies, credible)
 
 
-def _make_plan(wts, prefix, suffix, security, beta, stats, objective="lasso") -> Plan:
+def _copy_masks(scenario, wts, copies, ltl, algorithm):
+    """``(masks enforced by the search, invariant masks for tie-breaking)``, per agent."""
+    from secmarl._credible import COPY_MODES, safe_regions
+
+    if copies not in COPY_MODES:
+        raise InputError(f"must be one of {', '.join(COPY_MODES)}, not {copies!r}", field="copies")
+    text = ltl if ltl is not None else (scenario.task.ltl if scenario is not None else None)
+    if copies == "task-safe":
+        if algorithm != "fast":
+            raise InputError("copies 'task-safe' needs the fast algorithm", field="algorithm")
+        if text is None:
+            raise InputError("credible copies need the task formula (ltl=...)", field="copies")
+        masks = [safe_regions(text, w.labels, len(wts))[i] for i, w in enumerate(wts)]
+        return masks, masks
+    if text is None:
+        return None, None
+    try:
+        return None, [safe_regions(text, w.labels, len(wts))[i] for i, w in enumerate(wts)]
+    except InputError:
+        return None, None  # outside the fragment: no tie-breaking, Definition 5 as is
+
+
+def _prefer_credible(wts, prefix, suffix, masks):
+    """Per agent, replace a copy that breaks an invariant by a credible copy of the same shape
+    along the same real lasso, if one exists; returns the pairs and whether all are credible."""
+    real = [tuple(r) for r, _ in list(prefix) + list(suffix)]
+    cop = [list(c) for _, c in list(prefix) + list(suffix)]
+    loop = len(prefix)
+    from secmarl._credible import credible_copy
+
+    all_ok = True
+    for i, m in enumerate(masks):
+        if all((m >> c[i]) & 1 for c in cop):
+            continue
+        path = credible_copy(wts, real, loop, i, m)
+        if path is None:
+            all_ok = False
+            continue
+        for j, c in enumerate(path):
+            cop[j][i] = c
+    pairs = [(r, tuple(c)) for r, c in zip(real, cop, strict=True)]
+    return pairs[:loop], pairs[loop:], all_ok
+
+
+def _make_plan(
+    wts, prefix, suffix, security, beta, stats, objective="lasso", copies="paper", credible=None
+) -> Plan:
     real_p = tuple(tuple(r) for r, _ in prefix)
     real_s = tuple(tuple(r) for r, _ in suffix)
     type_a = security in ("A", "AB")
@@ -357,6 +434,8 @@ def _make_plan(wts, prefix, suffix, security, beta, stats, objective="lasso") ->
         objective=objective,
         run_prefix=k,
         run_period=n,
+        copies=copies,
+        credible=credible,
     )
 
 

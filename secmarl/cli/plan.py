@@ -51,6 +51,13 @@ def register(subparsers) -> None:
         help="lasso (default): Algorithm 1; run: the cheapest run, each run at its own split"
         " (shortest pre-period and period; docs/planning.md)",
     )
+    p.add_argument(
+        "--copies",
+        choices=("paper", "task-safe"),
+        default="paper",
+        help="paper (default): Definition 5's copies, ties broken towards credible ones;"
+        " task-safe: copies must keep the task's invariants G b (docs/planning.md)",
+    )
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
     p.add_argument("--plot", metavar="OUT.png", help="draw real and copy trajectories")
@@ -85,6 +92,8 @@ def plan_document(plan, scenario_name: str) -> dict:
         "objective": plan.objective,
         "run_prefix": plan.run_prefix,
         "run_period": plan.run_period,
+        "copies": plan.copies,
+        "credible": plan.credible,
         "stats": {
             "algorithm": s.algorithm,
             "product_states": s.product_states,
@@ -212,7 +221,13 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(
             "needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
         )
-    p = plan(scenario, security=args.security, algorithm=args.algorithm, objective=args.objective)
+    p = plan(
+        scenario,
+        security=args.security,
+        algorithm=args.algorithm,
+        objective=args.objective,
+        copies=args.copies,
+    )
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
         print(json.dumps(plan_document(p, name), indent=2))
