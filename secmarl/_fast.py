@@ -450,7 +450,12 @@ def _copy_run(model: _Model, reals: list[list[int]], first: list[int], last: lis
 
 
 def solve_fast(
-    wts: Sequence[WTS], automaton, security: str, beta: float, copy_masks=None
+    wts: Sequence[WTS],
+    automaton,
+    security: str,
+    beta: float,
+    copy_masks=None,
+    crossing: str = "synchronous",
 ) -> FastResult | tuple[str, str]:
     """Cheapest lasso of ``secure_system(wts, security) x automaton`` under ``J``.
 
@@ -458,25 +463,31 @@ def solve_fast(
     garbage collector is paused during the search: it only allocates acyclic tuples, and with
     millions of live dictionary keys the collector's passes would dominate the run time.
     ``copy_masks`` (per agent, regions a copy may visit) restricts the copies
-    (``copies="task-safe"``, :mod:`secmarl._credible`).
+    (``copies="task-safe"``, :mod:`secmarl._credible`); ``crossing="any-order"`` searches
+    the robust steps only (:mod:`secmarl._crossing`).
     """
     enabled = gc.isenabled()
     gc.disable()
     try:
-        return _solve(wts, automaton, security, beta, copy_masks)
+        return _solve(wts, automaton, security, beta, copy_masks, crossing)
     finally:
         if enabled:
             gc.enable()
 
 
 def _solve(
-    wts, automaton, security: str, beta: float, copy_masks=None
+    wts, automaton, security: str, beta: float, copy_masks=None, crossing="synchronous"
 ) -> FastResult | tuple[str, str]:
     t0 = time.perf_counter()
     problem = initial_problem(wts, security)
     if problem is not None:
         return problem
-    model = _Model(wts, automaton, type_a=security in ("A", "AB"), type_b=security in ("B", "AB"))
+    model_cls = _Model
+    if crossing != "synchronous":
+        from secmarl._crossing import RobustModel as model_cls
+    model = model_cls(
+        wts, automaton, type_a=security in ("A", "AB"), type_b=security in ("B", "AB")
+    )
     if copy_masks is not None and model.type_a:
         model.restrict_copies(copy_masks)
     init = model.initial_nodes()

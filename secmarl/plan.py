@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import networkx as nx
 
@@ -119,6 +119,9 @@ class Plan:
         Whether the listed copy keeps the task's invariants (``None``: no Type-A, no task
         formula known, or a task outside the supported fragment).  With ``copies="paper"`` the
         planner still breaks ties between copies of the same real run towards credible ones.
+    crossing : {"synchronous", "any-order"}
+        ``any-order``: every step is secure for every order of the agents' crossings
+        (:mod:`secmarl._crossing`).
     """
 
     prefix: tuple[GlobalState, ...]
@@ -138,6 +141,7 @@ class Plan:
     run_period: int = 0
     copies: str = "paper"
     credible: bool | None = None
+    crossing: str = "synchronous"
 
 
 @dataclass(frozen=True)
@@ -268,6 +272,7 @@ def plan(
     objective: str = "lasso",
     copies: str = "paper",
     ltl: str | None = None,
+    crossing: str = "synchronous",
 ) -> Plan:
     """The optimal secure plan of a scenario (Algorithm 1).
 
@@ -296,6 +301,12 @@ def plan(
         broken towards copies that keep the task's invariants.  ``task-safe``: only credible
         copies (they keep the invariants ``G b`` of the task, :mod:`secmarl._credible`); the
         plan is optimal among those.  Fast algorithm only.
+    crossing : {"synchronous", "any-order"}
+        ``synchronous`` (default): Definition 7, all agents switch at one instant.
+        ``any-order``: the plan is secure for every order in which the agents of a step cross
+        (Type-B on every intermediate global state; copies that cross with the real agents
+        match every intermediate observation); optimal among such plans.  Fast algorithm,
+        ``objective="lasso"`` only.
     ltl : str, optional
         The task formula (default: the scenario's ``task.ltl``); needed for ``task-safe``
         without a scenario.
@@ -316,6 +327,16 @@ def plan(
     _check_args(security, algorithm, beta, objective)
     if objective == "run" and algorithm != "fast":
         raise InputError("objective 'run' needs the fast algorithm", field="algorithm")
+    from secmarl._crossing import CROSSINGS
+
+    if crossing not in CROSSINGS:
+        raise InputError(
+            f"must be one of {', '.join(CROSSINGS)}, not {crossing!r}", field="crossing"
+        )
+    if crossing != "synchronous" and (algorithm != "fast" or objective != "lasso"):
+        raise InputError(
+            "crossing 'any-order' needs the fast algorithm and objective 'lasso'", field="crossing"
+        )
     masks, invariants = _copy_masks(scenario, wts, copies, ltl, algorithm)
     if security not in ("A", "AB"):
         masks = invariants = None
@@ -330,10 +351,10 @@ def plan(
                 wts, automaton, security, beta, bound=beta * pc + (1 - beta) * sc, copy_masks=masks
             )
             res = res if better is None else better
-    elif masks is not None:
+    elif masks is not None or crossing != "synchronous":
         from secmarl._fast import solve_fast
 
-        res = solve_fast(wts, automaton, security, beta, masks)
+        res = solve_fast(wts, automaton, security, beta, masks, crossing)
     elif algorithm == "fast":
         from secmarl._fast import solve_fast
 
@@ -358,7 +379,8 @@ def plan(
     prefix, suffix, credible = res.prefix, res.suffix, None
     if invariants is not None:
         prefix, suffix, credible = _prefer_credible(wts, prefix, suffix, invariants)
-    return _make_plan(wts, prefix, suffix, security, beta, stats, objective, copies, credible)
+    out = _make_plan(wts, prefix, suffix, security, beta, stats, objective, copies, credible)
+    return out if crossing == "synchronous" else replace(out, crossing=crossing)
 
 
 def _copy_masks(scenario, wts, copies, ltl, algorithm):

@@ -58,6 +58,13 @@ def register(subparsers) -> None:
         help="paper (default): Definition 5's copies, ties broken towards credible ones;"
         " task-safe: copies must keep the task's invariants G b (docs/planning.md)",
     )
+    p.add_argument(
+        "--crossing",
+        choices=("synchronous", "any-order"),
+        default="synchronous",
+        help="synchronous (default): Definition 7; any-order: secure for every order of the"
+        " agents' crossings within a step (docs/planning.md)",
+    )
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
     p.add_argument("--plot", metavar="OUT.png", help="draw real and copy trajectories")
@@ -94,6 +101,7 @@ def plan_document(plan, scenario_name: str) -> dict:
         "run_period": plan.run_period,
         "copies": plan.copies,
         "credible": plan.credible,
+        "crossing": plan.crossing,
         "stats": {
             "algorithm": s.algorithm,
             "product_states": s.product_states,
@@ -227,6 +235,7 @@ def _run(args: argparse.Namespace) -> int:
         algorithm=args.algorithm,
         objective=args.objective,
         copies=args.copies,
+        crossing=args.crossing,
     )
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
