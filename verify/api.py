@@ -33,7 +33,7 @@ from secmarl.errors import RolloutError, ScenarioError
 
 from .discretize import DiscretePath, apply_semantics, discretize
 from .rollout import Rollout, read_rollout
-from .security import type_a, type_b
+from .security import type_a, type_b, type_b_any_order
 from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
 from .write import write_discrete_rollout  # noqa: F401 (doctest)
 
@@ -52,6 +52,7 @@ def verify(
     *,
     security: str | None = None,
     semantics: str = "stutter",
+    crossing: str = "synchronous",
 ) -> Verdict:
     """Verify one rollout against its scenario's task and security requirement.
 
@@ -68,6 +69,10 @@ def verify(
         For finite logs: ``"stutter"`` (the last global state repeats forever, Definition 4's
         convention; the default) or ``"finite"`` (LTL3 verdict, security on the finite path).
         Lasso logs are always checked exactly (``semantics = "lasso"`` in the verdict).
+    crossing
+        ``"synchronous"`` (default, Definition 7) or ``"any-order"``: agents that switch
+        between the same two samples may have crossed in any order, and Type-B must hold on
+        every intermediate state (Type-A needs nothing more: a copy crosses with its agent).
 
     Returns
     -------
@@ -82,6 +87,8 @@ def verify(
     """
     if semantics not in SEMANTICS:
         raise ValueError(f"semantics must be one of {SEMANTICS}, got {semantics!r}")
+    if crossing not in ("synchronous", "any-order"):
+        raise ValueError(f"crossing must be synchronous or any-order, got {crossing!r}")
     ro = rollout if isinstance(rollout, Rollout) else read_rollout(rollout)
     sc = resolve_scenario(ro, scenario)
     sc, wts, partition = _context(sc)
@@ -104,7 +111,7 @@ def verify(
     names = wts[0].states
     ltl = _check_ltl(sc, wts, path)
     ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
-    tb = _type_b(path, wts, sc, names) if "B" in kind else TypeBResult("not_checked")
+    tb = _type_b(path, wts, sc, names, crossing) if "B" in kind else TypeBResult("not_checked")
     ok = ltl.verdict == "satisfied" and "insecure" not in (ta.verdict, tb.verdict)
     return Verdict(
         ok=ok,
@@ -117,6 +124,7 @@ def verify(
         rollout=ro.file,
         scenario=sc.name,
         warnings=tuple(warnings),
+        crossing=crossing,
     )
 
 
@@ -335,10 +343,24 @@ def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
     return TypeAResult("secure", copy=copy, copy_loop=copy_loop)
 
 
-def _type_b(path: DiscretePath, wts, sc, names) -> TypeBResult:
-    out = type_b(path.states, wts)
+def _type_b(path: DiscretePath, wts, sc, names, crossing="synchronous") -> TypeBResult:
+    if crossing == "any-order":
+        out = type_b_any_order(path.states, None if path.stutter else path.loop, wts)
+    else:
+        out = type_b(path.states, wts)
     if out.secure:
         return TypeBResult("secure")
+    if out.intermediate is not None:
+        q = out.intermediate[out.agent]
+        return TypeBResult(
+            "insecure",
+            agent=sc.agents[out.agent].name,
+            step=out.step,
+            time=path.time_of(out.step),
+            region=names[q],
+            observation=wts[out.agent].observations[q],
+            intermediate=tuple(names[r] for r in out.intermediate),
+        )
     q = int(path.states[out.step, out.agent])
     return TypeBResult(
         "insecure",

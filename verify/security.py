@@ -49,7 +49,15 @@ import numpy as np
 
 from secmarl.wts import WTS
 
-__all__ = ["AgentCopy", "type_a_agent", "type_a", "type_b", "TypeAOutcome", "TypeBOutcome"]
+__all__ = [
+    "AgentCopy",
+    "type_a_agent",
+    "type_a",
+    "type_b",
+    "type_b_any_order",
+    "TypeAOutcome",
+    "TypeBOutcome",
+]
 
 
 @dataclass(frozen=True)
@@ -91,6 +99,7 @@ class TypeBOutcome:
     secure: bool
     agent: int | None = None
     step: int | None = None
+    intermediate: tuple[int, ...] | None = None  # any-order: the failing intermediate state
 
 
 class _Kernel:
@@ -380,3 +389,49 @@ def type_b(states: np.ndarray, wts: Sequence[WTS]) -> TypeBOutcome:
         return TypeBOutcome(True)
     step, agent = (int(v) for v in np.argwhere(fail)[0])
     return TypeBOutcome(False, agent=agent, step=step)
+
+
+# -- asynchrony-robust Type-B (``crossing="any-order"``) ---------------------------------------
+def type_b_any_order(states: np.ndarray, loop: int | None, wts: Sequence[WTS]) -> TypeBOutcome:
+    """Type-B on every state the intruder may have seen, whatever the order of the crossings.
+
+    A step ``states[j-1] -> states[j]`` in which the agents of ``D`` switch between the same two
+    samples may have happened in any order, passing through every ``q[S]`` (agents of ``S``
+    already switched, ``S`` a subset of ``D``).  Secure iff the path is Type-B secure
+    (:func:`type_b`) and so is every such intermediate state, for every step (and the closing
+    step of a lasso).  ``step`` of a failure is the step the transition leads to,
+    ``intermediate`` the failing state.
+    """
+    import itertools
+
+    base = type_b(states, wts)
+    if not base.secure:
+        return base
+    N, M = states.shape
+    obs = [[hash(o) for o in w.observations] for w in wts]
+
+    def fails(q) -> int | None:
+        for i, w in enumerate(wts):
+            if w.secret[q[i]] and all(obs[k][q[k]] != obs[i][q[i]] for k in range(M) if k != i):
+                return i
+        return None
+
+    pairs = [(j - 1, j) for j in range(1, N)]
+    if loop is not None:
+        pairs.append((N - 1, loop))
+    seen: set[tuple] = set()
+    for a, b in pairs:
+        q, q2 = tuple(int(v) for v in states[a]), tuple(int(v) for v in states[b])
+        moving = [i for i in range(M) if q[i] != q2[i]]
+        if len(moving) < 2 or (q, q2) in seen:
+            continue
+        seen.add((q, q2))
+        for k in range(1, len(moving)):
+            for sub in itertools.combinations(moving, k):
+                mid = list(q)
+                for i in sub:
+                    mid[i] = q2[i]
+                agent = fails(mid)
+                if agent is not None:
+                    return TypeBOutcome(False, agent=agent, step=b, intermediate=tuple(mid))
+    return TypeBOutcome(True)

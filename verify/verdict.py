@@ -94,6 +94,9 @@ class TypeBResult:
         observation with, the 0-based step, and its time (``None`` if the log has no times).
     region, observation
         The agent's region and observation symbol at that step.
+    intermediate : tuple of str or None
+        ``crossing="any-order"``: the intermediate global state (region per agent) of the
+        step into ``step`` in which the agent is exposed (``None`` if the step end is).
     """
 
     verdict: SecurityVerdict
@@ -102,6 +105,7 @@ class TypeBResult:
     time: float | None = None
     region: str | None = None
     observation: str | None = None
+    intermediate: tuple[str, ...] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {
@@ -112,6 +116,8 @@ class TypeBResult:
         }
         if self.verdict == "insecure":
             d.update(region=self.region, observation=self.observation)
+            if self.intermediate is not None:
+                d["intermediate"] = list(self.intermediate)
         return d
 
 
@@ -149,6 +155,7 @@ class Verdict:
     rollout: str | None = None
     scenario: str | None = None
     warnings: tuple[str, ...] = field(default=())
+    crossing: str = "synchronous"
 
     def to_dict(self) -> dict[str, Any]:
         """The ``secmarl.verdict/1`` JSON object (see ``docs/formats.md``)."""
@@ -164,6 +171,7 @@ class Verdict:
             "type_a": self.type_a.to_dict(),
             "type_b": self.type_b.to_dict(),
             "warnings": list(self.warnings),
+            "crossing": self.crossing,
         }
 
     def to_json(self, **kwargs: Any) -> str:

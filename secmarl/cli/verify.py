@@ -44,18 +44,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="finite logs: repeat the last state forever (stutter, default) or three-valued "
         "LTL on the finite path (finite); lasso logs are always exact",
     )
+    p.add_argument(
+        "--crossing",
+        choices=("synchronous", "any-order"),
+        default="synchronous",
+        help="synchronous (default, Definition 7) or any-order: agents switching between the"
+        " same two samples may have crossed in any order; Type-B on every intermediate state",
+    )
     p.add_argument("--json", action="store_true", help="print secmarl.verdict/1 JSON")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel worker processes")
     p.set_defaults(func=run)
 
 
-def _one(job: tuple[str, str | None, str | None, str]) -> dict[str, Any]:
+def _one(job: tuple[str, str | None, str | None, str, str]) -> dict[str, Any]:
     """Verify one log; returns ``{"verdict": dict}`` or ``{"error": dict}`` (picklable)."""
     from secmarl.verify import verify
 
-    path, scenario, security, semantics = job
+    path, scenario, security, semantics, crossing = job
     try:
-        v = verify(path, scenario, security=security, semantics=semantics)
+        v = verify(path, scenario, security=security, semantics=semantics, crossing=crossing)
     except InputError as err:
         return {
             "error": {
@@ -73,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``secmarl verify``."""
     if args.jobs < 1:
         raise InputError("must be >= 1", field="--jobs")
-    jobs = [(p, args.scenario, args.security, args.semantics) for p in args.rollouts]
+    jobs = [(p, args.scenario, args.security, args.semantics, args.crossing) for p in args.rollouts]
     if args.jobs > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=min(args.jobs, len(jobs))) as pool:
             results = list(pool.map(_one, jobs))

@@ -1,0 +1,84 @@
+"""``verify(..., crossing="any-order")``: Type-B on every intermediate state of every step.
+
+Checked against the permutation oracle of ``test_plan_crossing`` on random discrete paths, and
+end to end on the case study: the robust plan's continuous rollout verifies under any order, and
+a synchronous plan that is not robust (decided by the oracle on its discrete path) does not.
+"""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+from test_plan_crossing import robust_type_b
+from test_plan_oracle import random_wts, type_b_ok
+
+from secmarl.cli import main
+from secmarl.verify import verify
+from secmarl.verify.security import type_b_any_order
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_any_order_type_b_matches_the_permutation_oracle(seed):
+    rng = random.Random(seed)
+    agents = rng.choice([2, 3, 3, 4])
+    wts = random_wts(rng, agents, rng.randint(3, 5))
+    n = rng.randint(1, 6)
+    states = np.array([[rng.randrange(wts[0].n_states) for _ in range(agents)] for _ in range(n)])
+    loop = rng.choice([None, rng.randrange(n)])
+    seq = [tuple(int(v) for v in row) for row in states]
+    expect = type_b_ok(wts, seq)
+    if loop is None:  # a finite path: the steps j-1 -> j only, no closing step
+        expect = expect and all(_one_step(wts, a, b) for a, b in zip(seq, seq[1:], strict=False))
+    else:
+        expect = expect and robust_type_b(wts, seq, loop)
+    out = type_b_any_order(states, loop, wts)
+    assert out.secure == expect
+    if not out.secure and out.intermediate is not None:
+        assert not type_b_ok(wts, [out.intermediate])
+
+
+def _one_step(wts, a, b) -> bool:
+    from test_plan_crossing import _orders
+
+    return all(type_b_ok(wts, mids) for _, mids in _orders(a, b))
+
+
+def test_random_paths_exercise_intermediate_failures():
+    hits = 0
+    for seed in range(40):
+        rng = random.Random(seed)
+        agents = rng.choice([2, 3, 3, 4])
+        wts = random_wts(rng, agents, rng.randint(3, 5))
+        n = rng.randint(1, 6)
+        states = np.array(
+            [[rng.randrange(wts[0].n_states) for _ in range(agents)] for _ in range(n)]
+        )
+        loop = rng.choice([None, rng.randrange(n)])
+        out = type_b_any_order(states, loop, wts)
+        hits += out.intermediate is not None
+    assert hits >= 3, hits
+
+
+def test_case_study_robust_rollout_verifies_under_any_order(tmp_path, capsys):
+    from secmarl.abstraction import build_wts
+    from secmarl.plan import plan
+    from secmarl.scenario import load_scenario
+
+    sc = load_scenario("two_drones")
+    wts = build_wts(sc)
+    for crossing in ("synchronous", "any-order"):
+        out = tmp_path / f"{crossing}.jsonl"
+        assert main(["plan", "two_drones", "--crossing", crossing, "--rollout", str(out)]) == 0
+        v = verify(out, crossing="any-order")
+        assert v.crossing == "any-order" and v.to_dict()["crossing"] == "any-order"
+        p = plan(sc, wts=wts, crossing=crossing)
+        seq = list(p.prefix) + list(p.suffix)
+        robust = robust_type_b(wts, seq, len(p.prefix))
+        if crossing == "any-order":
+            assert robust and v.ok, v.type_b
+        elif not robust:  # the plan's own steps are exposed in some order: the log is too
+            assert v.type_b.verdict == "insecure" and v.type_b.intermediate is not None
+        assert verify(out).ok  # synchronous verdict: both plans are secure
+    capsys.readouterr()
