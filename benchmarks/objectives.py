@@ -48,6 +48,16 @@ def _row(name: str) -> list[str]:
         wts=wts,
         objective="run",
     )
+    try:
+        safe = plan(sc, wts=wts, copies="task-safe")
+        safe_cell = f"{safe.cost:.2f}"
+    except Exception as err:  # noqa: BLE001 - report, do not stop the table
+        safe_cell = type(err).__name__
+    try:
+        rob = plan(sc, wts=wts, crossing="any-order")
+        rob_cell = f"{rob.cost:.2f}"
+    except Exception as err:  # noqa: BLE001
+        rob_cell = type(err).__name__
     return [
         name,
         f"{pl.cost:.2f} ({pl.prefix_cost:.2f} / {pl.suffix_cost:.2f})",
@@ -55,6 +65,8 @@ def _row(name: str) -> list[str]:
         f"{pr.cost:.2f} ({pr.prefix_cost:.2f} / {pr.suffix_cost:.2f})",
         f"{kl}+{nl} / {kr}+{nr}",
         f"{tl:.2f} / {tr:.2f}",
+        f"{safe_cell} ({pl.credible})",
+        rob_cell,
     ]
 
 
@@ -79,7 +91,7 @@ def _paper_plan() -> list[str] | None:
         if not ev.ok:
             return None
         costs.append(ev.cost)
-    return ["paper's plan on two_drones", f"{costs[0]:.2f}", f"{costs[1]:.2f}", "", "", ""]
+    return ["paper's plan on two_drones", f"{costs[0]:.2f}", f"{costs[1]:.2f}", "", "", "", "", ""]
 
 
 def main(argv=None) -> int:
@@ -96,6 +108,8 @@ def main(argv=None) -> int:
         "run J (J_prefix / J_suffix)",
         "own split k+n (lasso / run)",
         "seconds (lasso / run)",
+        "task-safe J (default copy credible)",
+        "any-order J",
     ]
     rows = [_row(n) for n in names]
     extra = _paper_plan()

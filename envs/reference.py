@@ -38,7 +38,7 @@ import numpy as np
 
 from secmarl.envs.dynamics import AffineZOH
 
-__all__ = ["SecurePlannerPolicy"]
+__all__ = ["SecurePlannerPolicy", "CoordinatedPlannerPolicy"]
 
 _ON_TRACK = 1e-6
 
@@ -259,3 +259,148 @@ class SecurePlannerPolicy:
         if status != piqp.PIQP_SOLVED:
             return np.clip(u_ref - self._K[i] @ (x - self._x[j, i]), self.u_min[i], self.u_max[i])
         return np.clip(np.asarray(solver.result.x[:m]), self.u_min[i], self.u_max[i])
+
+
+class CoordinatedPlannerPolicy(SecurePlannerPolicy):
+    """:class:`SecurePlannerPolicy` that keeps the plan's crossing structure under noise.
+
+    The policy follows the plan's trajectory on a *shared* clock ``j`` (a reference sample)
+    instead of the environment's step counter.  A step ``j -> j + 1`` in which some drones'
+    planned regions change (the *group*) is taken only when every drone of the group is
+    **ready**: the tracking QP with the *next* region's facets as a hard CBF constraint
+    (margin ``m_c``, below) is feasible for each of them.  Then all of them apply it and cross
+    within that one sample -- the shared crossing instant.  Otherwise the clock holds: every
+    drone tracks its current reference sample ``x_ref[j]`` (just before its facet for the group)
+    with its current region's facets as a soft CBF constraint of margin ``delta``, and readiness
+    is checked again at the next sample.  Steps without crossings are the parent's tracking.
+
+    Noise bound (per sample, drone ``i``, facet normal ``n`` of the relevant region): with the
+    one-step perturbation ``e = B_d w_u + w_x`` (input disturbance ``w_u``, process noise
+    ``w_x``), a drone stays in its region while ``n^T e < delta`` at every sample and a ready
+    group crosses together when ``n^T e < m_c`` for each of its drones, with
+    ``m_c = min(delta, depth / 2)`` and ``depth`` the planned sample's depth inside the next
+    region.  Gaussian noise only exceeds these with a small probability per sample
+    (benchmarks/robustness.py measures the rate).
+
+    The clock makes episodes longer than the plan by the holds: run an episode with
+    :meth:`finished` (prefix and ``laps`` laps done) and :meth:`lasso_loop` (the record where
+    the last lap started).
+    """
+
+    def __init__(self, *args, laps: int = 2, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.laps = int(laps)
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.jj = 0  # unrolled reference clock
+        self.records: list[int] = [0]  # reference clock of every record
+        self.holds = 0
+
+    @property
+    def finished(self) -> bool:
+        """The prefix and ``laps`` suffix laps are done (the last record ends the last lap)."""
+        if self.loop is None:
+            return self.jj >= self.n_samples - 1
+        return self.jj >= self.prefix_samples + self.laps * self.lap_samples - 1
+
+    def lasso_loop(self, n_records: int) -> int | None:
+        """Record at which the last full lap started (see :meth:`finished`)."""
+        if self.loop is None or not self.finished or n_records != len(self.records):
+            return None
+        start = self.prefix_samples + (self.laps - 1) * self.lap_samples
+        return self.records.index(start)
+
+    def __call__(self, observations, infos=None):
+        x = self._states(observations, infos or {})
+        j, j1 = self.index(self.jj), self.index(self.jj + 1)
+        M = len(self.agents)
+        group = [i for i in range(M) if self._regions[j1, i] != self._regions[j, i]]
+        u = np.empty_like(self._u[j])
+        advance = True
+        if group:
+            cross = {}
+            for i in group:
+                target_region = int(self._regions[j1, i])
+                depth = self._depth(target_region, self._x[j1, i])
+                res = self._qp(i, x[i], self._x[j1, i], target_region, min(self.delta, depth / 2))
+                if res is None:
+                    advance = False
+                    break
+                cross[i] = res
+            if advance:
+                for i in range(M):
+                    u[i] = cross[i] if i in cross else self._act(i, x[i], j, j1)
+        else:
+            for i in range(M):
+                u[i] = self._act(i, x[i], j, j1)
+        if not advance:
+            self.holds += 1
+            for i in range(M):
+                region = int(self._regions[j, i])
+                u[i] = self._qp(i, x[i], self._x[j, i], region, self.delta, soft=True)
+        else:
+            self.jj += 1
+        self.records.append(self.jj)
+        self.k += 1
+        if self.normalize_actions:
+            u = (2.0 * u - (self.u_max + self.u_min)) / (self.u_max - self.u_min)
+        return {a: u[i].astype(self.dtype) for i, a in enumerate(self.agents) if a in observations}
+
+    def _depth(self, region: int, point: np.ndarray) -> float:
+        poly = self.partition.regions[region]
+        return float(np.min(np.asarray(poly.b) - np.asarray(poly.A) @ point))
+
+    def _qp(self, i, x, target, region, margin, soft: bool = False):
+        """One-step tracking QP towards ``target`` with ``region``'s facets (margin) as CBF.
+
+        ``soft``: slack penalised (always returns an input); else the constraint is hard and
+        ``None`` means infeasible (the drone is not ready).
+        """
+        import piqp
+
+        self.qp_calls += 1
+        dyn = self.dynamics
+        Ad, Bd, cd = dyn.Ad[i], dyn.Bd[i], dyn.cd[i]
+        m = Bd.shape[1]
+        poly = self.partition.regions[region]
+        A_R, b_R = np.asarray(poly.A, dtype=float), np.asarray(poly.b, dtype=float)
+        K = A_R.shape[0]
+        c0 = Ad @ x + cd
+        n = m + (K if soft else 0)
+        P = np.zeros((n, n))
+        P[:m, :m] = 2.0 * (Bd.T @ Bd + 1e-6 * np.eye(m))
+        c = np.zeros(n)
+        c[:m] = 2.0 * Bd.T @ (c0 - target)
+        G = A_R @ Bd
+        h_u = b_R - margin - A_R @ c0
+        x_l, x_u = self.u_min[i].copy(), self.u_max[i].copy()
+        if soft:
+            P[m:, m:] = 2.0 * 1e3 * np.eye(K)
+            c[m:] = 1e2
+            G = np.hstack([G, -np.eye(K)])
+            x_l = np.concatenate([x_l, np.zeros(K)])
+            x_u = np.concatenate([x_u, np.full(K, 1e30)])
+        solver = piqp.DenseSolver()
+        solver.settings.verbose = False
+        solver.setup(
+            np.asfortranarray(P),
+            c,
+            None,
+            None,
+            np.asfortranarray(G),
+            np.full(K, -1e30),
+            h_u,
+            x_l,
+            x_u,
+        )
+        status = solver.solve()
+        if status != piqp.PIQP_SOLVED:
+            if soft:
+                return np.clip(target - c0, self.u_min[i], self.u_max[i])
+            return None
+        out = np.clip(np.asarray(solver.result.x[:m]), self.u_min[i], self.u_max[i])
+        if not soft and np.any(G @ out > h_u + 1e-9):
+            return None
+        return out

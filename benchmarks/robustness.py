@@ -1,0 +1,145 @@
+"""Benchmark: security under noise for the paper's plan, the robust plan, and the robust plan
+flown by the coordinating controller (issue 14).
+
+For each noise level (``process_noise``, ``input_disturbance``) and each policy, flies
+``--seeds`` episodes of the prefix and two suffix laps in ``secure_drones_v0``, writes each
+rollout and counts the verifier's ``ok`` (default, synchronous verdict on the sample-level path:
+what an intruder sampling every 0.1 s saw) and the ``any-order`` verdict.  Policies:
+
+* ``paper``: :class:`SecurePlannerPolicy` on the default plan (Algorithm 1);
+* ``robust``: the same controller on ``plan(..., crossing="any-order")``;
+* ``paper+coord``: :class:`CoordinatedPlannerPolicy` on the default plan (its simultaneous
+  crossings coordinated);
+* ``robust+coord``: :class:`CoordinatedPlannerPolicy` on the robust plan.
+
+Prints a table and the plans' costs (the price in J), writes ``--out`` (JSON) and ``--plot``
+(success against noise level).
+
+Usage::
+
+    nice -n 10 python benchmarks/robustness.py --seeds 20 --plot robustness.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+LEVELS = ((0.0, 0.0), (0.02, 0.2), (0.035, 0.35), (0.05, 0.5))
+POLICIES = ("paper", "paper+coord", "robust", "robust+coord")
+
+
+def _episode(sc, policy, coord: bool, noise, seed: int, path: Path) -> tuple[bool, bool]:
+    from secmarl.envs import secure_drones_v0
+    from secmarl.envs.recorder import RolloutRecorder, record_episode
+    from secmarl.errors import RolloutError
+    from secmarl.verify import verify
+
+    kw = {"process_noise": noise[0], "input_disturbance": noise[1]}
+    if not coord:
+        env = secure_drones_v0.parallel_env(
+            scenario=sc, max_cycles=policy.episode_length(laps=2), **kw
+        )
+        record_episode(RolloutRecorder(env), policy, path, seed=seed)
+    else:
+        env = secure_drones_v0.parallel_env(
+            scenario=sc, max_cycles=4 * policy.episode_length(laps=2), **kw
+        )
+        rec = RolloutRecorder(env)
+        obs, infos = rec.reset(seed=seed)
+        policy.reset()
+        done = 0
+        while rec.agents and not policy.finished:
+            obs, _, _, _, infos = rec.step(policy(obs, infos))
+            done += 1
+        rec.write(path, loop=policy.lasso_loop(done + 1))
+    out = []
+    for crossing in ("synchronous", "any-order"):
+        try:
+            out.append(bool(verify(path, sc, crossing=crossing).ok))
+        except RolloutError:  # not a run of the abstraction: not ok
+            out.append(False)
+    return out[0], out[1]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="two_drones", help="geometric scenario")
+    ap.add_argument("--seeds", type=int, default=20, help="episodes per level and policy")
+    ap.add_argument("--levels", type=int, default=len(LEVELS), help="first N noise levels")
+    ap.add_argument("--policies", nargs="*", default=list(POLICIES), choices=POLICIES)
+    ap.add_argument("--out", help="write the results as JSON")
+    ap.add_argument("--plot", help="write the success curve (PNG)")
+    args = ap.parse_args(argv)
+    from secmarl.abstraction import build_wts
+    from secmarl.envs.reference import CoordinatedPlannerPolicy, SecurePlannerPolicy
+    from secmarl.plan import plan
+    from secmarl.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    wts = build_wts(sc)
+    plans = {
+        "paper": plan(sc, wts=wts),
+        "robust": plan(sc, wts=wts, crossing="any-order"),
+    }
+    plans["robust+coord"] = plans["robust"]
+    plans["paper+coord"] = plans["paper"]
+    results = {"scenario": args.scenario, "seeds": args.seeds, "levels": [], "costs": {}}
+    for name, p in plans.items():
+        results["costs"][name] = p.cost
+    print(f"{args.scenario}: J paper {plans['paper'].cost:.2f}, robust {plans['robust'].cost:.2f}")
+    print("| process_noise | input_disturbance | " + " | ".join(args.policies) + " |")
+    print("|---|---|" + "---|" * len(args.policies))
+    with tempfile.TemporaryDirectory() as tmp:
+        for noise in LEVELS[: args.levels]:
+            row = {"process_noise": noise[0], "input_disturbance": noise[1]}
+            cells = []
+            for name in args.policies:
+                coord = name.endswith("+coord")
+                cls = CoordinatedPlannerPolicy if coord else SecurePlannerPolicy
+                policy = cls(sc, plan=plans[name], wts=wts)
+                ok = ok_any = 0
+                t = time.perf_counter()
+                for seed in range(args.seeds):
+                    a, b = _episode(sc, policy, coord, noise, seed, Path(tmp) / "r.jsonl")
+                    ok += a
+                    ok_any += b
+                row[name] = {"ok": ok, "ok_any_order": ok_any, "seconds": time.perf_counter() - t}
+                cells.append(f"{ok}/{args.seeds} ({ok_any})")
+            results["levels"].append(row)
+            print(f"| {noise[0]} | {noise[1]} | " + " | ".join(cells) + " |", flush=True)
+    if args.out:
+        Path(args.out).write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    if args.plot:
+        _plot(args.plot, results, args.policies)
+    return 0
+
+
+def _plot(path, results, policies) -> None:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 3.6))
+    ax = fig.add_subplot(1, 1, 1)
+    xs = [r["input_disturbance"] for r in results["levels"]]
+    for name in policies:
+        ys = [r[name]["ok"] / results["seeds"] for r in results["levels"]]
+        ax.plot(xs, ys, "o-", label=f"{name} (J {results['costs'][name]:.1f})")
+    ax.set_xlabel("input_disturbance (process_noise = input_disturbance / 10)")
+    ax.set_ylabel(f"verifier ok ({results['seeds']} seeds)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(results["scenario"])
+    fig.tight_layout()
+    with contextlib.suppress(FileExistsError):
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
