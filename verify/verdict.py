@@ -102,6 +102,9 @@ class TypeBResult:
         observation with, the 0-based step, and its time (``None`` if the log has no times).
     region, observation
         The agent's region and observation symbol at that step.
+    intermediate : tuple of str or None
+        ``crossing="any-order"``: the intermediate global state (region per agent) of the
+        step into ``step`` in which the agent is exposed (``None`` if the step end is).
     """
 
     verdict: SecurityVerdict
@@ -110,6 +113,7 @@ class TypeBResult:
     time: float | None = None
     region: str | None = None
     observation: str | None = None
+    intermediate: tuple[str, ...] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {
@@ -120,6 +124,8 @@ class TypeBResult:
         }
         if self.verdict == "insecure":
             d.update(region=self.region, observation=self.observation)
+            if self.intermediate is not None:
+                d["intermediate"] = list(self.intermediate)
         return d
 
 
@@ -162,6 +168,7 @@ class Verdict:
     warnings: tuple[str, ...] = field(default=())
     scenario_file: str | None = None
     scenario_sha256: str | None = None
+    crossing: str = "synchronous"
 
     def to_dict(self) -> dict[str, Any]:
         """The ``secmarl.verdict/1`` JSON object (see ``docs/formats.md``)."""
@@ -179,6 +186,7 @@ class Verdict:
             "type_a": self.type_a.to_dict(),
             "type_b": self.type_b.to_dict(),
             "warnings": list(self.warnings),
+            "crossing": self.crossing,
         }
 
     def to_json(self, **kwargs: Any) -> str:

@@ -51,6 +51,27 @@ def register(subparsers) -> None:
         default="fast",
         help="fast (default) or the paper's Algorithm 1 as written (slow baseline)",
     )
+    p.add_argument(
+        "--objective",
+        choices=("lasso", "run"),
+        default="lasso",
+        help="lasso (default): Algorithm 1; run: the cheapest run, each run at its own split"
+        " (shortest pre-period and period; docs/planning.md)",
+    )
+    p.add_argument(
+        "--copies",
+        choices=("paper", "task-safe"),
+        default="paper",
+        help="paper (default): Definition 5's copies, ties broken towards credible ones;"
+        " task-safe: copies must keep the task's invariants G b (docs/planning.md)",
+    )
+    p.add_argument(
+        "--crossing",
+        choices=("synchronous", "any-order"),
+        default="synchronous",
+        help="synchronous (default): Definition 7; any-order: secure for every order of the"
+        " agents' crossings within a step (docs/planning.md)",
+    )
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
     p.add_argument(
@@ -119,6 +140,12 @@ def plan_document(plan, scenario_name: str) -> dict:
         "suffix": _names(plan.regions, plan.suffix),
         "copy_prefix": _names(plan.regions, plan.copy_prefix),
         "copy_suffix": _names(plan.regions, plan.copy_suffix),
+        "objective": plan.objective,
+        "run_prefix": plan.run_prefix,
+        "run_period": plan.run_period,
+        "copies": plan.copies,
+        "credible": plan.credible,
+        "crossing": plan.crossing,
         "stats": {
             "algorithm": s.algorithm,
             "product_states": s.product_states,
@@ -221,6 +248,7 @@ def _run(args: argparse.Namespace) -> int:
             security=args.security,
             wts=wts,
             automaton=automaton,
+            objective=args.objective,
         )
         security = args.security or scenario.task.security
         if args.json:
@@ -258,7 +286,13 @@ def _run(args: argparse.Namespace) -> int:
     try:
         with budget_scope(budget):
             p = plan(
-                scenario, security=args.security, algorithm=args.algorithm, automaton=automaton
+                scenario,
+                security=args.security,
+                algorithm=args.algorithm,
+                automaton=automaton,
+                objective=args.objective,
+                copies=args.copies,
+                crossing=args.crossing,
             )
     except NoPlanError as err:
         if args.explain and err.diagnosis is not None:
@@ -386,6 +420,11 @@ def _print_plan(p, name: str) -> None:
         f"  cost {p.cost:.6g} = {p.beta:g} * {p.prefix_cost:.6g} + {1 - p.beta:g} * "
         f"{p.suffix_cost:.6g}"
     )
+    if p.objective == "run":
+        print(
+            f"  objective run: the real run's own split has {p.run_prefix} prefix state(s) and"
+            f" period {p.run_period}"
+        )
     print(f"  real   {_fmt(p.regions, p.prefix)} [{_fmt(p.regions, p.suffix)}]^w")
     if p.copy_prefix is not None:
         print(f"  copy   {_fmt(p.regions, p.copy_prefix)} [{_fmt(p.regions, p.copy_suffix)}]^w")
