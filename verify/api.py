@@ -36,7 +36,7 @@ from secmarl.errors import RolloutError, ScenarioError
 from .discretize import DiscretePath, apply_semantics, discretize
 from .finite import DEFAULT_LAPS, FiniteScores, finite_scores
 from .rollout import Rollout, read_rollout
-from .security import type_a, type_b
+from .security import type_a, type_b, type_b_any_order
 from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
 from .write import write_discrete_rollout  # noqa: F401 (doctest)
 
@@ -55,6 +55,7 @@ def verify(
     *,
     security: str | None = None,
     semantics: str = "stutter",
+    crossing: str = "synchronous",
     laps: int = DEFAULT_LAPS,
 ) -> Verdict:
     """Verify one rollout against its scenario's task and security requirement.
@@ -72,6 +73,10 @@ def verify(
         For finite logs: ``"stutter"`` (the last global state repeats forever, Definition 4's
         convention; the default) or ``"finite"`` (LTL3 verdict, security on the finite path).
         Lasso logs are always checked exactly (``semantics = "lasso"`` in the verdict).
+    crossing
+        ``"synchronous"`` (default, Definition 7) or ``"any-order"``: agents that switch
+        between the same two samples may have crossed in any order, and Type-B must hold on
+        every intermediate state (Type-A needs nothing more: a copy crosses with its agent).
         With ``"finite"`` the verdict also carries :attr:`Verdict.finite`
         (:class:`~secmarl.verify.finite.FiniteScores`: verified accepting laps, safety part,
         Type-A/B on the logged path, ``task``), for lasso logs on the logged records alone.
@@ -91,15 +96,22 @@ def verify(
     """
     if semantics not in SEMANTICS:
         raise ValueError(f"semantics must be one of {SEMANTICS}, got {semantics!r}")
+    if crossing not in ("synchronous", "any-order"):
+        raise ValueError(f"crossing must be synchronous or any-order, got {crossing!r}")
     ro = rollout if isinstance(rollout, Rollout) else read_rollout(rollout)
     sc = resolve_scenario(ro, scenario)
     sc, wts, partition = _context(sc)
     kind = sc.task.security if security is None else security
     if kind not in SECURITY_KINDS:
         raise ValueError(f"security must be one of {SECURITY_KINDS}, got {kind!r}")
-    warnings = list(_agent_warnings(ro, sc))
+    warnings = list(_agent_warnings(ro, sc)) + _time_warnings(ro)
     path = discretize(ro, sc, wts, partition if ro.kind == "continuous" else None)
     path, used = apply_semantics(path, semantics)
+    if semantics == "finite" and used == "lasso":
+        warnings.append(
+            f"semantics 'finite' does not apply: the log is a lasso (loop = {ro.loop}), "
+            "checked exactly as the infinite run prefix (cycle)^omega"
+        )
     warnings += path.warnings
     if path.stutter:
         last = path.states[-1]
@@ -120,7 +132,7 @@ def verify(
             field="task.ltl",
         ) from None
     ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
-    tb = _type_b(path, wts, sc, names) if "B" in kind else TypeBResult("not_checked")
+    tb = _type_b(path, wts, sc, names, crossing) if "B" in kind else TypeBResult("not_checked")
     ok = ltl.verdict == "satisfied" and "insecure" not in (ta.verdict, tb.verdict)
     finite = None
     if semantics == "finite":
@@ -138,6 +150,7 @@ def verify(
         warnings=tuple(warnings),
         scenario_file=None if sc.path is None else str(Path(sc.path).resolve()),
         scenario_sha256=_sha256_of(sc),
+        crossing=crossing,
         finite=finite,
     )
 
@@ -264,6 +277,24 @@ def _agent_warnings(ro: Rollout, sc) -> list[str]:
     return [f"log agents {list(ro.agents)} taken by position as the scenario's {list(names)}"]
 
 
+def _time_warnings(ro: Rollout) -> list[str]:
+    """A continuous log whose ``t`` steps disagree with its header's ``dt``."""
+    if ro.kind != "continuous" or ro.t is None or len(ro.t) < 2 or not ro.dt:
+        return []
+    steps = np.diff(np.asarray(ro.t, dtype=float))
+    bad = np.abs(steps - ro.dt) > 1e-6 + 1e-3 * ro.dt
+    if not bad.any():
+        return []
+    k = int(np.argmax(bad))
+    line = ro.line_of(k + 1) if ro.lines is not None else None
+    where = f" (line {line})" if line is not None else ""
+    return [
+        f"t steps disagree with dt = {ro.dt:g}: t[{k + 1}] - t[{k}] = {steps[k]:g}{where}, "
+        f"{int(bad.sum())} of {len(steps)} steps differ; reported times are the log's t, and "
+        "a loop closes dt after the last sample"
+    ]
+
+
 # ----------------------------------------------------------------------------------------------
 # the checks
 
@@ -334,16 +365,26 @@ def _after(aut, prefix: list[frozenset[str]]):
 def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
     from secmarl.ltl import accepts_lasso, ltl3
 
+    from .counterexample import counterexample
+
     formula = (sc.task.ltl or "").strip() or "true"
     if path.loop is None:
         letters = _letters(path, wts, None)
-        return LTLResult(ltl3(formula, letters), formula, "ltl3")
+        verdict = ltl3(formula, letters)
+        cx = None
+        if verdict != "satisfied":
+            aut = _automaton(formula)
+            cx = counterexample(formula, aut, [a & aut.aps for a in letters], None)
+        return LTLResult(verdict, formula, "ltl3", cx)
     aut = _automaton(formula)
     letters = _letters(path, wts, frozenset(aut.aps))
     ids: dict[frozenset[str], int] = {}
     n, k = fold_lasso(np.array([ids.setdefault(a, len(ids)) for a in letters]), path.loop)
     ok = accepts_lasso(_after(aut, letters[:k]), [], letters[k:n])
-    return LTLResult("satisfied" if ok else "violated", formula, "automaton")
+    if ok:
+        return LTLResult("satisfied", formula, "automaton")
+    cx = counterexample(formula, aut, letters, path.loop)
+    return LTLResult("violated", formula, "automaton", cx)
 
 
 def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
@@ -371,10 +412,24 @@ def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
     return TypeAResult("secure", copy=copy, copy_loop=copy_loop)
 
 
-def _type_b(path: DiscretePath, wts, sc, names) -> TypeBResult:
-    out = type_b(path.states, wts)
+def _type_b(path: DiscretePath, wts, sc, names, crossing="synchronous") -> TypeBResult:
+    if crossing == "any-order":
+        out = type_b_any_order(path.states, None if path.stutter else path.loop, wts)
+    else:
+        out = type_b(path.states, wts)
     if out.secure:
         return TypeBResult("secure")
+    if out.intermediate is not None:
+        q = out.intermediate[out.agent]
+        return TypeBResult(
+            "insecure",
+            agent=sc.agents[out.agent].name,
+            step=out.step,
+            time=path.time_of(out.step),
+            region=names[q],
+            observation=wts[out.agent].observations[q],
+            intermediate=tuple(names[r] for r in out.intermediate),
+        )
     q = int(path.states[out.step, out.agent])
     return TypeBResult(
         "insecure",

@@ -35,14 +35,22 @@ class LTLResult:
         The task formula that was checked.
     method : str
         ``"automaton"`` (product of the Büchi automaton with the lasso) or ``"ltl3"``.
+    counterexample : dict or None
+        When not satisfied: why (:func:`secmarl.verify.counterexample.counterexample`: the
+        Büchi states along the path, the first step after which no continuation can satisfy
+        the task, the verdict of each top-level conjunct).
     """
 
     verdict: Literal["satisfied", "violated", "inconclusive"]
     formula: str
     method: str = "automaton"
+    counterexample: dict[str, Any] | None = field(default=None, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"verdict": self.verdict, "formula": self.formula, "method": self.method}
+        d = {"verdict": self.verdict, "formula": self.formula, "method": self.method}
+        if self.counterexample is not None:
+            d["counterexample"] = self.counterexample
+        return d
 
 
 @dataclass(frozen=True)
@@ -94,6 +102,9 @@ class TypeBResult:
         observation with, the 0-based step, and its time (``None`` if the log has no times).
     region, observation
         The agent's region and observation symbol at that step.
+    intermediate : tuple of str or None
+        ``crossing="any-order"``: the intermediate global state (region per agent) of the
+        step into ``step`` in which the agent is exposed (``None`` if the step end is).
     """
 
     verdict: SecurityVerdict
@@ -102,6 +113,7 @@ class TypeBResult:
     time: float | None = None
     region: str | None = None
     observation: str | None = None
+    intermediate: tuple[str, ...] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {
@@ -112,6 +124,8 @@ class TypeBResult:
         }
         if self.verdict == "insecure":
             d.update(region=self.region, observation=self.observation)
+            if self.intermediate is not None:
+                d["intermediate"] = list(self.intermediate)
         return d
 
 
@@ -158,6 +172,7 @@ class Verdict:
     warnings: tuple[str, ...] = field(default=())
     scenario_file: str | None = None
     scenario_sha256: str | None = None
+    crossing: str = "synchronous"
     finite: Any = None
 
     def to_dict(self) -> dict[str, Any]:
@@ -176,6 +191,7 @@ class Verdict:
             "type_a": self.type_a.to_dict(),
             "type_b": self.type_b.to_dict(),
             "warnings": list(self.warnings),
+            "crossing": self.crossing,
             **({"finite": self.finite.to_dict()} if self.finite is not None else {}),
         }
 

@@ -5,7 +5,9 @@ its continuous trajectory in the verifier's rollout format (a discrete rollout f
 scenarios); ``--plot out.png`` draws per agent the real and the copy trajectory over the
 partition; ``--evaluate LASSO.json`` instead checks that a plan document's ``prefix``/``suffix``
 (and ``copy_prefix``/``copy_suffix`` if present) is a run of the secure product and prints its
-cost under the planner's objective.  Exit codes: 0 ok, 1 no plan / not a run, 2 bad input.
+cost under the planner's objective; ``--explain`` prints, when there is no plan, which
+requirement fails (diagnosis by relaxation: task, Type-B, Type-A) and why.  Exit codes: 0 ok,
+1 no plan / not a run, 2 bad input.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import sys
 from pathlib import Path
 
 from secmarl.cli._args import nonnegative_int, positive_float
-from secmarl.errors import InputError, OutputError, PlanFormatError
+from secmarl.errors import InputError, NoPlanError, OutputError, PlanFormatError
 
 __all__ = ["register", "plan_document", "read_lasso_document", "PLAN_FORMAT", "EVAL_FORMAT"]
 
@@ -26,13 +28,15 @@ EVAL_FORMAT = "secmarl.plan-evaluation/1"
 #: Default of ``--max-states``: stops a blown-up search after a few GB instead of being killed.
 DEFAULT_MAX_STATES = 2_000_000
 
+DIAGNOSIS_FORMAT = "secmarl.plan-diagnosis/1"
+
 
 def register(subparsers) -> None:
     """Add the ``plan`` sub-command."""
     p = subparsers.add_parser(
         "plan",
         help="optimal secure plan of a scenario (Algorithm 1)",
-        description=__doc__.split("\n\n")[1].replace("\n", " "),
+        description=__doc__.split("\n\n")[1].replace("\n", " ").replace("``", ""),
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file or packaged name")
     p.add_argument(
@@ -46,6 +50,27 @@ def register(subparsers) -> None:
         choices=("fast", "paper"),
         default="fast",
         help="fast (default) or the paper's Algorithm 1 as written (slow baseline)",
+    )
+    p.add_argument(
+        "--objective",
+        choices=("lasso", "run"),
+        default="lasso",
+        help="lasso (default): Algorithm 1; run: the cheapest run, each run at its own split"
+        " (shortest pre-period and period; docs/planning.md)",
+    )
+    p.add_argument(
+        "--copies",
+        choices=("paper", "task-safe"),
+        default="paper",
+        help="paper (default): Definition 5's copies, ties broken towards credible ones;"
+        " task-safe: copies must keep the task's invariants G b (docs/planning.md)",
+    )
+    p.add_argument(
+        "--crossing",
+        choices=("synchronous", "any-order"),
+        default="synchronous",
+        help="synchronous (default): Definition 7; any-order: secure for every order of the"
+        " agents' crossings within a step (docs/planning.md)",
     )
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
@@ -64,6 +89,12 @@ def register(subparsers) -> None:
         "--timeline",
         metavar="OUT.png",
         help="draw the security argument step by step (real / copy regions and observations)",
+    )
+    p.add_argument(
+        "--explain",
+        action="store_true",
+        help="when there is no plan, print the long diagnosis: which requirement fails (task, "
+        "Type-B, Type-A) and why (agents, regions, observations, unreachable Büchi states)",
     )
     p.add_argument(
         "--evaluate",
@@ -109,6 +140,12 @@ def plan_document(plan, scenario_name: str) -> dict:
         "suffix": _names(plan.regions, plan.suffix),
         "copy_prefix": _names(plan.regions, plan.copy_prefix),
         "copy_suffix": _names(plan.regions, plan.copy_suffix),
+        "objective": plan.objective,
+        "run_prefix": plan.run_prefix,
+        "run_period": plan.run_period,
+        "copies": plan.copies,
+        "credible": plan.credible,
+        "crossing": plan.crossing,
         "stats": {
             "algorithm": s.algorithm,
             "product_states": s.product_states,
@@ -211,6 +248,7 @@ def _run(args: argparse.Namespace) -> int:
             security=args.security,
             wts=wts,
             automaton=automaton,
+            objective=args.objective,
         )
         security = args.security or scenario.task.security
         if args.json:
@@ -245,8 +283,21 @@ def _run(args: argparse.Namespace) -> int:
             "needs --plot OUT.png (the figure to draw the comparison in)", field="--compare-with"
         )
     budget = Budget(max_states=args.max_states or None, timeout=args.timeout)
-    with budget_scope(budget):
-        p = plan(scenario, security=args.security, algorithm=args.algorithm, automaton=automaton)
+    try:
+        with budget_scope(budget):
+            p = plan(
+                scenario,
+                security=args.security,
+                algorithm=args.algorithm,
+                automaton=automaton,
+                objective=args.objective,
+                copies=args.copies,
+                crossing=args.crossing,
+            )
+    except NoPlanError as err:
+        if args.explain and err.diagnosis is not None:
+            _print_diagnosis(err.diagnosis, scenario.name, args.json)
+        raise
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
         print(json.dumps(plan_document(p, name), indent=2))
@@ -340,6 +391,24 @@ def _check_outputs(args: argparse.Namespace, scenario) -> None:
             )
 
 
+def _print_diagnosis(d, name: str, as_json: bool) -> None:
+    if as_json:
+        doc = {
+            "format": DIAGNOSIS_FORMAT,
+            "scenario": name,
+            "security": d.security,
+            "failing": d.failing,
+            "relaxations": [{"security": k, "plan": ok} for k, ok in d.relaxations],
+            "summary": d.summary,
+            "details": list(d.details),
+        }
+        print(json.dumps(doc, indent=2))
+        return
+    print(f"{name}: no plan (security {d.security}); failing requirement: {d.failing}")
+    for line in d.details:
+        print(f"  - {line}")
+
+
 def _fmt(regions, seq) -> str:
     return " ".join("(" + ",".join(regions[i] for i in q) + ")" for q in seq)
 
@@ -351,6 +420,11 @@ def _print_plan(p, name: str) -> None:
         f"  cost {p.cost:.6g} = {p.beta:g} * {p.prefix_cost:.6g} + {1 - p.beta:g} * "
         f"{p.suffix_cost:.6g}"
     )
+    if p.objective == "run":
+        print(
+            f"  objective run: the real run's own split has {p.run_prefix} prefix state(s) and"
+            f" period {p.run_period}"
+        )
     print(f"  real   {_fmt(p.regions, p.prefix)} [{_fmt(p.regions, p.suffix)}]^w")
     if p.copy_prefix is not None:
         print(f"  copy   {_fmt(p.regions, p.copy_prefix)} [{_fmt(p.regions, p.copy_suffix)}]^w")

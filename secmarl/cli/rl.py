@@ -87,7 +87,12 @@ def register(subparsers: Any) -> None:
         )
 
     tr = sub.add_parser(
-        "train", help="train PPO, SAC or TD3 (centralized, SB3) or shared-policy PPO (RLlib)"
+        "train",
+        help="train PPO, SAC or TD3 (centralized, SB3) or shared-policy PPO (RLlib)",
+        description="Train a stable-baselines3 PPO, SAC or TD3 agent as one centralized "
+        "controller of all drones in secure_drones_v0 and save the model, its metadata and a "
+        "learning curve to --out (with --engine rllib: multi-agent PPO with one policy shared "
+        "by the drones on Ray RLlib, saved as an RLlib checkpoint).",
     )
     common(tr)
     tr.add_argument(
@@ -111,8 +116,20 @@ def register(subparsers: Any) -> None:
         help="rllib: Ray cluster to join (`auto` after `ray start --head` on this machine, or "
         "ray://HOST:10001); default: start a local Ray instance",
     )
-    tr.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
-    tr.add_argument("--steps", type=positive_int, required=True, metavar="N")
+    tr.add_argument(
+        "--algo",
+        choices=("ppo", "sac", "td3"),
+        default="ppo",
+        help="stable-baselines3 algorithm (default ppo)",
+    )
+    tr.add_argument(
+        "--steps",
+        type=positive_int,
+        required=True,
+        metavar="N",
+        help="environment steps to train; PPO trains in whole rollouts of n_steps, so it may "
+        "train (and its progress bar count) up to one rollout more than N",
+    )
     tr.add_argument(
         "--security-penalty",
         type=nonnegative_float,
@@ -137,7 +154,13 @@ def register(subparsers: Any) -> None:
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(func=_train)
 
-    ev = sub.add_parser("eval", help="score policies with the verifier")
+    ev = sub.add_parser(
+        "eval",
+        help="score policies with the verifier",
+        description="Run episodes of each policy (the secure reference planner, a random "
+        "policy or a trained model) and score every logged rollout with secmarl verify: task "
+        "satisfaction, Type-A/B security, runs of the abstraction.",
+    )
     common(ev)
     ev.add_argument(
         "--policy",
@@ -150,7 +173,13 @@ def register(subparsers: Any) -> None:
         "drone2=B.zip one model per drone; module:callable a policy class/factory called with "
         "the parallel env, or a function act(agent, observation) -> input (docs/rl.md)",
     )
-    ev.add_argument("--episodes", type=positive_int, required=True, metavar="K")
+    ev.add_argument(
+        "--episodes",
+        type=positive_int,
+        required=True,
+        metavar="K",
+        help="episodes per policy (seeds seed, seed+1, ...)",
+    )
     ev.add_argument(
         "--security",
         choices=("none", "A", "B", "AB"),
@@ -174,7 +203,12 @@ def register(subparsers: Any) -> None:
     ev.set_defaults(func=_eval)
 
     cp = sub.add_parser(
-        "compare", help="reference vs random vs PPO (plain, security penalty, shield)"
+        "compare",
+        help="reference vs random vs PPO (plain, security penalty, shield)",
+        description="The comparison of docs/rl.md in one command: train PPO without and with "
+        "the security penalty and inside the security shield (several training seeds), "
+        "evaluate them against the reference planner and a random policy with the verifier, "
+        "and write the table, JSON and comparison.png to --out.",
     )
     common(cp)
     cp.add_argument(

@@ -45,6 +45,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="finite logs: repeat the last state forever (stutter, default) or three-valued "
         "LTL on the finite path (finite); lasso logs are always exact",
     )
+    p.add_argument(
+        "--crossing",
+        choices=("synchronous", "any-order"),
+        default="synchronous",
+        help="synchronous (default, Definition 7) or any-order: agents switching between the"
+        " same two samples may have crossed in any order; Type-B on every intermediate state",
+    )
     p.add_argument("--json", action="store_true", help="print secmarl.verdict/1 JSON")
     p.add_argument(
         "--plot",
@@ -56,13 +63,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _one(job: tuple[str, str | None, str | None, str]) -> dict[str, Any]:
+def _one(job: tuple[str, str | None, str | None, str, str]) -> dict[str, Any]:
     """Verify one log; returns ``{"verdict": dict}`` or ``{"error": dict}`` (picklable)."""
     from secmarl.verify import verify
 
-    path, scenario, security, semantics = job
+    path, scenario, security, semantics, crossing = job
     try:
-        v = verify(path, scenario, security=security, semantics=semantics)
+        v = verify(path, scenario, security=security, semantics=semantics, crossing=crossing)
         return {"verdict": v.to_dict()}
     except InputError as err:
         return {
@@ -133,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("draws one rollout: give exactly one ROLLOUT", field="--plot")
         if not Path(args.plot).parent.resolve().is_dir():
             raise InputError("the folder does not exist", file=args.plot)
-    jobs = [(p, args.scenario, args.security, args.semantics) for p in args.rollouts]
+    jobs = [(p, args.scenario, args.security, args.semantics, args.crossing) for p in args.rollouts]
     if args.jobs > 1 and len(jobs) > 1:
         results = _run_pool(jobs, min(args.jobs, len(jobs)))
     else:
@@ -199,6 +206,10 @@ def _table(paths: list[str], objects: list[dict[str, Any]]) -> str:
     lines = [
         "  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip() for r in rows
     ]
+    for path, o in zip(paths, objects, strict=True):
+        cx = o.get("ltl", {}).get("counterexample")
+        if cx is not None:
+            lines.append(f"{path}: ltl {o['ltl']['verdict']}: {cx['reason']}")
     n_ok = sum(1 for o in objects if o.get("ok"))
     n_err = sum(1 for o in objects if "error" in o)
     lines.append(
