@@ -60,7 +60,8 @@ def _strip(rec):
 
 
 def test_shared_and_per_agent_models_score_the_same(shared_model, capsys):
-    per = f"per-agent:drone1={shared_model},drone2={shared_model}"
+    agents = make_parallel_env(CFG).possible_agents
+    per = "per-agent:" + ",".join(f"{a}={shared_model}" for a in agents)
     out = _eval(capsys, f"shared:{shared_model}", per)
     a, b = out.values()
     assert a["episodes"] == 2 and _strip(a) == _strip(b)

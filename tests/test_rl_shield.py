@@ -56,5 +56,6 @@ def test_shield_infos_and_config_roundtrip():
     assert EnvConfig.from_dict(cfg.to_dict()).shield
     env = make_parallel_env(cfg)
     obs, infos = env.reset(seed=1)
-    assert set(infos["drone1"]["shield"]) == {"held", "interventions", "failed"}
-    assert env.observation_space("drone1").shape == obs["drone1"].shape
+    first = env.possible_agents[0]
+    assert set(infos[first]["shield"]) == {"held", "interventions", "failed"}
+    assert env.observation_space(first).shape == obs[first].shape

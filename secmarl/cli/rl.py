@@ -169,8 +169,8 @@ def register(subparsers: Any) -> None:
         metavar="reference|random|PATH|shared:PATH|per-agent:A=PATH,...|module:callable",
         help="policy to score (repeatable): PATH is a centralized model zip from `secmarl rl "
         "train`; shared:PATH one SB3 model acting for every drone on its own observation "
-        "(agent indicator appended if the model expects it); per-agent:drone1=A.zip,"
-        "drone2=B.zip one model per drone; module:callable a policy class/factory called with "
+        "(agent indicator appended if the model expects it); per-agent:drone_1=A.zip,"
+        "drone_2=B.zip one model per drone; module:callable a policy class/factory called with "
         "the parallel env, or a function act(agent, observation) -> input (docs/rl.md)",
     )
     ev.add_argument(

@@ -25,7 +25,7 @@ constructor and call ``set_random_seed(s)`` and ``venv.reset(seed=s)`` yourself.
 
 **Decentralized evaluation.**  :class:`DecentralizedSB3Policy` acts with one SB3 model per
 drone or one shared model for all (``secmarl rl eval --policy shared:MODEL.zip`` and
-``--policy per-agent:drone1=A.zip,drone2=B.zip``); the agent indicator is appended when the
+``--policy per-agent:drone_1=A.zip,drone_2=B.zip``); the agent indicator is appended when the
 model's observation is the drone's plus one slot per drone.  :func:`callable_policy` loads
 ``--policy module:callable``: a class (or factory) called with the parallel environment that
 returns a policy (``actions = policy(observations, infos)``, optional ``reset(seed)``), or a

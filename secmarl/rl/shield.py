@@ -34,7 +34,7 @@ Examples
 >>> from secmarl.rl.factory import EnvConfig, make_parallel_env
 >>> env = make_parallel_env(EnvConfig(shield=True))
 >>> obs, infos = env.reset(seed=0)
->>> infos["drone1"]["shield"]
+>>> infos[env.possible_agents[0]]["shield"]
 {'held': False, 'interventions': 0, 'failed': 0}
 """
 
