@@ -25,6 +25,7 @@ __all__ = [
     "BackendUnavailableError",
     "NoPlanError",
     "SolverError",
+    "TranslationBudgetError",
 ]
 
 
@@ -150,3 +151,35 @@ def _rebuild_noplan(message, stage):
 
 class SolverError(SecmarlError, RuntimeError):
     """A numerical solver failed in a way that is not an infeasibility verdict."""
+
+
+class TranslationBudgetError(InputError):
+    """LTL -> Büchi translation stopped at its state budget (the CLI exits with code 2).
+
+    Parameters
+    ----------
+    message
+        What was exceeded, naming the stage and the size reached.
+    stage
+        The stage that hit the budget (``"degeneralize"``, ...).
+    size, limit
+        The size reached and the budget.
+    """
+
+    def __init__(self, message: str, *, stage: str, size: int, limit: int, **where) -> None:
+        self.stage = stage
+        self.size = size
+        self.limit = limit
+        super().__init__(message, **where)
+
+    def __reduce__(self):
+        return (
+            _rebuild_budget,
+            (self.message, self.stage, self.size, self.limit, self.file, self.line, self.field),
+        )
+
+
+def _rebuild_budget(message, stage, size, limit, file, line, field):
+    return TranslationBudgetError(
+        message, stage=stage, size=size, limit=limit, file=file, line=line, field=field
+    )

@@ -210,16 +210,15 @@ def test_cube_rejects_contradiction() -> None:
         Cube(frozenset({"a"}), frozenset({"a"}))
 
 
-def plain_ltl2ba(f: Formula) -> BuchiAutomaton:
-    """Steps 1-4 only (Gastin-Oddoux, no extra reductions), identity order, level 0."""
+def plain_ltl2ba(f: Formula, top: bool = False) -> BuchiAutomaton:
+    """Steps 1-4 only (Gastin-Oddoux, no extra reductions), identity order, level 0 or r."""
     from secmarl.ltl.formula import nnf, simplify
-    from secmarl.ltl.gba import build_gba, degeneralize
+    from secmarl.ltl.gba import build_ba
     from secmarl.ltl.translate import ba_from_masks
     from secmarl.ltl.vwaa import build_vwaa
 
     aps = tuple(sorted(f.aps))
-    gba = build_gba(build_vwaa(simplify(nnf(f)), aps))
-    trans, init, acc = degeneralize([list(t) for t in gba.trans], list(gba.initial), gba.n_acc)
+    trans, init, acc = build_ba(build_vwaa(simplify(nnf(f)), aps), start_top=top)
     return ba_from_masks(trans, init, acc, aps, f.aps)
 
 
@@ -229,8 +228,11 @@ def test_plain_pipeline_is_correct_and_reductions_never_grow() -> None:
         props = ["a", "b", "c"][: rng.choice([2, 3])]
         f = random_formula(rng, 4, props)
         plain, reduced = plain_ltl2ba(f), translate(f)
+        top = plain_ltl2ba(f, top=True)
         assert reduced.n_states <= max(plain.n_states, 1)
         for _ in range(4):
             prefix = [random_letter(rng, props) for _ in range(rng.randint(0, 3))]
             cycle = [random_letter(rng, props) for _ in range(rng.randint(1, 3))]
-            assert accepts_lasso(plain, prefix, cycle) == evaluate_lasso(f, prefix, cycle)
+            truth = evaluate_lasso(f, prefix, cycle)
+            assert accepts_lasso(plain, prefix, cycle) == truth, (str(f), prefix, cycle)
+            assert accepts_lasso(top, prefix, cycle) == truth, (str(f), prefix, cycle)

@@ -1,9 +1,11 @@
 """``secmarl ltl``: translate LTL formulas to Büchi automata and check lasso words.
 
-``secmarl ltl translate FORMULA [--backend builtin|spot] [--dot | --json]`` prints the automaton
-(states, edges with guards, accepting states); ``secmarl ltl check FORMULA --word W
-[--method automaton|direct]`` prints ``satisfied`` (exit 0) or ``violated`` (exit 1) for the lasso
-word ``W`` in Spot's syntax (``'a; b; cycle{c}'``).  Bad formulas or words exit with code 2.
+``secmarl ltl translate FORMULA [--backend builtin|spot] [--max-states N] [--dot | --json]``
+prints the automaton (states, edges with guards, accepting states), or exits 2 naming the stage
+and size reached when the automaton would exceed the state budget; ``secmarl ltl check FORMULA
+--word W [--method automaton|direct]`` prints ``satisfied`` (exit 0) or ``violated`` (exit 1)
+for the lasso word ``W`` in Spot's syntax (``'a; b; cycle{c}'``).  Bad formulas or words exit
+with code 2.
 """
 
 from __future__ import annotations
@@ -11,8 +13,11 @@ from __future__ import annotations
 import argparse
 import json
 
+from secmarl.cli._args import positive_int
 from secmarl.ltl import accepts_lasso, evaluate_lasso, parse, parse_word, translate
 from secmarl.ltl.backends import BACKENDS
+from secmarl.ltl.gba import TRANSITIONS_PER_STATE
+from secmarl.ltl.translate import DEFAULT_MAX_STATES
 
 __all__ = ["register"]
 
@@ -29,7 +34,21 @@ def register(subparsers) -> None:
 
     t = sub.add_parser("translate", help="print the Büchi automaton of a formula")
     t.add_argument("formula", metavar="FORMULA", help="LTL formula in Spot's syntax")
-    t.add_argument("--backend", choices=sorted(BACKENDS), default="builtin")
+    t.add_argument(
+        "--backend",
+        choices=sorted(BACKENDS),
+        default="builtin",
+        help="translator: the built-in LTL2BA-style one (default) or Spot",
+    )
+    t.add_argument(
+        "--max-states",
+        type=positive_int,
+        default=DEFAULT_MAX_STATES,
+        metavar="N",
+        help=f"state budget (default {DEFAULT_MAX_STATES}; the built-in translator also stops "
+        f"past {TRANSITIONS_PER_STATE}*N transitions): beyond it, exit 2 with the stage and "
+        "size reached",
+    )
     fmt = t.add_mutually_exclusive_group()
     fmt.add_argument("--dot", action="store_true", help="Graphviz output")
     fmt.add_argument("--json", action="store_true", help="JSON output")
@@ -55,7 +74,7 @@ def register(subparsers) -> None:
 
 def _translate(args: argparse.Namespace) -> int:
     formula = parse(args.formula, field="FORMULA")
-    aut = translate(formula, backend=args.backend)
+    aut = translate(formula, backend=args.backend, max_states=args.max_states)
     if args.dot:
         print(aut.to_dot(), end="")
     elif args.json:

@@ -17,11 +17,11 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from secmarl.errors import BackendUnavailableError, InputError
+from secmarl.errors import BackendUnavailableError, InputError, TranslationBudgetError
 from secmarl.ltl.automaton import BuchiAutomaton
 from secmarl.ltl.formula import Formula, nnf
 from secmarl.ltl.parser import parse
-from secmarl.ltl.translate import ba_from_masks, translate_builtin
+from secmarl.ltl.translate import DEFAULT_MAX_STATES, ba_from_masks, translate_builtin
 
 __all__ = [
     "Backend",
@@ -64,8 +64,8 @@ class BuiltinBackend:
     def available(self) -> bool:
         return True
 
-    def translate(self, formula: Formula) -> BuchiAutomaton:
-        return translate_builtin(formula)
+    def translate(self, formula: Formula, *, max_states: int | None = None) -> BuchiAutomaton:
+        return translate_builtin(formula, max_states=max_states)
 
 
 def _import_spot():
@@ -143,7 +143,9 @@ def get_backend(backend: str | Backend) -> Backend:
     raise TypeError(f"backend must be a name or a Backend, got {type(backend).__name__}")
 
 
-def translate(formula: Formula | str, backend: str | Backend = "builtin") -> BuchiAutomaton:
+def translate(
+    formula: Formula | str, backend: str | Backend = "builtin", *, max_states: int | None = None
+) -> BuchiAutomaton:
     """Translate an LTL formula (or its text) to a nondeterministic Büchi automaton.
 
     Parameters
@@ -152,15 +154,34 @@ def translate(formula: Formula | str, backend: str | Backend = "builtin") -> Buc
         A :class:`~secmarl.ltl.formula.Formula` or text in Spot's syntax.
     backend
         ``"builtin"`` (default), ``"spot"``, or an object implementing :class:`Backend`.
+    max_states
+        State budget (default :data:`secmarl.ltl.translate.DEFAULT_MAX_STATES`).  The built-in
+        translator stops as soon as its degeneralized automaton would exceed it; other backends'
+        results are checked afterwards.
 
     Raises
     ------
     LTLSyntaxError
         If ``formula`` is text that does not parse.
+    TranslationBudgetError
+        If the automaton would exceed ``max_states`` (the message names the stage and size).
     BackendUnavailableError
         If ``backend="spot"`` and Spot's Python bindings are not installed.
     """
     f = parse(formula) if isinstance(formula, str) else formula
     if not isinstance(f, Formula):
         raise TypeError(f"translate() needs a Formula or str, got {type(formula).__name__}")
-    return get_backend(backend).translate(f)
+    impl = get_backend(backend)
+    if isinstance(impl, BuiltinBackend):
+        return impl.translate(f, max_states=max_states)
+    aut = impl.translate(f)
+    limit = DEFAULT_MAX_STATES if max_states is None else max_states
+    if aut.n_states > limit:
+        raise TranslationBudgetError(
+            f"the {impl.name} backend's automaton has {aut.n_states} states, more than the "
+            f"budget of {limit} (stage: {impl.name} translation)",
+            stage=f"{impl.name} translation",
+            size=aut.n_states,
+            limit=limit,
+        )
+    return aut

@@ -312,136 +312,167 @@ _DUAL = {"and": "or", "or": "and", "U": "R", "R": "U", "W": "M", "M": "W", "F": 
 def nnf(f: Formula) -> Formula:
     """Negation normal form: negations only on propositions; ``xor -> <->`` expanded.
 
-    The result uses ``true false ap not(ap) and or X F G U R W M``.
+    The result uses ``true false ap not(ap) and or X F G U R W M``.  Iterative (an explicit
+    stack), so formulas nested thousands deep are fine.
     """
     memo: dict[tuple[int, bool], Formula] = {}
 
-    def go(g: Formula, neg: bool) -> Formula:
-        key = (id(g), neg)
-        hit = memo.get(key)
-        if hit is not None:
-            return hit
+    def deps(g: Formula, neg: bool) -> list[tuple[Formula, bool]]:
         op = g.op
-        if op == "true":
-            out = FALSE if neg else TRUE
-        elif op == "false":
-            out = TRUE if neg else FALSE
-        elif op == "ap":
-            out = lnot(g) if neg else g
-        elif op == "not":
-            out = go(g.args[0], not neg)
-        elif op in ("and", "or", "U", "R", "W", "M"):
-            a, b = (go(x, neg) for x in g.args)
-            out = Formula(_DUAL[op] if neg else op, (a, b))
-        elif op in ("F", "G"):
-            out = Formula(_DUAL[op] if neg else op, (go(g.args[0], neg),))
-        elif op == "X":
-            out = next_(go(g.args[0], neg))
-        elif op == "implies":  # a -> b  ==  !a | b
+        if op in ("true", "false", "ap"):
+            return []
+        if op == "not":
+            return [(g.args[0], not neg)]
+        if op in ("and", "or", "U", "R", "W", "M", "F", "G", "X"):
+            return [(a, neg) for a in g.args]
+        if op == "implies":
             a, b = g.args
-            out = land(go(a, False), go(b, True)) if neg else lor(go(a, True), go(b, False))
-        elif op in ("equiv", "xor"):
+            return [(a, False), (b, True)] if neg else [(a, True), (b, False)]
+        if op in ("equiv", "xor"):
             a, b = g.args
-            positive = (op == "equiv") != neg  # equivalence wanted
-            if positive:
-                out = lor(land(go(a, False), go(b, False)), land(go(a, True), go(b, True)))
-            else:
-                out = lor(land(go(a, False), go(b, True)), land(go(a, True), go(b, False)))
-        else:  # pragma: no cover - all operators handled
-            raise ValueError(f"unknown operator {op!r}")
-        memo[key] = out
-        return out
+            return [(a, False), (a, True), (b, False), (b, True)]
+        raise ValueError(f"unknown operator {op!r}")  # pragma: no cover
 
-    return go(f, False)
+    def build(g: Formula, neg: bool) -> Formula:
+        op = g.op
+
+        def go(x: Formula, n: bool) -> Formula:
+            return memo[(id(x), n)]
+
+        if op == "true":
+            return FALSE if neg else TRUE
+        if op == "false":
+            return TRUE if neg else FALSE
+        if op == "ap":
+            return lnot(g) if neg else g
+        if op == "not":
+            return go(g.args[0], not neg)
+        if op in ("and", "or", "U", "R", "W", "M"):
+            a, b = (go(x, neg) for x in g.args)
+            return Formula(_DUAL[op] if neg else op, (a, b))
+        if op in ("F", "G"):
+            return Formula(_DUAL[op] if neg else op, (go(g.args[0], neg),))
+        if op == "X":
+            return next_(go(g.args[0], neg))
+        if op == "implies":  # a -> b  ==  !a | b
+            a, b = g.args
+            return land(go(a, False), go(b, True)) if neg else lor(go(a, True), go(b, False))
+        a, b = g.args  # equiv, xor
+        if (op == "equiv") != neg:  # equivalence wanted
+            return lor(land(go(a, False), go(b, False)), land(go(a, True), go(b, True)))
+        return lor(land(go(a, False), go(b, True)), land(go(a, True), go(b, False)))
+
+    stack = [(f, False)]
+    while stack:
+        g, neg = stack[-1]
+        key = (id(g), neg)
+        if key in memo:
+            stack.pop()
+            continue
+        missing = [d for d in deps(g, neg) if (id(d[0]), d[1]) not in memo]
+        if missing:
+            stack.extend(missing)
+            continue
+        stack.pop()
+        memo[key] = build(g, neg)
+    return memo[(id(f), False)]
+
+
+def _neg_lit(x: Formula) -> Formula | None:
+    if x.op == "ap":
+        return lnot(x)
+    if x.op == "not" and x.args[0].op == "ap":
+        return x.args[0]
+    return None
+
+
+def _simplify_node(op: str, args: tuple[Formula, ...], g: Formula) -> Formula:
+    """One bottom-up rewrite step of :func:`simplify` (``args`` already simplified)."""
+    out = Formula(op, args, g.name) if args else g
+    if op == "and":
+        a, b = args
+        if a is FALSE or b is FALSE or _neg_lit(a) is b:
+            return FALSE
+        if a is TRUE:
+            return b
+        if b is TRUE or a is b:
+            return a
+        if a.op == b.op == "G" and "F" not in (a.args[0].op, b.args[0].op):  # G a & G b
+            return _simplify_node("G", (_simplify_node("and", (a.args[0], b.args[0]), g),), g)
+        if a.op == b.op == "X":  # X a & X b = X (a & b)
+            return _simplify_node("X", (_simplify_node("and", (a.args[0], b.args[0]), g),), g)
+    elif op == "or":
+        a, b = args
+        if a is TRUE or b is TRUE or _neg_lit(a) is b:
+            return TRUE
+        if a is FALSE:
+            return b
+        if b is FALSE or a is b:
+            return a
+        if a.op == b.op == "F":  # F a | F b = F (a | b)
+            return _simplify_node("F", (_simplify_node("or", (a.args[0], b.args[0]), g),), g)
+        if a.op == b.op == "X":  # X a | X b = X (a | b)
+            return _simplify_node("X", (_simplify_node("or", (a.args[0], b.args[0]), g),), g)
+    elif op == "X":
+        (a,) = args
+        if a is TRUE or a is FALSE:
+            return a
+    elif op == "F":
+        (a,) = args
+        if a is TRUE or a is FALSE or a.op == "F" or a.op == "G" and a.args[0].op == "F":
+            return a
+    elif op == "G":
+        (a,) = args
+        if a is TRUE or a is FALSE or a.op == "G" or a.op == "F" and a.args[0].op == "G":
+            return a
+    elif op in ("U", "M"):
+        a, b = args
+        if b is FALSE:
+            return FALSE
+        if b is TRUE and op == "U":
+            return TRUE
+        if a is b:
+            return a
+        if op == "U" and a is TRUE:
+            return _simplify_node("F", (b,), g)
+        if op == "U" and a is FALSE or op == "M" and a is TRUE:
+            return b
+        if op == "M" and b is TRUE:
+            return _simplify_node("F", (a,), g)
+    elif op in ("R", "W"):
+        a, b = args
+        if b is TRUE and op == "R":
+            return TRUE
+        if a is b:
+            return a
+        if op == "R" and a is FALSE:
+            return _simplify_node("G", (b,), g)
+        if op == "R" and a is TRUE:
+            return b
+        if op == "R" and b is FALSE:
+            return FALSE
+        if op == "W" and b is TRUE or op == "W" and a is TRUE:
+            return TRUE
+        if op == "W" and a is FALSE:
+            return b
+        if op == "W" and b is FALSE:
+            return _simplify_node("G", (a,), g)
+    return out
 
 
 def simplify(f: Formula) -> Formula:
-    """Cheap, language-preserving rewrites of an NNF formula (bottom-up).
+    """Cheap, language-preserving rewrites of an NNF formula (bottom-up, iterative).
 
     Constant folding, idempotence (``a & a``), complementary literals (``a & !a``),
     ``X true = true``, ``F F a = F a``, ``G G a = G a``, ``F G F a = G F a``,
-    ``G F G a = F G a``, ``true U b = F b``, ``false R b = G b``, ``a U a = a`` and similar.
+    ``G F G a = F G a``, ``true U b = F b``, ``false R b = G b``, ``a U a = a``,
+    ``F a | F b = F (a | b)``, ``G a & G b = G (a & b)``, ``X a & X b = X (a & b)``,
+    ``X a | X b = X (a | b)`` and similar.
     """
     memo: dict[int, Formula] = {}
-
-    def neg_lit(x: Formula) -> Formula | None:
-        if x.op == "ap":
-            return lnot(x)
-        if x.op == "not" and x.args[0].op == "ap":
-            return x.args[0]
-        return None
-
-    def go(g: Formula) -> Formula:
-        hit = memo.get(id(g))
-        if hit is not None:
-            return hit
-        op = g.op
-        args = tuple(go(a) for a in g.args)
-        out = Formula(op, args, g.name) if args else g
-        if op == "and":
-            a, b = args
-            if a is FALSE or b is FALSE or neg_lit(a) is b:
-                out = FALSE
-            elif a is TRUE:
-                out = b
-            elif b is TRUE or a is b:
-                out = a
-        elif op == "or":
-            a, b = args
-            if a is TRUE or b is TRUE or neg_lit(a) is b:
-                out = TRUE
-            elif a is FALSE:
-                out = b
-            elif b is FALSE or a is b:
-                out = a
-        elif op == "X":
-            (a,) = args
-            if a is TRUE or a is FALSE:
-                out = a
-        elif op == "F":
-            (a,) = args
-            if a is TRUE or a is FALSE or a.op == "F" or a.op == "G" and a.args[0].op == "F":
-                out = a
-        elif op == "G":
-            (a,) = args
-            if a is TRUE or a is FALSE or a.op == "G" or a.op == "F" and a.args[0].op == "G":
-                out = a
-        elif op in ("U", "M"):
-            a, b = args
-            if b is FALSE:
-                out = FALSE
-            elif b is TRUE and op == "U":
-                out = TRUE
-            elif a is b:
-                out = a
-            elif op == "U" and a is TRUE:
-                out = go(eventually(b))
-            elif op == "U" and a is FALSE or op == "M" and a is TRUE:
-                out = b
-            elif op == "M" and b is TRUE:
-                out = go(eventually(a))
-        elif op in ("R", "W"):
-            a, b = args
-            if b is TRUE and op == "R":
-                out = TRUE
-            elif a is b:
-                out = a
-            elif op == "R" and a is FALSE:
-                out = go(always(b))
-            elif op == "R" and a is TRUE:
-                out = b
-            elif op == "R" and b is FALSE:
-                out = FALSE
-            elif op == "W" and b is TRUE or op == "W" and a is TRUE:
-                out = TRUE
-            elif op == "W" and a is FALSE:
-                out = b
-            elif op == "W" and b is FALSE:
-                out = go(always(a))
-        memo[id(g)] = out
-        return out
-
-    return go(f)
+    for g in f.subformulas():  # children first: no recursion
+        memo[id(g)] = _simplify_node(g.op, tuple(memo[id(a)] for a in g.args), g)
+    return memo[id(f)]
 
 
 # ---------------------------------------------------------------------------------------------

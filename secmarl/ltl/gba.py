@@ -1,170 +1,145 @@
-"""VWAA -> transition-based generalized Büchi automaton -> Büchi automaton (Gastin-Oddoux).
+"""VWAA -> generalized Büchi -> Büchi automaton, built on the fly (Gastin-Oddoux, symbolic).
 
-GBA states are sets (bitmasks) of VWAA states; the transitions of a set are the products of
-its members' transitions.  One acceptance set per ``U`` state ``q``: a transition
-``(a, e')`` is in ``T_q`` iff ``q`` is not in ``e'``, or ``q`` has a VWAA transition
-``(b, e'')`` with ``a => b``, ``e''`` a subset of ``e'`` and ``q`` not in ``e''`` (the until was
-fulfilled).  Transitions are reduced on the fly: ``t1`` is dropped when some ``t2`` has a
-weaker guard, fewer targets and is in at least the acceptance sets of ``t1``.
+The generalized Büchi automaton (GBA) of a VWAA has, as states, sets (bitmasks) of VWAA states;
+its transitions from a set ``s`` are the products of one transition per member.  There is one
+acceptance set per VWAA state ``q`` with an acceptance condition (``U`` and ``G F`` states): a
+product is in set ``q`` iff ``q`` is not among its targets, or ``q``'s own component took a
+marked transition (a ``U`` state leaving itself, a ``G F`` state taking a good step).
 
-Degeneralization uses Gastin-Oddoux's counter: BA states ``(e, i)``, ``0 <= i <= r``; reading
-``t`` from level ``i`` (``0`` if ``i == r``) climbs while ``t`` is in ``T_{j+1}``; ``(e, r)``
-is accepting.
+The GBA's transitions are **never enumerated**: ``G F a_1 & ... & G F a_n`` has one GBA state
+with ``2^n`` product transitions (each subset of fulfilled ``a_i``).  Instead the counter
+degeneralization asks, for a Büchi state ``(s, i)`` and each level ``k >= i``, only for the
+products that lie in the acceptance sets ``i .. k-1`` (members of those sets restricted to their
+marked transitions, absent ones forbidden as targets); members whose sets are not asked for keep
+only their undominated transitions.  Partial products are pruned on the fly (Gastin-Oddoux: a
+product is dropped when another has a weaker guard and a subset of the targets); a product is
+emitted at the level its own acceptance reaches - the standard counter construction
+``(s, i) -> (t, k)`` with ``k`` the highest level the transition climbs to, states ``(s, r)``
+accepting.  A product dropped in the batch for level ``k`` is dominated by one that reaches at
+least level ``k``, so the language is unchanged (the run-DAG argument of Gastin-Oddoux, with a
+positional accepting strategy; see ``docs/ltl.md``).  For ``G F a_1 & ... & G F a_n`` each
+batch has one product, and the automaton has ``n + 1`` states and ``O(n^2)`` edges.
+
+Work is bounded by ``max_states`` (and ``TRANSITIONS_PER_STATE`` times as many transitions):
+past it, :class:`~secmarl.errors.TranslationBudgetError`
+names the stage and the size reached.
 """
 
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
 
+from secmarl.errors import TranslationBudgetError
 from secmarl.ltl.vwaa import VWAA
 
-__all__ = ["GBA", "build_gba", "degeneralize", "LabelledTrans"]
+__all__ = ["build_ba", "BATrans", "Products"]
 
-LabelledTrans = tuple[int, int, int, int]  # (pos, neg, target, acceptance mask)
+BATrans = tuple[int, int, int]  # (pos, neg, target BA state)
+_Partial = tuple[int, int, int, int]  # (pos, neg, targets, marked members)
 
-
-@dataclass(frozen=True)
-class GBA:
-    """Generalized Büchi automaton with transition-based acceptance (``n_acc`` sets).
-
-    ``trans[s]`` lists ``(pos, neg, target_state, acc_mask)``; states are ``0..n-1``.
-    ``sets[s]`` is the VWAA state set of GBA state ``s``.
-    """
-
-    sets: tuple[int, ...]
-    trans: tuple[tuple[LabelledTrans, ...], ...]
-    initial: tuple[int, ...]
-    n_acc: int
+TRANSITIONS_PER_STATE = 20  # the transition budget is this many per allowed state
+_PRUNE_LIMIT = 160  # longer partial-product lists are pruned within groups of equal guards
 
 
-def _dominated(t: LabelledTrans, u: LabelledTrans) -> bool:
-    """Whether ``u`` makes ``t`` useless (weaker guard, subset of targets, superset of acc)."""
-    return u[0] & ~t[0] == 0 and u[1] & ~t[1] == 0 and u[2] & ~t[2] == 0 and t[3] & ~u[3] == 0
-
-
-_PRUNE_LIMIT = 160  # longer lists are pruned within groups of equal guards only
-
-
-def _prune_sorted(ts: list[LabelledTrans]) -> list[LabelledTrans]:
-    # a dominator has at most as many literals and targets and at least as many acceptance
-    # marks, so after sorting by that balance it precedes what it dominates
-    ts.sort(
-        key=lambda t: (
-            t[0].bit_count() + t[1].bit_count() + t[2].bit_count() - t[3].bit_count(),
-            t,
-        )
-    )
-    kept: list[LabelledTrans] = []
+def _prune_sorted(ts: list[_Partial]) -> list[_Partial]:
+    # a dominator has at most as many literals and targets (ties: more marks first), so after
+    # sorting it precedes what it dominates
+    ts.sort(key=lambda t: (t[0].bit_count() + t[1].bit_count() + t[2].bit_count(), -t[3], t))
+    kept: list[_Partial] = []
     for t in ts:
-        if not any(_dominated(t, u) for u in kept):
+        p, n, e, _ = t
+        for u in kept:
+            if u[0] & ~p == 0 and u[1] & ~n == 0 and u[2] & ~e == 0:
+                break
+        else:
             kept.append(t)
     return kept
 
 
-def _prune_labelled(ts: list[LabelledTrans]) -> list[LabelledTrans]:
-    """Drop duplicates and dominated transitions (quadratic; bucketed by guard when long)."""
-    uniq = list(dict.fromkeys(ts))
-    if len(uniq) <= _PRUNE_LIMIT:
-        return _prune_sorted(uniq)
-    buckets: dict[tuple[int, int], list[LabelledTrans]] = {}
-    for t in uniq:
+def _prune(ts: list[_Partial]) -> list[_Partial]:
+    """Drop products dominated by another (weaker guard, subset of targets)."""
+    if len(ts) <= _PRUNE_LIMIT:
+        return _prune_sorted(ts)
+    buckets: dict[tuple[int, int], list[_Partial]] = {}
+    for t in ts:
         buckets.setdefault((t[0], t[1]), []).append(t)
     return [t for group in buckets.values() for t in _prune_sorted(group)]
 
 
-def build_gba(v: VWAA) -> GBA:
-    """The (reachable part of the) GBA of ``v``; targets are VWAA sets, renumbered to ints."""
-    until_states = [q for q in range(len(v.states)) if v.final >> q & 1]
-    n_acc = len(until_states)
-    # per until state: the transitions that leave it (fulfil the until)
-    fulfil = {q: [(p, n, e) for p, n, e in v.delta[q] if not e >> q & 1] for q in until_states}
-    until_mask = v.final
-    # partial products: (pos, neg, targets, ok) where ok marks the until states whose own
-    # component left them; dominance with ok-superset is preserved by any completion.
-    prod_memo: dict[int, list[LabelledTrans]] = {0: [(0, 0, 0, 0)]}
+class Products:
+    """The pruned products of a GBA state, per (must-mark members, forbidden targets)."""
 
-    def product(mask: int) -> list[LabelledTrans]:
-        hit = prod_memo.get(mask)
+    def __init__(self, v: VWAA) -> None:
+        self.delta = v.delta
+        self.memo: dict[tuple[int, int, int], list[_Partial]] = {}
+
+    def __call__(self, s: int, must: int, forbidden: int) -> list[_Partial]:
+        key = (s, must, forbidden)
+        hit = self.memo.get(key)
         if hit is not None:
             return hit
-        low = mask & -mask
-        q = low.bit_length() - 1
-        mine = [
-            (p, n, e, low if (until_mask & low and not e & low) else 0) for p, n, e in v.delta[q]
-        ]
-        out = []
-        for p1, n1, e1, k1 in mine:
-            for p2, n2, e2, k2 in product(mask & ~low):
-                p, n = p1 | p2, n1 | n2
-                if p & n == 0:
-                    out.append((p, n, e1 | e2, k1 | k2))
-        out = _prune_labelled(out)
-        prod_memo[mask] = out
-        return out
-
-    def acceptance(p: int, n: int, e: int) -> int:
-        acc = 0
-        for j, q in enumerate(until_states):
-            if not e >> q & 1:
-                acc |= 1 << j
-                continue
-            for bp, bn, be in fulfil[q]:
-                if bp & ~p == 0 and bn & ~n == 0 and be & ~e == 0:
-                    acc |= 1 << j
-                    break
-        return acc
-
-    index: dict[int, int] = {}
-    sets: list[int] = []
-    queue: deque[int] = deque()
-
-    def intern(mask: int) -> int:
-        i = index.get(mask)
-        if i is None:
-            i = len(sets)
-            index[mask] = i
-            sets.append(mask)
-            queue.append(mask)
-        return i
-
-    initial = [intern(m) for m in v.initial]
-    raw: dict[int, list[tuple[int, int, int, int]]] = {}
-    while queue:
-        mask = queue.popleft()
-        ts = [(p, n, e, acceptance(p, n, e)) for p, n, e, _ in product(mask)]
-        ts = _prune_labelled(ts)
-        raw[index[mask]] = ts
-        for _, _, e, _ in ts:
-            intern(e)
-    trans = tuple(tuple((p, n, index[e], acc) for p, n, e, acc in raw[i]) for i in range(len(sets)))
-    return GBA(tuple(sets), trans, tuple(dict.fromkeys(initial)), n_acc)
+        partial: list[_Partial] = [(0, 0, 0, 0)]
+        rest = s
+        while rest and partial:
+            low = rest & -rest
+            rest ^= low
+            q = low.bit_length() - 1
+            mine = [t for t in self.delta[q] if t[3] or not must & low]
+            out = []
+            for p1, n1, e1, m1 in partial:
+                for p2, n2, e2, mk in mine:
+                    p, n, e = p1 | p2, n1 | n2, e1 | e2
+                    if p & n or e & forbidden:
+                        continue
+                    out.append((p, n, e, m1 | low if mk else m1))
+            partial = _prune(out) if len(out) > 1 else out
+        self.memo[key] = partial
+        return partial
 
 
-def degeneralize(
-    trans: list[list[LabelledTrans]], initial: list[int], n_acc: int, start: int = 0
-) -> tuple[list[list[tuple[int, int, int]]], list[int], set[int]]:
-    """Counter degeneralization of a transition-based GBA.
+def build_ba(
+    v: VWAA,
+    order: tuple[int, ...] | None = None,
+    start_top: bool = False,
+    max_states: int | None = None,
+    products: Products | None = None,
+    merge_initial: bool = True,
+) -> tuple[list[list[BATrans]], list[int], set[int]]:
+    """The degeneralized Büchi automaton of ``v`` (reachable part), built on the fly.
 
     Parameters
     ----------
-    trans
-        ``trans[s]`` lists ``(pos, neg, target, acc_mask)``.
-    initial
-        Initial GBA states.
-    n_acc
-        Number of acceptance sets (bits of ``acc_mask``).
-    start
-        Level of the initial states (``0`` or ``n_acc``; any level gives the same language).
+    v
+        The very weak alternating automaton.
+    order
+        Order of the acceptance sets: level ``k`` waits for the ``order[k]``-th VWAA state with
+        an acceptance condition (default: state order).
+    start_top
+        Start at level ``r`` (accepting) instead of ``0``; either gives the same language.
+    max_states
+        Raise :class:`~secmarl.errors.TranslationBudgetError` beyond this many states or
+        beyond ``TRANSITIONS_PER_STATE * max_states`` transitions.
+    products
+        A product cache of ``v`` to share between calls (``Products(v)``).
+    merge_initial
+        Replace several initial states by one fresh state (the default) or keep them all.
 
     Returns
     -------
-    (ba_trans, ba_initial, ba_accepting)
-        A state-based Büchi automaton (reachable part), transitions ``(pos, neg, target)``.
+    (trans, initial, accepting)
+        ``trans[s]`` lists ``(pos, neg, target)``; with ``merge_initial``, one initial state (a
+        fresh one whose edges are the union of the initial states' when the formula's top level
+        is a disjunction).
     """
-    r = n_acc
+    acc_states = [q for q in range(len(v.states)) if v.final >> q & 1]
+    r = len(acc_states)
+    if order is None:
+        order = tuple(range(r))
+    acc_bits = [1 << acc_states[j] for j in order]  # acceptance set of level k: acc_bits[k]
+    if products is None:
+        products = Products(v)
     index: dict[tuple[int, int], int] = {}
-    out: list[list[tuple[int, int, int]]] = []
+    out: list[list[BATrans]] = []
     accepting: set[int] = set()
     queue: deque[tuple[int, int]] = deque()
 
@@ -172,6 +147,15 @@ def degeneralize(
         i = index.get(key)
         if i is None:
             i = len(out)
+            if max_states is not None and i >= max_states:
+                raise TranslationBudgetError(
+                    f"the Büchi automaton exceeds the state budget of {max_states} states "
+                    f"(degeneralization stage, {i} states built, {len(queue)} unexplored, "
+                    f"{r} acceptance sets); raise --max-states or simplify the formula",
+                    stage="degeneralize",
+                    size=i,
+                    limit=max_states,
+                )
             index[key] = i
             out.append([])
             if key[1] == r:
@@ -179,14 +163,50 @@ def degeneralize(
             queue.append(key)
         return i
 
-    ba_initial = [intern((s, start)) for s in initial]
+    def climbs(k: int, s: int, e: int, marks: int) -> bool:
+        bit = acc_bits[k]
+        return bool(marks & bit) if s & bit else not e & bit
+
+    max_edges = None if max_states is None else TRANSITIONS_PER_STATE * max_states
+    n_edges = 0
+    start = r if start_top else 0
+    initial = list(dict.fromkeys(intern((m, start)) for m in v.initial))
     while queue:
         s, level = key = queue.popleft()
         src = index[key]
-        start = 0 if level == r else level
-        for p, n, t, acc in trans[s]:
-            j = start
-            while j < r and acc >> j & 1:
-                j += 1
-            out[src].append((p, n, intern((t, j))))
-    return out, ba_initial, accepting
+        low = 0 if level == r else level
+        must = forbidden = 0
+        edges = out[src]
+        for k in range(low, r + 1):  # batch k: the products in acceptance sets low..k-1
+            for p, n, e, marks in products(s, must & s, forbidden):
+                j = k
+                while j < r and climbs(j, s, e, marks):
+                    j += 1
+                if j == k:  # products climbing higher are emitted (or dominated) in batch j
+                    edges.append((p, n, intern((e, k))))
+                    n_edges += 1
+            if max_edges is not None and n_edges > max_edges:
+                raise TranslationBudgetError(
+                    f"the Büchi automaton exceeds the transition budget of {max_edges} "
+                    f"transitions ({TRANSITIONS_PER_STATE} per state of --max-states) "
+                    f"(degeneralization stage, {len(out)} states and {n_edges} transitions "
+                    f"built, {r} acceptance sets); raise --max-states or simplify the formula",
+                    stage="degeneralize",
+                    size=len(out),
+                    limit=max_states,
+                )
+            if k < r:
+                bit = acc_bits[k]
+                if s & bit:
+                    must |= bit
+                else:
+                    forbidden |= bit
+    if (
+        merge_initial and len(initial) > 1
+    ):  # one fresh initial state with the union of the initial states' edges
+        fresh = len(out)
+        out.append([t for i in initial for t in out[i]])
+        if any(i in accepting for i in initial):
+            accepting.add(fresh)
+        initial = [fresh]
+    return out, initial, accepting

@@ -3,35 +3,41 @@
 Pipeline (each step language-preserving):
 
 1. negation normal form and cheap rewrites (:func:`secmarl.ltl.formula.simplify`);
-2. very weak alternating automaton with dominated transitions removed
-   (:mod:`secmarl.ltl.vwaa`);
-3. transition-based generalized Büchi automaton, with Gastin-Oddoux's on-the-fly removal of
-   dominated transitions, then merged by bisimulation (:mod:`secmarl.ltl.gba`);
-4. counter degeneralization to a state-based Büchi automaton, trying several orders of the
-   acceptance sets and both initial levels and keeping the smallest result;
-5. reductions beyond LTL2BA's: useless states removed, bisimulation quotient, direct-
-   simulation quotient and little-brother pruning, repeated until nothing changes
-   (:mod:`secmarl.ltl.reduce`).  Each can only remove states or edges, so the result is never
-   larger than the plain LTL2BA construction of steps 1-4.  Budgets keep big cases fast: the
-   simulation step is skipped above 200 states or 2500 transitions, only two acceptance orders
-   are tried when the GBA has more than 400 transitions.
+2. very weak alternating automaton with dominated transitions removed, ``G F psi`` as one
+   state (:mod:`secmarl.ltl.vwaa`);
+3. + 4. generalized Büchi automaton and its counter degeneralization, built together on the
+   fly without enumerating the GBA's transitions (:mod:`secmarl.ltl.gba`); several orders of
+   the acceptance sets (all for up to 4 sets) and both initial levels are tried and the
+   smallest result is kept; a disjunction at the top gets one fresh initial state unless
+   keeping one initial state per disjunct is smaller;
+5. reductions beyond LTL2BA's: useless states removed (unreachable, or no accepting cycle
+   reachable), bisimulation quotient (states with equal outgoing transitions and acceptance
+   merged), direct-simulation quotient and little-brother pruning, repeated until nothing
+   changes (:mod:`secmarl.ltl.reduce`).  Each can only remove states or edges, so the result
+   is never larger than the automaton of steps 1-4.  Budgets keep big cases fast: the
+   simulation step is skipped above 200 states or 2500 transitions, other acceptance orders
+   are not tried past 400 states, and the whole translation stops with
+   :class:`~secmarl.errors.TranslationBudgetError` past ``max_states`` (default
+   :data:`DEFAULT_MAX_STATES`) Büchi states or 20 times as many transitions.
 
 Guards stay symbolic (cubes of literals over bitmasks); ``2^AP`` is never enumerated.
 """
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 from functools import lru_cache
 
+from secmarl.errors import TranslationBudgetError
 from secmarl.ltl.automaton import BuchiAutomaton, Cube, Edge, Guard
 from secmarl.ltl.formula import Formula, nnf, simplify
-from secmarl.ltl.gba import build_gba, degeneralize
+from secmarl.ltl.gba import Products, build_ba
 from secmarl.ltl.parser import parse
 from secmarl.ltl.reduce import bisimulation_quotient, minimal_cover, simulation_reduce, trim
 from secmarl.ltl.vwaa import build_vwaa
 
-__all__ = ["translate_builtin", "ba_from_masks"]
+__all__ = ["translate_builtin", "ba_from_masks", "stages", "DEFAULT_MAX_STATES"]
 
 
 def ba_from_masks(
@@ -59,7 +65,9 @@ def ba_from_masks(
 
 
 _FULL_REDUCTIONS = 1  # candidates that get the (costly) simulation step
-_MANY_TRANSITIONS = 400  # above this many GBA transitions, try only two acceptance orders
+_MANY_STATES = 400  # above this many Büchi states, no other acceptance order is tried
+_FEW_SETS = 12  # above this many acceptance sets, one order and one initial level only
+DEFAULT_MAX_STATES = 5000  # Büchi states built before the degeneralization gives up
 
 
 def _reduce_ba(trans, initial, accepting, simulation: bool = True):
@@ -82,24 +90,40 @@ def _reduce_ba(trans, initial, accepting, simulation: bool = True):
     return [[(p, q, t) for p, q, t, _ in ts] for ts in trans4], initial, accepting
 
 
-def _orders(r: int) -> list[tuple[int, ...]]:
-    """Orders of the acceptance sets tried by the degeneralization (all of them if r <= 3)."""
-    if r <= 3:
+def _orders(vwaa) -> list[tuple[int, ...]]:
+    """Orders of the acceptance sets tried by the degeneralization.
+
+    All of them for up to 4 sets; otherwise the VWAA order, its reverse, and the orders by
+    decreasing and increasing formula size (with their rotations for up to 8 sets); one order
+    beyond :data:`_FEW_SETS` sets.
+    """
+    acc = [q for q in range(len(vwaa.states)) if vwaa.final >> q & 1]
+    r = len(acc)
+    if r <= 4:
         return list(itertools.permutations(range(r)))
     base = list(range(r))
-    out = []
-    for seq in (base, base[::-1]):
-        out += [tuple(seq[k:] + seq[:k]) for k in range(r)]
-    return out
+    if r > _FEW_SETS:
+        return [tuple(base)]
+    by_size = sorted(base, key=lambda k: (-vwaa.states[acc[k]].size, k))
+    seeds = [base, base[::-1], by_size, by_size[::-1]]
+    out = [tuple(seq[k:] + seq[:k]) for seq in seeds for k in range(r if r <= 8 else 1)]
+    return list(dict.fromkeys(out))
 
 
-def _permute(acc: int, order: tuple[int, ...]) -> int:
-    """Acceptance mask with set ``order[k]`` moved to position ``k``."""
-    return sum(1 << k for k, j in enumerate(order) if acc >> j & 1)
+def _size(trans) -> tuple[int, int]:
+    return len(trans), sum(len(ts) for ts in trans)
 
 
-def translate_builtin(formula: Formula | str) -> BuchiAutomaton:
+def translate_builtin(formula: Formula | str, *, max_states: int | None = None) -> BuchiAutomaton:
     """Translate ``formula`` with the built-in LTL2BA-style pipeline (cached per formula).
+
+    Parameters
+    ----------
+    formula
+        A formula or its text.
+    max_states
+        State budget of the degeneralized automaton before reduction (default
+        :data:`DEFAULT_MAX_STATES`); beyond it :class:`~secmarl.errors.TranslationBudgetError`.
 
     Examples
     --------
@@ -108,33 +132,65 @@ def translate_builtin(formula: Formula | str) -> BuchiAutomaton:
     (2, 4, [1])
     """
     f = parse(formula) if isinstance(formula, str) else formula
-    return _translate_cached(f)
+    return _translate_cached(f, DEFAULT_MAX_STATES if max_states is None else int(max_states))
 
 
-@lru_cache(maxsize=512)
-def _translate_cached(f: Formula) -> BuchiAutomaton:
+def stages(f: Formula, max_states: int = DEFAULT_MAX_STATES) -> dict[str, int]:
+    """Sizes along the pipeline for ``f``: VWAA states, acceptance sets, Büchi states/edges
+    before and after the reductions (identity order, level 0; for benchmarks and tests)."""
     g = simplify(nnf(f))
     aps = tuple(sorted(f.aps))
     vwaa = build_vwaa(g, aps)
-    gba = build_gba(vwaa)
-    trans, initial, label, _ = bisimulation_quotient(
-        [list(ts) for ts in gba.trans], list(gba.initial), [0] * len(gba.trans)
-    )
+    ba, init, acc = build_ba(vwaa, max_states=max_states)
+    red = _reduce_ba(ba, init, acc)
+    return {
+        "vwaa_states": len(vwaa.states),
+        "acceptance_sets": vwaa.final.bit_count(),
+        "ba_states": len(ba),
+        "ba_transitions": sum(len(ts) for ts in ba),
+        "reduced_states": len(red[0]),
+        "reduced_transitions": sum(len(ts) for ts in red[0]),
+    }
+
+
+@lru_cache(maxsize=512)
+def _translate_cached(f: Formula, max_states: int = DEFAULT_MAX_STATES) -> BuchiAutomaton:
+    g = simplify(nnf(f))
+    aps = tuple(sorted(f.aps))
+    vwaa = build_vwaa(g, aps)
+    r = vwaa.final.bit_count()
+    products = Products(vwaa)
+    built = []  # (size, i, order, automaton) of every order at initial level 0
+    first_error = None
+    for order in _orders(vwaa):
+        try:
+            ba = build_ba(vwaa, order, False, max_states, products)
+        except TranslationBudgetError as err:  # another order may fit
+            first_error = first_error or err
+            continue
+        built.append((_size(ba[0]), len(built), order, ba))
+        if len(ba[0]) > _MANY_STATES:
+            break
+    if not built:
+        raise first_error
+    built.sort(key=lambda c: c[:2])
     cands = []
-    orders = _orders(gba.n_acc)
-    if sum(len(ts) for ts in trans) > _MANY_TRANSITIONS:
-        orders = orders[:1] + [orders[-1]] if len(orders) > 1 else orders
-    for order in orders:
-        relabelled = [[(p, q, t, _permute(acc, order)) for p, q, t, acc in ts] for ts in trans]
-        for start in dict.fromkeys((0, gba.n_acc)):  # initial level: any gives the same language
-            ba, ba_init, ba_acc = degeneralize(relabelled, initial, gba.n_acc, start)
-            cand = _reduce_ba(ba, ba_init, ba_acc, simulation=False)
-            cands.append(((len(cand[0]), sum(len(ts) for ts in cand[0])), len(cands), cand))
+    for _, _, order, ba in built[:2]:
+        cands.append(ba)
+        if 0 < r <= _FEW_SETS and len(ba[0]) <= _MANY_STATES:  # initial level r: same language
+            with contextlib.suppress(TranslationBudgetError):
+                cands.append(build_ba(vwaa, order, True, max_states, products))
+    if len(vwaa.initial) > 1 and len(built[0][3][0]) <= _MANY_STATES:  # several initial states
+        with contextlib.suppress(TranslationBudgetError):
+            cands.append(build_ba(vwaa, built[0][2], False, max_states, products, False))
+    cands = [
+        (_size(c[0]), i, c) for i, c in enumerate(_reduce_ba(*c, simulation=False) for c in cands)
+    ]
     cands.sort()
     best = None
     for _, _, cand in cands[:_FULL_REDUCTIONS]:  # the costly simulation step on the best few
         full = _reduce_ba(*cand)
-        size = (len(full[0]), sum(len(ts) for ts in full[0]))
+        size = _size(full[0])
         if best is None or size < best[0]:
             best = (size, full)
     ba, ba_init, ba_acc = best[1]

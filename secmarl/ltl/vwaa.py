@@ -12,9 +12,18 @@ For an NNF formula over ``true false p !p & | X U R`` (``F G W M`` are rewritten
     delta(f R g)    = delta(g) (x) (delta(f) u {(1, {f R g})})
 
 where ``(x)`` conjoins cubes and unions target sets, and ``bar`` is the DNF of a formula over
-its temporal subformulas (states).  The co-Büchi final states are the ``U`` states.  Each list
-is reduced by Gastin and Oddoux's simplification: ``(a1, e1)`` is dropped when another
-``(a2, e2)`` has ``a1 => a2`` and ``e2`` a subset of ``e1``.
+its temporal subformulas (states).  Each list is reduced by Gastin and Oddoux's simplification:
+``(a1, e1)`` is dropped when another ``(a2, e2)`` has ``a1 => a2`` and ``e2`` a subset of ``e1``.
+
+Acceptance lives on the states' own transitions (``mark``): every ``U`` state ``u`` and every
+``G F`` state has an acceptance condition.  A ``U`` state's marked transitions are those that
+leave it (``u`` not among the targets); a run must not stay in ``u`` forever.  ``G F psi`` is one
+state ``q`` (as in LTL3BA, Babiak et al., TACAS 2012) instead of the pair ``G F psi`` /
+``F psi``: ``delta(q) = {(a, e + {q}) marked : (a, e) in delta(psi)} + {(1, {q})}``; a branch in
+``q`` must take marked transitions infinitely often.  This keeps ``G F a_1 & ... & G F a_n`` at
+one GBA state instead of ``2^n``.
+
+Every pass is iterative (explicit stacks), so formulas nested thousands deep are fine.
 """
 
 from __future__ import annotations
@@ -31,9 +40,10 @@ from secmarl.ltl.formula import (
     until,
 )
 
-__all__ = ["VWAA", "build_vwaa", "to_core", "prune", "conjoin", "Trans"]
+__all__ = ["VWAA", "build_vwaa", "to_core", "prune", "conjoin", "Trans", "MarkedTrans"]
 
 Trans = tuple[int, int, int]  # (pos mask, neg mask, target-state mask)
+MarkedTrans = tuple[int, int, int, int]  # (pos, neg, targets, mark: 1 = good for the state)
 
 
 def _bits(x: int) -> int:
@@ -67,16 +77,12 @@ def conjoin(a: list[Trans], b: list[Trans]) -> list[Trans]:
 def to_core(f: Formula) -> Formula:
     """Rewrite an NNF formula over ``true false p !p & | X U R`` only."""
     memo: dict[int, Formula] = {}
-
-    def go(g: Formula) -> Formula:
-        hit = memo.get(id(g))
-        if hit is not None:
-            return hit
+    for g in f.subformulas():  # children first: no recursion
         op = g.op
         if op in ("true", "false", "ap") or g.is_literal:
             out = g
         else:
-            args = tuple(go(a) for a in g.args)
+            args = tuple(memo[id(a)] for a in g.args)
             if op == "F":
                 out = until(TRUE, args[0])
             elif op == "G":
@@ -90,9 +96,7 @@ def to_core(f: Formula) -> Formula:
             else:
                 raise ValueError(f"formula not in negation normal form: operator {op!r}")
         memo[id(g)] = out
-        return out
-
-    return go(f)
+    return memo[id(f)]
 
 
 @dataclass(frozen=True)
@@ -106,18 +110,58 @@ class VWAA:
     states
         The formula each state stands for.
     delta
-        ``delta[q]``: the transitions of state ``q``.
+        ``delta[q]``: the transitions ``(pos, neg, targets, mark)`` of state ``q``.
     initial
         The initial *conjunctions* (state masks); the automaton accepts if one of them does.
     final
-        Mask of the co-Büchi final states (the ``U`` states).
+        Mask of the states with an acceptance condition (``U`` states and ``G F`` states).
     """
 
     aps: tuple[str, ...]
     states: tuple[Formula, ...]
-    delta: tuple[tuple[Trans, ...], ...]
+    delta: tuple[tuple[MarkedTrans, ...], ...]
     initial: tuple[int, ...]
     final: int
+
+
+def _gf_arg(f: Formula) -> Formula | None:
+    """``psi`` if the core formula ``f`` is ``G F psi`` (``false R (true U psi)``)."""
+    if f.op == "R" and f.args[0] is FALSE and f.args[1].op == "U" and f.args[1].args[0] is TRUE:
+        return f.args[1].args[1]
+    return None
+
+
+def prune_marked(ts: list[MarkedTrans]) -> list[MarkedTrans]:
+    """:func:`prune` for marked transitions: a dominator must carry at least the same mark."""
+    uniq = sorted(set(ts), key=lambda t: (_bits(t[0]) + _bits(t[1]) + _bits(t[2]) - t[3], t))
+    kept: list[MarkedTrans] = []
+    for t in uniq:
+        p, n, e, m = t
+        for kp, kn, ke, km in kept:
+            if kp & ~p == 0 and kn & ~n == 0 and ke & ~e == 0 and km >= m:
+                break
+        else:
+            kept.append(t)
+    return kept
+
+
+def _evaluate(root: Formula, memo: dict, deps, compute):
+    """``memo[root]`` computed children first with an explicit stack (no recursion)."""
+    if root in memo:
+        return memo[root]
+    stack = [root]
+    while stack:
+        g = stack[-1]
+        if g in memo:
+            stack.pop()
+            continue
+        missing = [d for d in deps(g) if d not in memo]
+        if missing:
+            stack.extend(missing)
+            continue
+        stack.pop()
+        memo[g] = compute(g)
+    return memo[root]
 
 
 class _Builder:
@@ -137,30 +181,42 @@ class _Builder:
         return 1 << i
 
     def bar(self, f: Formula) -> list[int]:
-        hit = self.bar_memo.get(f)
-        if hit is not None:
-            return hit
+        """The DNF of ``f`` over its maximal temporal subformulas (as state masks)."""
+        return _evaluate(f, self.bar_memo, self._bar_deps, self._bar)
+
+    @staticmethod
+    def _bar_deps(f: Formula) -> tuple[Formula, ...]:
+        return f.args if f.op in ("and", "or") else ()
+
+    def _bar(self, f: Formula) -> list[int]:
         op = f.op
         if op == "true":
             out = [0]
         elif op == "false":
             out = []
         elif op == "and":
-            a, b = (self.bar(x) for x in f.args)
+            a, b = (self.bar_memo[x] for x in f.args)
             out = [x | y for x in a for y in b]
         elif op == "or":
-            out = self.bar(f.args[0]) + self.bar(f.args[1])
+            out = self.bar_memo[f.args[0]] + self.bar_memo[f.args[1]]
         else:
             out = [self.state(f)]
-        out = [e for _, _, e in prune([(0, 0, e) for e in out])]
-        self.bar_memo[f] = out
-        return out
+        return [e for _, _, e in prune([(0, 0, e) for e in out])]
 
     def delta(self, f: Formula) -> list[Trans]:
-        hit = self.memo.get(f)
-        if hit is not None:
-            return hit
+        """Gastin-Oddoux's ``delta(f)`` (unmarked), see the module docstring."""
+        return _evaluate(f, self.memo, self._delta_deps, self._delta)
+
+    def _delta_deps(self, f: Formula) -> tuple[Formula, ...]:
+        if f.op == "R" and _gf_arg(f) is not None:
+            return ()
+        if f.op in ("and", "or", "U", "R"):
+            return f.args
+        return ()
+
+    def _delta(self, f: Formula) -> list[Trans]:
         op = f.op
+        d = self.memo
         if op == "true":
             out = [(0, 0, 0)]
         elif op == "false":
@@ -170,22 +226,34 @@ class _Builder:
         elif op == "not":
             out = [(0, self.bit[f.args[0].name], 0)]
         elif op == "and":
-            out = conjoin(self.delta(f.args[0]), self.delta(f.args[1]))
+            out = conjoin(d[f.args[0]], d[f.args[1]])
         elif op == "or":
-            out = prune(self.delta(f.args[0]) + self.delta(f.args[1]))
+            out = prune(d[f.args[0]] + d[f.args[1]])
         elif op == "X":
             out = [(0, 0, e) for e in self.bar(f.args[0])]
         elif op == "U":
             a, b = f.args
-            loop = conjoin(self.delta(a), [(0, 0, self.state(f))])
-            out = prune(self.delta(b) + loop)
+            loop = conjoin(d[a], [(0, 0, self.state(f))])
+            out = prune(d[b] + loop)
         elif op == "R":
             a, b = f.args
-            out = conjoin(self.delta(b), prune(self.delta(a) + [(0, 0, self.state(f))]))
+            if _gf_arg(f) is not None:  # as a conjunct, G F psi just keeps its state alive
+                out = [(0, 0, self.state(f))]
+            else:
+                out = conjoin(d[b], prune(d[a] + [(0, 0, self.state(f))]))
         else:
             raise ValueError(f"operator {op!r} not in the core fragment")
-        self.memo[f] = out
         return out
+
+    def state_delta(self, f: Formula) -> list[MarkedTrans]:
+        """The marked transitions of the state ``f`` (see the module docstring)."""
+        me = self.state(f)
+        psi = _gf_arg(f)
+        if psi is not None:
+            good = [(p, n, e | me, 1) for p, n, e in self.delta(psi)]
+            return prune_marked(good + [(0, 0, me, 0)])
+        marked = f.op == "U"
+        return [(p, n, e, int(marked and not e & me)) for p, n, e in self.delta(f)]
 
 
 def build_vwaa(f: Formula, aps: tuple[str, ...] | None = None) -> VWAA:
@@ -195,13 +263,13 @@ def build_vwaa(f: Formula, aps: tuple[str, ...] | None = None) -> VWAA:
         aps = tuple(sorted(core.aps))
     b = _Builder(aps)
     initial = b.bar(core)
-    deltas: list[list[Trans]] = []
+    deltas: list[list[MarkedTrans]] = []
     i = 0
     while i < len(b.states):  # states discovered while computing deltas
-        deltas.append(b.delta(b.states[i]))
+        deltas.append(b.state_delta(b.states[i]))
         i += 1
     final = 0
     for i, s in enumerate(b.states):
-        if s.op == "U":
+        if s.op == "U" or _gf_arg(s) is not None:
             final |= 1 << i
     return VWAA(aps, tuple(b.states), tuple(tuple(d) for d in deltas), tuple(initial), final)
