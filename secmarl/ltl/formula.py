@@ -142,11 +142,13 @@ class Formula:
     def aps(self) -> frozenset[str]:
         """The atomic propositions occurring in the formula."""
         if self._aps is None:
-            if self.op == "ap":
-                out = frozenset((self.name,))
-            else:
-                out = frozenset().union(*(a.aps for a in self.args))
-            object.__setattr__(self, "_aps", out)
+            for g in self.subformulas():  # children first: no recursion
+                if g._aps is None:
+                    if g.op == "ap":
+                        out = frozenset((g.name,))
+                    else:
+                        out = frozenset().union(*(a._aps for a in g.args))
+                    object.__setattr__(g, "_aps", out)
         return self._aps
 
     def subformulas(self) -> Iterator[Formula]:
@@ -433,6 +435,8 @@ def _simplify_node(op: str, args: tuple[Formula, ...], g: Formula) -> Formula:
             return TRUE
         if a is b:
             return a
+        if b.op == op and b.args[0] is a:  # a U (a U b) = a U b, a M (a M b) = a M b
+            return b
         if op == "U" and a is TRUE:
             return _simplify_node("F", (b,), g)
         if op == "U" and a is FALSE or op == "M" and a is TRUE:
@@ -445,6 +449,8 @@ def _simplify_node(op: str, args: tuple[Formula, ...], g: Formula) -> Formula:
             return TRUE
         if a is b:
             return a
+        if b.op == op and b.args[0] is a:  # a R (a R b) = a R b, a W (a W b) = a W b
+            return b
         if op == "R" and a is FALSE:
             return _simplify_node("G", (b,), g)
         if op == "R" and a is TRUE:
@@ -507,13 +513,10 @@ def _print(f: Formula) -> str:
     memo: dict[int, str] = {}
 
     def wrap(child: Formula, need: bool) -> str:
-        s = go(child)
+        s = memo[id(child)]
         return f"({s})" if need else s
 
-    def go(g: Formula) -> str:
-        hit = memo.get(id(g))
-        if hit is not None:
-            return hit
+    for g in f.subformulas():  # children first: no recursion
         op = g.op
         if op == "true":
             out = "true"
@@ -534,9 +537,7 @@ def _print(f: Formula) -> str:
             right_s = wrap(b, lb < lvl or (lb == lvl and not right))
             out = f"{left_s} {_SYMBOL[op]} {right_s}"
         memo[id(g)] = out
-        return out
-
-    return go(f)
+    return memo[id(f)]
 
 
 def rebuild(op: str, args: tuple[Formula, ...]) -> Formula:

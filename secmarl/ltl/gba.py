@@ -20,9 +20,9 @@ least level ``k``, so the language is unchanged (the run-DAG argument of Gastin-
 positional accepting strategy; see ``docs/ltl.md``).  For ``G F a_1 & ... & G F a_n`` each
 batch has one product, and the automaton has ``n + 1`` states and ``O(n^2)`` edges.
 
-Work is bounded by ``max_states`` (and ``TRANSITIONS_PER_STATE`` times as many transitions):
-past it, :class:`~secmarl.errors.TranslationBudgetError`
-names the stage and the size reached.
+Work is bounded by ``max_states`` (and ``TRANSITIONS_PER_STATE`` times as many transitions,
+``WORK_PER_STATE`` times as many product steps): past it,
+:class:`~secmarl.errors.TranslationBudgetError` names the stage and the size reached.
 """
 
 from __future__ import annotations
@@ -35,17 +35,18 @@ from secmarl.ltl.vwaa import VWAA
 __all__ = ["build_ba", "BATrans", "Products"]
 
 BATrans = tuple[int, int, int]  # (pos, neg, target BA state)
-_Partial = tuple[int, int, int, int]  # (pos, neg, targets, marked members)
+Partial = tuple[int, int, int, int]  # (pos, neg, targets, marked members)
 
 TRANSITIONS_PER_STATE = 20  # the transition budget is this many per allowed state
+WORK_PER_STATE = 1000  # the product-step budget is this many per allowed state
 _PRUNE_LIMIT = 160  # longer partial-product lists are pruned within groups of equal guards
 
 
-def _prune_sorted(ts: list[_Partial]) -> list[_Partial]:
+def _prune_sorted(ts: list[Partial]) -> list[Partial]:
     # a dominator has at most as many literals and targets (ties: more marks first), so after
     # sorting it precedes what it dominates
     ts.sort(key=lambda t: (t[0].bit_count() + t[1].bit_count() + t[2].bit_count(), -t[3], t))
-    kept: list[_Partial] = []
+    kept: list[Partial] = []
     for t in ts:
         p, n, e, _ = t
         for u in kept:
@@ -56,11 +57,11 @@ def _prune_sorted(ts: list[_Partial]) -> list[_Partial]:
     return kept
 
 
-def _prune(ts: list[_Partial]) -> list[_Partial]:
+def _prune(ts: list[Partial]) -> list[Partial]:
     """Drop products dominated by another (weaker guard, subset of targets)."""
     if len(ts) <= _PRUNE_LIMIT:
         return _prune_sorted(ts)
-    buckets: dict[tuple[int, int], list[_Partial]] = {}
+    buckets: dict[tuple[int, int], list[Partial]] = {}
     for t in ts:
         buckets.setdefault((t[0], t[1]), []).append(t)
     return [t for group in buckets.values() for t in _prune_sorted(group)]
@@ -69,16 +70,18 @@ def _prune(ts: list[_Partial]) -> list[_Partial]:
 class Products:
     """The pruned products of a GBA state, per (must-mark members, forbidden targets)."""
 
-    def __init__(self, v: VWAA) -> None:
+    def __init__(self, v: VWAA, max_work: int | None = None) -> None:
         self.delta = v.delta
-        self.memo: dict[tuple[int, int, int], list[_Partial]] = {}
+        self.memo: dict[tuple[int, int, int], list[Partial]] = {}
+        self.work = 0  # partial products formed so far
+        self.max_work = max_work
 
-    def __call__(self, s: int, must: int, forbidden: int) -> list[_Partial]:
+    def __call__(self, s: int, must: int, forbidden: int) -> list[Partial]:
         key = (s, must, forbidden)
         hit = self.memo.get(key)
         if hit is not None:
             return hit
-        partial: list[_Partial] = [(0, 0, 0, 0)]
+        partial: list[Partial] = [(0, 0, 0, 0)]
         rest = s
         while rest and partial:
             low = rest & -rest
@@ -93,8 +96,23 @@ class Products:
                         continue
                     out.append((p, n, e, m1 | low if mk else m1))
             partial = _prune(out) if len(out) > 1 else out
+            self.charge(len(out))
         self.memo[key] = partial
         return partial
+
+    def charge(self, work: int) -> None:
+        """Count ``work`` steps against the budget."""
+        self.work += work
+        if self.max_work is not None and self.work > self.max_work:
+            raise TranslationBudgetError(
+                f"the generalized Büchi products exceed the work budget of {self.max_work} "
+                f"steps ({WORK_PER_STATE} per state of --max-states) (GBA product stage, "
+                f"{len(self.memo)} product lists built); raise --max-states "
+                "or simplify the formula",
+                stage="gba products",
+                size=self.work,
+                limit=self.max_work,
+            )
 
 
 def build_ba(
@@ -137,7 +155,7 @@ def build_ba(
         order = tuple(range(r))
     acc_bits = [1 << acc_states[j] for j in order]  # acceptance set of level k: acc_bits[k]
     if products is None:
-        products = Products(v)
+        products = Products(v, None if max_states is None else WORK_PER_STATE * max_states)
     index: dict[tuple[int, int], int] = {}
     out: list[list[BATrans]] = []
     accepting: set[int] = set()
@@ -163,10 +181,6 @@ def build_ba(
             queue.append(key)
         return i
 
-    def climbs(k: int, s: int, e: int, marks: int) -> bool:
-        bit = acc_bits[k]
-        return bool(marks & bit) if s & bit else not e & bit
-
     max_edges = None if max_states is None else TRANSITIONS_PER_STATE * max_states
     n_edges = 0
     start = r if start_top else 0
@@ -178,10 +192,15 @@ def build_ba(
         must = forbidden = 0
         edges = out[src]
         for k in range(low, r + 1):  # batch k: the products in acceptance sets low..k-1
-            for p, n, e, marks in products(s, must & s, forbidden):
+            batch = products(s, must & s, forbidden)
+            if not batch:  # later batches only add constraints
+                break
+            for p, n, e, marks in batch:
+                good = (s & marks) | (~s & ~e)  # members that took marked steps, absent sets
                 j = k
-                while j < r and climbs(j, s, e, marks):
+                while j < r and good & acc_bits[j]:
                     j += 1
+                products.charge(j - k + 1)
                 if j == k:  # products climbing higher are emitted (or dominated) in batch j
                     edges.append((p, n, intern((e, k))))
                     n_edges += 1

@@ -164,62 +164,77 @@ def _describe(tok: Token) -> str:
 
 
 class _Parser:
+    """Operator-precedence parser with explicit stacks: no recursion, any nesting depth."""
+
     def __init__(self, text: str, field: str | None) -> None:
         self.text = text
         self.field = field
         self.toks = tokenize(text, field=field)
-        self.i = 0
 
     def error(self, message: str, pos: int) -> LTLSyntaxError:
         return LTLSyntaxError(message, self.text, pos, field=self.field)
 
-    def peek(self) -> Token:
-        return self.toks[self.i]
-
-    def take(self) -> Token:
-        tok = self.toks[self.i]
-        self.i += 1
-        return tok
-
-    def formula(self, min_level: int) -> Formula:
-        left = self.unary()
-        while True:
-            tok = self.peek()
-            if tok.kind != "binop" or LEVEL[tok.value] < min_level:
-                return left
-            self.take()
-            lvl = LEVEL[tok.value]
-            right = self.formula(lvl if tok.value in RIGHT_ASSOC else lvl + 1)
-            left = rebuild(tok.value, (left, right))
-
-    def unary(self) -> Formula:
-        tok = self.take()
-        if tok.kind == "unop":
-            return rebuild(tok.value, (self.unary(),))
-        if tok.kind == "ap":
-            return ap(tok.value)
-        if tok.kind == "const":
-            return TRUE if tok.value == "true" else FALSE
-        if tok.kind == "(":
-            inner = self.formula(0)
-            close = self.take()
-            if close.kind != ")":
-                raise self.error(
-                    f"expected ')' to close the '(' at position {tok.pos}, got {_describe(close)}",
-                    close.pos,
-                )
-            return inner
-        if not self.text.strip():
-            raise self.error("empty formula", 0)
-        raise self.error(f"expected a formula, got {_describe(tok)}", tok.pos)
-
     def parse(self) -> Formula:
-        f = self.formula(0)
-        tok = self.peek()
-        if tok.kind != "end":
+        ops: list[Token] = []  # pending unop, "(" and binop tokens
+        vals: list[Formula] = []
+
+        def apply_unary() -> None:
+            while ops and ops[-1].kind == "unop":
+                vals.append(rebuild(ops.pop().value, (vals.pop(),)))
+
+        def reduce(min_level: int, right: bool) -> None:
+            # pop binary operators that bind at least as tightly as the incoming one
+            while ops and ops[-1].kind == "binop":
+                lvl = LEVEL[ops[-1].value]
+                if lvl < min_level or (lvl == min_level and right):
+                    return
+                op = ops.pop().value
+                b = vals.pop()
+                vals.append(rebuild(op, (vals.pop(), b)))
+
+        def open_paren() -> Token | None:
+            return next((t for t in reversed(ops) if t.kind == "("), None)
+
+        expect_operand = True
+        for tok in self.toks:
+            if expect_operand:
+                if tok.kind == "unop" or tok.kind == "(":
+                    ops.append(tok)
+                    continue
+                if tok.kind == "ap":
+                    vals.append(ap(tok.value))
+                elif tok.kind == "const":
+                    vals.append(TRUE if tok.value == "true" else FALSE)
+                elif not self.text.strip():
+                    raise self.error("empty formula", 0)
+                else:
+                    raise self.error(f"expected a formula, got {_describe(tok)}", tok.pos)
+                apply_unary()
+                expect_operand = False
+                continue
+            if tok.kind == "binop":
+                reduce(LEVEL[tok.value], tok.value in RIGHT_ASSOC)
+                ops.append(tok)
+                expect_operand = True
+                continue
             if tok.kind == ")":
-                raise self.error("unmatched ')'", tok.pos)
-            raise self.error(f"expected a binary operator, got {_describe(tok)}", tok.pos)
+                reduce(0, False)
+                if not ops:
+                    raise self.error("unmatched ')'", tok.pos)
+                ops.pop()  # the "("
+                apply_unary()
+                continue
+            paren = open_paren()
+            if paren is not None:
+                raise self.error(
+                    f"expected ')' to close the '(' at position {paren.pos}, got {_describe(tok)}",
+                    tok.pos,
+                )
+            if tok.kind != "end":
+                raise self.error(f"expected a binary operator, got {_describe(tok)}", tok.pos)
+            reduce(0, False)
+            break
+        (f,) = vals
         return f
 
 

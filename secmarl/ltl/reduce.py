@@ -71,18 +71,39 @@ def _blake(cubes: frozenset[CubeM]) -> tuple[CubeM, ...]:
 
 
 def covers(cubes, p: int, n: int) -> bool:
-    """Whether the cube ``(p, n)`` implies the DNF ``cubes`` (Shannon expansion)."""
-    live = [(cp, cn) for cp, cn in cubes if cp & n == 0 and cn & p == 0]
-    if not live:
-        return False
-    for cp, cn in live:
-        if cp & ~p == 0 and cn & ~n == 0:
-            return True
-    free = 0
-    for cp, cn in live:
-        free |= (cp | cn) & ~(p | n)
-    v = free & -free
-    return covers(live, p | v, n) and covers(live, p, n | v)
+    """Whether the cube ``(p, n)`` implies the DNF ``cubes`` (Shannon expansion).
+
+    Iterative, with unit propagation: a live one-literal cube ``v`` covers the branch ``v``, so
+    only ``!v`` is explored (a disjunction of ``k`` literals costs ``O(k^2)``, not a ``k``-deep
+    recursion).
+    """
+    stack = [(p, n, list(cubes))]
+    while stack:
+        p, n, cs = stack.pop()
+        while True:
+            live = [(cp, cn) for cp, cn in cs if cp & n == 0 and cn & p == 0]
+            if not live:
+                return False
+            covered = False
+            up = un = free = 0
+            for cp, cn in live:
+                rp, rn = cp & ~p, cn & ~n
+                if rp == 0 and rn == 0:
+                    covered = True
+                    break
+                if (rp | rn) & ((rp | rn) - 1) == 0:  # one literal left: a unit
+                    up |= rp
+                    un |= rn
+                free |= rp | rn
+            if covered or up & un:
+                break
+            if up | un:
+                p, n, cs = p | un, n | up, live  # the unit's own branch is covered
+                continue
+            v = free & -free
+            stack.append((p, n | v, live))
+            p, cs = p | v, live
+    return True
 
 
 def minimal_cover(cubes) -> tuple[CubeM, ...]:

@@ -32,7 +32,7 @@ from functools import lru_cache
 from secmarl.errors import TranslationBudgetError
 from secmarl.ltl.automaton import BuchiAutomaton, Cube, Edge, Guard
 from secmarl.ltl.formula import Formula, nnf, simplify
-from secmarl.ltl.gba import Products, build_ba
+from secmarl.ltl.gba import WORK_PER_STATE, Products, build_ba
 from secmarl.ltl.parser import parse
 from secmarl.ltl.reduce import bisimulation_quotient, minimal_cover, simulation_reduce, trim
 from secmarl.ltl.vwaa import build_vwaa
@@ -159,7 +159,7 @@ def _translate_cached(f: Formula, max_states: int = DEFAULT_MAX_STATES) -> Buchi
     aps = tuple(sorted(f.aps))
     vwaa = build_vwaa(g, aps)
     r = vwaa.final.bit_count()
-    products = Products(vwaa)
+    products = Products(vwaa, WORK_PER_STATE * max_states)
     built = []  # (size, i, order, automaton) of every order at initial level 0
     first_error = None
     for order in _orders(vwaa):

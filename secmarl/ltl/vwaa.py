@@ -63,6 +63,20 @@ def prune(ts: list[Trans]) -> list[Trans]:
     return kept
 
 
+def _dominates(u: Trans, t: Trans) -> bool:
+    return u[0] & ~t[0] == 0 and u[1] & ~t[1] == 0 and u[2] & ~t[2] == 0
+
+
+def prune_union(a: list[Trans], b: list[Trans]) -> list[Trans]:
+    """``prune(a + b)`` for lists ``a`` and ``b`` that are already pruned (``O(|a| |b|)``)."""
+    if not a or not b:
+        return list(a or b)
+    in_a = set(a)
+    keep = [t for t in a if not any(u != t and _dominates(u, t) for u in b)]
+    keep += [t for t in b if t not in in_a and not any(_dominates(u, t) for u in a)]
+    return keep
+
+
 def conjoin(a: list[Trans], b: list[Trans]) -> list[Trans]:
     """The product ``a (x) b`` (contradictory cubes dropped), pruned."""
     out = []
@@ -198,7 +212,8 @@ class _Builder:
             a, b = (self.bar_memo[x] for x in f.args)
             out = [x | y for x in a for y in b]
         elif op == "or":
-            out = self.bar_memo[f.args[0]] + self.bar_memo[f.args[1]]
+            a, b = (self.bar_memo[x] for x in f.args)
+            return [e for _, _, e in prune_union([(0, 0, e) for e in a], [(0, 0, e) for e in b])]
         else:
             out = [self.state(f)]
         return [e for _, _, e in prune([(0, 0, e) for e in out])]
@@ -228,7 +243,7 @@ class _Builder:
         elif op == "and":
             out = conjoin(d[f.args[0]], d[f.args[1]])
         elif op == "or":
-            out = prune(d[f.args[0]] + d[f.args[1]])
+            out = prune_union(d[f.args[0]], d[f.args[1]])
         elif op == "X":
             out = [(0, 0, e) for e in self.bar(f.args[0])]
         elif op == "U":
