@@ -26,15 +26,26 @@ from test_plan_oracle import (
     is_path,
     lassos,
     letter,
-    random_formula,
     random_wts,
     type_b_ok,
     weight,
 )
+from test_plan_oracle import random_formula as oracle_formula
 
 from secmarl.errors import NoPlanError
 from secmarl.ltl import evaluate_lasso, translate
 from secmarl.plan import plan
+
+
+def random_formula(rng, agents: int, depth: int = 2) -> str:
+    """The oracle's random formulas plus ``R``, ``W``, ``M`` and ``<->`` (issue 12)."""
+    if depth == 0 or rng.random() < 0.6:
+        return oracle_formula(rng, agents, depth)
+    op = rng.choice(["R", "W", "M", "<->"])
+    left = random_formula(rng, agents, depth - 1)
+    right = random_formula(rng, agents, depth - 1)
+    return f"({left}) {op} ({right})"
+
 
 SECURITY = ("none", "A", "B", "AB")
 
