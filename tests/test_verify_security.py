@@ -394,3 +394,50 @@ def test_prop2_secure_paths_are_twin_projections(seed):
         for g in real[1:]:
             frontier = list({y for x in frontier for y in succ_map[x] if y[0] == g})
         assert frontier, "a Type-A secure path must be a projection of a twin path"
+
+
+# ----------------------------------------------------------------------------------------------
+# witness copies on the logged path's indexing (issue 12)
+def test_unfold_copy_is_the_same_infinite_copy():
+    from verify.security import unfold_copy
+
+    rng = random.Random(12)
+    for _ in range(500):
+        cl, per = rng.randint(0, 5), rng.randint(1, 4)
+        rows = [rng.randint(0, 9) for _ in range(cl + per)]
+        loop, lap = rng.randint(0, 5), rng.randint(1, 4)
+        out, start = unfold_copy(rows, cl, loop, loop + lap)
+
+        def at(seq, lp, j):
+            return seq[j] if j < lp else seq[lp + (j - lp) % (len(seq) - lp)]
+
+        assert all(at(out, start, j) == at(rows, cl, j) for j in range(60))
+        assert start >= loop and (start - loop) % lap == 0 and (len(out) - start) % lap == 0
+        if per and lap % per == 0 and cl <= loop:
+            assert len(out) == loop + lap and start == loop
+
+
+def test_folded_lasso_verdict_copy_has_the_paths_length(tmp_path):
+    """A lasso logged with its cycle written twice gets a copy of the logged length."""
+    from secmarl.errors import InputError
+    from secmarl.verify import verify, write_discrete_rollout
+
+    names = ["A", "B", "C", "D", "E", "F"]
+    checked = 0
+    for r1 in names:
+        for r2 in names:
+            p = tmp_path / f"{r1}{r2}.jsonl"
+            states = [[r1, r2], [r1, r2]]
+            write_discrete_rollout(
+                p, scenario="example1", agents=["agent1", "agent2"], states=states, loop=0
+            )
+            try:
+                v = verify(p, security="A")
+            except InputError:
+                continue  # not a transition of the abstraction
+            if v.type_a.verdict != "secure":
+                continue
+            assert len(v.type_a.copy) == 2 and v.type_a.copy_loop == 0
+            assert v.type_a.copy[0] == v.type_a.copy[1]
+            checked += 1
+    assert checked >= 1

@@ -33,7 +33,7 @@ from secmarl.errors import RolloutError, ScenarioError
 
 from .discretize import DiscretePath, apply_semantics, discretize
 from .rollout import Rollout, read_rollout
-from .security import type_a, type_b
+from .security import type_a, type_b, unfold_copy
 from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
 from .write import write_discrete_rollout  # noqa: F401 (doctest)
 
@@ -327,10 +327,8 @@ def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
     copy_loop = out.copy_loop
     if path.stutter:
         copy_loop = len(rows) - 1
-    elif copy_loop is not None:
-        while copy_loop < path.loop:  # rotate the cycle: same copy, loop aligned with the path
-            rows.append(rows[copy_loop])
-            copy_loop += 1
+    elif copy_loop is not None:  # on the logged path's indexing (it may have been folded)
+        rows, copy_loop = unfold_copy(rows, copy_loop, path.loop, len(path.states))
     copy = _named(rows, names)
     return TypeAResult("secure", copy=copy, copy_loop=copy_loop)
 

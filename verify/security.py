@@ -17,7 +17,9 @@ Definition 8 with the real component fixed to the path.
 
 The witness copy of a lasso is returned as a lasso too: ``copy[:copy_loop]`` then
 ``copy[copy_loop:]`` forever, aligned step by step with the unrolled real path; its period is a
-multiple of ``L`` (the least common multiple of the agents' lap cycles times ``L``).  When no
+multiple of ``L`` (the least common multiple of the agents' lap cycles times ``L``).
+:func:`unfold_copy` re-indexes it on the path as logged (a verdict on a folded lasso gets a copy
+with the logged path's length whenever the copy's period divides the logged cycle).  When no
 copy exists the first failing step is the first unrolled step at which no copy node is
 reachable (it exists: without a reachable cycle the reachable layers die out within
 ``K + L * |Q|`` steps).
@@ -49,7 +51,15 @@ import numpy as np
 
 from secmarl.wts import WTS
 
-__all__ = ["AgentCopy", "type_a_agent", "type_a", "type_b", "TypeAOutcome", "TypeBOutcome"]
+__all__ = [
+    "AgentCopy",
+    "type_a_agent",
+    "type_a",
+    "type_b",
+    "unfold_copy",
+    "TypeAOutcome",
+    "TypeBOutcome",
+]
 
 
 @dataclass(frozen=True)
@@ -357,6 +367,36 @@ def type_a(states: np.ndarray, loop: int | None, wts: Sequence[WTS]) -> TypeAOut
             ]
         )
     return TypeAOutcome(True, copy=np.array(cols, dtype=np.int64).T, copy_loop=start)
+
+
+def unfold_copy(rows: list, copy_loop: int, loop: int, n: int) -> tuple[list, int]:
+    """A witness copy lasso re-indexed on the real path ``path[:loop] (path[loop:n])^omega``.
+
+    ``rows[:copy_loop] (rows[copy_loop:])^omega`` is aligned step by step with the unrolled
+    real path (possibly computed on a folded form of it).  The result is the same infinite copy,
+    with its cycle starting at ``loop + m * L`` (``L = n - loop``, ``m >= 0`` least such that
+    this is ``>= copy_loop``) and a period ``lcm(P, L)`` (``P`` the copy's period): so copy step
+    ``j >= loop`` goes with path step ``loop + (j - loop) % L``, and the copy has exactly the
+    path's length whenever ``P`` divides ``L`` and ``copy_loop <= loop``.
+
+    >>> unfold_copy([7], 0, 0, 2)  # a folded lasso's 1-state copy, on the 2-step path
+    ([7, 7], 0)
+    >>> unfold_copy([1, 2, 3], 1, 0, 1)  # copy period 2, real period 1
+    ([1, 2, 3, 2, 3], 1)
+    """
+    period = len(rows) - copy_loop
+    lap = n - loop
+    if period <= 0 or lap <= 0 or copy_loop < 0:
+        raise ValueError(
+            f"not a lasso: copy_loop={copy_loop}, {len(rows)} rows, loop={loop}, n={n}"
+        )
+    start = loop + max(0, -(-(copy_loop - loop) // lap)) * lap
+    total = start + math.lcm(period, lap)
+
+    def at(j: int):
+        return rows[j] if j < copy_loop else rows[copy_loop + (j - copy_loop) % period]
+
+    return [at(j) for j in range(total)], start
 
 
 def type_b(states: np.ndarray, wts: Sequence[WTS]) -> TypeBOutcome:
