@@ -7,11 +7,13 @@ Jasiński, DepCoS'09: ``GF p1 & ... & GF pn`` needs n+1 states, ``F p1 & ... & F
 
 For each formula: states, edges (source/target pairs), transitions (cubes), the median
 translation time over ``--repeat`` uncached runs, ``min`` the known minimal size where there is
-one, and ``plain`` the states/edges of the bare Gastin-Oddoux construction (VWAA, GBA,
-degeneralization, none of the extra reductions) for comparison.  With Spot importable, Spot's
-``"BA"`` sizes are printed alongside.
+one, and ``before -> after`` the states/transitions of the degeneralized automaton (VWAA order,
+initial level 0) before and after the reductions.  With Spot importable, Spot's ``"BA"`` sizes
+are printed alongside.  The scaling families (``gf``: ``G F p1 & ... & G F pn``, ``f``:
+``F p1 & ... & F pn``, ``chain``: ``F (p1 & F (p2 & ... F pn))``) run for ``n = 2 .. 30``; the
+``f`` family stops at the first ``n`` over the default state budget.
 
-Run: ``python benchmarks/ltl.py [--repeat 5] [--list eh,sb,case,families]``
+Run: ``python benchmarks/ltl.py [--repeat 5] [--list eh,sb,case,families,gf,f,chain]``
 """
 
 from __future__ import annotations
@@ -21,11 +23,10 @@ import statistics
 import sys
 import time
 
-from secmarl.ltl import nnf, parse, simplify, spot_available, translate
-from secmarl.ltl.gba import build_gba, degeneralize
+from secmarl.errors import TranslationBudgetError
+from secmarl.ltl import parse, spot_available, translate
 from secmarl.ltl.reduce import _blake
-from secmarl.ltl.translate import _translate_cached
-from secmarl.ltl.vwaa import build_vwaa
+from secmarl.ltl.translate import _translate_cached, stages
 
 EH = [
     "p0 U (p1 & G p2)",
@@ -78,21 +79,37 @@ CASE = ["G F (scan_1 & F (encode_1 & F transmit_2)) & F inspect_2 & G !obs"]
 def families() -> list[tuple[str, int | None]]:
     out: list[tuple[str, int | None]] = []
     for n in range(1, 6):
-        out.append((" & ".join(f"G F p{i}" for i in range(1, n + 1)), n + 1))
+        out.append((gf(n), n + 1))
     for n in range(1, 5):
-        out.append((" & ".join(f"F p{i}" for i in range(1, n + 1)), 2**n))
+        out.append((fconj(n), 2**n))
     # Cichoń et al. report LTL2BA 25 states, Spot (2009) 31 states, minimum 16
     out.append(("F (p1 & F (p2 & F p3)) & F (q1 & F (q2 & F q3))", 16))
     return out
 
 
-def plain_size(text: str) -> tuple[int, int]:
-    """Size after Gastin-Oddoux steps only (VWAA, GBA, degeneralization; no extra reductions)."""
-    f = parse(text)
-    aps = tuple(sorted(f.aps))
-    gba = build_gba(build_vwaa(simplify(nnf(f)), aps))
-    trans, _, _ = degeneralize([list(t) for t in gba.trans], list(gba.initial), gba.n_acc)
-    return len(trans), sum(len({t for *_, t in ts}) for ts in trans)
+def gf(n: int) -> str:
+    """``G F p1 & ... & G F pn`` (minimum n + 1 states)."""
+    return " & ".join(f"G F p{i}" for i in range(1, n + 1))
+
+
+def fconj(n: int) -> str:
+    """``F p1 & ... & F pn`` (minimum 2^n states, see docs/ltl.md)."""
+    return " & ".join(f"F p{i}" for i in range(1, n + 1))
+
+
+def chain(n: int) -> str:
+    """``F (p1 & F (p2 & ... F pn))`` (minimum n + 1 states)."""
+    text = f"p{n}"
+    for i in range(n - 1, 0, -1):
+        text = f"p{i} & F ({text})"
+    return f"F ({text})"
+
+
+SCALING = {
+    "gf": (gf, lambda n: n + 1),
+    "f": (fconj, lambda n: 2**n),
+    "chain": (chain, lambda n: n + 1),
+}
 
 
 def measure(text: str, repeat: int) -> tuple[int, int, int, float]:
@@ -107,10 +124,47 @@ def measure(text: str, repeat: int) -> tuple[int, int, int, float]:
     return aut.n_states, len(aut.edges), cubes, statistics.median(times)
 
 
+def before_after(text: str) -> str:
+    """``states/transitions`` of the degeneralized automaton (VWAA order, level 0) before and
+    after the reductions (useless states, bisimulation, direct simulation)."""
+    st = stages(parse(text))
+    return (
+        f"{st['ba_states']}/{st['ba_transitions']} -> "
+        f"{st['reduced_states']}/{st['reduced_transitions']}"
+    )
+
+
+def scaling(family: str, ns: range, repeat: int) -> None:
+    """Time and states for ``n`` in ``ns``; stops at the first translation over the budget."""
+    build, minimum = SCALING[family]
+    print(f"{'family':7} {'n':>3} {'states':>7} {'edges':>7} {'ms':>9} {'min':>8}  before -> after")
+    for n in ns:
+        text = build(n)
+        t0 = time.perf_counter()
+        try:
+            s, e, _, t = measure(text, repeat)
+        except TranslationBudgetError as err:
+            print(
+                f"{family:7} {n:3d}  stopped after {time.perf_counter() - t0:.2f} s "
+                f"(stage {err.stage}, size {err.size}, budget {err.limit}); larger n not run"
+            )
+            return
+        print(
+            f"{family:7} {n:3d} {s:7d} {e:7d} {t * 1e3:9.2f} {minimum(n):8d}  {before_after(text)}"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeat", type=int, default=5)
-    p.add_argument("--list", default="eh,sb,case,families")
+    p.add_argument("--repeat", type=int, default=5, help="uncached runs per formula (median)")
+    p.add_argument(
+        "--list",
+        default="eh,sb,case,families,gf,f,chain",
+        help="comma-separated lists: eh, sb, case, families (small known minima), and the "
+        "scaling families gf, f, chain (n = --min-n .. --max-n)",
+    )
+    p.add_argument("--min-n", type=int, default=2, help="smallest n of the scaling families")
+    p.add_argument("--max-n", type=int, default=30, help="largest n of the scaling families")
     args = p.parse_args(argv)
     chosen = set(args.list.split(","))
     rows: list[tuple[str, str, int | None]] = []
@@ -123,8 +177,9 @@ def main(argv: list[str] | None = None) -> int:
     if "families" in chosen:
         rows += [(f"fam{i}", t, m) for i, (t, m) in enumerate(families(), 1)]
     with_spot = spot_available()
-    head = f"{'id':6} {'states':>6} {'edges':>6} {'cubes':>6} {'ms':>8} {'min':>4} {'plain':>9}"
-    print(head + ("  spot(st/ed)" if with_spot else "") + "  formula")
+    if rows:
+        head = f"{'id':6} {'states':>6} {'edges':>6} {'cubes':>6} {'ms':>8} {'min':>4}"
+        print(head + "  before -> after" + ("  spot(st/ed)" if with_spot else "") + "  formula")
     total_t = 0.0
     tot_s = tot_e = 0
     for name, text, minimal in rows:
@@ -132,15 +187,21 @@ def main(argv: list[str] | None = None) -> int:
         total_t += t
         tot_s += s
         tot_e += e
-        ps, pe = plain_size(text)
-        line = f"{name:6} {s:6d} {e:6d} {c:6d} {t * 1e3:8.2f} {minimal or '':>4} {ps:4d}/{pe:<4d}"
+        line = f"{name:6} {s:6d} {e:6d} {c:6d} {t * 1e3:8.2f} {minimal or '':>4}  "
+        line += f"{before_after(text):>18}"
         if with_spot:
             sp = translate(text, backend="spot")
             line += f"  {sp.n_states:4d}/{len(sp.edges):<6d}"
         print(f"{line}  {text}")
-    print(
-        f"total: {len(rows)} formulas, {tot_s} states, {tot_e} edges, {total_t:.3f} s (median sum)"
-    )
+    if rows:
+        print(
+            f"total: {len(rows)} formulas, {tot_s} states, {tot_e} edges, "
+            f"{total_t:.3f} s (median sum)"
+        )
+    for family in ("gf", "f", "chain"):
+        if family in chosen:
+            print()
+            scaling(family, range(args.min_n, args.max_n + 1), args.repeat)
     return 0
 
 

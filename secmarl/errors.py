@@ -25,6 +25,8 @@ __all__ = [
     "BackendUnavailableError",
     "NoPlanError",
     "SolverError",
+    "OutputError",
+    "BudgetExceededError",
     "TranslationBudgetError",
 ]
 
@@ -135,25 +137,56 @@ class NoPlanError(SecmarlError, RuntimeError):
         Human readable reason.
     stage
         Which stage emptied the search, e.g. ``"type_b"``, ``"twin"``, ``"prefix"``, ``"suffix"``.
+    diagnosis
+        A :class:`secmarl.diagnose.Diagnosis` (which requirement fails and why), if computed.
     """
 
-    def __init__(self, message: str, *, stage: str) -> None:
+    def __init__(self, message: str, *, stage: str, diagnosis=None) -> None:
         self.stage = stage
+        self.diagnosis = diagnosis
         super().__init__(message)
 
     def __reduce__(self):
-        return (_rebuild_noplan, (str(self), self.stage))
+        return (_rebuild_noplan, (str(self), self.stage, self.diagnosis))
 
 
-def _rebuild_noplan(message, stage):
-    return NoPlanError(message, stage=stage)
+def _rebuild_noplan(message, stage, diagnosis=None):
+    return NoPlanError(message, stage=stage, diagnosis=diagnosis)
 
 
 class SolverError(SecmarlError, RuntimeError):
     """A numerical solver failed in a way that is not an infeasibility verdict."""
 
 
-class TranslationBudgetError(InputError):
+class OutputError(InputError):
+    """An output path cannot be used: a folder, a non-regular file, one of the command's inputs,
+    a folder that is missing or not writable.  Checked before the work starts (exit code 2)."""
+
+
+class BudgetExceededError(InputError):
+    """A stage ran past its budget (``--max-states``, ``--timeout``): exit code 2.
+
+    Parameters
+    ----------
+    message
+        What was exceeded, with the size reached.
+    stage
+        The stage that stopped, e.g. ``"product"``, ``"search"``, ``"translation"``.
+    """
+
+    def __init__(self, message: str, *, stage: str, **where) -> None:
+        self.stage = stage
+        super().__init__(message, **where)
+
+    def __reduce__(self):
+        return (_rebuild_budget, (self.message, self.stage, self.file, self.line, self.field))
+
+
+def _rebuild_budget(message, stage, file, line, field):
+    return BudgetExceededError(message, stage=stage, file=file, line=line, field=field)
+
+
+class TranslationBudgetError(BudgetExceededError):
     """LTL -> Büchi translation stopped at its state budget (the CLI exits with code 2).
 
     Parameters
@@ -161,25 +194,24 @@ class TranslationBudgetError(InputError):
     message
         What was exceeded, naming the stage and the size reached.
     stage
-        The stage that hit the budget (``"degeneralize"``, ...).
+        The stage that hit the budget (``"degeneralize"``, ``"gba products"``, ...).
     size, limit
         The size reached and the budget.
     """
 
     def __init__(self, message: str, *, stage: str, size: int, limit: int, **where) -> None:
-        self.stage = stage
         self.size = size
         self.limit = limit
-        super().__init__(message, **where)
+        super().__init__(message, stage=stage, **where)
 
     def __reduce__(self):
         return (
-            _rebuild_budget,
+            _rebuild_translation_budget,
             (self.message, self.stage, self.size, self.limit, self.file, self.line, self.field),
         )
 
 
-def _rebuild_budget(message, stage, size, limit, file, line, field):
+def _rebuild_translation_budget(message, stage, size, limit, file, line, field):
     return TranslationBudgetError(
         message, stage=stage, size=size, limit=limit, file=file, line=line, field=field
     )

@@ -35,14 +35,22 @@ class LTLResult:
         The task formula that was checked.
     method : str
         ``"automaton"`` (product of the Büchi automaton with the lasso) or ``"ltl3"``.
+    counterexample : dict or None
+        When not satisfied: why (:func:`secmarl.verify.counterexample.counterexample`: the
+        Büchi states along the path, the first step after which no continuation can satisfy
+        the task, the verdict of each top-level conjunct).
     """
 
     verdict: Literal["satisfied", "violated", "inconclusive"]
     formula: str
     method: str = "automaton"
+    counterexample: dict[str, Any] | None = field(default=None, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"verdict": self.verdict, "formula": self.formula, "method": self.method}
+        d = {"verdict": self.verdict, "formula": self.formula, "method": self.method}
+        if self.counterexample is not None:
+            d["counterexample"] = self.counterexample
+        return d
 
 
 @dataclass(frozen=True)
@@ -94,6 +102,9 @@ class TypeBResult:
         observation with, the 0-based step, and its time (``None`` if the log has no times).
     region, observation
         The agent's region and observation symbol at that step.
+    intermediate : tuple of str or None
+        ``crossing="any-order"``: the intermediate global state (region per agent) of the
+        step into ``step`` in which the agent is exposed (``None`` if the step end is).
     """
 
     verdict: SecurityVerdict
@@ -102,6 +113,7 @@ class TypeBResult:
     time: float | None = None
     region: str | None = None
     observation: str | None = None
+    intermediate: tuple[str, ...] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {
@@ -112,6 +124,8 @@ class TypeBResult:
         }
         if self.verdict == "insecure":
             d.update(region=self.region, observation=self.observation)
+            if self.intermediate is not None:
+                d["intermediate"] = list(self.intermediate)
         return d
 
 
@@ -137,6 +151,9 @@ class Verdict:
     warnings : tuple of str
         Notes (e.g. a stutter state without self-loop, agent names that differ from the
         scenario's).
+    scenario_file, scenario_sha256 : str or None
+        The scenario file the verifier used (absolute path) and the SHA-256 of its bytes;
+        ``None`` for a scenario built in memory.
     """
 
     ok: bool
@@ -149,6 +166,9 @@ class Verdict:
     rollout: str | None = None
     scenario: str | None = None
     warnings: tuple[str, ...] = field(default=())
+    scenario_file: str | None = None
+    scenario_sha256: str | None = None
+    crossing: str = "synchronous"
 
     def to_dict(self) -> dict[str, Any]:
         """The ``secmarl.verdict/1`` JSON object (see ``docs/formats.md``)."""
@@ -157,6 +177,8 @@ class Verdict:
             "ok": self.ok,
             "rollout": self.rollout,
             "scenario": self.scenario,
+            "scenario_file": self.scenario_file,
+            "scenario_sha256": self.scenario_sha256,
             "semantics": self.semantics,
             "path": [list(s) for s in self.path],
             "loop": self.loop,
@@ -164,6 +186,7 @@ class Verdict:
             "type_a": self.type_a.to_dict(),
             "type_b": self.type_b.to_dict(),
             "warnings": list(self.warnings),
+            "crossing": self.crossing,
         }
 
     def to_json(self, **kwargs: Any) -> str:

@@ -8,8 +8,10 @@ format, verify it, and write
 * ``rollout.jsonl``: the flown episode (a lasso: its last lap repeats forever);
 * ``verdict.json``: the verifier's verdict;
 * ``trajectories.png``: per drone, the real and the copy trajectory over the partition (the
-  paper's Figure 2);
-* ``episode.gif``: a short animation of the episode (a few dozen frames).
+  paper's Figure 2, :mod:`secmarl.plot_paths`);
+* ``timeline.png``: the security argument step by step (:mod:`secmarl.plot_timeline`);
+* ``episode.gif``: an animation of the episode (``--frames``, default 150, from t = 0; drone
+  colours, real vs copy markers and the intruder's view in a panel beside the map).
 
 Exit code 0 when the verifier says ``ok`` and the environment reproduced the plan, 1 otherwise.
 """
@@ -17,9 +19,12 @@ Exit code 0 when the verifier says ``ok`` and the environment reproduced the pla
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
+import shutil
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,10 +34,12 @@ import numpy as np
 
 from secmarl._atomic import atomic_path
 from secmarl.cli._args import nonnegative_float, positive_int
+from secmarl.errors import OutputError
 
 __all__ = ["register", "run_demo", "DemoResult"]
 
 REPRODUCTION_TOL = 1e-6  # largest flown-vs-planned position error accepted without noise
+GIF_FPS = 15  # episode.gif: the default 150 frames play in 10 s
 
 
 class _Progress:
@@ -76,48 +83,25 @@ def _region_names(states, regions) -> str:
     return " ".join("(" + ",".join(regions[q] for q in g) + ")" for g in states)
 
 
-def _trajectories_png(path: Path, scenario, x_real, x_copy, agents, title: str) -> None:
-    from matplotlib.figure import Figure
+def _trajectories_png(path: Path, scenario, episode, x_copy, policy, title: str) -> None:
+    from secmarl.plot_paths import PathSet, trajectories_figure
+    from secmarl.plotting import save_figure
 
-    from secmarl.plotting import draw_partition, save_figure
-
-    M = len(agents)
-    w, h = np.ptp(scenario.workspace.bbox, axis=1)[:2]
-    fig = Figure(figsize=(8.5, M * (6.0 * h / w + 0.9)), layout="constrained")
-    for i, agent in enumerate(agents):
-        ax = fig.add_subplot(M, 1, i + 1)
-        draw_partition(ax, scenario, names=True)
-        ax.plot(
-            x_real[:, i, 0], x_real[:, i, 1], "-", color="tab:blue", lw=1.6, label=f"{agent} (real)"
-        )
-        if x_copy is not None:
-            ax.plot(
-                x_copy[:, i, 0],
-                x_copy[:, i, 1],
-                "--",
-                color="tab:orange",
-                lw=1.6,
-                label=f"{agent} (copy)",
-            )
-        ax.plot(*x_real[0, i, :2], "k^", ms=7, label="start")
-        ax.set_title(f"({chr(97 + i)}) {agent}: real and copy trajectories", fontsize=10)
-        handles, labels = ax.get_legend_handles_labels()
-        old = ax.get_legend()  # the partition's legend (region kinds, observation zones)
-        if old is not None:
-            handles += list(old.legend_handles)
-            labels += [t.get_text() for t in old.get_texts()]
-        ax.legend(
-            handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False
-        )
-    fig.suptitle(title, fontsize=10)
-    save_figure(fig, path)
+    period = policy.lap_samples * policy.dt
+    paths = PathSet("flown", episode.t, episode.x, x_copy, policy.prefix_samples, period)
+    save_figure(trajectories_figure(scenario, paths, title=title), path)
 
 
 def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
+    """An animated GIF with one palette for all frames (no flicker, small deltas)."""
     from PIL import Image
 
+    picks = [frames[0], frames[len(frames) // 2], frames[-1]]
+    palette = Image.fromarray(np.concatenate(picks, axis=0)).quantize(
+        colors=255, method=Image.Quantize.MAXCOVERAGE
+    )
     images = [
-        Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE, colors=64) for f in frames
+        Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames
     ]
     with atomic_path(path, suffix=".gif") as tmp:
         images[0].save(
@@ -126,8 +110,29 @@ def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
             append_images=images[1:],
             duration=int(1000 / fps),
             loop=0,
-            optimize=True,
+            optimize=False,
         )
+
+
+class _FirstFrame:
+    """Wraps the policy so that the frame at ``t = 0`` is taken before the first step."""
+
+    def __init__(self, policy, grab) -> None:
+        self._policy, self._grab, self._calls = policy, grab, 0
+
+    def __call__(self, observations, infos):
+        if self._calls == 0:
+            self._grab()
+        self._calls += 1
+        return self._policy(observations, infos)
+
+    def reset(self) -> None:
+        self._calls = 0
+        if hasattr(self._policy, "reset"):
+            self._policy.reset()
+
+    def lasso_loop(self, n_records: int):
+        return self._policy.lasso_loop(n_records)
 
 
 def run_demo(
@@ -136,7 +141,7 @@ def run_demo(
     *,
     security: str | None = None,
     laps: int = 2,
-    frames: int = 40,
+    frames: int = 150,
     seed: int = 0,
     process_noise: float = 0.0,
     input_disturbance: float = 0.0,
@@ -150,7 +155,122 @@ def run_demo(
     Returns
     -------
     DemoResult
+
+    Raises
+    ------
+    OutputError
+        ``out`` is unusable (see :func:`check_out_folder`); checked before any work.
+
+    Notes
+    -----
+    Everything is written into a temporary sibling folder, which then takes the place of
+    ``out`` (the old folder is removed): an interrupted run leaves ``out`` as it was.
     """
+    seconds: dict[str, float] = {}
+    t_all = time.perf_counter()
+    final = check_out_folder(out)
+    out = Path(tempfile.mkdtemp(prefix=f".{final.name}.new-", dir=final.parent))
+    try:
+        result = _run_demo_in(
+            out,
+            final,
+            scenario,
+            security,
+            laps,
+            frames,
+            seed,
+            process_noise,
+            input_disturbance,
+            gif,
+            png,
+            progress,
+            report,
+            seconds,
+            t_all,
+        )
+        _swap_folder(out, final)
+    except BaseException:
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+    report("  wrote  " + ", ".join(result.files.values()))
+    return result
+
+
+#: The files ``secmarl demo`` writes; an existing ``--out`` holding anything else is refused.
+DEMO_FILES = ("rollout.jsonl", "verdict.json", "trajectories.png", "episode.gif")
+
+
+def check_out_folder(out: str | os.PathLike) -> Path:
+    """Validate ``--out`` before any work; returns the folder that will be replaced.
+
+    ``--out`` may be missing (it is created), or an existing folder holding only the demo's
+    own files (:data:`DEMO_FILES`); a symlink to a folder is followed.  Refused: an existing
+    file, a folder with other files in it, the working folder or one of its parents, a parent
+    folder that is missing or not writable.
+
+    Raises
+    ------
+    OutputError
+    """
+    given = os.fspath(out)
+    where = {"file": given, "field": "--out"}
+    path = Path(os.path.realpath(given))
+    if path.exists() and not path.is_dir():
+        raise OutputError("exists and is not a folder: give a folder name", **where)
+    cwd = Path.cwd().resolve()
+    if path == cwd or path in cwd.parents:
+        raise OutputError(
+            "is the working folder (or one of its parents): give a subfolder", **where
+        )
+    if path.is_dir():
+        foreign = sorted(e.name for e in path.iterdir() if e.name not in DEMO_FILES)
+        if foreign:
+            shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
+            raise OutputError(
+                f"holds files the demo did not write ({shown}); the demo replaces the whole "
+                "folder: choose a new or empty --out",
+                **where,
+            )
+    parent = path.parent
+    if not parent.is_dir():
+        raise OutputError(f"the folder {str(parent)!r} does not exist", **where)
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"the folder {str(parent)!r} is not writable", **where)
+    return path
+
+
+def _swap_folder(new: Path, final: Path) -> None:
+    """Put the finished folder ``new`` in place of ``final``: never half old, half new."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(new, 0o777 & ~umask)
+    if not final.exists():
+        os.rename(new, final)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
+    os.rename(final, old / final.name)  # the old folder leaves first ...
+    os.rename(new, final)  # ... then the new one takes its name
+    shutil.rmtree(old, ignore_errors=True)  # symlinks inside are removed, never followed
+
+
+def _run_demo_in(
+    out,
+    final,
+    scenario,
+    security,
+    laps,
+    frames,
+    seed,
+    process_noise,
+    input_disturbance,
+    gif,
+    png,
+    progress,
+    report,
+    seconds,
+    t_all,
+) -> DemoResult:
+    """The demo's work, writing into the temporary folder ``out`` (renamed to ``final``)."""
     from secmarl.abstraction import build_wts
     from secmarl.envs import secure_drones_v0
     from secmarl.envs.intruder import IntruderObservationWrapper
@@ -161,10 +281,6 @@ def run_demo(
     from secmarl.trajectory import plan_trajectory
     from secmarl.verify import verify
 
-    seconds: dict[str, float] = {}
-    t_all = time.perf_counter()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     sc = _load(scenario)
     wts = build_wts(sc)
@@ -203,7 +319,7 @@ def run_demo(
     )
     intruder = IntruderObservationWrapper(base, wts=wts)
     env = RolloutRecorder(intruder)
-    every = max(1, steps // max(frames, 1))
+    every = max(1, -(-steps // max(frames, 1)))  # ceil: at most `frames` frames after t = 0
     images: list[np.ndarray] = []
     bar = _Progress("flying", steps, progress)
 
@@ -214,9 +330,10 @@ def run_demo(
 
     t = time.perf_counter()
     rollout_path = out / "rollout.jsonl"
+    flown = _FirstFrame(policy, lambda: images.append(env.render())) if gif else policy
     episode = record_episode(
         env,
-        policy,
+        flown,
         rollout_path,
         seed=seed,
         steps=steps,
@@ -229,28 +346,34 @@ def run_demo(
 
     t = time.perf_counter()
     verdict = verify(rollout_path, sc, security=plan.security)
+    verdict = dataclasses.replace(verdict, rollout=str(final / "rollout.jsonl"))
     seconds["verify"] = time.perf_counter() - t
-    (out / "verdict.json").write_text(verdict.to_json(indent=2) + "\n", encoding="utf-8")
+    with atomic_path(out / "verdict.json") as tmp:
+        tmp.write_text(verdict.to_json(indent=2) + "\n", encoding="utf-8")
     online = {"type_a": intruder.type_a_secure, "type_b": intruder.type_b_secure}
-    files = {"rollout": str(rollout_path), "verdict": str(out / "verdict.json")}
+    files = {"rollout": str(final / "rollout.jsonl"), "verdict": str(final / "verdict.json")}
     if png:
+        from secmarl.plot_paths import plan_title
+
         t = time.perf_counter()
         x_copy = policy.copy_states(episode.x.shape[0])
         _trajectories_png(
-            out / "trajectories.png",
-            sc,
-            episode.x,
-            x_copy,
-            [a.name for a in sc.agents],
-            f"{sc.name}: security {plan.security}, J = {plan.cost:.3f}",
+            out / "trajectories.png", sc, episode, x_copy, policy, plan_title(sc.name, plan)
+        )
+        from secmarl.plot_timeline import timeline_figure
+        from secmarl.plotting import save_figure
+
+        save_figure(
+            timeline_figure(sc, plan, title=plan_title(sc.name, plan)), out / "timeline.png"
         )
         seconds["png"] = time.perf_counter() - t
-        files["trajectories"] = str(out / "trajectories.png")
+        files["trajectories"] = str(final / "trajectories.png")
+        files["timeline"] = str(final / "timeline.png")
     if gif and images:
         t = time.perf_counter()
-        _write_gif(out / "episode.gif", images, fps=10)
+        _write_gif(out / "episode.gif", images, fps=GIF_FPS)
         seconds["gif"] = time.perf_counter() - t
-        files["gif"] = str(out / "episode.gif")
+        files["gif"] = str(final / "episode.gif")
     base.close()
     seconds["total"] = time.perf_counter() - t_all
 
@@ -275,7 +398,6 @@ def run_demo(
         )
     )
     report("  times  " + ", ".join(f"{k} {v:.2f} s" for k, v in seconds.items()))
-    report("  wrote  " + ", ".join(files.values()))
     return DemoResult(ok, verdict, plan, max_error, online, seconds, files, steps, policy.qp_calls)
 
 
@@ -331,10 +453,27 @@ def register(subparsers: Any) -> None:
         help="security of the plan (default: the scenario's task)",
     )
     p.add_argument("--laps", type=positive_int, default=2, help="suffix laps to fly (default 2)")
-    p.add_argument("--frames", type=positive_int, default=40, help="GIF frames (default 40)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--process-noise", type=nonnegative_float, default=0.0)
-    p.add_argument("--input-disturbance", type=nonnegative_float, default=0.0)
+    p.add_argument(
+        "--frames",
+        type=positive_int,
+        default=150,
+        help="GIF frames, about evenly spread over the episode, plus t = 0 (default 150)",
+    )
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="environment seed (default 0)")
+    p.add_argument(
+        "--process-noise",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="SIGMA",
+        help="std of the environment's Gaussian state noise per period (default 0)",
+    )
+    p.add_argument(
+        "--input-disturbance",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="SIGMA",
+        help="std of the environment's Gaussian input disturbance (default 0)",
+    )
     p.add_argument("--no-gif", action="store_true", help="skip episode.gif")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--json", action="store_true", help="also print a JSON summary")

@@ -66,7 +66,7 @@ def ba_from_masks(
 
 _FULL_REDUCTIONS = 1  # candidates that get the (costly) simulation step
 _MANY_STATES = 400  # above this many Büchi states, no other acceptance order is tried
-_FEW_SETS = 12  # above this many acceptance sets, one order and one initial level only
+_FEW_SETS = 12  # above this many acceptance sets, initial level 0 only
 DEFAULT_MAX_STATES = 5000  # Büchi states built before the degeneralization gives up
 
 
@@ -94,16 +94,13 @@ def _orders(vwaa) -> list[tuple[int, ...]]:
     """Orders of the acceptance sets tried by the degeneralization.
 
     All of them for up to 4 sets; otherwise the VWAA order, its reverse, and the orders by
-    decreasing and increasing formula size (with their rotations for up to 8 sets); one order
-    beyond :data:`_FEW_SETS` sets.
+    decreasing and increasing formula size (with their rotations for up to 8 sets).
     """
     acc = [q for q in range(len(vwaa.states)) if vwaa.final >> q & 1]
     r = len(acc)
     if r <= 4:
         return list(itertools.permutations(range(r)))
     base = list(range(r))
-    if r > _FEW_SETS:
-        return [tuple(base)]
     by_size = sorted(base, key=lambda k: (-vwaa.states[acc[k]].size, k))
     seeds = [base, base[::-1], by_size, by_size[::-1]]
     out = [tuple(seq[k:] + seq[:k]) for seq in seeds for k in range(r if r <= 8 else 1)]
