@@ -7,8 +7,8 @@ Jasiński, DepCoS'09: ``GF p1 & ... & GF pn`` needs n+1 states, ``F p1 & ... & F
 
 For each formula: states, edges (source/target pairs), transitions (cubes), the median
 translation time over ``--repeat`` uncached runs, ``min`` the known minimal size where there is
-one, and ``before -> after`` the states/transitions of the degeneralized automaton (VWAA order,
-initial level 0) before and after the reductions.  With Spot importable, Spot's ``"BA"`` sizes
+one, and ``before -> after`` the states/transitions (cubes) of the degeneralized automaton the
+result comes from, before and after the reductions.  With Spot importable, Spot's ``"BA"`` sizes
 are printed alongside.  The scaling families (``gf``: ``G F p1 & ... & G F pn``, ``f``:
 ``F p1 & ... & F pn``, ``chain``: ``F (p1 & F (p2 & ... F pn))``) run for ``n = 2 .. 30``; the
 ``f`` family stops at the first ``n`` over the default state budget.
@@ -74,6 +74,7 @@ SB = [
 ]
 
 CASE = ["G F (scan_1 & F (encode_1 & F transmit_2)) & F inspect_2 & G !obs"]
+DISJ = ["p | q | s", "(r | q) | ((r -> s) | p)", "G a | G b | G c", "F a | F b"]
 
 
 def families() -> list[tuple[str, int | None]]:
@@ -125,7 +126,7 @@ def measure(text: str, repeat: int) -> tuple[int, int, int, float]:
 
 
 def before_after(text: str) -> str:
-    """``states/transitions`` of the degeneralized automaton (VWAA order, level 0) before and
+    """``states/transitions`` of the degeneralized automaton the result comes from, before and
     after the reductions (useless states, bisimulation, direct simulation)."""
     st = stages(parse(text))
     return (
@@ -174,6 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         rows += [(f"sb{i}", t, None) for i, t in enumerate(SB, 1)]
     if "case" in chosen:
         rows += [("case", t, None) for t in CASE]
+        rows += [(f"disj{i}", t, None) for i, t in enumerate(DISJ, 1)]
     if "families" in chosen:
         rows += [(f"fam{i}", t, m) for i, (t, m) in enumerate(families(), 1)]
     with_spot = spot_available()

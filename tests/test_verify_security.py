@@ -399,7 +399,7 @@ def test_prop2_secure_paths_are_twin_projections(seed):
 # ----------------------------------------------------------------------------------------------
 # witness copies on the logged path's indexing (issue 12)
 def test_unfold_copy_is_the_same_infinite_copy():
-    from verify.security import unfold_copy
+    from secmarl.verify.security import unfold_copy
 
     rng = random.Random(12)
     for _ in range(500):

@@ -383,8 +383,10 @@ def unfold_copy(rows: list, copy_loop: int, loop: int, n: int) -> tuple[list, in
 
     >>> unfold_copy([7], 0, 0, 2)  # a folded lasso's 1-state copy, on the 2-step path
     ([7, 7], 0)
-    >>> unfold_copy([1, 2, 3], 1, 0, 1)  # copy period 2, real period 1
-    ([1, 2, 3, 2, 3], 1)
+    >>> unfold_copy([1, 2, 3], 1, 0, 1)  # copy period 2 from step 1, real period 1
+    ([1, 2, 3], 1)
+    >>> unfold_copy([4, 5, 6], 1, 0, 2)  # copy period 2 from step 1, real cycle of 2 steps
+    ([4, 5, 6, 5], 2)
     """
     period = len(rows) - copy_loop
     lap = n - loop

@@ -133,25 +133,23 @@ def translate_builtin(formula: Formula | str, *, max_states: int | None = None) 
 
 
 def stages(f: Formula, max_states: int = DEFAULT_MAX_STATES) -> dict[str, int]:
-    """Sizes along the pipeline for ``f``: VWAA states, acceptance sets, Büchi states/edges
-    before and after the reductions (identity order, level 0; for benchmarks and tests)."""
-    g = simplify(nnf(f))
-    aps = tuple(sorted(f.aps))
-    vwaa = build_vwaa(g, aps)
-    ba, init, acc = build_ba(vwaa, max_states=max_states)
-    red = _reduce_ba(ba, init, acc)
-    return {
-        "vwaa_states": len(vwaa.states),
-        "acceptance_sets": vwaa.final.bit_count(),
-        "ba_states": len(ba),
-        "ba_transitions": sum(len(ts) for ts in ba),
-        "reduced_states": len(red[0]),
-        "reduced_transitions": sum(len(ts) for ts in red[0]),
-    }
+    """Sizes along the pipeline for ``f`` (for benchmarks and tests).
+
+    ``vwaa_states``, ``acceptance_sets``; ``ba_states`` / ``ba_transitions``: the degeneralized
+    automaton the result comes from, before any reduction; ``reduced_states`` /
+    ``reduced_transitions``: the result; ``candidates``: degeneralizations built (orders,
+    initial levels).
+    """
+    _, sizes = _pipeline(f, max_states)
+    return dict(sizes)
 
 
 @lru_cache(maxsize=512)
 def _translate_cached(f: Formula, max_states: int = DEFAULT_MAX_STATES) -> BuchiAutomaton:
+    return _pipeline(f, max_states)[0]
+
+
+def _pipeline(f: Formula, max_states: int) -> tuple[BuchiAutomaton, dict[str, int]]:
     g = simplify(nnf(f))
     aps = tuple(sorted(f.aps))
     vwaa = build_vwaa(g, aps)
@@ -171,24 +169,34 @@ def _translate_cached(f: Formula, max_states: int = DEFAULT_MAX_STATES) -> Buchi
     if not built:
         raise first_error
     built.sort(key=lambda c: c[:2])
-    cands = []
+    raw = []
     for _, _, order, ba in built[:2]:
-        cands.append(ba)
+        raw.append(ba)
         if 0 < r <= _FEW_SETS and len(ba[0]) <= _MANY_STATES:  # initial level r: same language
             with contextlib.suppress(TranslationBudgetError):
-                cands.append(build_ba(vwaa, order, True, max_states, products))
+                raw.append(build_ba(vwaa, order, True, max_states, products))
     if len(vwaa.initial) > 1 and len(built[0][3][0]) <= _MANY_STATES:  # several initial states
         with contextlib.suppress(TranslationBudgetError):
-            cands.append(build_ba(vwaa, built[0][2], False, max_states, products, False))
+            raw.append(build_ba(vwaa, built[0][2], False, max_states, products, False))
     cands = [
-        (_size(c[0]), i, c) for i, c in enumerate(_reduce_ba(*c, simulation=False) for c in cands)
+        (_size(c[0]), i, c) for i, c in enumerate(_reduce_ba(*c, simulation=False) for c in raw)
     ]
     cands.sort()
     best = None
-    for _, _, cand in cands[:_FULL_REDUCTIONS]:  # the costly simulation step on the best few
+    for _, i, cand in cands[:_FULL_REDUCTIONS]:  # the costly simulation step on the best few
         full = _reduce_ba(*cand)
         size = _size(full[0])
         if best is None or size < best[0]:
-            best = (size, full)
+            best = (size, full, i)
     ba, ba_init, ba_acc = best[1]
-    return ba_from_masks(ba, ba_init, ba_acc, aps, frozenset(f.aps))
+    before = _size(raw[best[2]][0])
+    sizes = {
+        "vwaa_states": len(vwaa.states),
+        "acceptance_sets": r,
+        "candidates": len(built) + len(raw) - min(2, len(built)),
+        "ba_states": before[0],
+        "ba_transitions": before[1],
+        "reduced_states": best[0][0],
+        "reduced_transitions": best[0][1],
+    }
+    return ba_from_masks(ba, ba_init, ba_acc, aps, frozenset(f.aps)), sizes
