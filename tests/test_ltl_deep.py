@@ -119,3 +119,13 @@ def test_plan_and_verify_with_deep_task(tmp_path, capsys, ltl: str) -> None:
     assert main(["plan", str(sc), "--security", "none", "--rollout", str(out)]) == 0
     assert main(["verify", str(out), "--security", "none"]) == 0
     assert "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["X", "and chain", "nested U"])
+def test_deep_formulas_pickle(name: str) -> None:
+    import pickle
+
+    f = parse(DEEP[name])
+    assert pickle.loads(pickle.dumps(f)) is f
+    g = parse('"x-1" U G "F" & !"xor"')
+    assert pickle.loads(pickle.dumps(g)) is g

@@ -119,8 +119,8 @@ class Formula:
     def __eq__(self, other: object) -> bool:
         return self is other
 
-    def __reduce__(self):  # re-intern on unpickling
-        return (Formula, (self.op, self.args, self.name))
+    def __reduce__(self):  # re-intern on unpickling; as text, so any depth pickles
+        return (_from_text, (str(self),))
 
     def __repr__(self) -> str:
         return f"Formula({str(self)!r})"
@@ -180,6 +180,12 @@ class Formula:
     def is_literal(self) -> bool:
         """An atomic proposition or its negation."""
         return self.op == "ap" or (self.op == "not" and self.args[0].op == "ap")
+
+
+def _from_text(text: str) -> Formula:
+    from secmarl.ltl.parser import parse
+
+    return parse(text)
 
 
 _ARITY = {"true": 0, "false": 0, "ap": 0, **dict.fromkeys(UNARY, 1), **dict.fromkeys(BINARY, 2)}
