@@ -27,6 +27,7 @@ __all__ = [
     "SolverError",
     "OutputError",
     "BudgetExceededError",
+    "TranslationBudgetError",
 ]
 
 
@@ -183,3 +184,34 @@ class BudgetExceededError(InputError):
 
 def _rebuild_budget(message, stage, file, line, field):
     return BudgetExceededError(message, stage=stage, file=file, line=line, field=field)
+
+
+class TranslationBudgetError(BudgetExceededError):
+    """LTL -> Büchi translation stopped at its state budget (the CLI exits with code 2).
+
+    Parameters
+    ----------
+    message
+        What was exceeded, naming the stage and the size reached.
+    stage
+        The stage that hit the budget (``"degeneralize"``, ``"gba products"``, ...).
+    size, limit
+        The size reached and the budget.
+    """
+
+    def __init__(self, message: str, *, stage: str, size: int, limit: int, **where) -> None:
+        self.size = size
+        self.limit = limit
+        super().__init__(message, stage=stage, **where)
+
+    def __reduce__(self):
+        return (
+            _rebuild_translation_budget,
+            (self.message, self.stage, self.size, self.limit, self.file, self.line, self.field),
+        )
+
+
+def _rebuild_translation_budget(message, stage, size, limit, file, line, field):
+    return TranslationBudgetError(
+        message, stage=stage, size=size, limit=limit, file=file, line=line, field=field
+    )
