@@ -31,7 +31,7 @@ Examples
 [(3, 'q4', 'q6')]
 >>> fig = trajectories_figure(sc, PathSet("demo", t, x))
 >>> [ax.get_title() for ax in fig.axes]
-['(a) drone1: real', '(b) drone2: real']
+['(a) drone_1: real', '(b) drone_2: real']
 """
 
 from __future__ import annotations

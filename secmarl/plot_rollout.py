@@ -22,7 +22,7 @@ Examples
 >>> sc = load_scenario("two_drones")
 >>> p = os.path.join(tempfile.mkdtemp(), "r.jsonl")
 >>> x = np.array([[[1.5, 1.0], [1.5, 1.0]], [[4.0, 1.0], [1.5, 1.2]]])
->>> write_rollout(p, scenario="two_drones", agents=["drone1", "drone2"], dt=0.1,
+>>> write_rollout(p, scenario="two_drones", agents=["drone_1", "drone_2"], dt=0.1,
 ...               t=np.array([0.0, 0.1]), x=x, u=None, loop=None)
 >>> fig = rollout_figure(p, sc, verify(p, sc))
 >>> "Type-B" in fig.get_suptitle()

@@ -26,7 +26,7 @@ def sc():
 def _log(path, x, loop=None, u=None):
     t = np.arange(len(x)) * 0.1
     write_rollout(
-        path, scenario="two_drones", agents=["drone1", "drone2"], dt=0.1, t=t, x=x, u=u, loop=loop
+        path, scenario="two_drones", agents=["drone_1", "drone_2"], dt=0.1, t=t, x=x, u=u, loop=loop
     )
     return path
 

@@ -22,7 +22,7 @@ def test_plan_document_of_the_case_study(capsys):
     rc, doc = _json(capsys, ["plan", "two_drones", "--json"])
     assert rc == 0
     assert doc["format"] == "secmarl.plan/1" and doc["security"] == "AB"
-    assert doc["agents"] == ["drone1", "drone2"]
+    assert doc["agents"] == ["drone_1", "drone_2"]
     for key in (
         "cost",
         "prefix_cost",

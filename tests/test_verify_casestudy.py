@@ -118,14 +118,14 @@ def test_moved_secret_visit_fails_type_b(tmp_path, case, capsys):
     p = tmp_path / "moved.jsonl"
     t, x = write_plan(p, sc, wts, moved, REAL_SUFFIX)
     v = verify(p)
-    assert v.type_b.verdict == "insecure" and v.type_b.agent == "drone2"
+    assert v.type_b.verdict == "insecure" and v.type_b.agent == "drone_2"
     assert v.path[v.type_b.step] == ("q4", "q3") and v.type_b.step == 4
     # its time: the first sample strictly inside q3 (computed here from the geometry)
     q3 = sc.regions[sc.region_index("q3")].polytope
     inside = np.all(q3.b - x[:, 1] @ q3.A.T > 1e-9, axis=1)
     assert v.type_b.time == pytest.approx(t[np.argmax(inside)])
     assert main(["verify", str(p)]) == 1
-    assert "insecure (drone2 @4)" in capsys.readouterr().out
+    assert "insecure (drone_2 @4)" in capsys.readouterr().out
 
 
 def test_rollout_through_obstacle_violates_ltl(tmp_path, case):

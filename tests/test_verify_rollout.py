@@ -13,7 +13,7 @@ from secmarl.cli import main
 from secmarl.errors import RolloutError
 from secmarl.verify import read_rollout, verify, write_discrete_rollout, write_rollout
 
-AGENTS = ["drone1", "drone2"]
+AGENTS = ["drone_1", "drone_2"]
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ Examples
 >>> from secmarl.verify import write_rollout
 >>> d = tempfile.mkdtemp()
 >>> p = os.path.join(d, "run.jsonl")
->>> write_rollout(p, scenario="two_drones", agents=["drone1"], dt=0.5,
+>>> write_rollout(p, scenario="two_drones", agents=["drone_1"], dt=0.5,
 ...               t=np.array([0.0, 0.5]), x=np.zeros((2, 1, 2)), u=None, loop=None)
 >>> r = read_rollout(p)
 >>> r.kind, r.x.shape, r.loop
