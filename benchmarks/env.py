@@ -1,4 +1,7 @@
-"""Environment steps per second: ``secure_drones_v0`` next to MPE2's ``simple_spread_v3``.
+"""Environment steps per second: ``secure_drones_v0`` next to MPE2's ``simple_spread``.
+
+MPE2 renamed ``simple_spread_v3`` to ``simple_spread_v4`` in 1.2; the newest version the
+installed MPE2 has is used (its name is printed in the table).
 
 Both environments run side by side in one process, at the same agent count (2 and 6), with
 uniformly random actions drawn in advance (continuous actions for MPE), interleaved runs and the
@@ -61,16 +64,28 @@ def _secmarl_env(scenario, variant: str, wts=None):
     return env
 
 
+def _simple_spread():
+    """MPE2's newest ``simple_spread_vN`` module (v4 from mpe2 1.2 on, v3 before), or None."""
+    import importlib
+
+    for version in (5, 4, 3):
+        try:
+            return importlib.import_module(f"mpe2.simple_spread_v{version}")
+        except ImportError:
+            continue
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args(argv)
-    try:
-        from mpe2 import simple_spread_v3
-    except ImportError:
+    spread = _simple_spread()
+    if spread is None:
         print("benchmarks/env.py needs MPE2: pip install mpe2", file=sys.stderr)
         return 2
+    spread_name = spread.__name__.rsplit(".", 1)[-1]
     from secmarl.abstraction import build_wts
     from secmarl.generate import grid_scenario
     from secmarl.scenario import load_scenario
@@ -79,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for n, sc in scenarios.items():
         wts = build_wts(sc)
-        mpe = simple_spread_v3.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
+        mpe = spread.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
         mpe.reset(seed=0)
         mpe_actions = _actions(mpe, args.steps, 1)
         envs = {v: _secmarl_env(sc, v, wts) for v in ("bare", "contact", "intruder")}
@@ -93,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         for name in ("mpe", *envs):
             t = statistics.median(times[name])
             rate = args.steps / t
-            label = "mpe2 simple_spread_v3" if name == "mpe" else f"secure_drones_v0 ({name})"
+            label = f"mpe2 {spread_name}" if name == "mpe" else f"secure_drones_v0 ({name})"
             rows.append((n, label, rate, rate * n, rate * n / mpe_rate))
     print(f"{'agents':>6}  {'environment':<32} {'steps/s':>10} {'agent-steps/s':>14} {'vs MPE':>7}")
     for n, label, rate, arate, ratio in rows:
