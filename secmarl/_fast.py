@@ -171,13 +171,19 @@ class _Model:
         self._letters: dict[tuple[int, ...], int] = {}
         self._letter_sets: list[frozenset[str]] = []
         self._delta: dict[tuple[int, int], tuple[int, ...]] = {}
-        self.accepting = frozenset(automaton.accepting)
         self.edges = 0
-        self._relaxed_values(wts, automaton)
+        self._bound = self._cycle_bound = None
+        if hasattr(automaton, "relaxed_bound"):  # per-agent task automata (secmarl.conjuncts)
+            self.accepting = automaton.accepting
+            self._bound = automaton.relaxed_bound(lambda part: self._relaxed_values(wts, part))
+            self._cycle_bound = automaton.cycle_bound(self.succ, wts)
+        else:
+            self.accepting = frozenset(automaton.accepting)
+            self.V, self.U = self._relaxed_values(wts, automaton)
         self._hd: dict[tuple[int, int, int], float] = {}
 
-    def _relaxed_values(self, wts, automaton) -> None:
-        """Per-agent relaxations of the product for a consistent A* bound.
+    def _relaxed_values(self, wts, automaton) -> tuple[list, list]:
+        """Per-agent relaxations of the product for a consistent A* bound: ``(V, U)``.
 
         ``V[i][s][r]``: cheapest cost for agent ``i`` alone, from region ``r`` with the NBA in
         ``s`` (the letter of ``r`` read), to an accepting NBA state, where a guard only checks
@@ -188,8 +194,8 @@ class _Model:
         not read the new letter yet (intermediate micro-move levels).
         """
         n, p = automaton.n_states, self.p
-        acc = self.accepting
-        self.V, self.U = [], []
+        acc = frozenset(automaton.accepting)
+        Vs, Us = [], []
         for i, w in enumerate(wts):
             holds = [[False] * p for _ in automaton.edges]
             for k, e in enumerate(automaton.edges):
@@ -221,8 +227,9 @@ class _Model:
                 for r in range(p):
                     if holds[k][r] and V[e.target][r] < U[e.source][r]:
                         U[e.source][r] = V[e.target][r]
-            self.V.append(V)
-            self.U.append(U)
+            Vs.append(V)
+            Us.append(U)
+        return Vs, Us
 
     def to_accepting(self, node: tuple) -> float:
         """Consistent lower bound on the cost from ``node`` to an accepting level-0 node."""
@@ -230,10 +237,20 @@ class _Model:
         key = (lvl, s, code)
         out = self._hd.get(key)
         if out is None:
-            out = 0.0
-            for i, r in enumerate(self.real_of(code)):
-                out += (self.U if i < lvl else self.V)[i][s][r]
+            if self._bound is not None:
+                out = self._bound(lvl, s, self.real_of(code))
+            else:
+                out = 0.0
+                for i, r in enumerate(self.real_of(code)):
+                    out += (self.U if i < lvl else self.V)[i][s][r]
             self._hd[key] = out
+        return out
+
+    def cycle_lower(self, s: int, real: Sequence[int]) -> float:
+        """Lower bound on the cost of a cycle through the accepting level-0 node ``(real, s)``."""
+        out = sum(self.min_cycle[i][r] for i, r in enumerate(real))
+        if self._cycle_bound is not None:
+            out = max(out, self._cycle_bound(s, real))
         return out
 
     # -- copies -----------------------------------------------------------------------------
@@ -504,7 +521,7 @@ def _solve(wts, automaton, security: str, beta: float) -> FastResult | tuple[str
             accepting_seen += 1
             budget = _INF if beta >= 1.0 or best == _INF else (best - beta * d) / (1.0 - beta)
             real = model.real_of(u[2])
-            if sum(model.min_cycle[i][r] for i, r in enumerate(real)) >= budget:
+            if model.cycle_lower(u[1], real) >= budget:
                 found = None  # no cycle through u can be cheap enough
             else:
                 searches += 1

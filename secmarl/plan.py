@@ -159,9 +159,11 @@ def _check_args(security: str, algorithm: str, beta: float) -> None:
 
 
 def _translate(text: str):
-    from secmarl.ltl import translate
+    """The task's automaton: per-class automata with their product on the fly when the formula
+    splits into conjuncts over disjoint propositions (:mod:`secmarl.conjuncts`), else one."""
+    from secmarl.conjuncts import task_automaton
 
-    return translate(text)
+    return task_automaton(text)
 
 
 def _inputs(scenario, security, wts, automaton, beta):
@@ -242,6 +244,8 @@ def plan(
     else:
         from secmarl._paper import solve_paper
 
+        if hasattr(automaton, "to_buchi"):  # the paper builds its product explicitly
+            automaton = automaton.to_buchi()
         res = solve_paper(wts, automaton, security, beta, scenario=scenario)
     if isinstance(res, tuple):
         stage, message = res
