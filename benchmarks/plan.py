@@ -15,7 +15,21 @@ Usage::
     python benchmarks/plan.py --baseline paper-noqp   # Algorithm 1 without its QPs
     python benchmarks/plan.py --fast-only      # skip the baseline
 
-A grid case is ``grid:AxRxC`` (``A`` agents on an ``R x C`` grid, :mod:`secmarl.generate`).
+A grid case is ``grid:AxRxC`` (``A`` agents on an ``R x C`` grid, :mod:`secmarl.generate`,
+task ``G F goal_k`` for every agent) or ``grid:AxRxC:TASK`` with ``TASK`` one of ``gf`` (the
+same), ``seq2`` (``G F (goal_k & F home_k)``) and ``seq3`` (``G F (goal_k & F (mid_k & F
+home_k))``; ``A`` non-secret unlabelled cells, the last ones in the generator's order, get the
+label ``mid``).
+
+``--baseline monolithic`` runs the fast planner twice, each in a child process with the memory
+limit: with the default task automaton (per-agent automata when the formula splits,
+:mod:`secmarl.conjuncts`) and with today's single monolithic translation of the formula, and
+prints a Markdown table of CPU seconds (the planner call, translation and QPs included),
+peak resident memory of the child, product states and optimal cost, with the command, date and
+machine::
+
+    python benchmarks/plan.py --baseline monolithic --timeout 300 --memory 6 \
+        --cases two_drones grid:8x4x4 grid:4x5x5:seq2
 """
 
 from __future__ import annotations
@@ -42,12 +56,41 @@ DEFAULT_CASES = (
 )
 
 
+TASKS = {
+    "gf": "G F goal_{k}",
+    "seq2": "G F (goal_{k} & F home_{k})",
+    "seq3": "G F (goal_{k} & F (mid_{k} & F home_{k}))",
+}
+
+
+def _with_task(text: str, agents: int, task: str) -> str:
+    """A generated grid scenario's text with the task family ``task`` (see the module doc)."""
+    import re
+
+    blocks = text.split("\n\n")
+    if task == "seq3":
+        free = [
+            i
+            for i, b in enumerate(blocks)
+            if b.startswith("[[regions]]") and "labels = []" in b and "secret = false" in b
+        ]
+        for i in free[-agents:]:
+            blocks[i] = blocks[i].replace("labels = []", 'labels = ["mid"]')
+    ltl = " & ".join(TASKS[task].format(k=k + 1) for k in range(agents))
+    return re.sub(r'(?m)^ltl = ".*"$', f'ltl = "{ltl}"', "\n\n".join(blocks))
+
+
 def _scenario(case: str):
     if case.startswith("grid:"):
-        from secmarl.generate import grid_scenario
+        from secmarl.generate import grid_scenario, grid_scenario_text
+        from secmarl.scenario import loads_scenario
 
-        agents, rows, cols = (int(v) for v in case[5:].split("x"))
-        return grid_scenario(rows, cols, agents, seed=0)
+        spec, _, task = case[5:].partition(":")
+        agents, rows, cols = (int(v) for v in spec.split("x"))
+        if task in ("", "gf"):
+            return grid_scenario(rows, cols, agents, seed=0)
+        text = _with_task(grid_scenario_text(rows, cols, agents, seed=0), agents, task)
+        return loads_scenario(text, source=case)
     from secmarl.scenario import load_scenario
 
     return load_scenario(case)
@@ -61,8 +104,13 @@ def _run(case: str, algorithm: str, security: str | None) -> dict:
 
     sc = _scenario(case)  # fresh object: the abstraction's QPs are solved in the timed call
     t = time.perf_counter()
+    cpu = time.process_time()
     try:
-        if algorithm == "paper-noqp":
+        if algorithm == "fast-mono":  # today's path: one monolithic automaton for the task
+            from secmarl.ltl import translate
+
+            p = plan(sc, security=security, automaton=translate(sc.task.ltl))
+        elif algorithm == "paper-noqp":
             from secmarl.abstraction import build_wts
 
             wts = build_wts(sc)
@@ -84,6 +132,7 @@ def _run(case: str, algorithm: str, security: str | None) -> dict:
         "ok": True,
         "cost": p.cost,
         "total": time.perf_counter() - t,
+        "cpu": time.process_time() - cpu,
         "qp": s.seconds["qp"],
         "product": s.seconds["product"] + s.seconds.get("ltl", 0.0),
         "search": s.seconds["search"],
@@ -111,6 +160,7 @@ def _child(queue, case, algorithm, security, memory_gb):
         result = _run(case, algorithm, security)
     except MemoryError:
         os._exit(_OOM)  # nothing can be allocated any more, not even the message
+    result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     queue.put(result)
 
 
@@ -163,22 +213,72 @@ def _fmt_row(case: str, f: dict, p: dict | None) -> str:
     return " ".join(cols)
 
 
+def _machine() -> str:
+    import platform
+
+    return (
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores shared "
+        f"(loaded), Python {platform.python_version()}"
+    )
+
+
+def _compare_automata(args) -> int:
+    """Per-agent task automata vs today's monolithic automaton, each in a child process."""
+    print(f"`python benchmarks/plan.py {' '.join(sys.argv[1:])}`  ")
+    print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {_machine()}; CPU seconds")
+    print(
+        "and peak resident memory of a child process per run (limit "
+        f"{args.memory:g} GB, timeout {args.timeout:g} s).\n"
+    )
+    print(
+        "| case | agents x regions | task automata: CPU s | peak MB | states | J "
+        "| monolithic: CPU s | peak MB | states | J | CPU ratio |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    sys.stdout.flush()
+
+    def cols(r: dict) -> list[str]:
+        if not r.get("ok"):
+            return [r.get("why", "-"), "", "", ""]
+        return [f"{r['cpu']:.2f}", f"{r['peak_mb']:.0f}", f"{r['states']:,}", f"{r['cost']:.4f}"]
+
+    for case in args.cases:
+        new = _run_with_timeout(case, "fast", args.security, args.timeout, args.memory)
+        old = _run_with_timeout(case, "fast-mono", args.security, args.timeout, args.memory)
+        ref = new if new.get("ok") else old
+        size = f"{ref.get('agents', '?')} x {ref.get('regions', '?')}"
+        ratio = ""
+        if new.get("ok") and old.get("ok"):
+            ratio = f"{old['cpu'] / max(new['cpu'], 1e-9):.1f}x"
+        elif new.get("ok"):
+            ratio = "> " + format(args.timeout / max(new["cpu"], 1e-9), ".0f") + "x"
+        print("| " + " | ".join([case, size, *cols(new), *cols(old), ratio]) + " |")
+        sys.stdout.flush()
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", nargs="*", default=list(DEFAULT_CASES))
     ap.add_argument("--security", default=None, help="override the scenarios' security")
-    ap.add_argument("--timeout", type=float, default=600.0, help="paper timeout (s)")
+    ap.add_argument("--timeout", type=float, default=600.0, help="baseline timeout (s)")
     ap.add_argument(
         "--baseline",
-        choices=("paper", "paper-noqp", "none"),
+        choices=("paper", "paper-noqp", "monolithic", "none"),
         default="paper",
         help="paper: Algorithm 1 with its centralized QPs; paper-noqp: its product and search "
-        "only (on the per-agent abstraction); none: fast only",
+        "only (on the per-agent abstraction); monolithic: the fast planner with one monolithic "
+        "task automaton (today's path) against the per-agent automata, CPU time and peak "
+        "memory, both in child processes; none: fast only",
     )
     ap.add_argument("--fast-only", action="store_true", help="same as --baseline none")
     ap.add_argument("--memory", type=float, default=4.0, help="baseline memory limit (GB)")
     args = ap.parse_args(argv)
     baseline = "none" if args.fast_only else args.baseline
+    if baseline == "monolithic":
+        return _compare_automata(args)
+    print(f"# python benchmarks/plan.py {' '.join(sys.argv[1:])}")
+    print(f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {_machine()}; wall seconds")
     head = (
         f"{'case':<14} {'AxR':>6} {'fast: total':>11} {'qp':>7} {'product':>7} {'search':>8}"
         f" {'states':>9}"

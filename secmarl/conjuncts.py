@@ -50,7 +50,7 @@ from collections.abc import Sequence
 from secmarl.ltl import BuchiAutomaton, Cube, Edge, Formula, Guard, parse, translate
 from secmarl.ltl.formula import conjunction
 
-__all__ = ["split_task", "task_automaton", "ProductAutomaton"]
+__all__ = ["split_task", "task_automaton", "prune", "ProductAutomaton"]
 
 
 def _flatten(f: Formula) -> list[Formula]:
@@ -103,7 +103,60 @@ def task_automaton(formula: Formula | str, *, split: bool = True):
     classes = split_task(f) if split else [f]
     if len(classes) == 1:
         return translate(f)
-    return ProductAutomaton([translate(c) for c in classes], classes)
+    return ProductAutomaton([prune(translate(c)) for c in classes], classes)
+
+
+_PRUNE_APS = 8  # letters are enumerated: parts over more propositions are left as they are
+
+
+def prune(aut: BuchiAutomaton) -> BuchiAutomaton:
+    """``aut`` without the successors that another successor directly simulates.
+
+    Direct simulation with acceptance: ``t <= t'`` if ``t' in F`` whenever ``t in F`` and every
+    move of ``t`` on a letter is matched by a move of ``t'`` on the same letter into a state that
+    simulates the target.  Dropping ``t`` from a successor set that contains such a ``t'`` keeps
+    the language (a standard result); the translations of ``G F a`` and ``F a`` become
+    deterministic this way, which keeps their product small.  Letters over the automaton's
+    propositions are enumerated, so only automata over at most 8 propositions are pruned; guards
+    of the result are unions of full minterms.
+    """
+    aps = sorted(aut.aps)
+    if len(aps) > _PRUNE_APS:
+        return aut
+    letters = [frozenset(c) for n in range(len(aps) + 1) for c in itertools.combinations(aps, n)]
+    states = range(aut.n_states)
+    succ = [[set(aut.successors(q, x)) for x in letters] for q in states]
+    acc = aut.accepting
+    sim = {(t, u) for t in states for u in states if t not in acc or u in acc}
+    changed = True
+    while changed:
+        changed = False
+        for t, u in sorted(sim):
+            if t == u:
+                continue
+            for k in range(len(letters)):
+                if any(all((v, w) not in sim for w in succ[u][k]) for v in succ[t][k]):
+                    sim.discard((t, u))
+                    changed = True
+                    break
+
+    def dominated(t: int, targets: set[int]) -> bool:
+        return any(u != t and (t, u) in sim and ((u, t) not in sim or u < t) for u in targets)
+
+    edges: dict[tuple[int, int], list[Cube]] = {}
+    for q in states:
+        for k, x in enumerate(letters):
+            keep = [t for t in succ[q][k] if not dominated(t, succ[q][k])]
+            cube = Cube(x, frozenset(aps) - x)
+            for t in keep:
+                edges.setdefault((q, t), []).append(cube)
+    return BuchiAutomaton(
+        n_states=aut.n_states,
+        initial=aut.initial,
+        accepting=acc,
+        edges=tuple(Edge(q, t, Guard(tuple(cs))) for (q, t), cs in sorted(edges.items())),
+        aps=aut.aps,
+    )
 
 
 class _Accepting:
