@@ -20,10 +20,10 @@ import math
 import random
 
 import pytest
-from test_plan_oracle import brute_force_optimum, random_wts
+from test_plan_oracle import brute_force_optimum, random_formula, random_wts
 from test_plan_random import SECURITY, _run, _verify
 
-from secmarl.conjuncts import ProductAutomaton, split_task, task_automaton
+from secmarl.conjuncts import ProductAutomaton, prune, split_task, task_automaton
 from secmarl.errors import NoPlanError
 from secmarl.ltl import BuchiAutomaton, accepts_lasso, evaluate_lasso, parse, translate
 
@@ -118,3 +118,25 @@ def test_random_conjunctions_are_not_all_trivial():
         for w, t, s, b in map(_instance, range(40))
     )
     assert planned >= 8  # 10 of these 40 have a plan
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_pruning_keeps_the_language(seed):
+    rng = random.Random(500 + seed)
+    text = random_formula(rng, 1)
+    pruned = prune(translate(text))
+    f = parse(text)
+    aps = sorted(f.aps)
+    letters = [frozenset(c) for n in range(len(aps) + 1) for c in itertools.combinations(aps, n)]
+    for _ in range(100):
+        prefix = [rng.choice(letters) for _ in range(rng.randint(0, 3))]
+        cycle = [rng.choice(letters) for _ in range(rng.randint(1, 4))]
+        assert accepts_lasso(pruned, prefix, cycle) == evaluate_lasso(f, prefix, cycle)
+
+
+def test_pruning_makes_recurrence_deterministic():
+    for text in ("G F a", "F a"):
+        aut = prune(translate(text))
+        for s in range(aut.n_states):
+            for x in (frozenset(), frozenset({"a"}), frozenset({"b"}), frozenset({"a", "b"})):
+                assert len(aut.successors(s, x)) <= 1, (text, s, x)
