@@ -24,12 +24,13 @@ label ``mid``).
 ``--baseline monolithic`` runs the fast planner twice, each in a child process with the memory
 limit: with the default task automaton (per-agent automata when the formula splits,
 :mod:`secmarl.conjuncts`) and with today's single monolithic translation of the formula, and
-prints a Markdown table of CPU seconds (the planner call, translation and QPs included),
+prints a Markdown table of CPU seconds (the planner call, translation and QPs included;
+``--timeout`` is then a CPU-time limit per run, the wall-clock limit is ten times it),
 peak resident memory of the child, product states and optimal cost, with the command, date and
 machine::
 
     python benchmarks/plan.py --baseline monolithic --timeout 300 --memory 6 \
-        --cases two_drones grid:8x4x4 grid:4x5x5:seq2
+        --cases two_drones grid:8x2x8 grid:4x5x5:seq2
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ import argparse
 import math
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 
@@ -151,11 +153,14 @@ def _automaton(sc):
     return _translate(sc.task.ltl)
 
 
-def _child(queue, case, algorithm, security, memory_gb):
+def _child(queue, case, algorithm, security, memory_gb, cpu_limit=None):
     import resource
 
     limit = int(memory_gb * 2**30)
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))  # protect the machine
+    if cpu_limit is not None:  # CPU seconds, not wall: the machine is shared
+        cpu = int(math.ceil(cpu_limit))
+        resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 5))
     try:
         result = _run(case, algorithm, security)
     except MemoryError:
@@ -165,11 +170,17 @@ def _child(queue, case, algorithm, security, memory_gb):
 
 
 def _run_with_timeout(
-    case: str, algorithm: str, security: str | None, timeout: float, memory_gb: float = 4.0
+    case: str,
+    algorithm: str,
+    security: str | None,
+    timeout: float,
+    memory_gb: float = 4.0,
+    cpu_limit: float | None = None,
 ) -> dict:
+    """Run in a child process; ``cpu_limit`` (CPU seconds) ends it with SIGXCPU."""
     ctx = mp.get_context("spawn")
     queue = ctx.Queue()
-    proc = ctx.Process(target=_child, args=(queue, case, algorithm, security, memory_gb))
+    proc = ctx.Process(target=_child, args=(queue, case, algorithm, security, memory_gb, cpu_limit))
     t = time.perf_counter()
     proc.start()
     proc.join(timeout)
@@ -184,6 +195,8 @@ def _run_with_timeout(
         }
     if proc.exitcode == _OOM:
         return {"ok": False, "why": f"out of memory (> {memory_gb:g} GB)", "total": math.inf}
+    if cpu_limit is not None and proc.exitcode == -signal.SIGXCPU:
+        return {"ok": False, "why": f"CPU > {cpu_limit:g} s", "total": math.inf}
     if queue.empty():
         return {
             "ok": False,
@@ -227,8 +240,8 @@ def _compare_automata(args) -> int:
     print(f"`python benchmarks/plan.py {' '.join(sys.argv[1:])}`  ")
     print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {_machine()}; CPU seconds")
     print(
-        "and peak resident memory of a child process per run (limit "
-        f"{args.memory:g} GB, timeout {args.timeout:g} s).\n"
+        "and peak resident memory of a child process per run (limits "
+        f"{args.memory:g} GB, {args.timeout:g} CPU s).\n"
     )
     print(
         "| case | agents x regions | task automata: CPU s | peak MB | states | J "
@@ -243,15 +256,17 @@ def _compare_automata(args) -> int:
         return [f"{r['cpu']:.2f}", f"{r['peak_mb']:.0f}", f"{r['states']:,}", f"{r['cost']:.4f}"]
 
     for case in args.cases:
-        new = _run_with_timeout(case, "fast", args.security, args.timeout, args.memory)
-        old = _run_with_timeout(case, "fast-mono", args.security, args.timeout, args.memory)
+        new, old = (
+            _run_with_timeout(case, a, args.security, 10 * args.timeout, args.memory, args.timeout)
+            for a in ("fast", "fast-mono")
+        )
         ref = new if new.get("ok") else old
         size = f"{ref.get('agents', '?')} x {ref.get('regions', '?')}"
         ratio = ""
         if new.get("ok") and old.get("ok"):
             ratio = f"{old['cpu'] / max(new['cpu'], 1e-9):.1f}x"
         elif new.get("ok"):
-            ratio = "> " + format(args.timeout / max(new["cpu"], 1e-9), ".0f") + "x"
+            ratio = "> " + format(args.timeout / max(new["cpu"], 1e-9), ".1f") + "x"
         print("| " + " | ".join([case, size, *cols(new), *cols(old), ratio]) + " |")
         sys.stdout.flush()
     return 0
