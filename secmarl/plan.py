@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import networkx as nx
 
@@ -41,9 +41,20 @@ from secmarl.product import GlobalState, is_type_b, letter_of, observation
 from secmarl.twin import SECURITY_KINDS
 from secmarl.wts import WTS
 
-__all__ = ["Plan", "PlanStats", "Evaluation", "plan", "evaluate", "lasso_costs", "ALGORITHMS"]
+__all__ = [
+    "Plan",
+    "PlanStats",
+    "Evaluation",
+    "plan",
+    "evaluate",
+    "lasso_costs",
+    "run_split",
+    "ALGORITHMS",
+    "OBJECTIVES",
+]
 
 ALGORITHMS = ("fast", "paper")
+OBJECTIVES = ("lasso", "run")
 
 
 @dataclass(frozen=True)
@@ -78,13 +89,21 @@ class PlanStats:
 class Plan:
     """An optimal secure plan ``prefix + suffix^omega``.
 
+    The run fields hold region *indices*; the ``named_*`` properties give the same runs with
+    region *names* (what the CLI and the plan document print), and ``str(plan)`` is a readable
+    summary::
+
+        plan.prefix        == ((3, 3), (4, 2))          # index tuples, state i is regions[i]
+        plan.named_prefix  == (("q4", "q4"), ("q5", "q3"))
+
     Attributes
     ----------
     prefix, suffix : tuple of GlobalState
-        The real run; ``prefix`` may be empty when the optimal cycle starts at an initial state
-        (then ``suffix[0]`` is initial), otherwise ``prefix[0]`` is initial.
+        The real run as region indices (one per agent); ``prefix`` may be empty when the
+        optimal cycle starts at an initial state (then ``suffix[0]`` is initial), otherwise
+        ``prefix[0]`` is initial.
     copy_prefix, copy_suffix : tuple of GlobalState or None
-        The copy run (Type-A, same lengths), ``None`` without Type-A.
+        The copy run (Type-A, same lengths) as region indices, ``None`` without Type-A.
     cost, prefix_cost, suffix_cost : float
         ``J = beta J_prefix + (1 - beta) J_suffix``; ``J_prefix`` sums ``w_g`` over
         ``prefix[0] -> ... -> prefix[-1] -> suffix[0]``, ``J_suffix`` over one lap of the suffix.
@@ -94,6 +113,23 @@ class Plan:
     agents, regions : tuple of str
         Agent names and region names (state ``i`` is ``regions[i]``).
     beta : float
+    objective : {"lasso", "run"}
+        ``lasso`` (Algorithm 1): the costs are those of the listed lasso.  ``run``: the listed
+        twin lasso is one description of the run; ``prefix_cost`` and ``suffix_cost`` are those
+        of the *real* run's own split (:func:`run_split`).
+    run_prefix, run_period : int
+        The real run's shortest pre-period and period (states), so that its own split is
+        ``states[:run_prefix]`` and ``states[run_prefix:run_prefix + run_period]``.
+    copies : {"paper", "task-safe"}
+        ``task-safe``: the copy was required to keep the task's invariants
+        (:mod:`secmarl._credible`).
+    credible : bool or None
+        Whether the listed copy keeps the task's invariants (``None``: no Type-A, no task
+        formula known, or a task outside the supported fragment).  With ``copies="paper"`` the
+        planner still breaks ties between copies of the same real run towards credible ones.
+    crossing : {"synchronous", "any-order"}
+        ``any-order``: every step is secure for every order of the agents' crossings
+        (:mod:`secmarl._crossing`).
     """
 
     prefix: tuple[GlobalState, ...]
@@ -108,6 +144,57 @@ class Plan:
     agents: tuple[str, ...] = ()
     regions: tuple[str, ...] = ()
     beta: float = 0.5
+    objective: str = "lasso"
+    run_prefix: int = 0
+    run_period: int = 0
+    copies: str = "paper"
+    credible: bool | None = None
+    crossing: str = "synchronous"
+
+    def _named(self, seq) -> tuple[tuple[str, ...], ...] | None:
+        if seq is None:
+            return None
+        return tuple(tuple(self.regions[i] for i in q) for q in seq)
+
+    @property
+    def named_prefix(self) -> tuple[tuple[str, ...], ...]:
+        """``prefix`` with region names instead of indices."""
+        return self._named(self.prefix)
+
+    @property
+    def named_suffix(self) -> tuple[tuple[str, ...], ...]:
+        """``suffix`` with region names instead of indices."""
+        return self._named(self.suffix)
+
+    @property
+    def named_copy_prefix(self) -> tuple[tuple[str, ...], ...] | None:
+        """``copy_prefix`` with region names (``None`` without Type-A)."""
+        return self._named(self.copy_prefix)
+
+    @property
+    def named_copy_suffix(self) -> tuple[tuple[str, ...], ...] | None:
+        """``copy_suffix`` with region names (``None`` without Type-A)."""
+        return self._named(self.copy_suffix)
+
+    def __str__(self) -> str:
+        def run(p, s) -> str:
+            fmt = " ".join("(" + ", ".join(q) + ")" for q in p)
+            return (
+                (fmt + " " if fmt else "")
+                + "["
+                + " ".join("(" + ", ".join(q) + ")" for q in s)
+                + "]^w"
+            )
+
+        lines = [
+            f"Plan(security {self.security}, cost {self.cost:.6g} = {self.beta:g} * "
+            f"{self.prefix_cost:.6g} + {1 - self.beta:g} * {self.suffix_cost:.6g}; "
+            f"agents {', '.join(self.agents)})",
+            f"  real {run(self.named_prefix, self.named_suffix)}",
+        ]
+        if self.copy_suffix is not None:
+            lines.append(f"  copy {run(self.named_copy_prefix, self.named_copy_suffix)}")
+        return "\n".join(lines)
 
 
 @dataclass(frozen=True)
@@ -145,7 +232,40 @@ def lasso_costs(
     return pc, sc
 
 
-def _check_args(security: str, algorithm: str, beta: float) -> None:
+def run_split(prefix: Sequence[GlobalState], suffix: Sequence[GlobalState]) -> tuple[int, int]:
+    """``(k, n)``: shortest pre-period and period of the infinite run ``prefix suffix^omega``.
+
+    >>> run_split([(0,), (1,), (2,)], [(1,), (2,)])
+    (1, 2)
+    >>> run_split([], [(0,), (1,), (0,), (1,)])
+    (0, 2)
+    """
+    seq = [tuple(q) for q in prefix] + [tuple(q) for q in suffix]
+    k, n = len(prefix), len(suffix)
+    period = next(
+        d
+        for d in range(1, n + 1)
+        if n % d == 0 and all(seq[k + j] == seq[k + (j + d) % n] for j in range(n))
+    )
+    while k > 0 and seq[k - 1] == seq[k - 1 + period]:
+        k -= 1
+    return k, period
+
+
+def _run_costs(wts, prefix, suffix) -> tuple[float, float, int, int]:
+    """``(J_prefix, J_suffix, k, n)`` of the real run at its own split (:func:`run_split`)."""
+    k, n = run_split(prefix, suffix)
+    seq = [tuple(q) for q in prefix] + [tuple(q) for q in suffix]
+    seq = seq + seq[len(prefix) :] * 2  # long enough for k + n
+    pc, sc = lasso_costs(wts, seq[:k], seq[k : k + n])
+    return pc, sc, k, n
+
+
+def _check_args(security: str, algorithm: str, beta: float, objective: str = "lasso") -> None:
+    if objective not in OBJECTIVES:
+        raise InputError(
+            f"must be one of {', '.join(OBJECTIVES)}, not {objective!r}", field="objective"
+        )
     if security not in SECURITY_KINDS:
         raise InputError(
             f"must be one of {', '.join(SECURITY_KINDS)}, not {security!r}", field="security"
@@ -164,6 +284,14 @@ def _translate(text: str):
     from secmarl.conjuncts import task_automaton
 
     return task_automaton(text)
+
+
+def _as_scenario(scenario):
+    if scenario is None:
+        return None
+    from secmarl.scenario import as_scenario
+
+    return as_scenario(scenario)
 
 
 def _inputs(scenario, security, wts, automaton, beta):
@@ -193,7 +321,25 @@ def _inputs(scenario, security, wts, automaton, beta):
         t = time.perf_counter()
         automaton = _translate(scenario.task.ltl)
         seconds["ltl"] = time.perf_counter() - t
+    _check_weights(wts)
     return security, tuple(wts), automaton, float(beta), qps, seconds
+
+
+#: Largest transition weight: any sum of up to 1e200 of them stays a finite float.
+MAX_WEIGHT = 1e100
+
+
+def _check_weights(wts) -> None:
+    """Costs that would overflow to ``inf`` are bad input, not "no plan" (issue 11)."""
+    for w in wts:
+        for t in w.transitions:
+            if not (0.0 <= t.weight <= MAX_WEIGHT):  # also rejects NaN
+                raise InputError(
+                    f"agent {w.agent!r}: transition {w.states[t.source]} -> "
+                    f"{w.states[t.target]} has weight {t.weight!r}; weights must be finite "
+                    f"and at most {MAX_WEIGHT:g} so that plan costs cannot overflow",
+                    field="weight",
+                )
 
 
 def plan(
@@ -204,14 +350,19 @@ def plan(
     wts: Sequence[WTS] | None = None,
     automaton=None,
     beta: float | None = None,
+    diagnose: bool = True,
+    objective: str = "lasso",
+    copies: str = "paper",
+    ltl: str | None = None,
+    crossing: str = "synchronous",
 ) -> Plan:
     """The optimal secure plan of a scenario (Algorithm 1).
 
     Parameters
     ----------
-    scenario : Scenario or None
-        The scenario (``None`` is allowed when ``security``, ``wts``, ``automaton`` and
-        ``beta`` are all given).
+    scenario : Scenario, path, packaged name or None
+        The scenario (``plan("two_drones")`` works; ``None`` is allowed when ``security``,
+        ``wts``, ``automaton`` and ``beta`` are all given).
     security : {"none", "A", "B", "AB"}, optional
         Default: the scenario's ``task.security``.
     algorithm : {"fast", "paper"}
@@ -222,6 +373,28 @@ def plan(
         Default: the translation of the scenario's ``task.ltl``.
     beta : float, optional
         Default: the scenario's ``task.beta``.
+    diagnose : bool
+        When there is no plan, find the failing requirement by relaxation
+        (:func:`secmarl.diagnose.diagnose`; up to three more plans) and name it in the error.
+    objective : {"lasso", "run"}
+        ``lasso`` (default): Algorithm 1, the cheapest product lasso whose suffix starts at an
+        accepting state.  ``run``: the cheapest secure accepting run, each run scored at its
+        own split (shortest pre-period and period of the real run, ``J_suffix`` one real
+        period); never above ``lasso`` (docs/planning.md).  Fast algorithm only.
+    copies : {"paper", "task-safe"}
+        ``paper`` (default): Definition 5's copies, ties between copies of the plan's real run
+        broken towards copies that keep the task's invariants.  ``task-safe``: only credible
+        copies (they keep the invariants ``G b`` of the task, :mod:`secmarl._credible`); the
+        plan is optimal among those.  Fast algorithm only.
+    crossing : {"synchronous", "any-order"}
+        ``synchronous`` (default): Definition 7, all agents switch at one instant.
+        ``any-order``: the plan is secure for every order in which the agents of a step cross
+        (Type-B on every intermediate global state; copies that cross with the real agents
+        match every intermediate observation); optimal among such plans.  Fast algorithm,
+        ``objective="lasso"`` only.
+    ltl : str, optional
+        The task formula (default: the scenario's ``task.ltl``); needed for ``task-safe``
+        without a scenario.
 
     Returns
     -------
@@ -230,14 +403,46 @@ def plan(
     Raises
     ------
     NoPlanError
-        No secure satisfying lasso exists; ``stage`` names what emptied the search.
+        No secure satisfying lasso exists; ``stage`` names what emptied the search and
+        ``diagnosis`` (with ``diagnose=True``) which requirement fails and why.
     InputError
-        Unknown security or algorithm, beta outside [0, 1].
+        Unknown security, algorithm or objective, beta outside [0, 1].
     """
     t0 = time.perf_counter()
+    scenario = _as_scenario(scenario)
     security, wts, automaton, beta, qps, seconds = _inputs(scenario, security, wts, automaton, beta)
-    _check_args(security, algorithm, beta)
-    if algorithm == "fast":
+    _check_args(security, algorithm, beta, objective)
+    if objective == "run" and algorithm != "fast":
+        raise InputError("objective 'run' needs the fast algorithm", field="algorithm")
+    from secmarl._crossing import CROSSINGS
+
+    if crossing not in CROSSINGS:
+        raise InputError(
+            f"must be one of {', '.join(CROSSINGS)}, not {crossing!r}", field="crossing"
+        )
+    if crossing != "synchronous" and (algorithm != "fast" or objective != "lasso"):
+        raise InputError(
+            "crossing 'any-order' needs the fast algorithm and objective 'lasso'", field="crossing"
+        )
+    masks, invariants = _copy_masks(scenario, wts, copies, ltl, algorithm)
+    if security not in ("A", "AB"):
+        masks = invariants = None
+    if objective == "run":
+        from secmarl._fast import solve_fast
+        from secmarl._run import solve_run
+
+        res = solve_fast(wts, automaton, security, beta, masks)  # Algorithm 1 bounds the run
+        if not isinstance(res, tuple):
+            pc, sc, _, _ = _run_costs(wts, [r for r, _ in res.prefix], [r for r, _ in res.suffix])
+            better = solve_run(
+                wts, automaton, security, beta, bound=beta * pc + (1 - beta) * sc, copy_masks=masks
+            )
+            res = res if better is None else better
+    elif masks is not None or crossing != "synchronous":
+        from secmarl._fast import solve_fast
+
+        res = solve_fast(wts, automaton, security, beta, masks, crossing)
+    elif algorithm == "fast":
         from secmarl._fast import solve_fast
 
         res = solve_fast(wts, automaton, security, beta)
@@ -249,7 +454,16 @@ def plan(
         res = solve_paper(wts, automaton, security, beta, scenario=scenario)
     if isinstance(res, tuple):
         stage, message = res
-        raise NoPlanError(f"{message} (security {security})", stage=stage)
+        if not diagnose:
+            raise NoPlanError(f"{message} (security {security})", stage=stage)
+        from secmarl.diagnose import diagnose as _diagnose
+
+        d = _diagnose(
+            None, security=security, wts=wts, automaton=automaton, beta=beta, algorithm=algorithm
+        )
+        raise NoPlanError(
+            f"{d.summary} (security {security}; search: {message})", stage=stage, diagnosis=d
+        )
     total = time.perf_counter() - t0
     sec = dict(seconds)
     sec["qp"] += res.seconds.get("qp", 0.0)
@@ -260,16 +474,70 @@ def plan(
         stats = PlanStats(res.states, res.edges, qps, sec, "fast", res.nodes)
     else:
         stats = PlanStats(res.states, res.edges, qps + res.qps, sec, "paper", res.states)
-    return _make_plan(wts, res.prefix, res.suffix, security, beta, stats)
+    prefix, suffix, credible = res.prefix, res.suffix, None
+    if invariants is not None:
+        prefix, suffix, credible = _prefer_credible(wts, prefix, suffix, invariants)
+    out = _make_plan(wts, prefix, suffix, security, beta, stats, objective, copies, credible)
+    return out if crossing == "synchronous" else replace(out, crossing=crossing)
 
 
-def _make_plan(wts, prefix, suffix, security, beta, stats) -> Plan:
+def _copy_masks(scenario, wts, copies, ltl, algorithm):
+    """``(masks enforced by the search, invariant masks for tie-breaking)``, per agent."""
+    from secmarl._credible import COPY_MODES, safe_regions
+
+    if copies not in COPY_MODES:
+        raise InputError(f"must be one of {', '.join(COPY_MODES)}, not {copies!r}", field="copies")
+    text = ltl if ltl is not None else (scenario.task.ltl if scenario is not None else None)
+    if copies == "task-safe":
+        if algorithm != "fast":
+            raise InputError("copies 'task-safe' needs the fast algorithm", field="algorithm")
+        if text is None:
+            raise InputError("credible copies need the task formula (ltl=...)", field="copies")
+        masks = [safe_regions(text, w.labels, len(wts))[i] for i, w in enumerate(wts)]
+        return masks, masks
+    if text is None:
+        return None, None
+    try:
+        return None, [safe_regions(text, w.labels, len(wts))[i] for i, w in enumerate(wts)]
+    except InputError:
+        return None, None  # outside the fragment: no tie-breaking, Definition 5 as is
+
+
+def _prefer_credible(wts, prefix, suffix, masks):
+    """Per agent, replace a copy that breaks an invariant by a credible copy of the same shape
+    along the same real lasso, if one exists; returns the pairs and whether all are credible."""
+    real = [tuple(r) for r, _ in list(prefix) + list(suffix)]
+    cop = [list(c) for _, c in list(prefix) + list(suffix)]
+    loop = len(prefix)
+    from secmarl._credible import credible_copy
+
+    all_ok = True
+    for i, m in enumerate(masks):
+        if all((m >> c[i]) & 1 for c in cop):
+            continue
+        path = credible_copy(wts, real, loop, i, m)
+        if path is None:
+            all_ok = False
+            continue
+        for j, c in enumerate(path):
+            cop[j][i] = c
+    pairs = [(r, tuple(c)) for r, c in zip(real, cop, strict=True)]
+    return pairs[:loop], pairs[loop:], all_ok
+
+
+def _make_plan(
+    wts, prefix, suffix, security, beta, stats, objective="lasso", copies="paper", credible=None
+) -> Plan:
     real_p = tuple(tuple(r) for r, _ in prefix)
     real_s = tuple(tuple(r) for r, _ in suffix)
     type_a = security in ("A", "AB")
     copy_p = tuple(tuple(c) for _, c in prefix) if type_a else None
     copy_s = tuple(tuple(c) for _, c in suffix) if type_a else None
-    pc, sc = lasso_costs(wts, real_p, real_s)
+    if objective == "run":
+        pc, sc, k, n = _run_costs(wts, real_p, real_s)
+    else:
+        pc, sc = lasso_costs(wts, real_p, real_s)
+        k, n = len(real_p), len(real_s)
     return Plan(
         prefix=real_p,
         suffix=real_s,
@@ -283,6 +551,11 @@ def _make_plan(wts, prefix, suffix, security, beta, stats) -> Plan:
         agents=tuple(w.agent for w in wts),
         regions=tuple(wts[0].states) if wts else (),
         beta=beta,
+        objective=objective,
+        run_prefix=k,
+        run_period=n,
+        copies=copies,
+        credible=credible,
     )
 
 
@@ -320,16 +593,20 @@ def evaluate(
     wts: Sequence[WTS] | None = None,
     automaton=None,
     beta: float | None = None,
+    objective: str = "lasso",
 ) -> Evaluation:
     """Check a lasso is a run of the secure product and give its cost under the plan objective.
 
     The product is restricted to runs whose real projection is ``prefix + suffix^omega`` (and
     whose copy projection is ``copy_prefix + copy_suffix^omega`` if given); the cost is that of
     the cheapest lasso of this restricted product (Algorithm 1 on it), which may go round the
-    suffix ``laps > 1`` times when the copy or the automaton needs a longer period.
+    suffix ``laps > 1`` times when the copy or the automaton needs a longer period.  With
+    ``objective="run"`` the cost is instead that of the real run at its own split
+    (:func:`run_split`), whatever product lasso realises it.
     """
+    scenario = _as_scenario(scenario)
     security, wts, automaton, beta, _, _ = _inputs(scenario, security, wts, automaton, beta)
-    _check_args(security, "fast", beta)
+    _check_args(security, "fast", beta, objective)
     prefix = [tuple(q) for q in prefix]
     suffix = [tuple(q) for q in suffix]
     if not suffix:
@@ -373,6 +650,9 @@ def evaluate(
         return Evaluation(False, reason=why)
     j, ppath, cpath, pc, sc = best
     laps = sum(1 for v in cpath if v[0] == cpath[0][0])
+    if objective == "run":
+        pc, sc, _, _ = _run_costs(wts, prefix, suffix)
+        j = beta * pc + (1.0 - beta) * sc
     pl = _make_plan(
         wts,
         [(seq[v[0]], v[1]) for v in ppath],

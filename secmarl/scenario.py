@@ -25,6 +25,8 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import importlib.resources
 import os
 import re
@@ -46,6 +48,7 @@ from secmarl._scenario_fields import (  # noqa: F401  (re-exported: importable a
     _number,
     _polytope,
     _shape,
+    _show,
     _string,
     _string_list,
     _table,
@@ -59,6 +62,13 @@ from secmarl._scenario_geometry import (  # noqa: F401  (re-exported: importable
     _geometry_key,
     _parse_dynamics,
 )
+from secmarl._scenario_limits import (
+    MAX_GAMMA,
+    MAX_HORIZON,
+    MAX_STEPS,
+    check_dynamics_limits,
+)
+from secmarl._scenario_task import check_task, task_problems, unknown_propositions
 from secmarl.errors import ScenarioError
 from secmarl.labels import is_agent_suffixed
 from secmarl.partition import Partition, Polytope
@@ -73,7 +83,11 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "loads_scenario",
+    "as_scenario",
     "packaged_scenarios",
+    "packaged_path",
+    "task_problems",
+    "unknown_propositions",
 ]
 
 FORMAT = "secmarl.scenario/1"
@@ -174,11 +188,16 @@ class Agent:
 
 @dataclass(frozen=True)
 class Task:
-    """``[task]``: the LTL formula (Spot syntax), the security kind and ``beta``."""
+    """``[task]``: the LTL formula (Spot syntax), the security kind and ``beta``.
+
+    ``allow_unknown`` lets ``ltl`` use propositions no region carries (false everywhere);
+    without it they are an error at load time.
+    """
 
     ltl: str
     security: Literal["none", "A", "B", "AB"] = "none"
     beta: float = 0.5
+    allow_unknown: bool = False
 
 
 @dataclass(frozen=True)
@@ -217,6 +236,8 @@ class Scenario:
     task: Task
     control: Control
     _partition: Partition | None = field(default=None, repr=False, compare=False)
+    #: SHA-256 (hex) of the file's bytes as read, ``None`` for text given in memory.
+    sha256: str | None = field(default=None, repr=False, compare=False)
 
     def region_index(self, name: str) -> int:
         """Index of region ``name`` (``KeyError`` if unknown)."""
@@ -243,6 +264,18 @@ def packaged_scenarios() -> tuple[str, ...]:
     return tuple(sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml")))
 
 
+def packaged_path(name: str) -> Path | None:
+    """The file of packaged scenario ``name`` (``"two_drones"`` or ``"two_drones.toml"``).
+
+    ``None`` if there is no such packaged scenario; the working folder is never consulted.
+    """
+    if not name or "/" in name or os.sep in name or name.startswith("."):
+        return None
+    stem = name[:-5] if name.endswith(".toml") else name
+    candidate = importlib.resources.files("secmarl.envs.scenarios") / f"{stem}.toml"
+    return Path(str(candidate)) if candidate.is_file() else None
+
+
 def _resolve(source: str | os.PathLike) -> Path:
     path = Path(source)
     if path.is_file():
@@ -256,6 +289,29 @@ def _resolve(source: str | os.PathLike) -> Path:
     known = ", ".join(packaged_scenarios())
     raise ScenarioError(
         f"no such scenario file or packaged scenario (packaged: {known})", file=text
+    )
+
+
+def as_scenario(source: Scenario | str | os.PathLike) -> Scenario:
+    """``source`` itself if it is a :class:`Scenario`, else :func:`load_scenario` of it.
+
+    Every public entry point that takes a scenario (``plan``, ``evaluate``, ``build_wts``,
+    ``plan_trajectory``, ``diagnose``, ``verify``, the environment) accepts a path, a packaged
+    name or a :class:`Scenario` through this function.
+
+    Raises
+    ------
+    ScenarioError
+        ``source`` is neither (the message names its type), or the file is invalid.
+    """
+    if isinstance(source, Scenario):
+        return source
+    if isinstance(source, str | os.PathLike):
+        return load_scenario(source)
+    raise ScenarioError(
+        "expected a Scenario, a scenario file path or a packaged scenario name, got "
+        f"{type(source).__name__}",
+        field="scenario",
     )
 
 
@@ -279,10 +335,12 @@ def load_scenario(source: str | os.PathLike) -> Scenario:
     """
     path = _resolve(source)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise ScenarioError(f"cannot read the file: {err}", file=os.fspath(source)) from None
-    return loads_scenario(text, source=os.fspath(source), path=path)
+    sc = loads_scenario(text, source=os.fspath(source), path=path)
+    return dataclasses.replace(sc, sha256=hashlib.sha256(raw).hexdigest())
 
 
 def loads_scenario(text: str, *, source: str | None = None, path: Path | None = None) -> Scenario:
@@ -294,6 +352,12 @@ def loads_scenario(text: str, *, source: str | None = None, path: Path | None = 
         raise ScenarioError(
             f"invalid TOML: {err}", file=source, line=int(m.group(1)) if m else None
         ) from None
+    except RecursionError:
+        raise ScenarioError(
+            "invalid TOML: arrays or tables nested too deeply", file=source
+        ) from None
+    except ValueError as err:  # an integer of more than 4300 digits
+        raise ScenarioError(f"invalid TOML: {err}".split(";")[0], file=source) from None
     ctx = _Context(text, source)
     scenario = _parse(data, ctx, path)
     ctx.raise_if_any()
@@ -347,17 +411,17 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     if fmt != FORMAT:
         ctx.error(
             "format",
-            f"must be {FORMAT!r}, got {fmt!r}"
+            f"must be {FORMAT!r}, got {_show(fmt)}"
             if fmt is not None
             else f"is required: add format = {FORMAT!r}",
         )
     name = data.get("name", path.stem if path is not None else "scenario")
     if not isinstance(name, str) or not name:
-        ctx.error("name", f"must be a non-empty string, got {name!r}")
+        ctx.error("name", f"must be a non-empty string, got {_show(name)}")
         name = "scenario"
     kind = data.get("kind", "geometric" if "workspace" in data else "abstract")
-    if kind not in ("geometric", "abstract"):
-        ctx.error("kind", f"must be 'geometric' or 'abstract', got {kind!r}")
+    if not isinstance(kind, str) or kind not in ("geometric", "abstract"):
+        ctx.error("kind", f"must be 'geometric' or 'abstract', got {_show(kind)}")
         kind = "geometric" if "workspace" in data else "abstract"
     geometric = kind == "geometric"
     if geometric and "workspace" not in data:
@@ -374,7 +438,7 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     if geometric and "workspace" in data:
         try:
             ws = _table(ctx, data, "workspace", "workspace", {"bounds", "halfspaces"})
-            workspace = _polytope(ctx, ws, "workspace", None)
+            workspace = _polytope(ctx, ws, "workspace", None, ("halfspaces", "bounds"))
         except _Abort:
             pass
     dim = workspace.dim if workspace is not None else None
@@ -391,6 +455,10 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
             "[[transitions]] is for abstract scenarios",
         )
     agents = _parse_agents(ctx, data, geometric, dim, regions, bool(transitions))
+    if geometric and agents is not None and not ctx.errors:
+        check_dynamics_limits(ctx, data["agents"], agents, control, dim)
+    if task is not None and regions is not None and agents is not None:
+        check_task(ctx, task, regions, agents, ctx.line_of("task.ltl"))
 
     partition = None
     if (
@@ -453,7 +521,7 @@ def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
             obs = _string(ctx, obs, f"{fld}.observation")
             secret = spec.get("secret", False)
             if not isinstance(secret, bool):
-                raise ctx.fail(f"{fld}.secret", f"must be true or false, got {secret!r}")
+                raise ctx.fail(f"{fld}.secret", f"must be true or false, got {_show(secret)}")
             poly = None
             if geometric:
                 try:
@@ -476,21 +544,26 @@ def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
 
 def _parse_task(ctx, data) -> Task | None:
     try:
-        t = _table(ctx, data, "task", "task", {"ltl", "security", "beta", "description"})
+        t = _table(
+            ctx, data, "task", "task", {"ltl", "security", "beta", "allow_unknown", "description"}
+        )
         if "task" not in data:
             raise ctx.fail("task", "a [task] table with 'ltl' is required")
         ltl = _string(ctx, _get(ctx, t, "ltl", "task.ltl"), "task.ltl")
         security = t.get("security", "none")
-        if security not in SECURITY_KINDS:
+        if not isinstance(security, str) or security not in SECURITY_KINDS:
             ctx.error(
                 "task.security",
-                f"unknown security kind {security!r} (one of {', '.join(SECURITY_KINDS)})",
+                f"unknown security kind {_show(security)} (one of {', '.join(SECURITY_KINDS)})",
             )
             security = "none"
         beta = _number(ctx, t.get("beta", 0.5), "task.beta")
         if not 0.0 <= beta <= 1.0:
             raise ctx.fail("task.beta", f"must lie in [0, 1], got {beta}")
-        return Task(ltl, security, beta)
+        allow = t.get("allow_unknown", False)
+        if not isinstance(allow, bool):
+            raise ctx.fail("task.allow_unknown", f"must be true or false, got {allow!r}")
+        return Task(ltl, security, beta, allow)
     except _Abort:
         return None
 
@@ -500,11 +573,15 @@ def _parse_control(ctx, data) -> Control | None:
         c = _table(ctx, data, "control", "control", set(CONTROL_DEFAULTS))
         v = {**CONTROL_DEFAULTS, **c}
         horizon = _number(ctx, v["horizon"], "control.horizon")
-        if horizon <= 0:
-            raise ctx.fail("control.horizon", f"must be > 0, got {horizon}")
+        if not 0 < horizon <= MAX_HORIZON:
+            raise ctx.fail(
+                "control.horizon", f"must lie in (0, {MAX_HORIZON:g}] seconds, got {horizon!r}"
+            )
         steps = v["steps"]
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 2:
-            raise ctx.fail("control.steps", f"must be an integer >= 2, got {steps!r}")
+        if isinstance(steps, bool) or not isinstance(steps, int) or not 2 <= steps <= MAX_STEPS:
+            raise ctx.fail(
+                "control.steps", f"must be an integer in [2, {MAX_STEPS}], got {_show(steps)}"
+            )
         crossing = _number(ctx, v["crossing"], "control.crossing")
         kc = round(crossing * steps)
         if not 0.0 < crossing < 1.0 or not 1 <= kc <= steps - 1:
@@ -513,7 +590,7 @@ def _parse_control(ctx, data) -> Control | None:
                 f"must lie in (0, 1) with 1 <= round(crossing * "
                 f"steps) <= steps - 1, got {crossing}",
             )
-        gamma = _number(ctx, v["gamma"], "control.gamma")
+        gamma = _number(ctx, v["gamma"], "control.gamma", hi=MAX_GAMMA)
         if gamma <= 0:
             raise ctx.fail("control.gamma", f"must be > 0, got {gamma}")
         if gamma * horizon / steps > 1.0:
@@ -522,12 +599,12 @@ def _parse_control(ctx, data) -> Control | None:
                 f"gamma * dt = {gamma * horizon / steps:.3g} must "
                 "be <= 1 for the discrete-time CBF (raise steps or lower gamma)",
             )
-        epsilon = _number(ctx, v["epsilon"], "control.epsilon")
+        epsilon = _number(ctx, v["epsilon"], "control.epsilon", hi=MAX_GAMMA)
         if epsilon < 0:
             raise ctx.fail("control.epsilon", f"must be >= 0, got {epsilon}")
         weight = v["weight"]
-        if weight not in WEIGHT_KINDS:
-            raise ctx.fail("control.weight", f"must be one of {WEIGHT_KINDS}, got {weight!r}")
+        if not isinstance(weight, str) or weight not in WEIGHT_KINDS:
+            raise ctx.fail("control.weight", f"must be one of {WEIGHT_KINDS}, got {_show(weight)}")
         return Control(horizon, steps, crossing, gamma, epsilon, weight)
     except _Abort:
         return None

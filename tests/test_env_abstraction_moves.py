@@ -15,6 +15,7 @@ from pettingzoo.test import parallel_api_test
 from secmarl.envs import secure_drones_v0
 from secmarl.envs.recorder import RolloutRecorder, record_episode
 from secmarl.envs.reference import SecurePlannerPolicy
+from secmarl.envs.secure_drones import pettingzoo_agent_names
 from secmarl.errors import InputError, RolloutError
 from secmarl.partition import partition_of
 from secmarl.scenario import load_scenario
@@ -104,9 +105,12 @@ def _line(a, b, step: float = 0.2) -> list[list[float]]:
     return [(a + (b - a) * j / k).tolist() for j in range(1, k + 1)]
 
 
-START = [1.5, 1.0]  # the centroid of q4, where both drones start
-# up to a point where two regions only touch, one step through it, then on
-Q4_TO_Q2_VERTEX = _line(START, [2.9, 1.9]) + [[3.1, 2.1]] + _line([3.1, 2.1], [3.5, 2.6])
+START = [1.5, 1.0]  # a point of q4, where both drones start
+# up to a point where two regions only touch, one step through it, then on: q6 and q2 touch only
+# at P = (1.5, 3.5) (where the obstacle q5 reaches q2's facet line), q4 and q7 only at (0, 2)
+Q6_TO_Q2_VERTEX = (
+    _line(START, [1.52, 2.45]) + _line([1.52, 2.45], [1.45, 3.35]) + [[1.6, 3.52]]
+) + _line([1.6, 3.52], [2.5, 3.8])
 Q4_TO_Q7_WALL = _line(START, [0.05, 1.9]) + [[0.05, 2.15]] + _line([0.05, 2.15], [0.3, 3.5])
 Q4_TO_Q6_FACET = _line(START, [1.5, 2.4])  # q4 and q6 share y = 2, 0 <= x <= 3
 STAY = [START] * 12
@@ -145,52 +149,54 @@ def test_allowed_moves_match_the_geometry_and_the_wts(case):
         for a, b in itertools.product(range(p), repeat=2):
             facet = a == b or _shared_boundary(polys[a], polys[b]) > 1e-9
             assert allowed[i, a, b] == (facet and w.has_transition(a, b)), (i, a, b)
-    # the two corners of the finding touch at a point only
+    # the corners the scripted cuts below fly through touch at a point only
     names = [r.name for r in sc.regions]
     q2, q4, q6, q7 = (names.index(q) for q in ("q2", "q4", "q6", "q7"))
-    assert _shared_boundary(polys[q2], polys[q4]) == 0 == _shared_boundary(polys[q4], polys[q7])
+    assert _shared_boundary(polys[q2], polys[q6]) == 0 == _shared_boundary(polys[q4], polys[q7])
     assert _shared_boundary(polys[q4], polys[q6]) == pytest.approx(3.0)
 
 
 @pytest.mark.parametrize(
     ("path", "regions"),
-    [(Q4_TO_Q2_VERTEX, ("q4", "q2")), (Q4_TO_Q7_WALL, ("q4", "q7"))],
+    [(Q6_TO_Q2_VERTEX, ("q6", "q2")), (Q4_TO_Q7_WALL, ("q4", "q7"))],
 )
 def test_corner_cut_by_hand_is_flagged_and_the_verifier_rejects_it(case, tmp_path, path, regions):
     log = tmp_path / "cut.jsonl"
     flags, _, infos, _ = _run(_env(case), [path, STAY], log)
     expected = _expected_cuts(case[0], path)
     cut = expected.index(True)
-    assert sum(expected) == 1 and infos["drone1"]["region"] != "q4"
-    d1 = [f["drone1"][0] for f in flags]
+    assert sum(expected) == 1 and infos["drone_1"]["region"] != "q4"
+    d1 = [f["drone_1"][0] for f in flags]
     assert d1[: len(expected)] == expected and not any(d1[len(expected) :])
-    assert flags[-1]["drone1"][1] == 1
-    assert all(not f["drone2"][0] for f in flags) and flags[-1]["drone2"][1] == 0
+    assert flags[-1]["drone_1"][1] == 1
+    assert all(not f["drone_2"][0] for f in flags) and flags[-1]["drone_2"][1] == 0
     with pytest.raises(RolloutError) as err:
         verify(log, case[0])
     msg = str(err.value)
     a, b = regions
-    assert "drone1" in msg and a in msg and b in msg and "not a run of the abstraction" in msg
+    log_name = case[0].agents[0].name  # rollout logs carry the scenario's agent names
+    assert f"'{log_name}'" in msg and a in msg and b in msg
+    assert "not a run of the abstraction" in msg
     assert f"between samples {cut - 1} and {cut}" in msg
 
 
 def test_move_across_a_facet_is_not_flagged(case, tmp_path):
     log = tmp_path / "ok.jsonl"
     flags, _, infos, _ = _run(_env(case), [Q4_TO_Q6_FACET, STAY], log)
-    assert infos["drone1"]["region"] == "q6"
+    assert infos["drone_1"]["region"] == "q6"
     assert all(not f[a][0] and f[a][1] == 0 for f in flags for a in f)
     verify(log, case[0])  # a run of the abstraction: no RolloutError
 
 
 def test_penalty_is_charged_to_the_cutting_drone_only(case):
-    _, plain, _, _ = _run(_env(case), [Q4_TO_Q2_VERTEX, STAY])
-    flags, charged, _, _ = _run(_env(case, invalid_move_penalty=3.0), [Q4_TO_Q2_VERTEX, STAY])
+    _, plain, _, _ = _run(_env(case), [Q6_TO_Q2_VERTEX, STAY])
+    flags, charged, _, _ = _run(_env(case, invalid_move_penalty=3.0), [Q6_TO_Q2_VERTEX, STAY])
     assert len(plain) == len(charged)
     for k, (r0, r1) in enumerate(zip(plain, charged, strict=True)):
         for agent in r0:
             expected = r0[agent] - 3.0 * flags[k + 1][agent][0]
             assert r1[agent] == pytest.approx(expected, abs=1e-12)
-    assert sum(r["drone1"] for r in charged) == pytest.approx(sum(r["drone1"] for r in plain) - 3)
+    assert sum(r["drone_1"] for r in charged) == pytest.approx(sum(r["drone_1"] for r in plain) - 3)
 
 
 def test_terminate_on_invalid_move(case):
@@ -198,7 +204,7 @@ def test_terminate_on_invalid_move(case):
     flags, rewards, infos, terms = _run(env, [Q4_TO_Q7_WALL, STAY])
     assert len(rewards) == _expected_cuts(case[0], Q4_TO_Q7_WALL).index(True)
     assert all(terms.values()) and not env.agents
-    assert infos["drone1"]["invalid_move"] and infos["drone1"]["region"] == "q7"
+    assert infos["drone_1"]["invalid_move"] and infos["drone_1"]["region"] == "q7"
 
 
 def test_defaults_and_bad_options(case):
@@ -274,7 +280,9 @@ def test_flags_agree_with_the_verifier(case, tmp_path, seed):
         assert m is not None and int(m.group(2)) == first
         agent = next(a for a, v in flags[first].items() if v[0])
         bad = [a for a, v in flags[first].items() if v[0]]
-        assert any(f"'{a}'" in str(err.value) for a in bad), (agent, str(err.value))
+        names = [a.name for a in sc.agents]
+        log_name = dict(zip(pettingzoo_agent_names(names), names, strict=True))
+        assert any(f"'{log_name[a]}'" in str(err.value) for a in bad), (agent, str(err.value))
 
 
 def test_the_oracle_walks_include_invalid_and_valid_runs(case):

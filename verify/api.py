@@ -5,8 +5,10 @@ turn the records into a global path (Definition 4, :mod:`.discretize`), close it
 the semantics, then check the task formula (Büchi automaton product with the lasso, or LTL3 on
 a finite path) and Type-A / Type-B security (:mod:`.security`).
 
-Scenario resolution for a header ``"scenario": s``: an absolute path; else a file ``s`` relative
-to the log's folder; else a packaged scenario name (``load_scenario`` accepts names).
+Scenario resolution for a header ``"scenario": s`` follows ``docs/formats.md`` only: an absolute
+path; else a file ``s`` relative to the log's folder; else a packaged scenario name.  The working
+folder is never searched (an in-memory log, which has no folder, is the exception).  The verdict
+records the file used and its SHA-256.
 
 Examples
 --------
@@ -33,7 +35,7 @@ from secmarl.errors import RolloutError, ScenarioError
 
 from .discretize import DiscretePath, apply_semantics, discretize
 from .rollout import Rollout, read_rollout
-from .security import type_a, type_b
+from .security import type_a, type_b, type_b_any_order
 from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
 from .write import write_discrete_rollout  # noqa: F401 (doctest)
 
@@ -52,6 +54,7 @@ def verify(
     *,
     security: str | None = None,
     semantics: str = "stutter",
+    crossing: str = "synchronous",
 ) -> Verdict:
     """Verify one rollout against its scenario's task and security requirement.
 
@@ -68,6 +71,10 @@ def verify(
         For finite logs: ``"stutter"`` (the last global state repeats forever, Definition 4's
         convention; the default) or ``"finite"`` (LTL3 verdict, security on the finite path).
         Lasso logs are always checked exactly (``semantics = "lasso"`` in the verdict).
+    crossing
+        ``"synchronous"`` (default, Definition 7) or ``"any-order"``: agents that switch
+        between the same two samples may have crossed in any order, and Type-B must hold on
+        every intermediate state (Type-A needs nothing more: a copy crosses with its agent).
 
     Returns
     -------
@@ -82,15 +89,22 @@ def verify(
     """
     if semantics not in SEMANTICS:
         raise ValueError(f"semantics must be one of {SEMANTICS}, got {semantics!r}")
+    if crossing not in ("synchronous", "any-order"):
+        raise ValueError(f"crossing must be synchronous or any-order, got {crossing!r}")
     ro = rollout if isinstance(rollout, Rollout) else read_rollout(rollout)
     sc = resolve_scenario(ro, scenario)
     sc, wts, partition = _context(sc)
     kind = sc.task.security if security is None else security
     if kind not in SECURITY_KINDS:
         raise ValueError(f"security must be one of {SECURITY_KINDS}, got {kind!r}")
-    warnings = list(_agent_warnings(ro, sc))
+    warnings = list(_agent_warnings(ro, sc)) + _time_warnings(ro)
     path = discretize(ro, sc, wts, partition if ro.kind == "continuous" else None)
     path, used = apply_semantics(path, semantics)
+    if semantics == "finite" and used == "lasso":
+        warnings.append(
+            f"semantics 'finite' does not apply: the log is a lasso (loop = {ro.loop}), "
+            "checked exactly as the infinite run prefix (cycle)^omega"
+        )
     warnings += path.warnings
     if path.stutter:
         last = path.states[-1]
@@ -102,9 +116,16 @@ def verify(
                     "(for the copy as well), not a transition"
                 )
     names = wts[0].states
-    ltl = _check_ltl(sc, wts, path)
+    try:
+        ltl = _check_ltl(sc, wts, path)
+    except RecursionError:  # the LTL parser / translator: bad input in the scenario's task
+        raise ScenarioError(
+            "the formula is nested too deeply to translate (simplify it)",
+            file=None if sc.path is None else str(sc.path),
+            field="task.ltl",
+        ) from None
     ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
-    tb = _type_b(path, wts, sc, names) if "B" in kind else TypeBResult("not_checked")
+    tb = _type_b(path, wts, sc, names, crossing) if "B" in kind else TypeBResult("not_checked")
     ok = ltl.verdict == "satisfied" and "insecure" not in (ta.verdict, tb.verdict)
     return Verdict(
         ok=ok,
@@ -117,6 +138,9 @@ def verify(
         rollout=ro.file,
         scenario=sc.name,
         warnings=tuple(warnings),
+        scenario_file=None if sc.path is None else str(Path(sc.path).resolve()),
+        scenario_sha256=_sha256_of(sc),
+        crossing=crossing,
     )
 
 
@@ -126,7 +150,7 @@ def verify(
 
 def resolve_scenario(ro: Rollout, scenario: Any = None):
     """The scenario of a rollout: the argument if given, else the header's reference."""
-    from secmarl.scenario import Scenario, load_scenario
+    from secmarl.scenario import Scenario, load_scenario, packaged_path, packaged_scenarios
 
     if isinstance(scenario, Scenario):
         return scenario
@@ -138,24 +162,38 @@ def resolve_scenario(ro: Rollout, scenario: Any = None):
         raise RolloutError(
             'the header names no scenario: add "scenario" to it or pass --scenario', **where
         )
-    candidates = [Path(ref)] if os.path.isabs(ref) else []
-    if not candidates:  # relative: to the log's folder (to the working folder for in-memory logs)
-        candidates.append(ro.path.parent / ref if ro.path is not None else Path(ref))
-    for c in candidates:
-        if c.is_file():
-            return _load_cached(c, load_scenario)
+    if os.path.isabs(ref):
+        candidate = Path(ref)
+    elif ro.path is not None:  # relative: to the log's folder, never to the working folder
+        candidate = ro.path.parent / ref
+    else:  # an in-memory log has no folder: the working folder stands in for it
+        candidate = Path(ref)
+    if candidate.is_file():
+        return _load_cached(candidate, load_scenario)
     if os.path.isabs(ref) or "/" in ref or os.sep in ref:
         raise RolloutError(f"scenario file {ref!r} not found", **where)
+    packaged = packaged_path(ref)
+    if packaged is None:
+        known = ", ".join(packaged_scenarios())
+        raise RolloutError(
+            f"scenario {ref!r} is neither a file next to the log nor a packaged scenario "
+            f"(packaged: {known})",
+            **where,
+        )
+    return _load_cached(packaged, load_scenario)
+
+
+def _sha256_of(sc) -> str | None:
+    """The SHA-256 of the bytes ``sc`` was loaded from (``None``: built in memory)."""
+    digest = getattr(sc, "sha256", None)
+    if digest is not None or sc.path is None:
+        return digest
+    import hashlib
+
     try:
-        return _load_cached(None, load_scenario, name=ref)
-    except ScenarioError as err:
-        if err.file == ref and err.line is None:  # not found (rather than malformed)
-            raise RolloutError(
-                f"scenario {ref!r} is neither a file next to the log nor a packaged scenario "
-                f"({err.message})",
-                **where,
-            ) from None
-        raise
+        return hashlib.sha256(Path(sc.path).read_bytes()).hexdigest()
+    except OSError:
+        return None
 
 
 def _load_cached(path: Path | None, load, name: str | None = None):
@@ -228,6 +266,24 @@ def _agent_warnings(ro: Rollout, sc) -> list[str]:
     return [f"log agents {list(ro.agents)} taken by position as the scenario's {list(names)}"]
 
 
+def _time_warnings(ro: Rollout) -> list[str]:
+    """A continuous log whose ``t`` steps disagree with its header's ``dt``."""
+    if ro.kind != "continuous" or ro.t is None or len(ro.t) < 2 or not ro.dt:
+        return []
+    steps = np.diff(np.asarray(ro.t, dtype=float))
+    bad = np.abs(steps - ro.dt) > 1e-6 + 1e-3 * ro.dt
+    if not bad.any():
+        return []
+    k = int(np.argmax(bad))
+    line = ro.line_of(k + 1) if ro.lines is not None else None
+    where = f" (line {line})" if line is not None else ""
+    return [
+        f"t steps disagree with dt = {ro.dt:g}: t[{k + 1}] - t[{k}] = {steps[k]:g}{where}, "
+        f"{int(bad.sum())} of {len(steps)} steps differ; reported times are the log's t, and "
+        "a loop closes dt after the last sample"
+    ]
+
+
 # ----------------------------------------------------------------------------------------------
 # the checks
 
@@ -298,16 +354,26 @@ def _after(aut, prefix: list[frozenset[str]]):
 def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
     from secmarl.ltl import accepts_lasso, ltl3
 
+    from .counterexample import counterexample
+
     formula = (sc.task.ltl or "").strip() or "true"
     if path.loop is None:
         letters = _letters(path, wts, None)
-        return LTLResult(ltl3(formula, letters), formula, "ltl3")
+        verdict = ltl3(formula, letters)
+        cx = None
+        if verdict != "satisfied":
+            aut = _automaton(formula)
+            cx = counterexample(formula, aut, [a & aut.aps for a in letters], None)
+        return LTLResult(verdict, formula, "ltl3", cx)
     aut = _automaton(formula)
     letters = _letters(path, wts, frozenset(aut.aps))
     ids: dict[frozenset[str], int] = {}
     n, k = fold_lasso(np.array([ids.setdefault(a, len(ids)) for a in letters]), path.loop)
     ok = accepts_lasso(_after(aut, letters[:k]), [], letters[k:n])
-    return LTLResult("satisfied" if ok else "violated", formula, "automaton")
+    if ok:
+        return LTLResult("satisfied", formula, "automaton")
+    cx = counterexample(formula, aut, letters, path.loop)
+    return LTLResult("violated", formula, "automaton", cx)
 
 
 def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
@@ -335,10 +401,24 @@ def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
     return TypeAResult("secure", copy=copy, copy_loop=copy_loop)
 
 
-def _type_b(path: DiscretePath, wts, sc, names) -> TypeBResult:
-    out = type_b(path.states, wts)
+def _type_b(path: DiscretePath, wts, sc, names, crossing="synchronous") -> TypeBResult:
+    if crossing == "any-order":
+        out = type_b_any_order(path.states, None if path.stutter else path.loop, wts)
+    else:
+        out = type_b(path.states, wts)
     if out.secure:
         return TypeBResult("secure")
+    if out.intermediate is not None:
+        q = out.intermediate[out.agent]
+        return TypeBResult(
+            "insecure",
+            agent=sc.agents[out.agent].name,
+            step=out.step,
+            time=path.time_of(out.step),
+            region=names[q],
+            observation=wts[out.agent].observations[q],
+            intermediate=tuple(names[r] for r in out.intermediate),
+        )
     q = int(path.states[out.step, out.agent])
     return TypeBResult(
         "insecure",

@@ -5,7 +5,9 @@ its continuous trajectory in the verifier's rollout format (a discrete rollout f
 scenarios); ``--plot out.png`` draws per agent the real and the copy trajectory over the
 partition; ``--evaluate LASSO.json`` instead checks that a plan document's ``prefix``/``suffix``
 (and ``copy_prefix``/``copy_suffix`` if present) is a run of the secure product and prints its
-cost under the planner's objective.  Exit codes: 0 ok, 1 no plan / not a run, 2 bad input.
+cost under the planner's objective; ``--explain`` prints, when there is no plan, which
+requirement fails (diagnosis by relaxation: task, Type-B, Type-A) and why.  Exit codes: 0 ok,
+1 no plan / not a run, 2 bad input.
 """
 
 from __future__ import annotations
@@ -16,12 +18,17 @@ import os
 import sys
 from pathlib import Path
 
-from secmarl.errors import InputError, PlanFormatError
+from secmarl.cli._args import nonnegative_int, positive_float
+from secmarl.errors import InputError, NoPlanError, OutputError, PlanFormatError
 
 __all__ = ["register", "plan_document", "read_lasso_document", "PLAN_FORMAT", "EVAL_FORMAT"]
 
 PLAN_FORMAT = "secmarl.plan/1"
 EVAL_FORMAT = "secmarl.plan-evaluation/1"
+#: Default of ``--max-states``: stops a blown-up search after a few GB instead of being killed.
+DEFAULT_MAX_STATES = 2_000_000
+
+DIAGNOSIS_FORMAT = "secmarl.plan-diagnosis/1"
 
 
 def register(subparsers) -> None:
@@ -29,7 +36,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "plan",
         help="optimal secure plan of a scenario (Algorithm 1)",
-        description=__doc__.split("\n\n")[1].replace("\n", " "),
+        description=__doc__.split("\n\n")[1].replace("\n", " ").replace("``", ""),
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file or packaged name")
     p.add_argument(
@@ -44,13 +51,71 @@ def register(subparsers) -> None:
         default="fast",
         help="fast (default) or the paper's Algorithm 1 as written (slow baseline)",
     )
+    p.add_argument(
+        "--objective",
+        choices=("lasso", "run"),
+        default="lasso",
+        help="lasso (default): Algorithm 1; run: the cheapest run, each run at its own split"
+        " (shortest pre-period and period; docs/planning.md)",
+    )
+    p.add_argument(
+        "--copies",
+        choices=("paper", "task-safe"),
+        default="paper",
+        help="paper (default): Definition 5's copies, ties broken towards credible ones;"
+        " task-safe: copies must keep the task's invariants G b (docs/planning.md)",
+    )
+    p.add_argument(
+        "--crossing",
+        choices=("synchronous", "any-order"),
+        default="synchronous",
+        help="synchronous (default): Definition 7; any-order: secure for every order of the"
+        " agents' crossings within a step (docs/planning.md)",
+    )
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
-    p.add_argument("--plot", metavar="OUT.png", help="draw real and copy trajectories")
+    p.add_argument(
+        "--plot",
+        metavar="OUT.png",
+        help="draw per agent the real and the copy trajectory over the partition (paper's Fig. 2)",
+    )
+    p.add_argument(
+        "--compare-with",
+        metavar="PLAN.json",
+        help="with --plot: draw this plan document's lasso (e.g. tests/data/paper_plan.json) "
+        "beside the optimum, with both costs",
+    )
+    p.add_argument(
+        "--timeline",
+        metavar="OUT.png",
+        help="draw the security argument step by step (real / copy regions and observations)",
+    )
+    p.add_argument(
+        "--explain",
+        action="store_true",
+        help="when there is no plan, print the long diagnosis: which requirement fails (task, "
+        "Type-B, Type-A) and why (agents, regions, observations, unreachable Büchi states)",
+    )
     p.add_argument(
         "--evaluate",
         metavar="LASSO.json",
         help="evaluate a plan document's lasso instead of planning",
+    )
+    p.add_argument(
+        "--max-states",
+        type=nonnegative_int,
+        default=DEFAULT_MAX_STATES,
+        metavar="N",
+        help="stop with exit 2 once a stage (global WTS, product, prefix or suffix search) "
+        f"holds more than N states or edges (default {DEFAULT_MAX_STATES}, a few GB; "
+        "0: no limit)",
+    )
+    p.add_argument(
+        "--timeout",
+        type=positive_float,
+        default=None,
+        metavar="SECONDS",
+        help="stop with exit 2 once planning has run SECONDS seconds (default: no limit)",
     )
     p.set_defaults(func=_run)
 
@@ -75,6 +140,12 @@ def plan_document(plan, scenario_name: str) -> dict:
         "suffix": _names(plan.regions, plan.suffix),
         "copy_prefix": _names(plan.regions, plan.copy_prefix),
         "copy_suffix": _names(plan.regions, plan.copy_suffix),
+        "objective": plan.objective,
+        "run_prefix": plan.run_prefix,
+        "run_period": plan.run_period,
+        "copies": plan.copies,
+        "credible": plan.credible,
+        "crossing": plan.crossing,
         "stats": {
             "algorithm": s.algorithm,
             "product_states": s.product_states,
@@ -124,10 +195,18 @@ def read_lasso_document(path: str | os.PathLike, wts) -> dict:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as err:
         raise PlanFormatError(f"cannot read: {err.strerror}", file=file) from err
+    except UnicodeDecodeError as err:
+        raise PlanFormatError(
+            f"not UTF-8 text (byte {err.start}: {err.reason})", file=file
+        ) from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as err:
         raise PlanFormatError(f"invalid JSON: {err.msg}", file=file, line=err.lineno) from err
+    except RecursionError:
+        raise PlanFormatError("invalid JSON: nested too deeply", file=file) from None
+    except ValueError as err:  # an integer of more than 4300 digits
+        raise PlanFormatError(f"invalid JSON: {str(err).split(';')[0]}", file=file) from None
     if not isinstance(doc, dict):
         raise PlanFormatError("must be a JSON object (a plan document)", file=file)
     fmt = doc.get("format", PLAN_FORMAT)
@@ -149,11 +228,14 @@ def read_lasso_document(path: str | os.PathLike, wts) -> dict:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from secmarl._budget import Budget, budget_scope
     from secmarl.abstraction import build_wts
     from secmarl.plan import evaluate, plan
     from secmarl.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    _check_outputs(args, scenario)
+    automaton = _task_automaton(scenario)
     if args.evaluate:
         wts = build_wts(scenario)
         lasso = read_lasso_document(args.evaluate, wts)
@@ -165,6 +247,8 @@ def _run(args: argparse.Namespace) -> int:
             copy_suffix=lasso["copy_suffix"],
             security=args.security,
             wts=wts,
+            automaton=automaton,
+            objective=args.objective,
         )
         security = args.security or scenario.task.security
         if args.json:
@@ -194,14 +278,26 @@ def _run(args: argparse.Namespace) -> int:
                 f"{where}: {ev.reason}"
             )
         return 0 if ev.ok else 1
-    for out in (args.rollout, args.plot):
-        if out is not None and not Path(out).parent.resolve().is_dir():
-            raise InputError("the folder does not exist", file=out)
-    if args.plot and scenario.kind != "geometric":
+    if args.compare_with and not args.plot:
         raise InputError(
-            "needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
+            "needs --plot OUT.png (the figure to draw the comparison in)", field="--compare-with"
         )
-    p = plan(scenario, security=args.security, algorithm=args.algorithm)
+    budget = Budget(max_states=args.max_states or None, timeout=args.timeout)
+    try:
+        with budget_scope(budget):
+            p = plan(
+                scenario,
+                security=args.security,
+                algorithm=args.algorithm,
+                automaton=automaton,
+                objective=args.objective,
+                copies=args.copies,
+                crossing=args.crossing,
+            )
+    except NoPlanError as err:
+        if args.explain and err.diagnosis is not None:
+            _print_diagnosis(err.diagnosis, scenario.name, args.json)
+        raise
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
     if args.json:
         print(json.dumps(plan_document(p, name), indent=2))
@@ -210,8 +306,107 @@ def _run(args: argparse.Namespace) -> int:
     if args.rollout:
         _write_rollout(args.rollout, p, scenario, name)
     if args.plot:
-        _plot(args.plot, p, scenario)
+        _plot(args.plot, p, scenario, args.compare_with)
+    if args.timeline:
+        from secmarl.plot_paths import plan_title
+        from secmarl.plot_timeline import timeline_figure
+        from secmarl.plotting import save_figure
+
+        save_figure(timeline_figure(scenario, p, title=plan_title(scenario.name, p)), args.timeline)
     return 0
+
+
+def _task_automaton(scenario):
+    """Translate ``task.ltl``; any failure is bad input naming the scenario's ``task.ltl``."""
+    from secmarl.errors import LTLSyntaxError
+    from secmarl.ltl import translate
+
+    file = None if scenario.path is None else str(scenario.path)
+    line = _ltl_line(scenario.path)
+    try:
+        return translate(scenario.task.ltl)
+    except LTLSyntaxError as err:
+        if err.file is not None or err.field is not None:
+            raise
+        raise LTLSyntaxError(
+            err.message, err.formula, err.position, file=file, line=line, field="task.ltl"
+        ) from None
+    except RecursionError:
+        raise InputError(
+            "the formula is nested too deeply to translate (simplify it)",
+            file=file,
+            line=line,
+            field="task.ltl",
+        ) from None
+
+
+def _ltl_line(path) -> int | None:
+    if path is None:
+        return None
+    from secmarl._scenario_fields import _Context
+
+    try:
+        return _Context(Path(path).read_text(encoding="utf-8"), None).line_of("task.ltl")
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _check_outputs(args: argparse.Namespace, scenario) -> None:
+    """Every output path is checked before planning (folder, type, not an input, writable)."""
+    from secmarl._atomic import check_output
+
+    inputs = [scenario.path, args.evaluate, getattr(args, "compare_with", None)]
+    seen: dict[Path, str] = {}
+    timeline = getattr(args, "timeline", None)
+    outputs = (("--rollout", args.rollout), ("--plot", args.plot), ("--timeline", timeline))
+    for flag, out in outputs:
+        if out is None:
+            continue
+        target = check_output(out, inputs=inputs, field=flag)
+        key = Path(os.path.realpath(target))
+        if key in seen:
+            raise OutputError(f"is also the {seen[key]} output", file=out, field=flag)
+        seen[key] = flag
+    if args.plot:
+        if scenario.kind != "geometric":
+            raise InputError(
+                "needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
+            )
+        if scenario.workspace.dim != 2:
+            raise InputError(
+                f"only 2-D workspaces can be plotted (this one is {scenario.workspace.dim}-D)",
+                field="--plot",
+            )
+    from matplotlib.figure import Figure
+
+    kinds = Figure().canvas.get_supported_filetypes()
+    for flag, out in (("--plot", args.plot), ("--timeline", timeline)):
+        suffix = Path(out).suffix if out else ""
+        if out and suffix.lstrip(".").lower() not in kinds:
+            raise InputError(
+                f"unsupported image type {suffix or '(none)'!r}; use one of "
+                f"{', '.join(sorted(kinds))}",
+                file=out,
+                field=flag,
+            )
+
+
+def _print_diagnosis(d, name: str, as_json: bool) -> None:
+    if as_json:
+        doc = {
+            "format": DIAGNOSIS_FORMAT,
+            "scenario": name,
+            "security": d.security,
+            "failing": d.failing,
+            "relaxations": [{"security": k, "plan": ok} for k, ok in d.relaxations],
+            "summary": d.summary,
+            "details": list(d.details),
+        }
+        print(json.dumps(doc, indent=2))
+        return
+    print(f"{name}: no plan (security {d.security}); failing requirement: {d.failing}")
+    for line in d.details:
+        print(f"  - {line}")
 
 
 def _fmt(regions, seq) -> str:
@@ -225,6 +420,11 @@ def _print_plan(p, name: str) -> None:
         f"  cost {p.cost:.6g} = {p.beta:g} * {p.prefix_cost:.6g} + {1 - p.beta:g} * "
         f"{p.suffix_cost:.6g}"
     )
+    if p.objective == "run":
+        print(
+            f"  objective run: the real run's own split has {p.run_prefix} prefix state(s) and"
+            f" period {p.run_period}"
+        )
     print(f"  real   {_fmt(p.regions, p.prefix)} [{_fmt(p.regions, p.suffix)}]^w")
     if p.copy_prefix is not None:
         print(f"  copy   {_fmt(p.regions, p.copy_prefix)} [{_fmt(p.regions, p.copy_suffix)}]^w")
@@ -277,35 +477,54 @@ def _write_rollout(path: str, p, scenario, name: str) -> None:
     )
 
 
-def _plot(path: str, p, scenario) -> None:
-    from matplotlib.figure import Figure
+def _paths(label: str, p, wts):
+    from secmarl.plot_paths import PathSet
+    from secmarl.trajectory import plan_trajectory
 
+    tr = plan_trajectory(p, wts)
+    period = float(tr.t[-1] - tr.t[tr.loop] + (tr.t[1] - tr.t[0])) if tr.loop is not None else None
+    return PathSet(label, tr.t, tr.x, tr.copy_x, tr.loop, period)
+
+
+def _plot(path: str, p, scenario, compare_with: str | None = None) -> None:
     from secmarl.abstraction import build_wts
-    from secmarl.plotting import draw_partition, save_figure
+    from secmarl.plan import evaluate
+    from secmarl.plot_paths import comparison_figure, plan_title, trajectories_figure
+    from secmarl.plotting import save_figure
 
     if scenario.kind != "geometric":
         raise InputError(
             "--plot needs a geometric scenario (abstract ones have no trajectory)", field="--plot"
         )
-    from secmarl.trajectory import plan_trajectory
-
-    tr = plan_trajectory(p, build_wts(scenario))
-    M = len(p.agents)
-    fig = Figure(figsize=(9.0, 4.2 * M))
-    for i in range(M):
-        ax = fig.add_subplot(M, 1, i + 1)
-        draw_partition(ax, scenario, arrows=False)
-        ax.plot(tr.x[:, i, 0], tr.x[:, i, 1], "-", color="#1f3b73", lw=2.0, label="real")
-        if tr.copy_x is not None:
-            ax.plot(
-                tr.copy_x[:, i, 0], tr.copy_x[:, i, 1], "--", color="#e07b00", lw=1.6, label="copy"
-            )
-        if tr.loop is not None:
-            ax.plot(*tr.x[tr.loop, i, :2], "o", color="#1f3b73", ms=6)
-        ax.set_title(f"{p.agents[i]} (real{' and copy' if tr.copy_x is not None else ''})")
-        ax.legend(loc="lower left", bbox_to_anchor=(1.01, 0.0), fontsize=8, frameon=False)
-    fig.tight_layout()
-    save_figure(fig, path)
+    wts = build_wts(scenario)
+    title = plan_title(scenario.name, p)
+    if compare_with is None:
+        save_figure(trajectories_figure(scenario, _paths("optimum", p, wts), title=title), path)
+        return
+    lasso = read_lasso_document(compare_with, wts)
+    ev = evaluate(
+        scenario,
+        lasso["prefix"],
+        lasso["suffix"],
+        copy_prefix=lasso["copy_prefix"],
+        copy_suffix=lasso["copy_suffix"],
+        security=p.security,
+        wts=wts,
+    )
+    if not ev.ok:
+        raise InputError(
+            f"not a run of the secure product (security {p.security}): {ev.reason}",
+            file=compare_with,
+        )
+    other = ev.plan
+    name = Path(compare_with).stem.replace("_", " ")
+    columns = [
+        _paths(f"{name}: J = {ev.cost:.4g}", other, wts),
+        _paths(f"optimum: J = {p.cost:.4g}", p, wts),
+    ]
+    gap = 100.0 * (ev.cost - p.cost) / p.cost if p.cost else 0.0
+    title += f"\n{name}: J = {ev.cost:.4g} ({gap:+.1f} % against the optimum)"
+    save_figure(comparison_figure(scenario, columns, title=title), path)
 
 
 if __name__ == "__main__":  # pragma: no cover
