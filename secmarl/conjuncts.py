@@ -34,7 +34,7 @@ Examples
 --------
 >>> [str(f) for f in split_task("G F a_1 & G F b_2 & G (a_1 -> F c_1)")]
 ['G F a_1 & G (a_1 -> F c_1)', 'G F b_2']
->>> aut = task_automaton("G F a_1 & G F b_2")
+>>> aut = task_automaton("G F a_1 & G F b_2", split=True)
 >>> nxt = aut.successors(aut.initial[0], frozenset({"a_1", "b_2"}))
 >>> aut.n_parts, any(s in aut.accepting for s in nxt)    # both classes accepting at once
 (2, True)
@@ -96,14 +96,41 @@ def split_task(formula: Formula | str) -> list[Formula]:
     return [conjunction(c) for c in classes]
 
 
-def task_automaton(formula: Formula | str, *, split: bool = True):
-    """The planner's automaton of a task: a :class:`ProductAutomaton` if the formula splits into
-    several classes (and ``split``), else the monolithic :func:`secmarl.ltl.translate`."""
+AUTO_LIMIT = 64
+"""``split="auto"`` keeps the monolithic translation while the classes' automata multiply to at
+most this many states, or when every conjunct is simple (``G F b``, ``F b``, ``G b``, ``b`` for
+a Boolean ``b``: their monolithic translation stays linear)."""
+
+
+def _simple(f: Formula) -> bool:
+    return all(
+        g.is_boolean
+        or (g.op in ("F", "G") and g.args[0].is_boolean)
+        or (g.op == "G" and g.args[0].op == "F" and g.args[0].args[0].is_boolean)
+        for g in _flatten(f)
+    )
+
+
+def task_automaton(formula: Formula | str, *, split: bool | str = "auto"):
+    """The planner's automaton of a task.
+
+    Parameters
+    ----------
+    formula : Formula or str
+    split : {"auto", True, False}
+        ``True``: a :class:`ProductAutomaton` whenever the formula splits into several classes;
+        ``False``: always the monolithic :func:`secmarl.ltl.translate`; ``"auto"`` (the
+        planner's default): split only where the monolithic translation would be large (see
+        :data:`AUTO_LIMIT`), so small tasks such as the case study keep their automaton.
+    """
     f = parse(formula) if isinstance(formula, str) else formula
     classes = split_task(f) if split else [f]
     if len(classes) == 1:
         return translate(f)
-    return ProductAutomaton([prune(translate(c)) for c in classes], classes)
+    parts = [prune(translate(c)) for c in classes]
+    if split == "auto" and (_simple(f) or math.prod(a.n_states for a in parts) <= AUTO_LIMIT):
+        return translate(f)
+    return ProductAutomaton(parts, classes)
 
 
 _PRUNE_APS = 8  # letters are enumerated: parts over more propositions are left as they are

@@ -427,6 +427,9 @@ def plan(
     masks, invariants = _copy_masks(scenario, wts, copies, ltl, algorithm)
     if security not in ("A", "AB"):
         masks = invariants = None
+    default = algorithm == "fast" and objective == "lasso" and masks is None
+    if hasattr(automaton, "to_buchi") and not (default and crossing == "synchronous"):
+        automaton = automaton.to_buchi()  # per-agent task automata made explicit for the others
     if objective == "run":
         from secmarl._fast import solve_fast
         from secmarl._run import solve_run
@@ -449,8 +452,6 @@ def plan(
     else:
         from secmarl._paper import solve_paper
 
-        if hasattr(automaton, "to_buchi"):  # the paper builds its product explicitly
-            automaton = automaton.to_buchi()
         res = solve_paper(wts, automaton, security, beta, scenario=scenario)
     if isinstance(res, tuple):
         stage, message = res
@@ -458,6 +459,8 @@ def plan(
             raise NoPlanError(f"{message} (security {security})", stage=stage)
         from secmarl.diagnose import diagnose as _diagnose
 
+        if hasattr(automaton, "to_buchi"):
+            automaton = automaton.to_buchi()
         d = _diagnose(
             None, security=security, wts=wts, automaton=automaton, beta=beta, algorithm=algorithm
         )

@@ -56,7 +56,7 @@ def test_split_groups_by_shared_propositions():
     got = split_task("G F a_1 & F b_2 & G (a_1 -> F c_1) & G !c_3")
     assert [str(f) for f in got] == ["G F a_1 & G (a_1 -> F c_1)", "F b_2", "G !c_3"]
     assert len(split_task("G F (a_1 & F a_2) & G F a_2")) == 1
-    assert isinstance(task_automaton("G F a_1 & G F b_2"), ProductAutomaton)
+    assert isinstance(task_automaton("G F a_1 & G F b_2", split=True), ProductAutomaton)
     assert isinstance(task_automaton("G F (a_1 | b_2)"), BuchiAutomaton)
     assert isinstance(task_automaton("G F a_1 & G F b_2", split=False), BuchiAutomaton)
 
@@ -65,7 +65,7 @@ def test_split_groups_by_shared_propositions():
 def test_product_language_is_the_formula(seed):
     rng = random.Random(seed)
     text = _conjunction(rng, rng.choice([2, 3]))
-    prod = task_automaton(text)
+    prod = task_automaton(text, split=True)
     assert isinstance(prod, ProductAutomaton)
     explicit = prod.to_buchi()
     f = parse(text)
@@ -89,7 +89,7 @@ def _instance(seed: int):
 @pytest.mark.parametrize("seed", range(40))
 def test_per_agent_automata_plan_the_optimum(seed):
     wts, text, security, beta = _instance(seed)
-    prod = task_automaton(text)
+    prod = task_automaton(text, split=True)
     explicit = prod.to_buchi()
     fast = _run(wts, prod, security, beta, "fast")
     python = _run(wts, explicit, security, beta, "fast")  # the kernel's own bound
@@ -114,7 +114,7 @@ def test_per_agent_automata_plan_the_optimum(seed):
 
 def test_random_conjunctions_are_not_all_trivial():
     planned = sum(
-        not isinstance(_run(w, task_automaton(t), s, b, "fast"), NoPlanError)
+        not isinstance(_run(w, task_automaton(t, split=True), s, b, "fast"), NoPlanError)
         for w, t, s, b in map(_instance, range(40))
     )
     assert planned >= 8  # 10 of these 40 have a plan
@@ -140,3 +140,12 @@ def test_pruning_makes_recurrence_deterministic():
         for s in range(aut.n_states):
             for x in (frozenset(), frozenset({"a"}), frozenset({"b"}), frozenset({"a", "b"})):
                 assert len(aut.successors(s, x)) <= 1, (text, s, x)
+
+
+def test_auto_splits_only_where_the_monolithic_translation_grows():
+    seq = " & ".join(f"G F (goal_{k} & F home_{k})" for k in range(1, 5))
+    assert isinstance(task_automaton(seq), ProductAutomaton)  # 3^4 class states
+    small = "G F (scan_1 & F (encode_1 & F transmit_2)) & F inspect_2 & G !obs"
+    assert isinstance(task_automaton(small), BuchiAutomaton)  # 4 x 2 x 1 class states
+    recurrence = " & ".join(f"G F goal_{k}" for k in range(1, 9))
+    assert isinstance(task_automaton(recurrence), BuchiAutomaton)  # linear when monolithic
