@@ -96,7 +96,7 @@ def split_task(formula: Formula | str) -> list[Formula]:
     return [conjunction(c) for c in classes]
 
 
-AUTO_LIMIT = 64
+AUTO_LIMIT = 16
 """``split="auto"`` keeps the monolithic translation while the classes' automata multiply to at
 most this many states, or when every conjunct is simple (``G F b``, ``F b``, ``G b``, ``b`` for
 a Boolean ``b``: their monolithic translation stays linear)."""
