@@ -260,8 +260,8 @@ def _compare_automata(args) -> int:
             _run_with_timeout(case, a, args.security, 10 * args.timeout, args.memory, args.timeout)
             for a in ("fast", "fast-mono")
         )
-        ref = new if new.get("ok") else old
-        size = f"{ref.get('agents', '?')} x {ref.get('regions', '?')}"
+        sc = _scenario(case)
+        size = f"{len(sc.agents)} x {len(sc.regions)}"
         ratio = ""
         if new.get("ok") and old.get("ok"):
             ratio = f"{old['cpu'] / max(new['cpu'], 1e-9):.1f}x"
