@@ -34,6 +34,7 @@ import numpy as np
 from secmarl.errors import RolloutError, ScenarioError
 
 from .discretize import DiscretePath, apply_semantics, discretize
+from .finite import DEFAULT_LAPS, FiniteScores, finite_scores
 from .rollout import Rollout, read_rollout
 from .security import type_a, type_b, type_b_any_order
 from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
@@ -55,6 +56,7 @@ def verify(
     security: str | None = None,
     semantics: str = "stutter",
     crossing: str = "synchronous",
+    laps: int = DEFAULT_LAPS,
 ) -> Verdict:
     """Verify one rollout against its scenario's task and security requirement.
 
@@ -75,6 +77,11 @@ def verify(
         ``"synchronous"`` (default, Definition 7) or ``"any-order"``: agents that switch
         between the same two samples may have crossed in any order, and Type-B must hold on
         every intermediate state (Type-A needs nothing more: a copy crosses with its agent).
+        With ``"finite"`` the verdict also carries :attr:`Verdict.finite`
+        (:class:`~secmarl.verify.finite.FiniteScores`: verified accepting laps, safety part,
+        Type-A/B on the logged path, ``task``), for lasso logs on the logged records alone.
+    laps
+        The lap threshold ``k`` of ``Verdict.finite.task`` (default 2).
 
     Returns
     -------
@@ -127,6 +134,9 @@ def verify(
     ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
     tb = _type_b(path, wts, sc, names, crossing) if "B" in kind else TypeBResult("not_checked")
     ok = ltl.verdict == "satisfied" and "insecure" not in (ta.verdict, tb.verdict)
+    finite = None
+    if semantics == "finite":
+        finite = _finite(sc, wts, path, kind, laps, (ltl, ta, tb) if used == "finite" else None)
     return Verdict(
         ok=ok,
         semantics=used,
@@ -141,6 +151,7 @@ def verify(
         scenario_file=None if sc.path is None else str(Path(sc.path).resolve()),
         scenario_sha256=_sha256_of(sc),
         crossing=crossing,
+        finite=finite,
     )
 
 
@@ -428,3 +439,22 @@ def _type_b(path: DiscretePath, wts, sc, names, crossing="synchronous") -> TypeB
         region=names[q],
         observation=wts[out.agent].observations[q],
     )
+
+
+def _finite(sc, wts, path: DiscretePath, kind: str, k: int, done) -> FiniteScores:
+    """Finite-log scores of ``path`` read as a finite path (its loop, if any, dropped);
+    ``done`` = the ``(ltl, type_a, type_b)`` already computed on exactly that finite path."""
+    from dataclasses import replace
+
+    formula = (sc.task.ltl or "").strip() or "true"
+    aut = _automaton(formula)
+    if done is None:
+        path = replace(path, loop=None, stutter=False)
+        names = wts[0].states
+        ltl = _check_ltl(sc, wts, path)
+        ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
+        tb = _type_b(path, wts, sc, names) if "B" in kind else TypeBResult("not_checked")
+    else:
+        ltl, ta, tb = done
+    letters = _letters(path, wts, frozenset(aut.aps))
+    return finite_scores(letters, aut, ltl.verdict, ta.verdict, tb.verdict, k=k)

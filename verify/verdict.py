@@ -154,6 +154,10 @@ class Verdict:
     scenario_file, scenario_sha256 : str or None
         The scenario file the verifier used (absolute path) and the SHA-256 of its bytes;
         ``None`` for a scenario built in memory.
+    finite : FiniteScores or None
+        With ``semantics="finite"`` requested: the scores a finite log can earn (verified
+        accepting laps, safety part, Type-A/B on the logged prefix, ``task``;
+        :mod:`secmarl.verify.finite`), computed on the logged path without its loop.
     """
 
     ok: bool
@@ -169,6 +173,7 @@ class Verdict:
     scenario_file: str | None = None
     scenario_sha256: str | None = None
     crossing: str = "synchronous"
+    finite: Any = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``secmarl.verdict/1`` JSON object (see ``docs/formats.md``)."""
@@ -187,6 +192,7 @@ class Verdict:
             "type_b": self.type_b.to_dict(),
             "warnings": list(self.warnings),
             "crossing": self.crossing,
+            **({"finite": self.finite.to_dict()} if self.finite is not None else {}),
         }
 
     def to_json(self, **kwargs: Any) -> str:

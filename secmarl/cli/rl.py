@@ -22,7 +22,7 @@ DEFAULT_SCENARIO = "two_drones"
 
 def register(subparsers: Any) -> None:
     """Add ``rl`` with its ``train``, ``eval`` and ``compare`` sub-commands."""
-    from secmarl.rl.compare import DEFAULT_EPISODES, DEFAULT_PENALTY, DEFAULT_STEPS
+    from secmarl.rl.compare import DEFAULT_EPISODES, DEFAULT_PENALTY, DEFAULT_SEEDS, DEFAULT_STEPS
     from secmarl.rl.factory import DEFAULT_INVALID_MOVE_PENALTY, DEFAULT_REWARD, REWARDS
 
     rl = subparsers.add_parser(
@@ -88,12 +88,34 @@ def register(subparsers: Any) -> None:
 
     tr = sub.add_parser(
         "train",
-        help="train PPO, SAC or TD3 as a centralized controller",
+        help="train PPO, SAC or TD3 (centralized, SB3) or shared-policy PPO (RLlib)",
         description="Train a stable-baselines3 PPO, SAC or TD3 agent as one centralized "
         "controller of all drones in secure_drones_v0 and save the model, its metadata and a "
-        "learning curve to --out.",
+        "learning curve to --out (with --engine rllib: multi-agent PPO with one policy shared "
+        "by the drones on Ray RLlib, saved as an RLlib checkpoint).",
     )
     common(tr)
+    tr.add_argument(
+        "--engine",
+        choices=("sb3", "rllib"),
+        default="sb3",
+        help="sb3: stable-baselines3, one centralized controller (default); rllib: Ray RLlib "
+        "multi-agent PPO with one policy shared by the drones (extra `rllib`, --algo ppo)",
+    )
+    tr.add_argument(
+        "--num-env-runners",
+        type=int,
+        default=0,
+        metavar="N",
+        help="rllib: Ray actors sampling the environment (default 0: the driver samples)",
+    )
+    tr.add_argument(
+        "--address",
+        default=None,
+        metavar="ADDR",
+        help="rllib: Ray cluster to join (`auto` after `ray start --head` on this machine, or "
+        "ray://HOST:10001); default: start a local Ray instance",
+    )
     tr.add_argument(
         "--algo",
         choices=("ppo", "sac", "td3"),
@@ -114,6 +136,12 @@ def register(subparsers: Any) -> None:
         default=0.0,
         metavar="W",
         help="weight of the intruder wrapper's security penalty (default 0)",
+    )
+    tr.add_argument(
+        "--shield",
+        action="store_true",
+        help="train inside the security shield (inputs that would leave the secure product "
+        "are replaced; the model is then always evaluated shielded)",
     )
     tr.add_argument("--out", default=None, metavar="DIR", help="default: rl_runs/<algo>")
     tr.add_argument(
@@ -138,8 +166,12 @@ def register(subparsers: Any) -> None:
         "--policy",
         action="append",
         required=True,
-        metavar="reference|random|PATH",
-        help="policy to score (repeatable); PATH is a model zip from `secmarl rl train`",
+        metavar="reference|random|PATH|shared:PATH|per-agent:A=PATH,...|module:callable",
+        help="policy to score (repeatable): PATH is a centralized model zip from `secmarl rl "
+        "train`; shared:PATH one SB3 model acting for every drone on its own observation "
+        "(agent indicator appended if the model expects it); per-agent:drone_1=A.zip,"
+        "drone_2=B.zip one model per drone; module:callable a policy class/factory called with "
+        "the parallel env, or a function act(agent, observation) -> input (docs/rl.md)",
     )
     ev.add_argument(
         "--episodes",
@@ -172,10 +204,11 @@ def register(subparsers: Any) -> None:
 
     cp = sub.add_parser(
         "compare",
-        help="reference vs random vs PPO without/with penalty",
+        help="reference vs random vs PPO (plain, security penalty, shield)",
         description="The comparison of docs/rl.md in one command: train PPO without and with "
-        "the security penalty, evaluate it against the reference planner and a random policy "
-        "with the verifier, and write the table, JSON and comparison.png to --out.",
+        "the security penalty and inside the security shield (several training seeds), "
+        "evaluate them against the reference planner and a random policy with the verifier, "
+        "and write the table, JSON and comparison.png to --out.",
     )
     common(cp)
     cp.add_argument(
@@ -213,6 +246,25 @@ def register(subparsers: Any) -> None:
         metavar="K",
         help="episodes per learning-curve point (default 3)",
     )
+    cp.add_argument(
+        "--seeds",
+        type=positive_int,
+        default=DEFAULT_SEEDS,
+        metavar="N",
+        help="training seeds per learner (seed .. seed+N-1); tables give the mean and a 95%% "
+        f"t interval over them, curves a min-max band (default {DEFAULT_SEEDS})",
+    )
+    cp.add_argument(
+        "--no-shield",
+        action="store_true",
+        help="skip the third learner, PPO inside the security shield (ppo+shield)",
+    )
+    cp.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse finished runs in --out with the same steps, seed, penalty and shield "
+        "(e.g. after an interrupted evaluation) instead of training them again",
+    )
     cp.add_argument("--out", default="rl_compare", metavar="DIR", help="default: rl_compare")
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cp.set_defaults(func=_compare)
@@ -230,7 +282,26 @@ def _train(args: argparse.Namespace) -> int:
         process_noise=args.process_noise,
         input_disturbance=args.input_disturbance,
         invalid_move_penalty=args.invalid_move_penalty,
+        shield=args.shield,
     )
+    if args.engine == "rllib":
+        from secmarl.rl.rllib import train_rllib
+
+        if args.algo != "ppo":
+            raise InputError("the rllib engine trains ppo only", field="--algo")
+        if args.num_env_runners < 0:
+            raise InputError(f"must be >= 0, got {args.num_env_runners}", field="--num-env-runners")
+        checkpoint = train_rllib(
+            config,
+            steps=args.steps,
+            seed=args.seed,
+            out=args.out or "rl_runs/rllib_ppo",
+            num_env_runners=args.num_env_runners,
+            address=args.address,
+        )
+        print(f"checkpoint: {checkpoint}")
+        print(f"record: {checkpoint.parent / 'train.json'}")
+        return 0
     out = args.out or f"rl_runs/{args.algo}"
     result = train(
         config,
@@ -253,15 +324,29 @@ def _eval(args: argparse.Namespace) -> int:
     from secmarl.rl.compare import evaluate_specs, format_table
     from secmarl.rl.evaluate import json_safe
     from secmarl.rl.factory import EnvConfig
+    from secmarl.rl.policies import model_spec_kind, spec_model_path
 
     specs: list[tuple[str, str]] = []
     for spec in args.policy:
-        if spec in ("reference", "random"):
+        kind = model_spec_kind(spec)
+        if kind in ("reference", "random"):
             name = spec
+        elif kind == "callable":
+            name = spec.partition(":")[2]
         else:
-            if not Path(spec).is_file():
-                raise InputError("no such model file", file=spec, field="--policy")
-            name = _model_label(spec)
+            paths = [spec] if kind == "centralized" else []
+            if kind == "rllib":
+                paths = []
+            if kind == "shared":
+                paths = [spec.partition(":")[2]]
+            elif kind == "per-agent":
+                paths = [i.partition("=")[2] for i in spec.partition(":")[2].split(",")]
+            for path in paths:
+                if not Path(path).is_file():
+                    raise InputError("no such model file", file=path, field="--policy")
+            name = _model_label(spec_model_path(spec) or spec)
+            if kind not in ("centralized", "rllib"):
+                name = f"{kind}:{name}"
         base, k = name, 2
         while name in dict(specs):
             name, k = f"{base}-{k}", k + 1
@@ -270,7 +355,7 @@ def _eval(args: argparse.Namespace) -> int:
     if scenario is None:  # a model's own scenario, else the case study
         from secmarl.rl.policies import read_train_record
 
-        models = [spec for _, spec in specs if spec not in ("reference", "random")]
+        models = [p for p in (spec_model_path(spec) for _, spec in specs) if p is not None]
         record = (read_train_record(models[0]) or {}) if models else {}
         scenario = record.get("env", {}).get("scenario") or DEFAULT_SCENARIO
     config = EnvConfig(
@@ -345,6 +430,9 @@ def _compare(args: argparse.Namespace) -> int:
         curve_episodes=args.curve_episodes,
         progress_bar=not args.no_progress,
         command=None if argv is None else f"secmarl {argv}",
+        seeds=args.seeds,
+        shield=not args.no_shield,
+        resume=args.resume,
     )
     sys.stdout.write(result.markdown.read_text())
     print(f"\nwritten: {result.markdown}, {result.figure}, {result.json}")

@@ -44,6 +44,16 @@ judged by the same code.  Per episode:
     tracked *set* can meet an accepting state at every re-entry of one region while no single
     run does (a policy that farmed that got 182 "visits" per episode without ever repeating the
     task's scan).
+``laps``, ``safety``, ``task``, ``secure_task``
+    The verifier's finite-log scores (:mod:`secmarl.verify.finite`, ``Verdict.finite``):
+    accepting visits of one live run of the task automaton on the logged path (each checked
+    against the automaton), the safety part of the task never violated (the log has a
+    satisfying extension), ``task`` = at least ``K`` laps (default 2) and no safety violation,
+    ``secure_task`` = ``task`` and Type-A/B secure on the logged prefix.  An invalid run
+    scores ``nan`` laps and fails all three.
+``shield_interventions``
+    Control periods in which the security shield changed the policy's inputs (``nan``
+    without a shield); ``energy`` counts the inputs the environment applied.
 ``valid``
     The log is a run of the abstraction (no jump between non-adjacent regions, no infeasible
     transition, stays in the workspace); an invalid run counts as failing LTL and both
@@ -91,6 +101,9 @@ RATE_FIELDS: tuple[tuple[str, str], ...] = (
     ("ok_rate", "ok"),
     ("detection_rate", "detected"),
     ("valid_rate", "valid"),
+    ("task_rate", "task"),
+    ("secure_task_rate", "secure_task"),
+    ("safety_rate", "safety"),
 )
 #: Continuous per-episode quantities reported as means.
 MEAN_FIELDS: tuple[tuple[str, str], ...] = (
@@ -100,6 +113,8 @@ MEAN_FIELDS: tuple[tuple[str, str], ...] = (
     ("contacts", "contacts"),
     ("invalid_moves", "invalid_moves"),
     ("accepting_visits", "accepting_visits"),
+    ("laps", "laps"),
+    ("shield_interventions", "shield_interventions"),
     ("steps", "steps"),
 )
 
@@ -136,6 +151,9 @@ class EpisodeLog:
     invalid_moves : float
         Region switches that are no move of the drones' WTSs (``infos[agent]["invalid_moves"]``
         summed over the drones); ``nan`` without that information.
+    shield_interventions : float
+        Control periods in which a :class:`~secmarl.rl.shield.SecurityShield` changed the
+        inputs; ``nan`` without a shield.
     """
 
     seed: int
@@ -151,6 +169,7 @@ class EpisodeLog:
     accepting_visits: float = float("nan")
     task_dead: bool = False
     invalid_moves: float = float("nan")
+    shield_interventions: float = float("nan")
 
     @property
     def steps(self) -> int:
@@ -184,6 +203,11 @@ class EpisodeScore:
     invalid_moves: float = float("nan")
     rollout: str | None = None
     error: str | None = None
+    laps: float = float("nan")
+    safety: bool = False
+    task: bool = False
+    secure_task: bool = False
+    shield_interventions: float = float("nan")
 
     @property
     def ltl3_satisfied(self) -> bool:
@@ -249,6 +273,7 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
     visits = 0
     has_nba = "nba_state" in first
     last_nba = first.get("nba_state")
+    interventions = 0.0 if isinstance(first.get("shield"), Mapping) else float("nan")
     while env.agents:
         actions = policy(observations, infos)
         applied = {
@@ -259,7 +284,18 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
         observations, rewards, terms, truncs, infos = env.step(
             {a: u.astype(spaces[a].dtype) for a, u in applied.items()}
         )
-        us.append(np.stack([applied.get(a, np.zeros(spaces[a].shape)).ravel() for a in agents]))
+        # the input the environment applied (a shield may have changed the policy's)
+        us.append(
+            np.stack(
+                [
+                    np.asarray(
+                        infos.get(a, {}).get("u", applied.get(a, np.zeros(spaces[a].shape))),
+                        dtype=np.float64,
+                    ).ravel()
+                    for a in agents
+                ]
+            )
+        )
         xs.append(_positions(infos, agents, xs[-1]))
         ret += float(sum(float(r) for r in rewards.values()))
         info0 = infos.get(agents[0], {})
@@ -270,6 +306,9 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
             path_step = info0["path_step"]
             visits += bool(info0.get("nba_accepting"))
         for agent, info in infos.items():
+            shield = info.get("shield")
+            if isinstance(shield, Mapping):
+                interventions = float(shield.get("interventions", 0))
             contacts[agent] = _contacts(info)
             invalid[agent] = float(info.get("invalid_moves", invalid[agent]))
             intr = info.get("intruder")
@@ -298,6 +337,7 @@ def run_episode(env: Any, policy: Any, seed: int, *, lasso: bool = True) -> Epis
         accepting_visits=float(visits) if has_acc else float("nan"),
         task_dead=bool(has_nba and not last_nba),
         invalid_moves=float(sum(invalid.values())) if has_invalid else float("nan"),
+        shield_interventions=interventions,
     )
 
 
@@ -353,6 +393,7 @@ def score_episode(
     wts: Sequence[Any] | None = None,
     scenario_ref: str | None = None,
     metadata: Mapping[str, Any] | None = None,
+    laps: int = 2,
 ) -> EpisodeScore:
     """Write ``log`` as a ``secmarl.rollout/1`` file and score it with the verifier.
 
@@ -370,6 +411,8 @@ def score_episode(
         The agents' WTSs for the path cost (``None``: path cost is ``nan``).
     scenario_ref
         The scenario string written into the rollout header.
+    laps
+        The lap threshold ``K`` of ``task`` (:func:`secmarl.verify.verify`'s ``laps``).
     """
     from secmarl.verify import read_rollout, verify, write_rollout
 
@@ -398,6 +441,7 @@ def score_episode(
         "steps": log.steps,
         "accepting_visits": log.accepting_visits,
         "invalid_moves": log.invalid_moves,
+        "shield_interventions": log.shield_interventions,
         "rollout": str(rollout_path),
     }
     try:
@@ -407,7 +451,9 @@ def score_episode(
         finite_log = (
             dataclasses.replace(rollout, loop=None) if rollout.loop is not None else rollout
         )
-        finite = _as_dict(verify(finite_log, scenario, security=security, semantics="finite"))
+        finite = _as_dict(
+            verify(finite_log, scenario, security=security, semantics="finite", laps=laps)
+        )
     except RolloutError as err:
         # Not a run of the abstraction (e.g. a corner cut between regions that only touch): the
         # verifier gives no verdict; the three-valued one falls back to the environment's own
@@ -428,7 +474,12 @@ def score_episode(
     type_b = _sub_verdict(main, "type_b") in ("secure", "not_checked")
     path = [list(row) for row in (main.get("path") or [])]
     cost = _path_cost(path, wts) if wts is not None and path else math.nan
+    fin = finite.get("finite") or {}
     return EpisodeScore(
+        laps=float(fin.get("laps", math.nan)),
+        safety=bool(fin.get("safety", False)),
+        task=bool(fin.get("task", False)),
+        secure_task=bool(fin.get("secure_task", False)),
         ltl=ltl,
         ltl3=_sub_verdict(finite, "ltl"),
         type_a=type_a,
@@ -454,12 +505,13 @@ def evaluate_policy(
     progress: Callable[[int, int], None] | None = None,
     lasso: bool = True,
     name: str | None = None,
+    laps: int = 2,
 ) -> list[EpisodeScore]:
     """Run and score ``episodes`` episodes with seeds ``seed, seed + 1, ...``.
 
     Rollouts go to ``rollout_dir`` as ``<policy>-<seed>.jsonl`` (a temporary folder that is
     removed afterwards when ``None``), ``<policy>`` being ``name`` or the policy's ``name``.
-    ``lasso`` as in :func:`run_episode`.
+    ``lasso`` as in :func:`run_episode`; ``laps`` is the threshold ``K`` of ``task``.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -484,6 +536,7 @@ def evaluate_policy(
                     wts=wts,
                     scenario_ref=scenario_ref,
                     metadata={"policy": name},
+                    laps=laps,
                 )
             )
             if progress is not None:
