@@ -149,3 +149,26 @@ def test_auto_splits_only_where_the_monolithic_translation_grows():
     assert isinstance(task_automaton(small), BuchiAutomaton)  # 4 x 2 x 1 class states
     recurrence = " & ".join(f"G F goal_{k}" for k in range(1, 9))
     assert isinstance(task_automaton(recurrence), BuchiAutomaton)  # linear when monolithic
+
+
+def test_evaluate_reads_the_lazy_product_like_the_explicit_one():
+    """``evaluate`` of a plan on the on-the-fly product: a run, same cost as on ``to_buchi()``,
+    and no dearer than the plan (Algorithm 1 on the restricted product)."""
+    from secmarl.plan import evaluate
+
+    checked = 0
+    for seed in range(40):
+        wts, text, security, beta = _instance(seed)
+        prod = task_automaton(text, split=True)
+        p = _run(wts, prod, security, beta, "fast")
+        if isinstance(p, NoPlanError):
+            continue
+        kw = dict(copy_prefix=p.copy_prefix, copy_suffix=p.copy_suffix, security=security)
+        lazy = evaluate(None, p.prefix, p.suffix, wts=wts, automaton=prod, beta=beta, **kw)
+        flat = evaluate(
+            None, p.prefix, p.suffix, wts=wts, automaton=prod.to_buchi(), beta=beta, **kw
+        )
+        assert lazy.ok and flat.ok and math.isclose(lazy.cost, flat.cost)
+        assert lazy.cost <= p.cost + 1e-9
+        checked += 1
+    assert checked >= 8
