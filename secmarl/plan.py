@@ -279,9 +279,11 @@ def _check_args(security: str, algorithm: str, beta: float, objective: str = "la
 
 
 def _translate(text: str):
-    from secmarl.ltl import translate
+    """The task's automaton: per-class automata with their product on the fly when the formula
+    splits into conjuncts over disjoint propositions (:mod:`secmarl.conjuncts`), else one."""
+    from secmarl.conjuncts import task_automaton
 
-    return translate(text)
+    return task_automaton(text)
 
 
 def _as_scenario(scenario):
@@ -425,6 +427,9 @@ def plan(
     masks, invariants = _copy_masks(scenario, wts, copies, ltl, algorithm)
     if security not in ("A", "AB"):
         masks = invariants = None
+    default = algorithm == "fast" and objective == "lasso" and masks is None
+    if hasattr(automaton, "to_buchi") and not (default and crossing == "synchronous"):
+        automaton = automaton.to_buchi()  # per-agent task automata made explicit for the others
     if objective == "run":
         from secmarl._fast import solve_fast
         from secmarl._run import solve_run
@@ -454,6 +459,8 @@ def plan(
             raise NoPlanError(f"{message} (security {security})", stage=stage)
         from secmarl.diagnose import diagnose as _diagnose
 
+        if hasattr(automaton, "to_buchi"):
+            automaton = automaton.to_buchi()
         d = _diagnose(
             None, security=security, wts=wts, automaton=automaton, beta=beta, algorithm=algorithm
         )
