@@ -96,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
         "steps": steps,
         "seed": args.seed,
         "episodes": args.episodes,
-        "evaluated_shielded": bool(eval_cfg.shield),
+        # a trained run is evaluated in the environment its train.json records (shield included)
+        "evaluated_shielded": bool(run_cfg.shield if args.checkpoint is None else eval_cfg.shield),
         "train_seconds": round(train_seconds, 1),
         "seconds": round(train_seconds + seconds, 1),
         "targets": {

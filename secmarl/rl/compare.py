@@ -306,7 +306,7 @@ def plot_comparison(
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, axes = plt.subplots(2, 2, figsize=(13, 8.5), constrained_layout=True)
+    fig, axes = plt.subplots(2, 2, figsize=(17, 10), constrained_layout=True)
     (ax_bar, ax_acc), (ax_task, ax_sec) = axes
     names = list(policies)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -343,8 +343,8 @@ def plot_comparison(
     ax_bar.set_ylabel("fraction of evaluation episodes")
     seeded = any(len(rec.get("training_seeds", [])) > 1 for rec in policies.values())
     ax_bar.set_title(
-        "verified outcomes in % (95% intervals: "
-        + ("t over training seeds for learners, " if seeded else "")
+        "verified outcomes in %\n(95% intervals: "
+        + ("t over training seeds for learners,\n" if seeded else "")
         + "Wilson over episodes otherwise)"
     )
     ax_bar.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
@@ -379,11 +379,11 @@ def plot_comparison(
                             alpha=0.12,
                         )
         ax.set_xlabel("training steps")
-        ax.set_ylabel("fraction of learning-curve episodes (runs offset by 0.015)")
+        ax.set_ylabel("fraction of learning-curve episodes\n(runs offset by 0.015)")
         ax.set_ylim(-0.04, 1.06)
-        ax.set_title(title_ + ("; bands: min-max over training seeds" if _seeded(read) else ""))
-        if ax.lines:
-            ax.legend(fontsize=7, loc="best")
+        ax.set_title(title_ + ("\nbands: min-max over training seeds" if _seeded(read) else ""))
+        if ax.lines:  # beside the axes: inside, the legend would hide the curves at 0 and 1
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
     for name, (curve, low, high, n) in read.items():
         if curve.get("steps") and "accepting_visits" in curve:
