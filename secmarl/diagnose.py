@@ -65,10 +65,13 @@ class Diagnosis:
     ----------
     security : str
         The requested security kind.
-    failing : {"task", "B", "A", "AB"}
+    failing : {"task", "B", "A", "AB", "crossing", "copies", ""}
         ``task``: no run satisfies the task even without security; ``B``/``A``: the first
         relaxation (none, then B, then A) without a plan; ``AB``: each of A and B alone has a
-        plan, together they have none.
+        plan, together they have none; ``crossing`` / ``copies`` (set by :func:`secmarl.plan.plan`):
+        the requested security has a plan under the paper's semantics, only
+        ``crossing="any-order"`` / ``copies="task-safe"`` has none; ``""``: every kind tried has
+        a plan.
     relaxations : tuple of (str, bool)
         The security kinds tried, in order, and whether each has a plan.
     summary : str

@@ -342,6 +342,19 @@ def _check_weights(wts) -> None:
                 )
 
 
+def _option_diagnosis(d, crossing: str, copies: str | None):
+    """The diagnosis when only a beyond-the-paper option (crossing, copies) has no plan."""
+    options = [f"crossing={crossing!r}"] if crossing != "synchronous" else []
+    options += [f"copies={copies!r}"] if copies is not None else []
+    summary = (
+        f"{' and '.join(options)} makes the task infeasible (a plan exists with security "
+        f"{d.security} under the paper's synchronous crossings and Definition 5's copies)"
+    )
+    details = (*d.details, summary)
+    failing = "crossing" if crossing != "synchronous" else "copies"
+    return replace(d, failing=failing, summary=summary, details=details)
+
+
 def plan(
     scenario,
     *,
@@ -464,6 +477,8 @@ def plan(
         d = _diagnose(
             None, security=security, wts=wts, automaton=automaton, beta=beta, algorithm=algorithm
         )
+        if not d.failing and (crossing != "synchronous" or masks is not None):
+            d = _option_diagnosis(d, crossing, copies if masks is not None else None)
         raise NoPlanError(
             f"{d.summary} (security {security}; search: {message})", stage=stage, diagnosis=d
         )
