@@ -31,6 +31,14 @@ def test_demo_writes_verified_rollout_png_and_gif(tmp_path, capsys):
     header = json.loads((out / "rollout.jsonl").read_text().splitlines()[0])
     assert header["format"] == "secmarl.rollout/1" and header["scenario"] == "two_drones"
     assert header["loop"] is not None
+    # the folder holds only files the demo knows it writes, so the README's command can be
+    # run again into the same folder (the demo replaces a folder of its own files only)
+    from secmarl.cli.demo import DEMO_FILES
+
+    assert {f.name for f in out.iterdir()} <= set(DEMO_FILES)
+    capsys.readouterr()
+    assert main(["demo", "--out", str(out), "--frames", "6", "--quiet", "--no-gif"]) == 0
+    assert {f.name for f in out.iterdir()} <= set(DEMO_FILES)
 
 
 def test_demo_rejects_abstract_and_missing_scenarios(tmp_path, capsys):

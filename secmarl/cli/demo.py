@@ -197,7 +197,7 @@ def run_demo(
 
 
 #: The files ``secmarl demo`` writes; an existing ``--out`` holding anything else is refused.
-DEMO_FILES = ("rollout.jsonl", "verdict.json", "trajectories.png", "episode.gif")
+DEMO_FILES = ("rollout.jsonl", "verdict.json", "trajectories.png", "timeline.png", "episode.gif")
 
 
 def check_out_folder(out: str | os.PathLike) -> Path:
