@@ -202,3 +202,21 @@ def test_demo_refuses_a_folder_with_foreign_files(tmp_path, capsys):
     (out / "thesis.tex").write_text("mine")
     code, _, err = _run(capsys, "demo", "--out", out, "--quiet", "--no-gif")
     assert code == 2 and "thesis.tex" in err and (out / "thesis.tex").read_text() == "mine"
+
+
+@pytest.mark.parametrize("bad", ["input", "p.xyz", "folder", "missing/p.png", "timeline.xyz"])
+def test_figure_outputs_are_checked_before_any_work(tmp_path, capsys, bad):
+    """`verify --plot` and `plan --timeline` (added with the figures) are checked up front too."""
+    log = tmp_path / "run.jsonl"
+    assert main(["plan", "two_drones", "--rollout", str(log)]) == 0
+    capsys.readouterr()
+    before = log.read_bytes()
+    if bad == "timeline.xyz":
+        code, out, err = _run(capsys, "plan", "two_drones", "--timeline", tmp_path / bad)
+        assert code == 2 and "--timeline" in err and out == ""
+    else:
+        target = {"input": log, "folder": tmp_path}.get(bad, tmp_path / bad)
+        code, out, err = _run(capsys, "verify", log, "--plot", target)
+        assert code == 2 and "--plot" in err and out == ""  # refused before verifying
+    assert log.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.jsonl"]

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 import math
 
-__all__ = ["positive_int", "nonnegative_int", "nonnegative_float", "positive_float"]
+__all__ = [
+    "positive_int",
+    "nonnegative_int",
+    "nonnegative_float",
+    "positive_float",
+    "check_image_type",
+]
 
 
 def positive_int(text: str) -> int:
@@ -50,3 +56,27 @@ def nonnegative_int(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
     return value
+
+
+def check_image_type(path: str, *, field: str) -> None:
+    """Refuse an image output whose suffix matplotlib cannot write (before any work starts).
+
+    Raises
+    ------
+    InputError
+        Naming the file, the option and the supported types.
+    """
+    from pathlib import Path
+
+    from matplotlib.figure import Figure
+
+    from secmarl.errors import InputError
+
+    kinds = Figure().canvas.get_supported_filetypes()
+    suffix = Path(path).suffix
+    if suffix.lstrip(".").lower() not in kinds:
+        raise InputError(
+            f"unsupported image type {suffix or '(none)'!r}; use one of {', '.join(sorted(kinds))}",
+            file=path,
+            field=field,
+        )

@@ -377,18 +377,11 @@ def _check_outputs(args: argparse.Namespace, scenario) -> None:
                 f"only 2-D workspaces can be plotted (this one is {scenario.workspace.dim}-D)",
                 field="--plot",
             )
-    from matplotlib.figure import Figure
+    from secmarl.cli._args import check_image_type
 
-    kinds = Figure().canvas.get_supported_filetypes()
     for flag, out in (("--plot", args.plot), ("--timeline", timeline)):
-        suffix = Path(out).suffix if out else ""
-        if out and suffix.lstrip(".").lower() not in kinds:
-            raise InputError(
-                f"unsupported image type {suffix or '(none)'!r}; use one of "
-                f"{', '.join(sorted(kinds))}",
-                file=out,
-                field=flag,
-            )
+        if out:
+            check_image_type(out, field=flag)
 
 
 def _print_diagnosis(d, name: str, as_json: bool) -> None:

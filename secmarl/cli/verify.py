@@ -133,13 +133,14 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``secmarl verify``."""
     if args.jobs < 1:
         raise InputError("must be >= 1", field="--jobs")
-    if args.plot is not None:
-        from pathlib import Path
+    if args.plot is not None:  # checked before any work: type, folder, not an input
+        from secmarl._atomic import check_output
+        from secmarl.cli._args import check_image_type
 
         if len(args.rollouts) != 1:
             raise InputError("draws one rollout: give exactly one ROLLOUT", field="--plot")
-        if not Path(args.plot).parent.resolve().is_dir():
-            raise InputError("the folder does not exist", file=args.plot)
+        check_output(args.plot, inputs=[*args.rollouts, args.scenario], field="--plot")
+        check_image_type(args.plot, field="--plot")
     jobs = [(p, args.scenario, args.security, args.semantics, args.crossing) for p in args.rollouts]
     if args.jobs > 1 and len(jobs) > 1:
         results = _run_pool(jobs, min(args.jobs, len(jobs)))
