@@ -65,6 +65,7 @@ from typing import Any
 import numpy as np
 
 from secmarl.labels import split_proposition
+from secmarl.ltl.formula import lnot
 from secmarl.wts import WTS
 
 __all__ = ["IntruderModel", "intruder_model", "PossibilisticIntruder", "safety_exclusions"]
@@ -196,18 +197,12 @@ def _forbidden_aps(body: Any) -> list[str]:
             for arg in inner.args:
                 if arg.op != "ap" and arg.op != "or":
                     return []
-                out += _forbidden_aps(_negate(arg))
+                out += _forbidden_aps(lnot(arg))
             return out
         return []
     if body.op == "and":
         return [a for arg in body.args for a in _forbidden_aps(arg)]
     return []
-
-
-def _negate(f: Any) -> Any:
-    from secmarl.ltl.formula import lnot
-
-    return lnot(f)
 
 
 class PossibilisticIntruder:

@@ -192,7 +192,6 @@ class SecurityGameWrapper(BaseParallelWrapper):
 
     def step(self, actions: Mapping[str, Any]):
         """Score the intruder's guess on the observed sample, then step the drones."""
-        score = np.zeros(len(self.drones))
         if self.mode == "agent":
             if self.intruder_name not in actions:
                 raise InputError(

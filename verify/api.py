@@ -417,18 +417,8 @@ def _type_b(path: DiscretePath, wts, sc, names, crossing="synchronous") -> TypeB
         out = type_b(path.states, wts)
     if out.secure:
         return TypeBResult("secure")
-    if out.intermediate is not None:
-        q = out.intermediate[out.agent]
-        return TypeBResult(
-            "insecure",
-            agent=sc.agents[out.agent].name,
-            step=out.step,
-            time=path.time_of(out.step),
-            region=names[q],
-            observation=wts[out.agent].observations[q],
-            intermediate=tuple(names[r] for r in out.intermediate),
-        )
-    q = int(path.states[out.step, out.agent])
+    inside = out.intermediate is not None  # exposed inside a step (any-order) or at its end
+    q = out.intermediate[out.agent] if inside else int(path.states[out.step, out.agent])
     return TypeBResult(
         "insecure",
         agent=sc.agents[out.agent].name,
@@ -436,6 +426,7 @@ def _type_b(path: DiscretePath, wts, sc, names, crossing="synchronous") -> TypeB
         time=path.time_of(out.step),
         region=names[q],
         observation=wts[out.agent].observations[q],
+        intermediate=tuple(names[r] for r in out.intermediate) if inside else None,
     )
 
 

@@ -230,7 +230,7 @@ def read_lasso_document(path: str | os.PathLike, wts) -> dict:
 def _run(args: argparse.Namespace) -> int:
     from secmarl._budget import Budget, budget_scope
     from secmarl.abstraction import build_wts
-    from secmarl.plan import evaluate, plan
+    from secmarl.plan import plan
     from secmarl.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -238,15 +238,11 @@ def _run(args: argparse.Namespace) -> int:
     automaton = _task_automaton(scenario)
     if args.evaluate:
         wts = build_wts(scenario)
-        lasso = read_lasso_document(args.evaluate, wts)
-        ev = evaluate(
+        ev = _evaluate_document(
             scenario,
-            lasso["prefix"],
-            lasso["suffix"],
-            copy_prefix=lasso["copy_prefix"],
-            copy_suffix=lasso["copy_suffix"],
+            args.evaluate,
+            wts,
             security=args.security,
-            wts=wts,
             automaton=automaton,
             objective=args.objective,
         )
@@ -470,6 +466,22 @@ def _write_rollout(path: str, p, scenario, name: str) -> None:
     )
 
 
+def _evaluate_document(scenario, path: str, wts, **kwargs):
+    """Read the lasso document ``path`` (``secmarl.plan/1``) and evaluate it on ``scenario``."""
+    from secmarl.plan import evaluate
+
+    lasso = read_lasso_document(path, wts)
+    return evaluate(
+        scenario,
+        lasso["prefix"],
+        lasso["suffix"],
+        copy_prefix=lasso["copy_prefix"],
+        copy_suffix=lasso["copy_suffix"],
+        wts=wts,
+        **kwargs,
+    )
+
+
 def _paths(label: str, p, wts):
     from secmarl.plot_paths import PathSet
     from secmarl.trajectory import plan_trajectory
@@ -481,7 +493,6 @@ def _paths(label: str, p, wts):
 
 def _plot(path: str, p, scenario, compare_with: str | None = None) -> None:
     from secmarl.abstraction import build_wts
-    from secmarl.plan import evaluate
     from secmarl.plot_paths import comparison_figure, plan_title, trajectories_figure
     from secmarl.plotting import save_figure
 
@@ -494,16 +505,7 @@ def _plot(path: str, p, scenario, compare_with: str | None = None) -> None:
     if compare_with is None:
         save_figure(trajectories_figure(scenario, _paths("optimum", p, wts), title=title), path)
         return
-    lasso = read_lasso_document(compare_with, wts)
-    ev = evaluate(
-        scenario,
-        lasso["prefix"],
-        lasso["suffix"],
-        copy_prefix=lasso["copy_prefix"],
-        copy_suffix=lasso["copy_suffix"],
-        security=p.security,
-        wts=wts,
-    )
+    ev = _evaluate_document(scenario, compare_with, wts, security=p.security)
     if not ev.ok:
         raise InputError(
             f"not a run of the secure product (security {p.security}): {ev.reason}",

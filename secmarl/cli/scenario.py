@@ -139,16 +139,10 @@ def _show(args: argparse.Namespace) -> int:
         from secmarl._atomic import check_output
 
         out = Path(args.plot)
-        check_output(out, inputs=[scenario.path], field="--plot")
-        from matplotlib.figure import Figure
+        from secmarl.cli._args import check_image_type
 
-        kinds = Figure().canvas.get_supported_filetypes()
-        if out.suffix.lstrip(".").lower() not in kinds:
-            raise InputError(
-                f"unsupported image type {out.suffix or '(none)'!r}; use one of "
-                f"{', '.join(sorted(kinds))}",
-                field="--plot",
-            )
+        check_output(out, inputs=[scenario.path], field="--plot")
+        check_image_type(args.plot, field="--plot")
         if scenario.workspace is not None and scenario.workspace.dim != 2:
             raise InputError("only 2-D workspaces can be plotted", field="--plot")
     from secmarl.abstraction import build_wts

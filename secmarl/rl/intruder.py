@@ -105,16 +105,19 @@ class IntruderTrainingEnv(gymnasium.Env):
             raise InputError(f"must be an integer in 1..64, got {history!r}", field="history")
         sc = _load(scenario) if not hasattr(scenario, "agents") else scenario
         wts = build_wts(sc)
-        probe = secure_drones_v0.parallel_env(scenario=sc, intruder="agent", wts=wts, guess=guess)
-        probe.model_wts = wts
-        policy = _drone_policy(drone_policy, probe)
-        if max_cycles is None:
-            inner = getattr(policy, "planner", None)
-            max_cycles = inner.episode_length(laps=2) if inner is not None else 400
         self.game = secure_drones_v0.parallel_env(
-            scenario=sc, intruder="agent", wts=wts, guess=guess, max_cycles=max_cycles, **game
+            scenario=sc,
+            intruder="agent",
+            wts=wts,
+            guess=guess,
+            max_cycles=max_cycles or 400,
+            **game,
         )
-        self.policy = policy
+        self.game.model_wts = wts
+        self.policy = policy = _drone_policy(drone_policy, self.game)
+        inner = getattr(policy, "planner", None)
+        if max_cycles is None and inner is not None:  # two laps of the reference plan
+            self.game.unwrapped.max_cycles = inner.episode_length(laps=2)
         self.history = history
         self.name = self.game.intruder_name
         inner_space = self.game.observation_space(self.name)
