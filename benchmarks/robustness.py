@@ -75,7 +75,12 @@ def main(argv=None) -> int:
     ap.add_argument("--policies", nargs="*", default=list(POLICIES), choices=POLICIES)
     ap.add_argument("--out", help="write the results as JSON")
     ap.add_argument("--plot", help="write the success curve (PNG)")
+    ap.add_argument("--replot", metavar="JSON", help="only redraw --plot from a --out file")
     args = ap.parse_args(argv)
+    if args.replot:
+        results = json.loads(Path(args.replot).read_text(encoding="utf-8"))
+        _plot(args.plot or "robustness.png", results, args.policies)
+        return 0
     from secmarl.abstraction import build_wts
     from secmarl.envs.reference import CoordinatedPlannerPolicy, SecurePlannerPolicy
     from secmarl.plan import plan
@@ -126,11 +131,13 @@ def _plot(path, results, policies) -> None:
     fig = Figure(figsize=(6.0, 3.6))
     ax = fig.add_subplot(1, 1, 1)
     xs = [r["input_disturbance"] for r in results["levels"]]
-    for name in policies:
-        ys = [r[name]["ok"] / results["seeds"] for r in results["levels"]]
+    for k, name in enumerate(policies):
+        # equal rates would hide each other: shift each policy's curve a little
+        shift = 0.012 * (k - (len(policies) - 1) / 2)
+        ys = [r[name]["ok"] / results["seeds"] + shift for r in results["levels"]]
         ax.plot(xs, ys, "o-", label=f"{name} (J {results['costs'][name]:.1f})")
     ax.set_xlabel("input_disturbance (process_noise = input_disturbance / 10)")
-    ax.set_ylabel(f"verifier ok ({results['seeds']} seeds)")
+    ax.set_ylabel(f"verifier ok ({results['seeds']} seeds;\ncurves offset by 0.012)")
     ax.set_ylim(-0.05, 1.05)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
