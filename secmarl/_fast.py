@@ -50,6 +50,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from secmarl._bounds import _relaxed, accepting_cycle_bound
 from secmarl._budget import current as current_budget
 from secmarl.labels import global_letter, split_proposition
 from secmarl.twin import initial_problem
@@ -76,19 +77,6 @@ class FastResult:
     edges: int = 0  # micro-edges generated
     cycle_searches: int = 0
     seconds: dict[str, float] = field(default_factory=dict)
-
-
-def _relaxed(cube, i: int, labels: frozenset[str]) -> bool:
-    """``cube`` with only agent ``i``'s literals and the negated bare ones kept, at ``labels``."""
-    for ap in cube.pos:
-        lab, k = split_proposition(ap)
-        if k == i + 1 and lab not in labels:
-            return False
-    for ap in cube.neg:
-        lab, k = split_proposition(ap)
-        if (k is None or k == i + 1) and lab in labels:
-            return False
-    return True
 
 
 def _bits(mask: int) -> list[int]:
@@ -174,14 +162,26 @@ class _Model:
         self._delta: dict[tuple[int, int], tuple[int, ...]] = {}
         self.edges = 0
         self._bound = self._cycle_bound = None
+        self.part_tables: list[tuple[list, list]] = []
         if hasattr(automaton, "relaxed_bound"):  # per-agent task automata (secmarl.conjuncts)
             self.accepting = automaton.accepting
-            self._bound = automaton.relaxed_bound(lambda part: self._relaxed_values(wts, part))
+
+            def relax(part):
+                tables = self._relaxed_values(wts, part)
+                self.part_tables.append(tables)
+                return tables
+
+            self._bound = automaton.relaxed_bound(relax)
             self._cycle_bound = automaton.cycle_bound(self.succ, wts)
         else:
             self.accepting = frozenset(automaton.accepting)
             self.V, self.U = self._relaxed_values(wts, automaton)
         self._hd: dict[tuple[int, int, int], float] = {}
+        # the prefix search's stopping bound on the cycle of a lasso (secmarl._bounds); the
+        # plain cycle_lb above also bounds a lap of objective "run", which need not be closed
+        # in the automaton
+        parts = getattr(automaton, "parts", None) or (automaton,)
+        self.lasso_cycle_lb = max(self.cycle_lb, accepting_cycle_bound(wts, parts, self.succ))
 
     def restrict_copies(self, masks: Sequence[int]) -> None:
         """Credible copies: agent ``i``'s copy only in the regions of ``masks[i]`` (before any
@@ -300,14 +300,18 @@ class _Model:
             if self.type_b and not self._type_b_ok(real):
                 lid = -1
             else:
-                key = tuple(self.label_class[i][r] for i, r in enumerate(real))
-                lid = self._letters.get(key)
-                if lid is None:
-                    lid = len(self._letter_sets)
-                    self._letters[key] = lid
-                    labels = [self.class_labels[i][c] for i, c in enumerate(key)]
-                    self._letter_sets.append(global_letter(labels, self.aps))
+                lid = self.letter_id(tuple(self.label_class[i][r] for i, r in enumerate(real)))
             self._full[code] = lid
+        return lid
+
+    def letter_id(self, key: tuple[int, ...]) -> int:
+        """Letter id of the agents' label classes ``key`` (one per agent)."""
+        lid = self._letters.get(key)
+        if lid is None:
+            lid = len(self._letter_sets)
+            self._letters[key] = lid
+            labels = [self.class_labels[i][c] for i, c in enumerate(key)]
+            self._letter_sets.append(global_letter(labels, self.aps))
         return lid
 
     def _type_b_ok(self, real: Sequence[int]) -> bool:
@@ -477,6 +481,7 @@ def solve_fast(
     beta: float,
     copy_masks=None,
     crossing: str = "synchronous",
+    kernel: str = "auto",
 ) -> FastResult | tuple[str, str]:
     """Cheapest lasso of ``secure_system(wts, security) x automaton`` under ``J``.
 
@@ -485,19 +490,28 @@ def solve_fast(
     millions of live dictionary keys the collector's passes would dominate the run time.
     ``copy_masks`` (per agent, regions a copy may visit) restricts the copies
     (``copies="task-safe"``, :mod:`secmarl._credible`); ``crossing="any-order"`` searches
-    the robust steps only (:mod:`secmarl._crossing`).
+    the robust steps only (:mod:`secmarl._crossing`).  ``kernel``: ``"python"`` (this module's
+    reference search), else the C++ search of :mod:`secmarl._compiled` wherever it is built
+    and supports the model (:func:`secmarl._compiled.unsupported`), Python elsewhere; both
+    give the same plan.
     """
     enabled = gc.isenabled()
     gc.disable()
     try:
-        return _solve(wts, automaton, security, beta, copy_masks, crossing)
+        return _solve(wts, automaton, security, beta, copy_masks, crossing, kernel)
     finally:
         if enabled:
             gc.enable()
 
 
 def _solve(
-    wts, automaton, security: str, beta: float, copy_masks=None, crossing="synchronous"
+    wts,
+    automaton,
+    security: str,
+    beta: float,
+    copy_masks=None,
+    crossing="synchronous",
+    kernel: str = "auto",
 ) -> FastResult | tuple[str, str]:
     t0 = time.perf_counter()
     problem = initial_problem(wts, security)
@@ -517,6 +531,69 @@ def _solve(
         if copy_masks is not None and model.type_a:
             return ("twin", "no initial copy satisfies the task's invariants (copies task-safe)")
         return ("prefix", "the automaton rejects the first letter of every initial state")
+    found = _search(model, init, beta, kernel)
+    t2 = time.perf_counter()
+    if found.cost == _INF:
+        if found.accepting_seen == 0:
+            return ("prefix", "no accepting product state is reachable")
+        return ("suffix", "no accepting cycle reachable")
+    real_p = [model.real_of(c) for c in found.prefix_codes]  # ends with the accepting state
+    real_c = [model.real_of(c) for c in found.cycle_codes]
+    copy_a = found.copy
+    if model.type_a:
+        copy_p = _copy_run(model, real_p, model.cinit, list(copy_a))
+        copy_c = _copy_run(model, real_c + [real_c[0]], [1 << c for c in copy_a], list(copy_a))
+        copy_c = copy_c[:-1]
+    else:
+        copy_p = [None] * len(real_p)
+        copy_c = [None] * len(real_c)
+    prefix = [(tuple(r), c) for r, c in zip(real_p[:-1], copy_p[:-1], strict=True)]
+    suffix = [(tuple(r), c) for r, c in zip(real_c, copy_c, strict=True)]
+    res = FastResult(
+        prefix=prefix,
+        suffix=suffix,
+        prefix_cost=found.prefix_cost,
+        suffix_cost=found.suffix_cost,
+        cost=found.cost,
+        nodes=found.nodes,
+        states=found.states,
+        edges=found.edges,
+        cycle_searches=found.cycle_searches,
+    )
+    res.seconds = {"product": t1 - t0, "search": t2 - t1}
+    return res
+
+
+@dataclass(frozen=True)
+class _Found:
+    """Outcome of the prefix search: the best lasso (``cost`` inf: none) and counters."""
+
+    cost: float
+    prefix_cost: float
+    prefix_codes: list[int]  # real codes of the prefix's level-0 nodes, ending at the accepting
+    suffix_cost: float
+    cycle_codes: list[int]  # real codes of the cycle's level-0 nodes, from the accepting one
+    copy: tuple[int, ...] | None  # the copy global state the cycle closes on (Type-A)
+    nodes: int
+    states: int
+    edges: int
+    cycle_searches: int
+    accepting_seen: int
+
+
+def _search(model: _Model, init: list[tuple], beta: float, kernel: str) -> _Found:
+    """The prefix search with the kernel ``kernel`` (see :func:`solve_fast`)."""
+    if kernel != "python":
+        from secmarl import _compiled
+
+        if _compiled.unsupported(model) is None:
+            return _compiled.search(model, init, beta)
+    return _search_python(model, init, beta)
+
+
+def _search_python(model: _Model, init: list[tuple], beta: float) -> _Found:
+    """The reference kernel: multi-source A* on the prefix, one :func:`_cycle` per accepting
+    settled node (the module docstring)."""
     # A* on the prefix with the consistent bound h = to_accepting: nodes are settled with exact
     # prefix costs, ordered by g + h; a node can still lead to a lasso with
     # J >= beta (g + h) + (1 - beta) lb, which gives the stopping rule.
@@ -529,7 +606,7 @@ def _solve(
     heapq.heapify(heap)
     done: set[tuple] = set()
     best, best_a, best_cycle = _INF, None, None
-    lb = model.cycle_lb if model.cycle_lb < _INF else 0.0
+    lb = model.lasso_cycle_lb if model.lasso_cycle_lb < _INF else 0.0
     accepting_seen = searches = 0
     settled: dict[tuple, list[tuple]] = {}
     guard = current_budget()
@@ -572,38 +649,26 @@ def _solve(
                 dist[v] = nd
                 parent[v] = u
                 heapq.heappush(heap, (nd + h, next(tick), nd, v))
-    t2 = time.perf_counter()
+    states = sum(1 for n in dist if n[0] == 0)
     if best_a is None:
-        if accepting_seen == 0:
-            return ("prefix", "no accepting product state is reachable")
-        return ("suffix", "no accepting cycle reachable")
+        return _Found(
+            _INF, 0.0, [], 0.0, [], None, len(dist), states, model.edges, searches, accepting_seen
+        )
     chain = [best_a]
     while parent[chain[-1]] is not None:
         chain.append(parent[chain[-1]])
     chain.reverse()
-    prefix_nodes = [n for n in chain if n[0] == 0]  # ends with best_a
     c_cost, cycle_nodes, copy_a = best_cycle
-    real_p = [model.real_of(n[2]) for n in prefix_nodes]
-    real_c = [model.real_of(n[2]) for n in cycle_nodes]
-    if model.type_a:
-        copy_p = _copy_run(model, real_p, model.cinit, list(copy_a))
-        copy_c = _copy_run(model, real_c + [real_c[0]], [1 << c for c in copy_a], list(copy_a))
-        copy_c = copy_c[:-1]
-    else:
-        copy_p = [None] * len(real_p)
-        copy_c = [None] * len(real_c)
-    prefix = [(tuple(r), c) for r, c in zip(real_p[:-1], copy_p[:-1], strict=True)]
-    suffix = [(tuple(r), c) for r, c in zip(real_c, copy_c, strict=True)]
-    res = FastResult(
-        prefix=prefix,
-        suffix=suffix,
-        prefix_cost=dist[best_a],
-        suffix_cost=c_cost,
+    return _Found(
         cost=best,
+        prefix_cost=dist[best_a],
+        prefix_codes=[n[2] for n in chain if n[0] == 0],
+        suffix_cost=c_cost,
+        cycle_codes=[n[2] for n in cycle_nodes],
+        copy=copy_a,
         nodes=len(dist),
-        states=sum(1 for n in dist if n[0] == 0),
+        states=states,
         edges=model.edges,
         cycle_searches=searches,
+        accepting_seen=accepting_seen,
     )
-    res.seconds = {"product": t1 - t0, "search": t2 - t1}
-    return res

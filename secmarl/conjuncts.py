@@ -327,7 +327,7 @@ class ProductAutomaton:
         per class, agent, class state and region).  ``succ[i][r]``: agent ``i``'s
         ``(target, weight)`` moves.
         """
-        from secmarl._fast import _relaxed
+        from secmarl._bounds import _relaxed
 
         p = len(succ[0])
         cache: dict[tuple[int, int, int, int], float] = {}

@@ -261,6 +261,9 @@ def _run_costs(wts, prefix, suffix) -> tuple[float, float, int, int]:
     return pc, sc, k, n
 
 
+_KERNELS = ("auto", "compiled", "python")
+
+
 def _check_args(security: str, algorithm: str, beta: float, objective: str = "lasso") -> None:
     if objective not in OBJECTIVES:
         raise InputError(
@@ -368,6 +371,7 @@ def plan(
     copies: str = "paper",
     ltl: str | None = None,
     crossing: str = "synchronous",
+    kernel: str = "auto",
 ) -> Plan:
     """The optimal secure plan of a scenario (Algorithm 1).
 
@@ -408,6 +412,11 @@ def plan(
     ltl : str, optional
         The task formula (default: the scenario's ``task.ltl``); needed for ``task-safe``
         without a scenario.
+    kernel : {"auto", "compiled", "python"}
+        The fast algorithm's search kernel: ``compiled`` (C++, built by ``pip install``;
+        :mod:`secmarl._compiled`), ``python`` (the reference kernel) or ``auto`` (default:
+        compiled where it is built and supports the case, else Python).  Both return the same
+        plan; ``crossing="any-order"`` and ``objective="run"`` search in Python.
 
     Returns
     -------
@@ -433,6 +442,17 @@ def plan(
         raise InputError(
             f"must be one of {', '.join(CROSSINGS)}, not {crossing!r}", field="crossing"
         )
+    if kernel not in _KERNELS:
+        raise InputError(f"must be one of {', '.join(_KERNELS)}, not {kernel!r}", field="kernel")
+    if kernel == "compiled":
+        from secmarl._compiled import AVAILABLE
+
+        if not AVAILABLE:
+            raise InputError(
+                "the compiled kernel is not built (no C++ compiler when secmarl was installed);"
+                " use kernel 'python' or 'auto'",
+                field="kernel",
+            )
     if crossing != "synchronous" and (algorithm != "fast" or objective != "lasso"):
         raise InputError(
             "crossing 'any-order' needs the fast algorithm and objective 'lasso'", field="crossing"
@@ -447,7 +467,7 @@ def plan(
         from secmarl._fast import solve_fast
         from secmarl._run import solve_run
 
-        res = solve_fast(wts, automaton, security, beta, masks)  # Algorithm 1 bounds the run
+        res = solve_fast(wts, automaton, security, beta, masks, kernel=kernel)  # bounds the run
         if not isinstance(res, tuple):
             pc, sc, _, _ = _run_costs(wts, [r for r, _ in res.prefix], [r for r, _ in res.suffix])
             better = solve_run(
@@ -457,11 +477,11 @@ def plan(
     elif masks is not None or crossing != "synchronous":
         from secmarl._fast import solve_fast
 
-        res = solve_fast(wts, automaton, security, beta, masks, crossing)
+        res = solve_fast(wts, automaton, security, beta, masks, crossing, kernel=kernel)
     elif algorithm == "fast":
         from secmarl._fast import solve_fast
 
-        res = solve_fast(wts, automaton, security, beta)
+        res = solve_fast(wts, automaton, security, beta, kernel=kernel)
     else:
         from secmarl._paper import solve_paper
 

@@ -52,6 +52,13 @@ def register(subparsers) -> None:
         help="fast (default) or the paper's Algorithm 1 as written (slow baseline)",
     )
     p.add_argument(
+        "--kernel",
+        choices=("auto", "compiled", "python"),
+        default="auto",
+        help="search kernel of the fast algorithm: compiled (C++), python (the reference) or"
+        " auto (default: compiled where built); both give the same plan",
+    )
+    p.add_argument(
         "--objective",
         choices=("lasso", "run"),
         default="lasso",
@@ -289,6 +296,7 @@ def _run(args: argparse.Namespace) -> int:
                 objective=args.objective,
                 copies=args.copies,
                 crossing=args.crossing,
+                kernel=args.kernel,
             )
     except NoPlanError as err:
         if args.explain and err.diagnosis is not None:
