@@ -89,7 +89,7 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
         "type_a": model.type_a,
         "type_b": model.type_b,
         "beta": float(beta),
-        "cycle_lb": float(model.lasso_cycle_lb),
+        "cycle_lb": float(model.stop_lb),
         "stride": model.stride,
         "succ": [[[x for move in row for x in move] for row in agent] for agent in model.succ],
         "allowed": model.allowed,

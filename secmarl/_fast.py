@@ -50,7 +50,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from secmarl._bounds import _relaxed, accepting_cycle_bound
+from secmarl._bounds import accepting_cycle_bound, closed_walks, relaxed_holds
 from secmarl._budget import current as current_budget
 from secmarl.labels import global_letter, split_proposition
 from secmarl.twin import initial_problem
@@ -92,7 +92,9 @@ def _bits(mask: int) -> list[int]:
 class _Model:
     """Tables of the on-the-fly product (see the module docstring)."""
 
-    def __init__(self, wts: Sequence[WTS], automaton, type_a: bool, type_b: bool) -> None:
+    def __init__(
+        self, wts: Sequence[WTS], automaton, type_a: bool, type_b: bool, beta: float | None = None
+    ) -> None:
         self.wts = tuple(wts)
         self.M = M = len(wts)
         self.p = p = wts[0].n_states
@@ -173,15 +175,37 @@ class _Model:
 
             self._bound = automaton.relaxed_bound(relax)
             self._cycle_bound = automaton.cycle_bound(self.succ, wts)
-        else:
+        self.walks: list[dict[int, float] | None] = [None] * M
+        terminal = [None] * M
+        if self._bound is None:
             self.accepting = frozenset(automaton.accepting)
-            self.V, self.U = self._relaxed_values(wts, automaton)
+            # each agent's cheapest closed walk from an accepting node of its relaxation; with
+            # 0 < beta < 1 the lasso's cycle share (1 - beta) / beta of it is the A* bound's
+            # terminal cost (the objective over beta: see _relaxed_values)
+            self.walks = [
+                closed_walks(automaton, i, w.labels, self.succ[i]) for i, w in enumerate(wts)
+            ]
+            if beta is not None and 0.0 < beta < 1.0:
+                k = (1.0 - beta) / beta
+                # no closed walk (inf): 0, so that such accepting states are still reached
+                # and a failing search names the right stage ("suffix")
+                terminal = [
+                    None if c is None else {x: k * v if v < _INF else 0.0 for x, v in c.items()}
+                    for c in self.walks
+                ]
+            self.V, self.U = self._relaxed_values(wts, automaton, terminal)
         self._hd: dict[tuple[int, int, int], float] = {}
-        # the prefix search's stopping bound on the cycle of a lasso (secmarl._bounds); the
-        # plain cycle_lb above also bounds a lap of objective "run", which need not be closed
-        # in the automaton
-        parts = getattr(automaton, "parts", None) or (automaton,)
-        self.lasso_cycle_lb = max(self.cycle_lb, accepting_cycle_bound(wts, parts, self.succ))
+        # the prefix search stops once beta * (g + h) + (1 - beta) * stop_lb reaches the best
+        # lasso: stop_lb bounds the cycle shares of the agents whose bound has no terminal cost
+        # (secmarl._bounds; the plain cycle_lb above also bounds a lap of objective "run",
+        # which need not be closed in the automaton)
+        if self._bound is None:
+            shares = [0.0 if c is None else min(c.values(), default=_INF) for c in self.walks]
+        else:
+            shares = accepting_cycle_bound(wts, automaton.parts, self.succ)
+        self.stop_lb = sum(
+            max(min(self.min_cycle[i]), shares[i]) for i in range(M) if terminal[i] is None
+        )
 
     def restrict_copies(self, masks: Sequence[int]) -> None:
         """Credible copies: agent ``i``'s copy only in the regions of ``masks[i]`` (before any
@@ -190,7 +214,7 @@ class _Model:
         self._post = [{} for _ in range(self.M)]
         self._rpost = [{} for _ in range(self.M)]
 
-    def _relaxed_values(self, wts, automaton) -> tuple[list, list]:
+    def _relaxed_values(self, wts, automaton, terminal=None) -> tuple[list, list]:
         """Per-agent relaxations of the product for a consistent A* bound: ``(V, U)``.
 
         ``V[i][s][r]``: cheapest cost for agent ``i`` alone, from region ``r`` with the NBA in
@@ -200,15 +224,19 @@ class _Model:
         so ``sum_i V[i]`` bounds the cost to an accepting product state from below.
         ``U[i][s][r]`` is the same when agent ``i`` has just moved into ``r`` and the NBA has
         not read the new letter yet (intermediate micro-move levels).
+
+        ``terminal[i]`` (optional, a dict ``{s * p + r: cost}`` over accepting nodes) makes
+        ``V`` the cheapest cost to an accepting node *plus* that node's terminal cost, so that
+        ``beta * (g + sum_i V[i])`` bounds the objective of every lasso through a node: with
+        ``(1 - beta) / beta`` times agent ``i``'s cheapest closed walk from the accepting node
+        (the lasso's cycle projects onto one), ``J = beta g(a) + (1 - beta) cyc(a)`` is at least
+        that.  ``V`` stays a shortest-path potential, so the bound stays consistent.
         """
         n, p = automaton.n_states, self.p
         acc = frozenset(automaton.accepting)
         Vs, Us = [], []
         for i, w in enumerate(wts):
-            holds = [[False] * p for _ in automaton.edges]
-            for k, e in enumerate(automaton.edges):
-                for r in range(p):
-                    holds[k][r] = any(_relaxed(cube, i, w.labels[r]) for cube in e.guard.cubes)
+            holds = relaxed_holds(automaton, i, w.labels)
             pred: list[list[tuple[int, int, float]]] = [[] for _ in range(n * p)]
             for k, e in enumerate(automaton.edges):
                 for r in range(p):
@@ -216,9 +244,12 @@ class _Model:
                         if holds[k][r2]:
                             pred[e.target * p + r2].append((e.source, r, wt))
             val = [_INF] * (n * p)
-            heap = [(0.0, f * p + r) for f in acc for r in range(p)]
-            for _, x in heap:
-                val[x] = 0.0
+            term = None if terminal is None else terminal[i]
+            heap = [
+                (0.0 if term is None else term[f * p + r], f * p + r) for f in acc for r in range(p)
+            ]
+            for d, x in heap:
+                val[x] = d
             heapq.heapify(heap)
             while heap:
                 d, x = heapq.heappop(heap)
@@ -226,7 +257,7 @@ class _Model:
                     continue
                 for s0, r0, wt in pred[x]:
                     y = s0 * p + r0
-                    if s0 not in acc and d + wt < val[y]:
+                    if d + wt < val[y] and (term is not None or s0 not in acc):
                         val[y] = d + wt
                         heapq.heappush(heap, (d + wt, y))
             V = [[val[s_ * p + r] for r in range(p)] for s_ in range(n)]
@@ -259,6 +290,9 @@ class _Model:
         out = sum(self.min_cycle[i][r] for i, r in enumerate(real))
         if self._cycle_bound is not None:
             out = max(out, self._cycle_bound(s, real))
+        elif all(c is not None for c in self.walks):
+            p = self.p
+            out = max(out, sum(self.walks[i][s * p + r] for i, r in enumerate(real)))
         return out
 
     # -- copies -----------------------------------------------------------------------------
@@ -521,7 +555,7 @@ def _solve(
     if crossing != "synchronous":
         from secmarl._crossing import RobustModel as model_cls
     model = model_cls(
-        wts, automaton, type_a=security in ("A", "AB"), type_b=security in ("B", "AB")
+        wts, automaton, type_a=security in ("A", "AB"), type_b=security in ("B", "AB"), beta=beta
     )
     if copy_masks is not None and model.type_a:
         model.restrict_copies(copy_masks)
@@ -606,7 +640,7 @@ def _search_python(model: _Model, init: list[tuple], beta: float) -> _Found:
     heapq.heapify(heap)
     done: set[tuple] = set()
     best, best_a, best_cycle = _INF, None, None
-    lb = model.lasso_cycle_lb if model.lasso_cycle_lb < _INF else 0.0
+    lb = model.stop_lb if model.stop_lb < _INF else 0.0
     accepting_seen = searches = 0
     settled: dict[tuple, list[tuple]] = {}
     guard = current_budget()

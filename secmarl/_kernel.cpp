@@ -7,7 +7,7 @@
 //   64 / p to a word; in a cycle search the agents' interned copy relations, two 32-bit ids
 //   to a word.
 // Nodes live in flat arrays indexed by a node id (keys, distance, parent), found through an
-// open-addressing table of ids; the heap is a binary heap of (f, tick, g, id) with the Python
+// open-addressing table of ids; the heap is a binary heap of (f, tick, id) with the Python
 // kernel's tie-break (f, then insertion order), so both kernels settle nodes in the same order.
 // Letters, automaton successors, acceptance and the per-state cycle bound come from Python
 // callbacks, each called once per distinct argument and cached here.
@@ -20,8 +20,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <vector>
@@ -118,16 +116,56 @@ class Table {
   std::vector<uint32_t> slots_;
 };
 
+// A binary heap of (f, tick, id), popped in the order of f, then of insertion (the Python
+// kernel's tie-break).  A node's latest entry is its current one (each push lowers its
+// distance): callers keep the tick of the latest push per node and skip older entries.
 struct Entry {
   double f;
-  uint64_t tick;
-  double g;
+  uint32_t tick;
   uint32_t id;
 };
 struct Later {
   bool operator()(const Entry& a, const Entry& b) const {
     return a.f > b.f || (a.f == b.f && a.tick > b.tick);
   }
+};
+class Heap {
+ public:
+  bool empty() const { return v_.empty(); }
+  void clear() {
+    v_.clear();
+    tick_ = 0;
+  }
+  // push (f, id); last[id] becomes the entry's tick
+  void push(double f, uint32_t id, std::vector<uint32_t>& last) {
+    if (tick_ == 0xFFFFFFFFu) renumber(last);
+    last[id] = tick_;
+    v_.push_back({f, tick_++, id});
+    std::push_heap(v_.begin(), v_.end(), Later());
+  }
+  Entry pop() {
+    std::pop_heap(v_.begin(), v_.end(), Later());
+    Entry e = v_.back();
+    v_.pop_back();
+    return e;
+  }
+  size_t capacity() const { return v_.capacity(); }
+
+ private:
+  // ticks ran out: number the entries again in the same order (last ticks follow)
+  void renumber(std::vector<uint32_t>& last) {
+    std::sort(v_.begin(), v_.end(), [](const Entry& a, const Entry& b) {
+      return a.f < b.f || (a.f == b.f && a.tick < b.tick);
+    });
+    for (uint32_t k = 0; k < v_.size(); ++k) {
+      if (last[v_[k].id] == v_[k].tick) last[v_[k].id] = k;
+      v_[k].tick = k;
+    }
+    tick_ = (uint32_t)v_.size();  // a sorted array is a heap for Later
+    std::make_heap(v_.begin(), v_.end(), Later());
+  }
+  std::vector<Entry> v_;
+  uint32_t tick_ = 0;
 };
 
 // Python helpers -----------------------------------------------------------------------------
@@ -427,8 +465,8 @@ struct CycleSearch {
   int W;
   Table nodes;
   std::vector<double> dist;
-  std::vector<uint32_t> parent;
-  std::vector<Entry> heap;
+  std::vector<uint32_t> parent, last;
+  Heap heap;
   std::vector<Table> rels;  // per agent: interned relations (rows per start copy)
   std::vector<Table> rpost_tab;
   std::vector<std::vector<uint32_t>> rpost_val;
@@ -486,6 +524,7 @@ struct CycleSearch {
     nodes.clear();
     dist.clear();
     parent.clear();
+    last.clear();
     heap.clear();
     uint64_t start[KMAX];
     std::memset(start, 0, sizeof(start));
@@ -518,8 +557,6 @@ struct CycleSearch {
       set_rel(buf, i, y);
       return true;
     };
-    uint64_t tick = 0;
-    Later later;
     successors(K, start, W, move_copy, out, wts);
     {
       std::vector<uint64_t> first(out);
@@ -535,22 +572,21 @@ struct CycleSearch {
             id = nodes.insert(v, slot);
             dist.push_back(w);
             parent.push_back(START);
+            last.push_back(0);
           } else {
             dist[id] = w;
             parent[id] = START;
           }
-          heap.push_back({f, tick++, w, id});
-          std::push_heap(heap.begin(), heap.end(), later);
+          heap.push(f, id, last);
         }
       }
     }
     while (!heap.empty()) {
-      std::pop_heap(heap.begin(), heap.end(), later);
-      Entry e = heap.back();
-      heap.pop_back();
+      Entry e = heap.pop();
       K.check_guard("suffix search", nodes.size());
       if (e.f >= budget) return false;
-      if (e.g > dist[e.id]) continue;
+      if (e.tick != last[e.id]) continue;  // stale: the node was pushed again, cheaper
+      const double g = dist[e.id];
       const uint64_t* u = nodes.key(e.id);
       if (closes(u, start)) {
         std::vector<uint32_t> chain{e.id};
@@ -575,7 +611,7 @@ struct CycleSearch {
               }
           }
         }
-        *cost = e.g;
+        *cost = g;
         return true;
       }
       uint64_t ukey[KMAX];
@@ -583,7 +619,7 @@ struct CycleSearch {
       successors(K, ukey, W, move_copy, out, wts);
       for (size_t j = 0; j < wts.size(); ++j) {
         const uint64_t* v = &out[j * W];
-        double nd = e.g + wts[j];
+        double nd = g + wts[j];
         size_t slot = 0;
         uint32_t id = nodes.find(v, &slot);
         if (nd < (id == NONE ? INF : dist[id])) {
@@ -593,12 +629,12 @@ struct CycleSearch {
               id = nodes.insert(v, slot);
               dist.push_back(nd);
               parent.push_back(e.id);
+              last.push_back(0);
             } else {
               dist[id] = nd;
               parent[id] = e.id;
             }
-            heap.push_back({f2, tick++, nd, id});
-            std::push_heap(heap.begin(), heap.end(), later);
+            heap.push(f2, id, last);
           }
         }
       }
@@ -612,13 +648,11 @@ PyObject* solve(Kernel& K, PyObject* init) {
   const int W = 2 + (K.type_a ? K.mask_words : 0);
   Table nodes(W);
   std::vector<double> dist;
-  std::vector<uint32_t> parent;
+  std::vector<uint32_t> parent, last;
   std::vector<uint8_t> done;
   Table dom(2);  // (head, code) -> first settled node of that key
   std::vector<uint32_t> dom_first, dom_next;
-  std::vector<Entry> heap;
-  Later later;
-  uint64_t tick = 0;
+  Heap heap;
   PyObject* seq = PySequence_Fast(init, "init must be a sequence");
   if (!seq) throw PyFail();
   Ref seq_ref(seq);
@@ -639,14 +673,13 @@ PyObject* solve(Kernel& K, PyObject* init) {
       id = nodes.insert(key, slot);
       dist.push_back(0.0);
       parent.push_back(NONE);
+      last.push_back(0);
       done.push_back(0);
       dom_next.push_back(NONE);
     }
     double f = K.to_accepting(0, state_of(key), (long long)key[1]);
-    uint64_t tk = tick++;
-    if (f < INF) heap.push_back({f, tk, 0.0, id});
+    if (f < INF) heap.push(f, id, last);
   }
-  std::make_heap(heap.begin(), heap.end(), later);
   double best = INF, best_g = 0.0, best_cost = 0.0;
   uint32_t best_a = NONE;
   std::vector<long long> best_codes, codes;
@@ -664,11 +697,10 @@ PyObject* solve(Kernel& K, PyObject* init) {
   };
   const double beta = K.beta;
   while (!heap.empty()) {
-    std::pop_heap(heap.begin(), heap.end(), later);
-    Entry e = heap.back();
-    heap.pop_back();
+    Entry e = heap.pop();
     K.check_guard("prefix search", nodes.size());
-    if (done[e.id] || e.g > dist[e.id]) continue;
+    if (done[e.id] || e.tick != last[e.id]) continue;
+    const double g = dist[e.id];
     if (beta * e.f + (1.0 - beta) * lb >= best) break;
     done[e.id] = 1;
     uint64_t u[KMAX];
@@ -693,12 +725,12 @@ PyObject* solve(Kernel& K, PyObject* init) {
     }
     if (level_of(u) == 0 && K.accepting(state_of(u))) {
       ++accepting_seen;
-      double budget = (beta >= 1.0 || best == INF) ? INF : (best - beta * e.g) / (1.0 - beta);
+      double budget = (beta >= 1.0 || best == INF) ? INF : (best - beta * g) / (1.0 - beta);
       if (K.cycle_lower(state_of(u), (long long)u[1]) < budget) {
         ++searches;
         double c;
         if (cyc.run(u, budget, &c, &codes, &copy)) {
-          double j = beta * e.g + (1.0 - beta) * c;
+          double j = beta * g + (1.0 - beta) * c;
           if (j < best) {
             best = j;
             best_a = e.id;
@@ -713,7 +745,7 @@ PyObject* solve(Kernel& K, PyObject* init) {
     successors(K, u, W, copy_fn, out, wts);
     for (size_t j = 0; j < wts.size(); ++j) {
       const uint64_t* v = &out[j * W];
-      double nd = e.g + wts[j];
+      double nd = g + wts[j];
       size_t slot = 0;
       uint32_t id = nodes.find(v, &slot);
       if (nd < (id == NONE ? INF : dist[id])) {
@@ -723,21 +755,18 @@ PyObject* solve(Kernel& K, PyObject* init) {
           id = nodes.insert(v, slot);
           dist.push_back(nd);
           parent.push_back(e.id);
+          last.push_back(0);
           done.push_back(0);
           dom_next.push_back(NONE);
         } else {
           dist[id] = nd;
           parent[id] = e.id;
         }
-        heap.push_back({nd + hv, tick++, nd, id});
-        std::push_heap(heap.begin(), heap.end(), later);
+        heap.push(nd + hv, id, last);
       }
     }
   }
   if (best_a != NONE) best_g = dist[best_a];
-  if (getenv("SECMARL_KERNEL_DEBUG"))
-    fprintf(stderr, "nodes %zu table %zu MB heap cap %zu dist cap %zu dom %zu\n", nodes.size(),
-            nodes.bytes() >> 20, heap.capacity(), dist.capacity(), dom.size());
   long long states = 0;
   for (size_t id = 0; id < nodes.size(); ++id) states += level_of(nodes.key((uint32_t)id)) == 0;
   // result: (best, prefix_cost, prefix level-0 (s, code) list, suffix_cost, cycle codes, copy,

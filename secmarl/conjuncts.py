@@ -47,6 +47,7 @@ import itertools
 import math
 from collections.abc import Sequence
 
+from secmarl.errors import TranslationBudgetError
 from secmarl.ltl import BuchiAutomaton, Cube, Edge, Formula, Guard, parse, translate
 from secmarl.ltl.formula import conjunction
 
@@ -96,19 +97,11 @@ def split_task(formula: Formula | str) -> list[Formula]:
     return [conjunction(c) for c in classes]
 
 
-AUTO_LIMIT = 16
-"""``split="auto"`` keeps the monolithic translation while the classes' automata multiply to at
-most this many states, or when every conjunct is simple (``G F b``, ``F b``, ``G b``, ``b`` for
-a Boolean ``b``: their monolithic translation stays linear)."""
-
-
-def _simple(f: Formula) -> bool:
-    return all(
-        g.is_boolean
-        or (g.op in ("F", "G") and g.args[0].is_boolean)
-        or (g.op == "G" and g.args[0].op == "F" and g.args[0].args[0].is_boolean)
-        for g in _flatten(f)
-    )
+AUTO_LIMIT = 1000
+"""``split="auto"`` keeps the monolithic translation while it stays within this many states
+(the translator's budget, counted before its reductions) and takes the per-agent product
+beyond: with the fast planner's bound (terminal cycle costs, :mod:`secmarl._bounds`) the
+monolithic automaton searches faster wherever it can be built (docs/performance.md)."""
 
 
 def task_automaton(formula: Formula | str, *, split: bool | str = "auto"):
@@ -120,17 +113,19 @@ def task_automaton(formula: Formula | str, *, split: bool | str = "auto"):
     split : {"auto", True, False}
         ``True``: a :class:`ProductAutomaton` whenever the formula splits into several classes;
         ``False``: always the monolithic :func:`secmarl.ltl.translate`; ``"auto"`` (the
-        planner's default): split only where the monolithic translation would be large (see
-        :data:`AUTO_LIMIT`), so small tasks such as the case study keep their automaton.
+        planner's default): the monolithic translation unless it exceeds
+        :data:`AUTO_LIMIT` states, then the product of the classes' automata.
     """
     f = parse(formula) if isinstance(formula, str) else formula
     classes = split_task(f) if split else [f]
     if len(classes) == 1:
         return translate(f)
-    parts = [prune(translate(c)) for c in classes]
-    if split == "auto" and (_simple(f) or math.prod(a.n_states for a in parts) <= AUTO_LIMIT):
-        return translate(f)
-    return ProductAutomaton(parts, classes)
+    if split == "auto":
+        try:
+            return translate(f, max_states=AUTO_LIMIT)
+        except TranslationBudgetError:
+            pass
+    return ProductAutomaton([prune(translate(c)) for c in classes], classes)
 
 
 _PRUNE_APS = 8  # letters are enumerated: parts over more propositions are left as they are
@@ -327,7 +322,7 @@ class ProductAutomaton:
         per class, agent, class state and region).  ``succ[i][r]``: agent ``i``'s
         ``(target, weight)`` moves.
         """
-        from secmarl._bounds import _relaxed
+        from secmarl._bounds import relaxed_holds
 
         p = len(succ[0])
         cache: dict[tuple[int, int, int, int], float] = {}
@@ -339,11 +334,7 @@ class ProductAutomaton:
             if key not in holds:
                 a = self.parts[j]
                 out: list[list[tuple[int, int, float]]] = [[] for _ in range(a.n_states * p)]
-                for e in a.edges:
-                    ok = [
-                        any(_relaxed(c, i, wts[i].labels[r]) for c in e.guard.cubes)
-                        for r in range(p)
-                    ]
+                for e, ok in zip(a.edges, relaxed_holds(a, i, wts[i].labels), strict=True):
                     for r in range(p):
                         for r2, w in succ[i][r]:
                             if ok[r2]:

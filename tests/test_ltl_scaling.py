@@ -8,7 +8,6 @@ F a_n``: 2^n states, the fooling-set lower bound of ``docs/ltl.md``).
 from __future__ import annotations
 
 import random
-import time
 
 import pytest
 
@@ -43,11 +42,8 @@ def _check_language(text: str, aut, rng: random.Random, lassos: int = 60) -> Non
 @pytest.mark.parametrize("n", [2, 5, 9, 30])
 def test_gf_conjunction_has_n_plus_one_states(n: int) -> None:
     text = _gf(n)
-    t0 = time.perf_counter()
     aut = translate(parse(text), max_states=10**6)  # uncached: a fresh formula object per n
-    elapsed = time.perf_counter() - t0
-    assert aut.n_states == n + 1
-    assert elapsed < 5.0  # under 1 s on an idle machine; generous for a loaded CI box
+    assert aut.n_states == n + 1  # (its speed: benchmarks/ltl.py)
     _check_language(text, aut, random.Random(n))
 
 

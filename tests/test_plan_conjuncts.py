@@ -143,10 +143,19 @@ def test_pruning_makes_recurrence_deterministic():
 
 
 def test_auto_splits_only_where_the_monolithic_translation_grows():
+    from secmarl.conjuncts import AUTO_LIMIT
+    from secmarl.errors import TranslationBudgetError
+
     seq = " & ".join(f"G F (goal_{k} & F home_{k})" for k in range(1, 5))
-    assert isinstance(task_automaton(seq), ProductAutomaton)  # 3^4 class states
+    assert isinstance(task_automaton(seq), BuchiAutomaton)  # 31 states when monolithic
+    long = " & ".join(f"G F (goal_{k} & F home_{k})" for k in range(1, 10))
+    with pytest.raises(TranslationBudgetError):
+        translate(long, max_states=AUTO_LIMIT)
+    assert isinstance(task_automaton(long), ProductAutomaton)
+    eventually = " & ".join(f"F p_{k}" for k in range(1, 12))  # 2^11 states when monolithic
+    assert isinstance(task_automaton(eventually), ProductAutomaton)
     small = "G F (scan_1 & F (encode_1 & F transmit_2)) & F inspect_2 & G !obs"
-    assert isinstance(task_automaton(small), BuchiAutomaton)  # 4 x 2 x 1 class states
+    assert isinstance(task_automaton(small), BuchiAutomaton)
     recurrence = " & ".join(f"G F goal_{k}" for k in range(1, 9))
     assert isinstance(task_automaton(recurrence), BuchiAutomaton)  # linear when monolithic
 

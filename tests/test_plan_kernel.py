@@ -186,7 +186,7 @@ def test_stopping_bound_is_below_every_accepting_cycle(seed):
         explicit = aut = translate(_instance(seed)[1])
         parts = (aut,)
     succ = [[w.successors(r) for r in range(w.n_states)] for w in wts]
-    bound = accepting_cycle_bound(wts, parts, succ)
+    bound = sum(accepting_cycle_bound(wts, parts, succ))
     assert bound <= _cheapest_accepting_cycle(wts, explicit) + 1e-9
 
 
@@ -199,6 +199,6 @@ def test_stopping_bound_is_not_vacuous():
         aut = translate("G F a_1 & G F b_2")
         model = _fast._Model(wts, aut, False, False)
         exact = _cheapest_accepting_cycle(wts, aut)
-        assert model.lasso_cycle_lb <= exact + 1e-9
-        better += model.lasso_cycle_lb > model.cycle_lb
+        assert model.stop_lb <= exact + 1e-9
+        better += model.stop_lb > model.cycle_lb
     assert better >= 5
