@@ -22,15 +22,23 @@ home_k))``; ``A`` non-secret unlabelled cells, the last ones in the generator's 
 label ``mid``).
 
 ``--baseline monolithic`` runs the fast planner twice, each in a child process with the memory
-limit: with the default task automaton (per-agent automata when the formula splits,
-:mod:`secmarl.conjuncts`) and with today's single monolithic translation of the formula, and
-prints a Markdown table of CPU seconds (the planner call, translation and QPs included;
-``--timeout`` is then a CPU-time limit per run, the wall-clock limit is ten times it),
-peak resident memory of the child, product states and optimal cost, with the command, date and
-machine::
+limit: with the per-agent product automaton (:mod:`secmarl.conjuncts`, ``split=True``) and with
+the single monolithic translation of the formula, and prints a Markdown table of CPU seconds
+(the planner call, translation and QPs included; ``--timeout`` is then a CPU-time limit per run,
+the wall-clock limit is ten times it), peak resident memory of the child, product states and
+optimal cost, with the command, date and machine::
 
     python benchmarks/plan.py --baseline monolithic --timeout 300 --memory 6 \
         --cases two_drones grid:8x2x8 grid:4x5x5:seq2
+
+``--baseline kernels`` (issue 17) runs three configurations of the fast planner, each in a
+child process with the same limits: ``compiled`` (the default: C++ kernel, terminal-cost bound,
+``split="auto"``), ``python`` (the same search in the Python reference kernel) and ``legacy``
+(the planner before issue 17's kernel: Python kernel, plain bound, the old ``split="auto"``
+rule), with the ratios of their CPU times::
+
+    python benchmarks/plan.py --baseline kernels --timeout 120 --memory 6 \
+        --cases two_drones grid:8x2x8 grid:6x4x6:seq2 grid:4x5x5:seq3
 """
 
 from __future__ import annotations
@@ -108,10 +116,14 @@ def _run(case: str, algorithm: str, security: str | None) -> dict:
     t = time.perf_counter()
     cpu = time.process_time()
     try:
-        if algorithm == "fast-mono":  # today's path: one monolithic automaton for the task
+        if algorithm == "fast-mono":  # one monolithic automaton for the task
             from secmarl.ltl import translate
 
             p = plan(sc, security=security, automaton=translate(sc.task.ltl))
+        elif algorithm == "fast-split":  # the per-agent product automaton (secmarl.conjuncts)
+            from secmarl.conjuncts import task_automaton
+
+            p = plan(sc, security=security, automaton=task_automaton(sc.task.ltl, split=True))
         elif algorithm == "paper-noqp":
             from secmarl.abstraction import build_wts
 
@@ -147,6 +159,69 @@ def _run(case: str, algorithm: str, security: str | None) -> dict:
     }
 
 
+def _legacy_automaton(text: str):
+    """The task automaton as ``split="auto"`` chose it before issue 17's kernel: the per-agent
+    product when the classes' automata multiply to more than 16 states and some conjunct is
+    not a plain ``G F b`` / ``F b`` / ``G b`` / ``b``, else the monolithic translation."""
+    from secmarl.conjuncts import ProductAutomaton, _flatten, prune, split_task
+    from secmarl.ltl import parse, translate
+
+    f = parse(text)
+    classes = split_task(f)
+    if len(classes) == 1:
+        return translate(f)
+
+    def simple(g) -> bool:
+        return (
+            g.is_boolean
+            or (g.op in ("F", "G") and g.args[0].is_boolean)
+            or (g.op == "G" and g.args[0].op == "F" and g.args[0].args[0].is_boolean)
+        )
+
+    parts = [prune(translate(c)) for c in classes]
+    if all(simple(g) for g in _flatten(f)) or math.prod(a.n_states for a in parts) <= 16:
+        return translate(f)
+    return ProductAutomaton(parts, classes)
+
+
+KERNEL_CONFIGS = {
+    # name: (automaton, kernel, bound)
+    "compiled": ("auto", "compiled", "cycle"),
+    "python": ("auto", "python", "cycle"),
+    "legacy": ("legacy", "python", "plain"),
+}
+
+
+def _run_config(case: str, config: str, security: str | None) -> dict:
+    """One fast-planner configuration of :data:`KERNEL_CONFIGS`; CPU time includes the
+    abstraction's QPs and the LTL translation."""
+    from secmarl._fast import solve_fast
+    from secmarl.abstraction import build_wts
+    from secmarl.conjuncts import task_automaton
+
+    which, kernel, bound = KERNEL_CONFIGS[config]
+    sc = _scenario(case)
+    t = time.perf_counter()
+    cpu = time.process_time()
+    wts = build_wts(sc)
+    text = sc.task.ltl
+    aut = task_automaton(text) if which == "auto" else _legacy_automaton(text)
+    res = solve_fast(
+        wts, aut, security or sc.task.security, sc.task.beta, kernel=kernel, bound=bound
+    )
+    if isinstance(res, tuple):
+        return {"ok": False, "why": f"no plan ({res[0]})", "total": time.perf_counter() - t}
+    return {
+        "ok": True,
+        "cost": res.cost,
+        "total": time.perf_counter() - t,
+        "cpu": time.process_time() - cpu,
+        "states": res.states,
+        "nodes": res.nodes,
+        "automaton": f"{type(aut).__name__}({aut.n_states})",
+    }
+
+
 def _automaton(sc):
     from secmarl.plan import _translate
 
@@ -162,7 +237,10 @@ def _child(queue, case, algorithm, security, memory_gb, cpu_limit=None):
         cpu = int(math.ceil(cpu_limit))
         resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 5))
     try:
-        result = _run(case, algorithm, security)
+        if algorithm in KERNEL_CONFIGS:
+            result = _run_config(case, algorithm, security)
+        else:
+            result = _run(case, algorithm, security)
     except MemoryError:
         os._exit(_OOM)  # nothing can be allocated any more, not even the message
     result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -236,7 +314,7 @@ def _machine() -> str:
 
 
 def _compare_automata(args) -> int:
-    """Per-agent task automata vs today's monolithic automaton, each in a child process."""
+    """Per-agent product automaton vs one monolithic automaton, each in a child process."""
     print(f"`python benchmarks/plan.py {' '.join(sys.argv[1:])}`  ")
     print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {_machine()}; CPU seconds")
     print(
@@ -244,7 +322,7 @@ def _compare_automata(args) -> int:
         f"{args.memory:g} GB, {args.timeout:g} CPU s).\n"
     )
     print(
-        "| case | agents x regions | task automata: CPU s | peak MB | states | J "
+        "| case | agents x regions | per-agent product: CPU s | peak MB | states | J "
         "| monolithic: CPU s | peak MB | states | J | CPU ratio |"
     )
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
@@ -258,7 +336,7 @@ def _compare_automata(args) -> int:
     for case in args.cases:
         new, old = (
             _run_with_timeout(case, a, args.security, 10 * args.timeout, args.memory, args.timeout)
-            for a in ("fast", "fast-mono")
+            for a in ("fast-split", "fast-mono")
         )
         sc = _scenario(case)
         size = f"{len(sc.agents)} x {len(sc.regions)}"
@@ -272,6 +350,55 @@ def _compare_automata(args) -> int:
     return 0
 
 
+def _compare_kernels(args) -> int:
+    """The compiled kernel against the Python kernel and the planner before issue 17."""
+    print(f"`python benchmarks/plan.py {' '.join(sys.argv[1:])}`  ")
+    print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {_machine()}; CPU seconds")
+    print(
+        "(QPs and LTL translation included) and peak resident memory of a child process per run"
+        f" (limits {args.memory:g} GB, {args.timeout:g} CPU s).\n"
+    )
+    names = list(KERNEL_CONFIGS)
+    head = ["case", "agents x regions"]
+    for n in names:
+        head += [f"{n}: CPU s", "peak MB", "states"]
+    head += ["J (all equal)", "python / compiled", "legacy / compiled"]
+    print("| " + " | ".join(head) + " |")
+    print("|---|---|" + "---:|" * (3 * len(names) + 3))
+    sys.stdout.flush()
+    for case in args.cases:
+        runs = {
+            n: _run_with_timeout(
+                case, n, args.security, 10 * args.timeout, args.memory, args.timeout
+            )
+            for n in names
+        }
+        sc = _scenario(case)
+        row = [case, f"{len(sc.agents)} x {len(sc.regions)}"]
+        for n in names:
+            r = runs[n]
+            if r.get("ok"):
+                row += [f"{r['cpu']:.2f}", f"{r['peak_mb']:.0f}", f"{r['states']:,}"]
+            else:
+                row += [r.get("why", "-"), "", ""]
+        costs = {round(r["cost"], 6) for r in runs.values() if r.get("ok")}
+        row.append(
+            " / ".join(f"{c:.4f}" for c in sorted(costs)) + ("" if len(costs) < 2 else " (differ)")
+        )
+        base = runs["compiled"]
+        for n in ("python", "legacy"):
+            r = runs[n]
+            if base.get("ok") and r.get("ok"):
+                row.append(f"{r['cpu'] / max(base['cpu'], 1e-9):.1f}x")
+            elif base.get("ok"):
+                row.append("> " + format(args.timeout / max(base["cpu"], 1e-9), ".0f") + "x")
+            else:
+                row.append("")
+        print("| " + " | ".join(row) + " |")
+        sys.stdout.flush()
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", nargs="*", default=list(DEFAULT_CASES))
@@ -279,12 +406,14 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=600.0, help="baseline timeout (s)")
     ap.add_argument(
         "--baseline",
-        choices=("paper", "paper-noqp", "monolithic", "none"),
+        choices=("paper", "paper-noqp", "monolithic", "kernels", "none"),
         default="paper",
         help="paper: Algorithm 1 with its centralized QPs; paper-noqp: its product and search "
         "only (on the per-agent abstraction); monolithic: the fast planner with one monolithic "
         "task automaton (today's path) against the per-agent automata, CPU time and peak "
-        "memory, both in child processes; none: fast only",
+        "memory, both in child processes; kernels: the compiled kernel, the Python kernel and the "
+        "planner before issue 17 (Python kernel, plain bound, its automaton choice), CPU time "
+        "and peak memory in child processes; none: fast only",
     )
     ap.add_argument("--fast-only", action="store_true", help="same as --baseline none")
     ap.add_argument("--memory", type=float, default=4.0, help="baseline memory limit (GB)")
@@ -292,6 +421,8 @@ def main(argv=None) -> int:
     baseline = "none" if args.fast_only else args.baseline
     if baseline == "monolithic":
         return _compare_automata(args)
+    if baseline == "kernels":
+        return _compare_kernels(args)
     print(f"# python benchmarks/plan.py {' '.join(sys.argv[1:])}")
     print(f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {_machine()}; wall seconds")
     head = (

@@ -119,7 +119,9 @@ def search(model: _Model, init: list[tuple], beta: float) -> _Found:
     )
     model.edges = edges
     if prefix is None:
-        return _Found(math.inf, 0.0, [], 0.0, [], None, nodes, states, edges, searches, seen)
+        return _Found(
+            math.inf, 0.0, [], 0.0, [], None, nodes, states, edges, searches, seen, "compiled"
+        )
     return _Found(
         cost=best,
         prefix_cost=g,
@@ -132,4 +134,5 @@ def search(model: _Model, init: list[tuple], beta: float) -> _Found:
         edges=edges,
         cycle_searches=searches,
         accepting_seen=seen,
+        kernel="compiled",
     )

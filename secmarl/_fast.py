@@ -77,6 +77,7 @@ class FastResult:
     edges: int = 0  # micro-edges generated
     cycle_searches: int = 0
     seconds: dict[str, float] = field(default_factory=dict)
+    kernel: str = "python"  # the search kernel that ran: "compiled" or "python"
 
 
 def _bits(mask: int) -> list[int]:
@@ -516,6 +517,7 @@ def solve_fast(
     copy_masks=None,
     crossing: str = "synchronous",
     kernel: str = "auto",
+    bound: str = "cycle",
 ) -> FastResult | tuple[str, str]:
     """Cheapest lasso of ``secure_system(wts, security) x automaton`` under ``J``.
 
@@ -527,12 +529,15 @@ def solve_fast(
     the robust steps only (:mod:`secmarl._crossing`).  ``kernel``: ``"python"`` (this module's
     reference search), else the C++ search of :mod:`secmarl._compiled` wherever it is built
     and supports the model (:func:`secmarl._compiled.unsupported`), Python elsewhere; both
-    give the same plan.
+    give the same plan.  ``bound``: ``"cycle"`` (default: the A* bound carries each agent's
+    cheapest accepting closed walk as a terminal cost, :mod:`secmarl._bounds`) or ``"plain"``
+    (the bound before issue 17: distances to acceptance only, for benchmarks and tests); both
+    give the same optimum.
     """
     enabled = gc.isenabled()
     gc.disable()
     try:
-        return _solve(wts, automaton, security, beta, copy_masks, crossing, kernel)
+        return _solve(wts, automaton, security, beta, copy_masks, crossing, kernel, bound)
     finally:
         if enabled:
             gc.enable()
@@ -546,6 +551,7 @@ def _solve(
     copy_masks=None,
     crossing="synchronous",
     kernel: str = "auto",
+    bound: str = "cycle",
 ) -> FastResult | tuple[str, str]:
     t0 = time.perf_counter()
     problem = initial_problem(wts, security)
@@ -555,8 +561,14 @@ def _solve(
     if crossing != "synchronous":
         from secmarl._crossing import RobustModel as model_cls
     model = model_cls(
-        wts, automaton, type_a=security in ("A", "AB"), type_b=security in ("B", "AB"), beta=beta
+        wts,
+        automaton,
+        type_a=security in ("A", "AB"),
+        type_b=security in ("B", "AB"),
+        beta=beta if bound == "cycle" else None,
     )
+    if bound == "plain":
+        model.stop_lb = model.cycle_lb
     if copy_masks is not None and model.type_a:
         model.restrict_copies(copy_masks)
     init = model.initial_nodes()
@@ -593,6 +605,7 @@ def _solve(
         states=found.states,
         edges=found.edges,
         cycle_searches=found.cycle_searches,
+        kernel=found.kernel,
     )
     res.seconds = {"product": t1 - t0, "search": t2 - t1}
     return res
@@ -613,6 +626,7 @@ class _Found:
     edges: int
     cycle_searches: int
     accepting_seen: int
+    kernel: str = "python"
 
 
 def _search(model: _Model, init: list[tuple], beta: float, kernel: str) -> _Found:

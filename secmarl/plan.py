@@ -75,6 +75,9 @@ class PlanStats:
         ``qp``, ``product``, ``search``, ``total`` (and ``ltl``), measured in the process.
     nodes : int
         Fast only: all nodes of the micro-move graph reached (intermediate levels included).
+    kernel : str
+        Fast only: the search kernel that ran, ``"compiled"`` or ``"python"`` (see ``plan``'s
+        ``kernel``); empty for the other algorithms.
     """
 
     product_states: int
@@ -83,6 +86,7 @@ class PlanStats:
     seconds: Mapping[str, float]
     algorithm: str = "fast"
     nodes: int = 0
+    kernel: str = ""
 
 
 @dataclass(frozen=True)
@@ -509,7 +513,7 @@ def plan(
     sec["search"] = res.seconds.get("search", 0.0)
     sec["total"] = total
     if algorithm == "fast":
-        stats = PlanStats(res.states, res.edges, qps, sec, "fast", res.nodes)
+        stats = PlanStats(res.states, res.edges, qps, sec, "fast", res.nodes, res.kernel)
     else:
         stats = PlanStats(res.states, res.edges, qps + res.qps, sec, "paper", res.states)
     prefix, suffix, credible = res.prefix, res.suffix, None

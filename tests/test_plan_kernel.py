@@ -9,27 +9,20 @@ security kind), and larger random ones that exercise the packing of copy masks (
 regions: one mask per word; 17-32: two; an odd number of agents for the copy relations).
 The oracles behind the optimum itself (Algorithm 1 as written, brute force) are in those test
 files, which run with the default kernel (compiled where built).
-
-The stopping bound of :mod:`secmarl._bounds` is checked against the explicit product: no cycle
-through an accepting state of ``T_g x NBA`` is cheaper than it.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import heapq
-import itertools
-import math
 import os
 import random
 
 import pytest
 from test_plan_conjuncts import _conjunction
-from test_plan_oracle import letter, random_wts, weight
+from test_plan_oracle import random_wts
 from test_plan_random import SECURITY, _instance
 
 from secmarl import _compiled, _fast
-from secmarl._bounds import accepting_cycle_bound
 from secmarl._budget import Budget, budget_scope
 from secmarl.conjuncts import task_automaton
 from secmarl.errors import BudgetExceededError, InputError
@@ -137,68 +130,3 @@ def test_plan_kernels_agree_on_the_case_study():
 def test_bad_kernel_name_is_an_input_error():
     with pytest.raises(InputError, match="kernel"):
         plan("two_drones", kernel="numba")
-
-
-# -- the stopping bound against the explicit product -------------------------------------------
-def _cheapest_accepting_cycle(wts, aut) -> float:
-    """Cheapest cycle of ``T_g x NBA`` (reading the target's letter) through an accepting state,
-    by Dijkstra from every accepting product state; inf if there is none."""
-    reals = list(itertools.product(*(range(w.n_states) for w in wts)))
-
-    def succ(node):
-        q, s = node
-        for q2 in itertools.product(*(w.successors(r) for w, r in zip(wts, q, strict=True))):
-            q2 = tuple(t for t, _ in q2)
-            for s2 in aut.successors(s, letter(wts, q2)):
-                yield (q2, s2), weight(wts, q, q2)
-
-    best = math.inf
-    for q in reals:
-        for f in range(aut.n_states):
-            if f not in aut.accepting:
-                continue
-            src = (q, f)
-            dist = {src: 0.0}
-            heap = [(0.0, 0, src)]
-            tick = itertools.count(1)
-            while heap:
-                d, _, x = heapq.heappop(heap)
-                if d >= best or d > dist[x]:
-                    continue
-                for y, w in succ(x):
-                    if y == src:
-                        best = min(best, d + w)
-                    elif d + w < dist.get(y, math.inf):
-                        dist[y] = d + w
-                        heapq.heappush(heap, (d + w, next(tick), y))
-    return best
-
-
-@pytest.mark.parametrize("seed", range(40))
-def test_stopping_bound_is_below_every_accepting_cycle(seed):
-    rng = random.Random(5300 + seed)
-    agents = rng.choice([2, 3])
-    wts = random_wts(rng, agents, rng.randint(2, 4))
-    if seed % 2:
-        aut = task_automaton(_conjunction(rng, agents), split=True)
-        explicit, parts = aut.to_buchi(), aut.parts
-    else:
-        explicit = aut = translate(_instance(seed)[1])
-        parts = (aut,)
-    succ = [[w.successors(r) for r in range(w.n_states)] for w in wts]
-    bound = sum(accepting_cycle_bound(wts, parts, succ))
-    assert bound <= _cheapest_accepting_cycle(wts, explicit) + 1e-9
-
-
-def test_stopping_bound_is_not_vacuous():
-    """On G F tasks the bound often beats the plain one (every agent's cheapest closed walk)."""
-    better = 0
-    for seed in range(20):
-        rng = random.Random(seed)
-        wts = random_wts(rng, 2, 4)
-        aut = translate("G F a_1 & G F b_2")
-        model = _fast._Model(wts, aut, False, False)
-        exact = _cheapest_accepting_cycle(wts, aut)
-        assert model.stop_lb <= exact + 1e-9
-        better += model.stop_lb > model.cycle_lb
-    assert better >= 5

@@ -155,6 +155,7 @@ def plan_document(plan, scenario_name: str) -> dict:
         "crossing": plan.crossing,
         "stats": {
             "algorithm": s.algorithm,
+            "kernel": s.kernel,
             "product_states": s.product_states,
             "product_edges": s.product_edges,
             "nodes": s.nodes,
