@@ -358,13 +358,14 @@ def _compare_kernels(args) -> int:
         "(QPs and LTL translation included) and peak resident memory of a child process per run"
         f" (limits {args.memory:g} GB, {args.timeout:g} CPU s).\n"
     )
-    names = list(KERNEL_CONFIGS)
+    names = args.configs
     head = ["case", "agents x regions"]
     for n in names:
         head += [f"{n}: CPU s", "peak MB", "states"]
-    head += ["J (all equal)", "python / compiled", "legacy / compiled"]
+    others = [n for n in names if n != "compiled"] if "compiled" in names else []
+    head += ["J (all equal)"] + [f"{n} / compiled" for n in others]
     print("| " + " | ".join(head) + " |")
-    print("|---|---|" + "---:|" * (3 * len(names) + 3))
+    print("|---|---|" + "---:|" * (3 * len(names) + 1 + len(others)))
     sys.stdout.flush()
     for case in args.cases:
         runs = {
@@ -385,8 +386,8 @@ def _compare_kernels(args) -> int:
         row.append(
             " / ".join(f"{c:.4f}" for c in sorted(costs)) + ("" if len(costs) < 2 else " (differ)")
         )
-        base = runs["compiled"]
-        for n in ("python", "legacy"):
+        base = runs.get("compiled", {})
+        for n in others:
             r = runs[n]
             if base.get("ok") and r.get("ok"):
                 row.append(f"{r['cpu'] / max(base['cpu'], 1e-9):.1f}x")
@@ -417,6 +418,13 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--fast-only", action="store_true", help="same as --baseline none")
     ap.add_argument("--memory", type=float, default=4.0, help="baseline memory limit (GB)")
+    ap.add_argument(
+        "--configs",
+        nargs="+",
+        choices=list(KERNEL_CONFIGS),
+        default=list(KERNEL_CONFIGS),
+        help="configurations of --baseline kernels (default: all)",
+    )
     args = ap.parse_args(argv)
     baseline = "none" if args.fast_only else args.baseline
     if baseline == "monolithic":

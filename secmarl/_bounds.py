@@ -26,7 +26,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from secmarl.labels import split_proposition
 
-__all__ = ["accepting_cycle_bound", "closed_walks", "relaxed_edges", "relaxed_holds"]
+__all__ = ["Relaxation", "accepting_cycle_bound", "relaxed_holds"]
 
 _INF = math.inf
 _WORK_LIMIT = 50_000_000  # sources x relaxation nodes above which the bound is skipped
@@ -63,62 +63,108 @@ def relaxed_holds(automaton, i: int, labels: Sequence[frozenset[str]]) -> list[l
     return [[col[k] for col in columns] for k in range(len(cubes))]
 
 
-def relaxed_edges(automaton, i: int, labels: Sequence[frozenset[str]], succ) -> list[tuple]:
-    """Edges ``(s, r, t, r2, w)`` of agent ``i``'s relaxation of ``automaton``.
+class Relaxation:
+    """Agent ``i``'s relaxation of ``automaton`` as a sparse graph (module doc), with the
+    shortest-path tables the planner's bounds need.
 
-    ``labels[r]``: the labels of agent ``i``'s region ``r``; ``succ[r]``: its ``(r2, w)`` moves.
+    Nodes are ``s * p + r``; parallel edges keep their cheapest weight.  Distances come from
+    scipy's Dijkstra (explicit zero weights are edges), on the reversed graph for costs *to*
+    a set of nodes.
+
+    Parameters
+    ----------
+    automaton : BuchiAutomaton
+    i : int
+        The agent.
+    labels : sequence of frozenset
+        ``labels[r]``: the labels of the agent's region ``r``.
+    succ : sequence
+        ``succ[r]``: the agent's ``(r2, w)`` moves.
     """
-    out = []
-    holds = relaxed_holds(automaton, i, labels)
-    for k, e in enumerate(automaton.edges):
-        ok = holds[k]
-        for r, moves in enumerate(succ):
-            for r2, w in moves:
-                if ok[r2]:
-                    out.append((e.source, r, e.target, r2, w))
-    return out
 
+    def __init__(self, automaton, i: int, labels: Sequence[frozenset[str]], succ) -> None:
+        self.automaton = automaton
+        self.p = p = len(succ)
+        self.n = n = automaton.n_states
+        self.size = size = n * p
+        self.holds = relaxed_holds(automaton, i, labels)
+        moves = [(r, r2, w) for r, row in enumerate(succ) for r2, w in row]
+        mr = np.array([m[0] for m in moves], dtype=np.int64)
+        m2 = np.array([m[1] for m in moves], dtype=np.int64)
+        mw = np.array([m[2] for m in moves], dtype=float)
+        rows, cols, wts = [], [], []
+        for k, e in enumerate(automaton.edges):
+            ok = np.asarray(self.holds[k], dtype=bool)[m2] if len(moves) else mr[:0] > 0
+            rows.append(e.source * p + mr[ok])
+            cols.append(e.target * p + m2[ok])
+            wts.append(mw[ok])
+        if rows:
+            r_, c_, w_ = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
+        else:
+            r_ = c_ = np.zeros(0, dtype=np.int64)
+            w_ = np.zeros(0)
+        # cheapest of parallel edges: sort by (row, col, weight), keep the first of each pair
+        order = np.lexsort((w_, c_, r_))
+        r_, c_, w_ = r_[order], c_[order], w_[order]
+        first = np.ones(len(r_), dtype=bool)
+        first[1:] = (r_[1:] != r_[:-1]) | (c_[1:] != c_[:-1])
+        self.rows, self.cols, self.weights = r_[first], c_[first], w_[first]
+        self.graph = csr_matrix((self.weights, (self.rows, self.cols)), shape=(size, size))
+        self.reverse = csr_matrix((self.weights, (self.cols, self.rows)), shape=(size, size))
 
-def closed_walks(automaton, i: int, labels, succ) -> dict[int, float] | None:
-    """Cheapest closed walk (one step or more) of agent ``i``'s relaxation of ``automaton`` from
-    each node ``s * p + r`` with ``s`` accepting back to itself (inf: none); None when that is
-    too large to compute here.  One Dijkstra per accepting node (scipy's, in chunks of sources
-    that keep the distance matrix small); a closed walk from ``x`` is a path from ``x`` to a
-    predecessor ``y`` of ``x`` and the edge ``y -> x``."""
-    p = len(succ)
-    size = automaton.n_states * p
-    sources = [f * p + r for f in sorted(automaton.accepting) for r in range(p)]
-    if len(sources) * size > _WORK_LIMIT:
-        return None
-    best_edge: dict[tuple[int, int], float] = {}
-    for s, r, t, r2, w in relaxed_edges(automaton, i, labels, succ):
-        key = (s * p + r, t * p + r2)
-        if w < best_edge.get(key, _INF):
-            best_edge[key] = w
-    walks = dict.fromkeys(sources, _INF)
-    if not best_edge or not sources:
+    def to_targets(self, targets: Sequence[int], costs: Sequence[float]) -> np.ndarray:
+        """Cheapest ``path cost + costs[k]`` from every node to some ``targets[k]`` (inf: none):
+        one Dijkstra on the reversed graph from a virtual source joined to each target."""
+        size = self.size
+        aug = csr_matrix(
+            (
+                np.concatenate([self.weights, np.asarray(costs, dtype=float)]),
+                (
+                    np.concatenate([self.cols, np.full(len(targets), size)]),
+                    np.concatenate([self.rows, np.asarray(targets, dtype=np.int64)]),
+                ),
+            ),
+            shape=(size + 1, size + 1),
+        )
+        return dijkstra(aug, directed=True, indices=size)[:size]
+
+    def tables(self, dist: np.ndarray) -> tuple[list, list]:
+        """``(V, U)``: ``V[s][r] = dist[s * p + r]`` and ``U[s][r]`` the cheapest ``V[t][r]``
+        over the edges ``s -> t`` whose relaxed guard holds at ``r`` (letter not yet read)."""
+        n, p = self.n, self.p
+        V = dist.reshape(n, p)
+        U = np.full((n, p), _INF)
+        for k, e in enumerate(self.automaton.edges):
+            ok = np.asarray(self.holds[k], dtype=bool)
+            U[e.source] = np.minimum(U[e.source], np.where(ok, V[e.target], _INF))
+        return V.tolist(), U.tolist()
+
+    def closed_walks(self) -> dict[int, float] | None:
+        """Cheapest closed walk (one step or more) from each node ``s * p + r`` with ``s``
+        accepting back to itself (inf: none); None when that is too large to compute here.  A
+        closed walk from ``x`` is a path from ``x`` to a predecessor ``y`` and the edge
+        ``y -> x``; one Dijkstra per source, in chunks that keep the distances small."""
+        p = self.p
+        sources = [f * p + r for f in sorted(self.automaton.accepting) for r in range(p)]
+        if len(sources) * self.size > _WORK_LIMIT:
+            return None
+        walks = dict.fromkeys(sources, _INF)
+        rev = self.reverse
+        chunk = max(1, _MATRIX_LIMIT // max(self.size, 1))
+        for k in range(0, len(sources), chunk):
+            part = sources[k : k + chunk]
+            dist = dijkstra(self.graph, directed=True, indices=part)
+            for row, x in zip(np.atleast_2d(dist), part, strict=True):
+                lo, hi = rev.indptr[x], rev.indptr[x + 1]
+                if hi > lo:
+                    walks[x] = float(np.min(row[rev.indices[lo:hi]] + rev.data[lo:hi]))
         return walks
-    rows, cols = zip(*best_edge, strict=True)
-    graph = csr_matrix(  # duplicates were merged above; explicit zeros stay (zero-cost) edges
-        (np.fromiter(best_edge.values(), float), (np.array(rows), np.array(cols))),
-        shape=(size, size),
-    )
-    into: dict[int, list[tuple[int, float]]] = {}
-    for (y, x), w in best_edge.items():
-        into.setdefault(x, []).append((y, w))
-    chunk = max(1, _MATRIX_LIMIT // size)
-    for k in range(0, len(sources), chunk):
-        part = sources[k : k + chunk]
-        dist = dijkstra(graph, directed=True, indices=part)
-        for row, x in zip(dist, part, strict=True):
-            walks[x] = min((float(row[y]) + w for y, w in into.get(x, ())), default=_INF)
-    return walks
 
 
 def _cheapest_accepting_cycle(automaton, i: int, labels, succ) -> float:
     """Cheapest closed walk of agent ``i``'s relaxation through an accepting node (0 when too
     large to compute)."""
-    walks = closed_walks(automaton, i, labels, succ)
+    walks = Relaxation(automaton, i, labels, succ).closed_walks()
     if walks is None:
         return 0.0
     return min(walks.values(), default=_INF)

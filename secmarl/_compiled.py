@@ -105,6 +105,8 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
         "delta": model.delta,
         "accepting": lambda s: s in model.accepting,
         "cycle_lower": lambda s, code: model.cycle_lower(s, model.real_of(code)),
+        "cycle_tables": lambda s, code: model.cycle_tables(s, model.real_of(code)),
+        "n_states": model.aut.n_states,
         "guard": guard,
         "max_states": None if guard is None else guard.max_states,
     }

@@ -50,7 +50,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from secmarl._bounds import accepting_cycle_bound, closed_walks, relaxed_holds
+from secmarl._bounds import Relaxation, accepting_cycle_bound
 from secmarl._budget import current as current_budget
 from secmarl.labels import global_letter, split_proposition
 from secmarl.twin import initial_problem
@@ -183,9 +183,10 @@ class _Model:
             # each agent's cheapest closed walk from an accepting node of its relaxation; with
             # 0 < beta < 1 the lasso's cycle share (1 - beta) / beta of it is the A* bound's
             # terminal cost (the objective over beta: see _relaxed_values)
-            self.walks = [
-                closed_walks(automaton, i, w.labels, self.succ[i]) for i, w in enumerate(wts)
+            self._relaxation = [
+                Relaxation(automaton, i, w.labels, self.succ[i]) for i, w in enumerate(wts)
             ]
+            self.walks = [rel.closed_walks() for rel in self._relaxation]
             if beta is not None and 0.0 < beta < 1.0:
                 k = (1.0 - beta) / beta
                 # no closed walk (inf): 0, so that such accepting states are still reached
@@ -194,8 +195,9 @@ class _Model:
                     None if c is None else {x: k * v if v < _INF else 0.0 for x, v in c.items()}
                     for c in self.walks
                 ]
-            self.V, self.U = self._relaxed_values(wts, automaton, terminal)
+            self.V, self.U = self._relaxed_values(wts, automaton, terminal, self._relaxation)
         self._hd: dict[tuple[int, int, int], float] = {}
+        self._cycle_tables: dict[tuple[int, int, int], tuple[list, list]] = {}
         # the prefix search stops once beta * (g + h) + (1 - beta) * stop_lb reaches the best
         # lasso: stop_lb bounds the cycle shares of the agents whose bound has no terminal cost
         # (secmarl._bounds; the plain cycle_lb above also bounds a lap of objective "run",
@@ -215,7 +217,7 @@ class _Model:
         self._post = [{} for _ in range(self.M)]
         self._rpost = [{} for _ in range(self.M)]
 
-    def _relaxed_values(self, wts, automaton, terminal=None) -> tuple[list, list]:
+    def _relaxed_values(self, wts, automaton, terminal=None, relaxations=None) -> tuple[list, list]:
         """Per-agent relaxations of the product for a consistent A* bound: ``(V, U)``.
 
         ``V[i][s][r]``: cheapest cost for agent ``i`` alone, from region ``r`` with the NBA in
@@ -233,40 +235,17 @@ class _Model:
         (the lasso's cycle projects onto one), ``J = beta g(a) + (1 - beta) cyc(a)`` is at least
         that.  ``V`` stays a shortest-path potential, so the bound stays consistent.
         """
-        n, p = automaton.n_states, self.p
-        acc = frozenset(automaton.accepting)
+        p = self.p
+        acc = sorted(automaton.accepting)
         Vs, Us = [], []
         for i, w in enumerate(wts):
-            holds = relaxed_holds(automaton, i, w.labels)
-            pred: list[list[tuple[int, int, float]]] = [[] for _ in range(n * p)]
-            for k, e in enumerate(automaton.edges):
-                for r in range(p):
-                    for r2, wt in self.succ[i][r]:
-                        if holds[k][r2]:
-                            pred[e.target * p + r2].append((e.source, r, wt))
-            val = [_INF] * (n * p)
+            rel = (
+                relaxations[i] if relaxations else Relaxation(automaton, i, w.labels, self.succ[i])
+            )
+            targets = [f * p + r for f in acc for r in range(p)]
             term = None if terminal is None else terminal[i]
-            heap = [
-                (0.0 if term is None else term[f * p + r], f * p + r) for f in acc for r in range(p)
-            ]
-            for d, x in heap:
-                val[x] = d
-            heapq.heapify(heap)
-            while heap:
-                d, x = heapq.heappop(heap)
-                if d > val[x]:
-                    continue
-                for s0, r0, wt in pred[x]:
-                    y = s0 * p + r0
-                    if d + wt < val[y] and (term is not None or s0 not in acc):
-                        val[y] = d + wt
-                        heapq.heappush(heap, (d + wt, y))
-            V = [[val[s_ * p + r] for r in range(p)] for s_ in range(n)]
-            U = [[_INF] * p for _ in range(n)]
-            for k, e in enumerate(automaton.edges):
-                for r in range(p):
-                    if holds[k][r] and V[e.target][r] < U[e.source][r]:
-                        U[e.source][r] = V[e.target][r]
+            costs = [0.0 if term is None else term[x] for x in targets]
+            V, U = rel.tables(rel.to_targets(targets, costs))
             Vs.append(V)
             Us.append(U)
         return Vs, Us
@@ -295,6 +274,31 @@ class _Model:
             p = self.p
             out = max(out, sum(self.walks[i][s * p + r] for i, r in enumerate(real)))
         return out
+
+    def cycle_tables(self, s: int, real: Sequence[int]) -> tuple[list, list] | None:
+        """A* bound tables of the cycle search back to the level-0 node ``(real, s)``.
+
+        ``(D, U)`` with ``D[i][t][r]`` agent ``i``'s cheapest cost in its relaxation from
+        ``(t, r)`` (the letter of ``r`` read) to ``(s, real[i])``, and ``U[i][t][r]`` the same
+        with the letter of ``r`` still to be read (the ``V``/``U`` pair of
+        :meth:`_relaxed_values` with a single target): the cycle projects onto such a path of
+        every agent, so their sum is a consistent bound (at least every agent's shortest walk
+        back).  Monolithic automata only (None otherwise); cached per agent and target.
+        """
+        if self._bound is not None:
+            return None
+        p = self.p
+        Ds, Us = [], []
+        for i, r_a in enumerate(real):
+            key = (i, s, r_a)
+            hit = self._cycle_tables.get(key)
+            if hit is None:
+                rel = self._relaxation[i]
+                D, U = rel.tables(rel.to_targets([s * p + r_a], [0.0]))
+                hit = self._cycle_tables[key] = (D, U)
+            Ds.append(hit[0])
+            Us.append(hit[1])
+        return Ds, Us
 
     # -- copies -----------------------------------------------------------------------------
     def post(self, i: int, mask: int, r: int) -> int:
@@ -441,16 +445,23 @@ def _cycle(model: _Model, a: tuple, budget: float):
     target = model.real_of(a[2])
     dists = model.dist
     stride, p, M = model.stride, model.p, model.M
+    tables = model.cycle_tables(a[1], target)
 
-    def h(code: int) -> float:  # consistent lower bound: every agent walks back to its start
-        return sum(dists[i][(code // stride[i]) % p][target[i]] for i in range(M))
+    def h(node: tuple) -> float:  # consistent lower bound: every agent gets back (docstrings)
+        lvl, s, code = node[0], node[1], node[2]
+        if tables is None:
+            return sum(dists[i][(code // stride[i]) % p][target[i]] for i in range(M))
+        out = 0.0
+        for i in range(M):
+            out += (tables[1] if i < lvl else tables[0])[i][s][(code // stride[i]) % p]
+        return out
 
     dist: dict[tuple, float] = {}
     parent: dict[tuple, tuple] = {}
     heap: list = []
     tick = itertools.count()
     for v, w in model.successors(start, True):
-        f = w + h(v[2])
+        f = w + h(v)
         if f < budget and w < dist.get(v, _INF):
             dist[v] = w
             parent[v] = start
@@ -483,7 +494,7 @@ def _cycle(model: _Model, a: tuple, budget: float):
         for v, w in model.successors(u, True):
             nd = d + w
             if nd < dist.get(v, _INF):
-                f2 = nd + h(v[2])
+                f2 = nd + h(v)
                 if f2 < budget:
                     dist[v] = nd
                     parent[v] = u

@@ -242,7 +242,8 @@ struct Kernel {
   Bound bound;
   double beta = 1.0, cycle_lb = 0.0;
   PyObject *letter_cb = nullptr, *delta_cb = nullptr, *accepting_cb = nullptr;
-  PyObject *cycle_lower_cb = nullptr, *guard = nullptr;
+  PyObject *cycle_lower_cb = nullptr, *cycle_tables_cb = nullptr, *guard = nullptr;
+  long long n_states = 0;  // automaton states (rows of the cycle tables)
   long long max_states = -1;
   uint64_t edges = 0;
   long long guard_calls = 0;
@@ -393,6 +394,22 @@ struct Kernel {
     return total;
   }
 
+  // the cycle search's bound tables back to (s, code): false if there are none
+  bool cycle_tables(uint64_t s, long long code, std::vector<double>& D, std::vector<double>& U) {
+    Ref res(PyObject_CallFunction(cycle_tables_cb, "KL", (unsigned long long)s, code));
+    if (res.o == Py_None) return false;
+    D.clear();
+    U.clear();
+    flatten(PyTuple_GetItem(res.o, 0), D, as_double);
+    flatten(PyTuple_GetItem(res.o, 1), U, as_double);
+    size_t want = (size_t)M * (size_t)n_states * (size_t)p;
+    if (D.size() != want || U.size() != want) {
+      PyErr_SetString(PyExc_ValueError, "kernel: cycle tables of the wrong size");
+      throw PyFail();
+    }
+    return true;
+  }
+
   double cycle_lower(uint64_t s, long long code) {
     Ref res(PyObject_CallFunction(cycle_lower_cb, "KL", (unsigned long long)s, code));
     return as_double(res.o);
@@ -478,10 +495,23 @@ struct CycleSearch {
       : K(k), W(2 + (k.type_a ? (k.M + 1) / 2 : 0)), nodes(W), rels(k.M), rpost_tab(k.M),
         rpost_val(k.M), starts(k.M) {}
 
-  double h(long long code, const int* target) const {
+  bool tables = false;
+  std::vector<double> tD, tU;  // per-target bound tables (Kernel::cycle_tables)
+
+  double h(const uint64_t* v, const int* target) const {
+    long long code = (long long)v[1];
     double out = 0.0;
-    for (int i = 0; i < K.M; ++i)
-      out += K.dist[((size_t)i * K.p + K.region(code, i)) * K.p + target[i]];
+    if (!tables) {
+      for (int i = 0; i < K.M; ++i)
+        out += K.dist[((size_t)i * K.p + K.region(code, i)) * K.p + target[i]];
+      return out;
+    }
+    int lvl = level_of(v);
+    size_t s = (size_t)state_of(v), n = (size_t)K.n_states, p = (size_t)K.p;
+    for (int i = 0; i < K.M; ++i) {
+      size_t at = ((size_t)i * n + s) * p + K.region(code, i);
+      out += i < lvl ? tU[at] : tD[at];
+    }
     return out;
   }
 
@@ -551,6 +581,7 @@ struct CycleSearch {
     int target[64];
     long long tcode = (long long)a[1];
     for (int i = 0; i < K.M; ++i) target[i] = K.region(tcode, i);
+    tables = K.cycle_tables(state_of(a), tcode, tD, tU);
     auto move_copy = [this](int i, const uint64_t* u, int r2, uint64_t* buf) {
       uint32_t y = rpost(i, get_rel(u, i), r2);
       if (y == NONE) return false;
@@ -564,7 +595,7 @@ struct CycleSearch {
       for (size_t e = 0; e < fw.size(); ++e) {
         const uint64_t* v = &first[e * W];
         double w = fw[e];
-        double f = w + h((long long)v[1], target);
+        double f = w + h(v, target);
         size_t slot = 0;
         uint32_t id = nodes.find(v, &slot);
         if (f < budget && w < (id == NONE ? INF : dist[id])) {
@@ -623,7 +654,7 @@ struct CycleSearch {
         size_t slot = 0;
         uint32_t id = nodes.find(v, &slot);
         if (nd < (id == NONE ? INF : dist[id])) {
-          double f2 = nd + h((long long)v[1], target);
+          double f2 = nd + h(v, target);
           if (f2 < budget) {
             if (id == NONE) {
               id = nodes.insert(v, slot);
@@ -861,6 +892,8 @@ void load(Kernel& K, PyObject* spec) {
   K.delta_cb = item(spec, "delta");
   K.accepting_cb = item(spec, "accepting");
   K.cycle_lower_cb = item(spec, "cycle_lower");
+  K.cycle_tables_cb = item(spec, "cycle_tables");
+  K.n_states = as_ll(item(spec, "n_states"));
   PyObject* g = item(spec, "guard");
   K.guard = g == Py_None ? nullptr : g;
   PyObject* ms = item(spec, "max_states");
