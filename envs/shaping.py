@@ -142,6 +142,7 @@ class AbstractionPotential:
         centroids: np.ndarray | None = None,
         vertices: Sequence[np.ndarray] | None = None,
         max_states: int = MAX_PRODUCT_STATES,
+        keep: np.ndarray | None = None,
     ) -> AbstractionPotential:
         """Build the product and its distances.
 
@@ -158,6 +159,11 @@ class AbstractionPotential:
             centroid stands for its farthest point, ``R = |centroid(q) - centroid(q')|``).
         max_states
             Refuse (:class:`ProductTooLarge`) products with more nodes than this.
+        keep
+            Optional boolean mask over the global states (mixed-radix index): only edges between
+            kept states are product edges, so distances are measured inside that part of the
+            gWTS (e.g. the Type-B secure global states, :mod:`secmarl.rl.options`).  ``None``
+            (default): the whole gWTS.
         """
         n_regions = tuple(int(w.n_states) for w in wts)
         n_global = int(np.prod(n_regions))
@@ -167,6 +173,12 @@ class AbstractionPotential:
                 f"the product has {n_global} x {S} = {n_global * S} states (limit {max_states})"
             )
         adj = _global_adjacency(wts).tocoo()
+        if keep is not None:
+            keep = np.asarray(keep, dtype=bool).reshape(n_global)
+            inside = keep[adj.row] & keep[adj.col]
+            adj = sparse.coo_matrix(
+                (adj.data[inside], (adj.row[inside], adj.col[inside])), shape=adj.shape
+            )
         radix = np.array(
             [int(np.prod(n_regions[k + 1 :])) for k in range(len(n_regions))], dtype=np.int64
         )

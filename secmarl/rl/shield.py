@@ -65,7 +65,7 @@ class SecurityShield(BaseParallelWrapper):
 
     def __init__(self, env: Any, wts: Sequence[Any] | None = None, delta: float = 0.05) -> None:
         super().__init__(env)
-        from secmarl.envs._moves import allowed_moves
+        from secmarl.rl.secure_product import SecureProduct
 
         base = env.unwrapped
         if wts is None:
@@ -77,19 +77,7 @@ class SecurityShield(BaseParallelWrapper):
         self._base = base
         self._agents = tuple(base.possible_agents)
         p = len(base.region_names)
-        self._moves = allowed_moves(base.partition, self.wts)
-        self._trans = np.zeros((len(self.wts), p, p), dtype=bool)
-        for i, w in enumerate(self.wts):
-            for tr in w.transitions:
-                self._trans[i, tr.source, tr.target] = True
-        symbols = {
-            s: k for k, s in enumerate(sorted({o for w in self.wts for o in w.observations}))
-        }
-        self._obs = np.array([[symbols[s] for s in w.observations] for w in self.wts])
-        self._secret = np.array([w.secret for w in self.wts], dtype=bool)
-        self._initial = np.zeros((len(self.wts), p), dtype=bool)
-        for i, w in enumerate(self.wts):
-            self._initial[i, list(w.initial)] = True
+        self._product = SecureProduct(base.partition, self.wts)
         self._copies = np.zeros((len(self.wts), p), dtype=bool)
         self._regions = np.zeros(len(self.wts), dtype=np.int64)
         self.interventions = 0
@@ -97,37 +85,11 @@ class SecurityShield(BaseParallelWrapper):
         self._held = np.zeros(len(self.wts), dtype=bool)
 
     # ------------------------------------------------------------------ security of a state
-    def _compatible(self, i: int, r: int) -> np.ndarray:
-        ok = self._obs[i] == self._obs[i, r]
-        if self._secret[i, r]:
-            ok = ok & ~self._secret[i]
-        return ok
-
-    def _type_b(self, regions: np.ndarray) -> bool:
-        for i, r in enumerate(regions):
-            if self._secret[i, r] and not any(
-                k != i and self._obs[k, regions[k]] == self._obs[i, r] for k in range(len(regions))
-            ):
-                return False
-        return True
-
     def _advance(self, regions: np.ndarray) -> np.ndarray:
-        return np.stack(
-            [
-                (self._copies[i] @ self._trans[i]) & self._compatible(i, int(r))
-                for i, r in enumerate(regions)
-            ]
-        )
+        return self._product.advance(self._copies, regions)
 
     def _safe(self, regions: np.ndarray) -> bool:
-        if (regions < 0).any():
-            return False
-        if np.array_equal(regions, self._regions):
-            return True
-        idx = np.arange(len(regions))
-        if not self._moves[idx, self._regions, regions].all():
-            return False
-        return self._type_b(regions) and bool(self._advance(regions).any(axis=1).all())
+        return self._product.safe(self._regions, self._copies, regions)
 
     # ------------------------------------------------------------------ prediction and QP
     def _predict(self, u: np.ndarray) -> np.ndarray:
@@ -209,9 +171,7 @@ class SecurityShield(BaseParallelWrapper):
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         observations, infos = self.env.reset(seed=seed, options=options)
         self._regions = np.array(self._base.regions, dtype=np.int64)
-        self._copies = np.stack(
-            [self._initial[i] & self._compatible(i, int(r)) for i, r in enumerate(self._regions)]
-        )
+        self._copies = self._product.initial_copies(self._regions)
         self.interventions = self.failures = 0
         self._held[:] = False
         return observations, self._infos(infos)
