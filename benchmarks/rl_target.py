@@ -6,7 +6,10 @@ never violated) with Type-A and Type-B secure in >= 80 % of 20 evaluation episod
 300 000 environment steps and 20 minutes on 2 cores.
 
 This script trains PPO inside the security shield (``--learner ppo+shield``, the default) or
-plain PPO (``--learner ppo``) with one training seed, evaluates it on ``--episodes`` seeds with
+plain PPO (``--learner ppo``), or the option-level learner (``--learner options+shield``:
+masked PPO choosing abstract moves of the planner's abstraction, flown by its QP segments,
+:mod:`secmarl.rl.options`; ``--learner options``: the same without the secure-product mask) with
+one training seed, evaluates it on ``--episodes`` seeds with
 the verifier and writes ``<out>/target.json`` (command, versions, budget, wall time, the
 summary, whether each target is met).  Run it with ``nice`` on a shared machine::
 
@@ -25,7 +28,11 @@ from pathlib import Path
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="two_drones", help="scenario (default two_drones)")
-    ap.add_argument("--learner", choices=("ppo+shield", "ppo", "ppo+sec"), default="ppo+shield")
+    ap.add_argument(
+        "--learner",
+        choices=("ppo+shield", "ppo", "ppo+sec", "options+shield", "options"),
+        default="ppo+shield",
+    )
     ap.add_argument("--steps", type=int, default=300_000, help="training steps (default 300k)")
     ap.add_argument("--episodes", type=int, default=20, help="evaluation episodes (default 20)")
     ap.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
@@ -42,7 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--unshielded",
         action="store_true",
-        help="with --checkpoint: evaluate without the shield (is the learnt policy secure alone?)",
+        help="with --checkpoint: evaluate without the shield (is the learnt policy secure alone?); "
+        "with an options learner: also evaluate the trained model without the shield "
+        "(target-unshielded.json)",
     )
     args = ap.parse_args(argv)
 
@@ -53,11 +62,13 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     config = EnvConfig(scenario=args.scenario)
     run_cfg = config.with_(
-        shield=args.learner == "ppo+shield",
+        shield=args.learner.endswith("+shield"),
         security_penalty=1.0 if args.learner == "ppo+sec" else 0.0,
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.learner.startswith("options"):
+        return _options(args, argv, run_cfg, out, started)
     if args.checkpoint is None:
         run = train(
             run_cfg,
@@ -130,6 +141,96 @@ def main(argv: list[str] | None = None) -> int:
         name = name.replace(".json", "-unshielded.json")
     (out / name).write_text(json.dumps(json_safe(result), indent=2) + "\n")
     print(json.dumps(json_safe(result), indent=2))
+    return 0
+
+
+_SUMMARY = (
+    "task_rate",
+    "secure_task_rate",
+    "laps",
+    "type_a_rate",
+    "type_b_rate",
+    "valid_rate",
+    "accepting_visits",
+    "shield_interventions",
+    "energy",
+    "return",
+)
+
+
+def _options(args: argparse.Namespace, argv, run_cfg, out: Path, started: float) -> int:
+    """Train the option-level learner, evaluate it (shielded, and unshielded if asked)."""
+    from secmarl.rl.compare import _versions
+    from secmarl.rl.evaluate import evaluate_policy, json_safe, summarize
+    from secmarl.rl.factory import make_parallel_env, scenario_and_wts
+    from secmarl.rl.options import load_option_policy
+    from secmarl.rl.options_train import train_options
+
+    if args.checkpoint is not None:
+        print("error: --checkpoint: the option-level learner keeps no checkpoints", file=sys.stderr)
+        return 2
+    run = train_options(
+        run_cfg,
+        steps=args.steps,
+        seed=args.seed,
+        out=out / args.learner.replace("+", "_"),
+        eval_freq=max(1, args.steps // args.curve_points),
+        label=args.learner,
+    )
+    trained = time.perf_counter() - started
+    scenario, wts = scenario_and_wts(run_cfg.scenario)
+    import sb3_contrib
+
+    versions = {**_versions(), "sb3_contrib": sb3_contrib.__version__}
+    command = "python benchmarks/rl_target.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    modes = [run_cfg.shield] + ([False] if args.unshielded and run_cfg.shield else [])
+    for shielded in modes:
+        t0 = time.perf_counter()
+        env = make_parallel_env(run_cfg.with_(shield=shielded))
+        try:
+            policy = load_option_policy(str(run.model_path), env, name=args.learner)
+            scores = evaluate_policy(
+                env,
+                policy,
+                scenario,
+                episodes=args.episodes,
+                seed=args.seed,
+                security="AB",
+                rollout_dir=out / ("rollouts" if shielded else "rollouts-unshielded"),
+                wts=wts,
+                scenario_ref=run_cfg.scenario,
+                name=args.learner,
+            )
+        finally:
+            env.close()
+        rec = summarize(scores)
+        seconds = trained + time.perf_counter() - t0
+        result = {
+            "command": command,
+            "versions": versions,
+            "scenario": args.scenario,
+            "learner": args.learner,
+            "steps": int(run.record["env_steps"]),
+            "decisions": int(run.record["decisions"]),
+            "seed": args.seed,
+            "episodes": args.episodes,
+            "evaluated_shielded": bool(shielded),
+            "options": run.record["options"],
+            "hyperparameters": run.record["hyperparameters"],
+            "train_seconds": round(run.seconds, 1),
+            "seconds": round(seconds, 1),
+            "targets": {
+                "task_rate>=0.8": rec["task_rate"] >= 0.8,
+                "type_a_rate>=0.8": rec["type_a_rate"] >= 0.8,
+                "type_b_rate>=0.8": rec["type_b_rate"] >= 0.8,
+                "steps<=300000": run.record["env_steps"] <= 300_000,
+                "seconds<=1200": seconds <= 1200,
+            },
+            "summary": {k: rec[k] for k in _SUMMARY},
+        }
+        name = "target.json" if shielded or not run_cfg.shield else "target-unshielded.json"
+        (out / name).write_text(json.dumps(json_safe(result), indent=2) + "\n")
+        print(json.dumps(json_safe(result), indent=2))
     return 0
 
 

@@ -48,6 +48,7 @@ Examples
 
 from __future__ import annotations
 
+import inspect
 import itertools
 import math
 from collections.abc import Mapping, Sequence
@@ -248,7 +249,8 @@ class OptionLayer:
     # ------------------------------------------------------------------ execution
     def start(self, regions: np.ndarray, target: np.ndarray) -> None:
         """Begin flying every drone's segment ``regions[i] -> target[i]``."""
-        self._segments = [w.segment(int(a), int(b)) for w, a, b in zip(self.wts, regions, target)]
+        pairs = zip(self.wts, regions, target, strict=True)
+        self._segments = [w.segment(int(a), int(b)) for w, a, b in pairs]
         self._k = 0
 
     @property
@@ -425,20 +427,23 @@ class OptionPolicy:
     """A trained option-level SB3 model acting in the ordinary parallel environment.
 
     At the start of every option (every ``control.steps`` control periods) the model picks the
-    joint move from the option-level observation; in between, the segment's inputs are applied.
-    The option-level security filter is on when the evaluation environment contains the security
-    shield (so ``--unshielded`` evaluation scores the learnt choices alone).
+    joint move from the option-level observation (a masked model with the mask of
+    :meth:`OptionLayer.mask`); in between, the segment's inputs are applied.  The security part
+    (the secure-product mask and filter) is on when the evaluation environment contains the
+    security shield, so ``--unshielded`` evaluation scores the learnt choices alone.
 
     Parameters
     ----------
     model
-        A loaded SB3 model trained on :class:`OptionEnv`.
+        A loaded SB3 model trained on :class:`OptionEnv` (``MaskablePPO`` or ``PPO``).
     parallel_env
         The evaluation environment (:func:`secmarl.rl.factory.make_parallel_env`).
     name
         Label in tables.
     secure
-        Option-level filter on/off (default: whether ``parallel_env`` is shielded).
+        Secure-product mask and filter on/off (default: whether ``parallel_env`` is shielded).
+    live
+        Also mask moves into secure dead ends (:meth:`OptionLayer.live_after`), as in training.
     deterministic
         Act by the policy's mode (default).
     """
@@ -450,14 +455,16 @@ class OptionPolicy:
         *,
         name: str = "options",
         secure: bool | None = None,
+        live: bool = True,
         deterministic: bool = True,
     ) -> None:
         wts = getattr(parallel_env, "wts", None)  # the intruder wrapper's (or shield's) WTSs
         secure = find_shield(parallel_env) is not None if secure is None else bool(secure)
-        self.layer = OptionLayer(parallel_env, wts, secure=secure)
+        self.layer = OptionLayer(parallel_env, wts, secure=secure, live=live)
         self.model = model
         self.name = name
         self.deterministic = deterministic
+        self._masked = "action_masks" in inspect.signature(model.predict).parameters
         shape = getattr(model.observation_space, "shape", None)
         n = getattr(model.action_space, "n", None)
         if shape != (self.layer.obs_size,) or n != self.layer.n_actions:
@@ -480,8 +487,12 @@ class OptionPolicy:
         layer = self.layer
         if layer.finished:
             obs = layer.observe(observations, infos, self.decisions)
-            action, _ = self.model.predict(obs, deterministic=self.deterministic)
             regions, copies = layer.state(infos)
+            kwargs = {}
+            if self._masked:
+                states = frozenset(infos[layer.agents[0]].get("nba_state", ()))
+                kwargs["action_masks"] = layer.mask(regions, copies, states)
+            action, _ = self.model.predict(obs, deterministic=self.deterministic, **kwargs)
             target = layer.targets(regions, int(np.asarray(action).reshape(-1)[0]))
             if layer.secure:
                 target, changed = layer.filter(regions, copies, target)
@@ -491,3 +502,42 @@ class OptionPolicy:
         x = np.stack([np.asarray(infos[a]["x"], dtype=float) for a in layer.agents])
         u = layer.inputs(x)
         return {a: u[i] for i, a in enumerate(layer.agents) if a in observations}
+
+
+def load_option_policy(path: str, parallel_env: Any, *, name: str | None = None) -> OptionPolicy:
+    """:class:`OptionPolicy` of a model saved by :func:`secmarl.rl.options_train.train_options`.
+
+    Raises
+    ------
+    InputError
+        Missing file or not a model of the option-level learner.
+    """
+    from pathlib import Path
+
+    from secmarl.rl.options_train import require_maskable_ppo
+    from secmarl.rl.policies import read_train_record
+
+    if not Path(path).is_file():
+        raise InputError("no such model file", file=str(path), field="policy")
+    record = read_train_record(path) or {}
+    options = record.get("options") or {}
+    algo = record.get("algo", "maskable_ppo")
+    try:
+        if algo == "maskable_ppo":
+            model = require_maskable_ppo().load(str(path), device="cpu")
+        else:
+            from secmarl.rl.policies import load_model
+
+            model = load_model(path, algo)
+    except InputError:
+        raise
+    except Exception as err:  # SB3 raises many kinds for a wrong algorithm or a bad zip
+        raise InputError(
+            f"not a model of the option-level learner ({err})", file=str(path), field="policy"
+        ) from err
+    return OptionPolicy(
+        model,
+        parallel_env,
+        name=name or Path(path).stem,
+        live=bool(options.get("live", True)),
+    )

@@ -209,11 +209,11 @@ def load_model(path: str | Path, algo: str | None = None) -> Any:
 
 
 def model_spec_kind(spec: str) -> str:
-    """``"reference"``, ``"random"``, ``"shared"``, ``"per-agent"``, ``"callable"`` or
-    ``"centralized"`` (a model path) for a ``--policy`` value."""
+    """``"reference"``, ``"random"``, ``"shared"``, ``"per-agent"``, ``"options"``,
+    ``"callable"`` or ``"centralized"`` (a model path) for a ``--policy`` value."""
     if spec in ("reference", "random"):
         return spec
-    for kind in ("shared", "per-agent"):
+    for kind in ("shared", "per-agent", "options"):
         if spec.startswith(kind + ":"):
             return kind
     if Path(spec).is_dir() and (Path(spec) / "rllib_checkpoint.json").is_file():
@@ -234,7 +234,7 @@ def spec_model_path(spec: str) -> str | None:
     kind = model_spec_kind(spec)
     if kind in ("centralized", "rllib"):
         return spec
-    if kind == "shared":
+    if kind in ("shared", "options"):
         return spec.partition(":")[2]
     if kind == "per-agent":
         first = spec.partition(":")[2].split(",")[0]
@@ -251,7 +251,9 @@ def load_policy(spec: str, parallel_env: Any, *, scenario: str, security: str | 
         ``"reference"``, ``"random"``, the path of a model zip saved by ``secmarl rl train``
         (centralized), ``"shared:PATH"`` (one SB3 model acting for every drone on its own
         observation, e.g. from :func:`secmarl.rl.shared.train_shared`),
-        ``"per-agent:AGENT=PATH,..."`` (one model per drone) or ``"module:callable"`` (a
+        ``"per-agent:AGENT=PATH,..."`` (one model per drone), ``"options:PATH"`` (the
+        option-level learner of :mod:`secmarl.rl.options`; a plain PATH whose ``train.json``
+        says ``controller: "options"`` is the same) or ``"module:callable"`` (a
         user's policy, see :func:`secmarl.rl.shared.callable_policy`) or an RLlib checkpoint
         folder from ``secmarl rl train --engine rllib``.
     parallel_env
@@ -273,6 +275,13 @@ def load_policy(spec: str, parallel_env: Any, *, scenario: str, security: str | 
         from secmarl.rl.shared import load_decentralized
 
         return load_decentralized(spec, parallel_env)
+    if kind == "options" or (
+        kind == "centralized" and (read_train_record(spec) or {}).get("controller") == "options"
+    ):
+        from secmarl.rl.options import load_option_policy
+
+        path = spec.partition(":")[2] if kind == "options" else spec
+        return load_option_policy(path, parallel_env)
     if kind == "callable":
         from secmarl.rl.shared import callable_policy
 
