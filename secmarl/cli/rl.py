@@ -117,6 +117,14 @@ def register(subparsers: Any) -> None:
         "ray://HOST:10001); default: start a local Ray instance",
     )
     tr.add_argument(
+        "--controller",
+        choices=("centralized", "options"),
+        default="centralized",
+        help="sb3: centralized (default: one controller's continuous inputs for all drones) or "
+        "options (masked PPO choosing abstract moves of the planner's abstraction, flown by "
+        "its QP segments; needs sb3-contrib; --steps counts control periods)",
+    )
+    tr.add_argument(
         "--algo",
         choices=("ppo", "sac", "td3"),
         default="ppo",
@@ -301,6 +309,22 @@ def _train(args: argparse.Namespace) -> int:
         )
         print(f"checkpoint: {checkpoint}")
         print(f"record: {checkpoint.parent / 'train.json'}")
+        return 0
+    if args.controller == "options":
+        from secmarl.rl.options_train import train_options
+
+        if args.engine != "sb3" or args.algo != "ppo":
+            raise InputError("the options controller trains masked PPO with sb3", field="--algo")
+        result = train_options(
+            config,
+            steps=args.steps,
+            seed=args.seed,
+            out=args.out or "rl_runs/options",
+            eval_freq=args.eval_freq,
+        )
+        print(f"model: {result.model_path}")
+        print(f"record: {result.out / 'train.json'}")
+        print(f"  ({result.seconds:.1f} s, {result.record['decisions']} decisions)")
         return 0
     out = args.out or f"rl_runs/{args.algo}"
     result = train(

@@ -184,10 +184,11 @@ def train_options(
                 rows.append(_curve(self.model, config, seed, eval_episodes, option_env.env_steps))
                 write_curve()
                 self.next = option_env.env_steps + curve_freq
-            return True
+            return option_env.env_steps < steps  # the budget, exactly (not a rollout multiple)
 
     started = time.perf_counter()
-    model.learn(total_timesteps=decisions, callback=Curve())
+    # the callback stops collecting at the budget; the last, partial rollout is not trained on
+    model.learn(total_timesteps=decisions + int(params["n_steps"]), callback=Curve())
     seconds = time.perf_counter() - started
     if curve_freq and (not rows or rows[-1]["steps"] < option_env.env_steps):
         rows.append(_curve(model, config, seed, eval_episodes, option_env.env_steps))
