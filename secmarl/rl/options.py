@@ -84,9 +84,10 @@ class OptionLayer:
     secure
         Replace joint moves that leave the secure product (see the module docstring).
     live
-        :meth:`mask` also removes the moves after which no accepting cycle of the Type-B secure
-        product (:func:`secure_potential`) is reachable any more: moves that violate the task's
-        safety part (the obstacle) or lead into a secure dead end.
+        With ``secure``: :meth:`mask` also removes the moves after which no accepting cycle of
+        the Type-B secure product (:func:`secure_potential`) is reachable any more, moves that
+        violate the task's safety part (the obstacle) or lead into a secure dead end.  Part of
+        the shield: without ``secure`` it is off (the secure product would mask insecure moves).
     """
 
     def __init__(
@@ -108,7 +109,7 @@ class OptionLayer:
         self.agents = tuple(base.possible_agents)
         self.region_names = tuple(base.region_names)
         self.secure = bool(secure)
-        self.live = bool(live)
+        self.live = bool(live) and self.secure
         self.product = SecureProduct(base.partition, self.wts)
         M, p = len(self.agents), len(self.region_names)
         #: ``choices[i][r]``: drone ``i``'s targets from region ``r``, stay first
@@ -212,9 +213,10 @@ class OptionLayer:
     ) -> np.ndarray:
         """``mask[a]``: joint action ``a`` is a distinct move that the layer allows.
 
-        Allowed: every move with ``secure`` off, else the moves that stay in the secure product;
-        with ``live`` (and the tracked automaton ``states`` given) only those after which an
-        accepting cycle is still reachable.  Never empty: if nothing else is allowed, staying is.
+        Allowed: every move with ``secure`` off, else the moves that stay in the secure product
+        and, with ``live`` (and the tracked automaton ``states`` given), after which an accepting
+        cycle of the secure product is still reachable.  Never empty: if nothing else is
+        allowed, staying is.
         """
         out = np.zeros(self.n_actions, dtype=bool)
         per = [range(len(self.choices[i][regions[i]])) for i in range(len(self.agents))]

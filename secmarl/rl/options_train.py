@@ -50,7 +50,7 @@ OPTION_HYPERPARAMETERS: dict[str, Any] = {
     "learning_rate": 1e-3,
     "gamma": 0.9,
     "gae_lambda": 0.9,
-    "ent_coef": 0.01,
+    "ent_coef": 0.05,
 }
 
 
@@ -153,7 +153,8 @@ def train_options(
     if os.path.isfile(config.scenario):
         config = config.with_(scenario=os.path.abspath(config.scenario))
     set_random_seed(seed)
-    option_env = OptionEnv(config, live=live)
+    # the secure distance shapes the shielded learner; an unshielded one gets the env's reward
+    option_env = OptionEnv(config, live=live, shaping="secure" if config.shield else "env")
     env = Monitor(option_env)
     env.reset(seed=seed)
     params = dict(OPTION_HYPERPARAMETERS)
@@ -213,8 +214,10 @@ def train_options(
         "controller": "options",
         "options": {
             "segment_steps": int(per),
-            "mask": ("secure" if config.shield else "moves") + ("+live" if live else ""),
-            "live": bool(live),
+            "mask": "secure+live"
+            if option_env.layer.live
+            else ("secure" if config.shield else "moves"),
+            "live": bool(option_env.layer.live),
             "shaping": option_env.shaping,
             "end_when_violated": option_env.end_when_violated,
         },
