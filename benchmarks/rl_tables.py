@@ -64,18 +64,21 @@ def _target_section(targets: list[dict], machine: str, date: str) -> list[str]:
         lines.append(f"* `{t['command']}` (evaluated {how} the shield): {verdict}; {versions}.")
     lines += [
         "",
-        f"Measured {date} on {machine}. `wall time` = training time up to the evaluated "
-        "model (SB3's `time/time_elapsed`) plus the evaluation.",
+        f"Measured {date} on {machine}. `steps` = environment steps (control periods) of "
+        "training; `wall time` = training time up to the evaluated model (SB3's "
+        "`time/time_elapsed`, or the option learner's training timer) plus the evaluation.",
         "",
-        "| learner | evaluated | steps | episodes | task rate | secure task | verified laps | "
-        "Type-A | Type-B | valid run | shield interventions | energy | wall time |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| learner | training seed | evaluated | steps | episodes | task rate | secure task | "
+        "verified laps | Type-A | Type-B | valid run | shield interventions | energy | "
+        "wall time |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for t in targets:
         s = t["summary"]
         si = s.get("shield_interventions")
         lines.append(
-            f"| {t['learner']} | {'shielded' if t.get('evaluated_shielded') else 'unshielded'} | "
+            f"| {t['learner']} | {t.get('seed', 0)} | "
+            f"{'shielded' if t.get('evaluated_shielded') else 'unshielded'} | "
             f"{t['steps']} | {t['episodes']} | {pct(s['task_rate'])} | "
             f"{pct(s['secure_task_rate'])} | {s['laps']:.3g} | {pct(s['type_a_rate'])} | "
             f"{pct(s['type_b_rate'])} | {pct(s['valid_rate'])} | "

@@ -53,6 +53,19 @@ def main(argv: list[str] | None = None) -> int:
         "with an options learner: also evaluate the trained model without the shield "
         "(target-unshielded.json)",
     )
+    ap.add_argument(
+        "--no-live",
+        action="store_true",
+        help="options learners: mask only the moves that leave the secure product, not the "
+        "secure dead ends (ablation)",
+    )
+    ap.add_argument(
+        "--ent-coef",
+        type=float,
+        default=None,
+        metavar="C",
+        help="options learners: entropy coefficient (default that of OPTION_HYPERPARAMETERS)",
+    )
     args = ap.parse_args(argv)
 
     from secmarl.rl.compare import _versions, evaluate_specs
@@ -174,7 +187,9 @@ def _options(args: argparse.Namespace, argv, run_cfg, out: Path, started: float)
         steps=args.steps,
         seed=args.seed,
         out=out / args.learner.replace("+", "_"),
+        live=not args.no_live,
         eval_freq=max(1, args.steps // args.curve_points),
+        hyperparameters=None if args.ent_coef is None else {"ent_coef": args.ent_coef},
         label=args.learner,
     )
     trained = time.perf_counter() - started

@@ -69,7 +69,7 @@ def require_maskable_ppo() -> Any:
     return MaskablePPO
 
 
-def _curve(model: Any, config: EnvConfig, seed: int, episodes: int, steps: int) -> dict:
+def _curve(model: Any, config: EnvConfig, seed: int, episodes: int, steps: int, live: bool) -> dict:
     from secmarl.rl.evaluate import evaluate_policy, summarize
     from secmarl.rl.options import OptionPolicy
     from secmarl.rl.train import CURVE_FIELDS, CURVE_SEED_OFFSET
@@ -77,7 +77,7 @@ def _curve(model: Any, config: EnvConfig, seed: int, episodes: int, steps: int) 
     scenario, wts = scenario_and_wts(config.scenario)
     env = make_parallel_env(config.with_(security_penalty=0.0))
     try:
-        policy = OptionPolicy(model, env, name="curve", live=True)
+        policy = OptionPolicy(model, env, name="curve", live=live)
         scores = evaluate_policy(
             env,
             policy,
@@ -182,7 +182,9 @@ def train_options(
 
         def _on_step(self) -> bool:
             if curve_freq and option_env.env_steps >= self.next:
-                rows.append(_curve(self.model, config, seed, eval_episodes, option_env.env_steps))
+                rows.append(
+                    _curve(self.model, config, seed, eval_episodes, option_env.env_steps, live)
+                )
                 write_curve()
                 self.next = option_env.env_steps + curve_freq
             return option_env.env_steps < steps  # the budget, exactly (not a rollout multiple)
@@ -192,7 +194,7 @@ def train_options(
     model.learn(total_timesteps=decisions + int(params["n_steps"]), callback=Curve())
     seconds = time.perf_counter() - started
     if curve_freq and (not rows or rows[-1]["steps"] < option_env.env_steps):
-        rows.append(_curve(model, config, seed, eval_episodes, option_env.env_steps))
+        rows.append(_curve(model, config, seed, eval_episodes, option_env.env_steps, live))
         write_curve()
     model_path = out_dir / "model.zip"
     with atomic_path(model_path, suffix=".zip") as tmp:
