@@ -8,6 +8,13 @@ benchmark's ``target.json`` (``benchmarks/rl_target.py``), and replaces the text
         [--target /tmp/rl_target/target.json] [--machine "2 shared cores, loaded"] [--check]
 
 ``--check`` exits 1 if the file would change (for CI or review), without writing.
+
+``--block options`` fills the block ``<!-- rl-tables-options:begin -->`` ...
+``<!-- rl-tables-options:end -->`` instead, with the target table alone (no ``--compare``): the
+option-level learner's runs, measured on another date than the recorded compare run::
+
+    python benchmarks/rl_tables.py --block options --target T1.json --target T2.json \
+        --date 2026-12-19 --machine "..." [--title "..."]
 """
 
 from __future__ import annotations
@@ -52,11 +59,13 @@ def _compare_section(data: dict, machine: str, date: str) -> list[str]:
     ]
 
 
-def _target_section(targets: list[dict], machine: str, date: str) -> list[str]:
+def _target_section(
+    targets: list[dict], machine: str, date: str, title: str = "Target benchmark (issue 15)"
+) -> list[str]:
     def pct(x):
         return "–" if x is None else f"{100 * x:.0f}%"
 
-    lines = ["### Target benchmark (issue 15)", ""]
+    lines = [f"### {title}", ""]
     for t in targets:
         versions = ", ".join(f"{k} {v}" for k, v in t.get("versions", {}).items())
         verdict = ", ".join(f"{k}: {'met' if v else 'NOT met'}" for k, v in t["targets"].items())
@@ -77,7 +86,7 @@ def _target_section(targets: list[dict], machine: str, date: str) -> list[str]:
         s = t["summary"]
         si = s.get("shield_interventions")
         lines.append(
-            f"| {t['learner']} | {t.get('seed', 0)} | "
+            f"| {_learner(t)} | {t.get('seed', 0)} | "
             f"{'shielded' if t.get('evaluated_shielded') else 'unshielded'} | "
             f"{t['steps']} | {t['episodes']} | {pct(s['task_rate'])} | "
             f"{pct(s['secure_task_rate'])} | {s['laps']:.3g} | {pct(s['type_a_rate'])} | "
@@ -89,9 +98,24 @@ def _target_section(targets: list[dict], machine: str, date: str) -> list[str]:
     return lines
 
 
+def _learner(t: dict) -> str:
+    """The learner's label; an option learner's with its mask and entropy coefficient."""
+    if "options" not in t:
+        return t["learner"]
+    ent = t.get("hyperparameters", {}).get("ent_coef")
+    return f"{t['learner']} (mask {t['options']['mask']}, ent_coef {ent})"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--compare", required=True, help="comparison.json of secmarl rl compare")
+    ap.add_argument("--compare", default=None, help="comparison.json of secmarl rl compare")
+    ap.add_argument(
+        "--block",
+        choices=("main", "options"),
+        default="main",
+        help="main: the compare run and its targets (default); options: a target table alone",
+    )
+    ap.add_argument("--title", default=None, help="heading of the target table")
     ap.add_argument(
         "--target",
         action="append",
@@ -103,18 +127,33 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--doc", default=str(DOC), help="the Markdown file to update")
     ap.add_argument("--check", action="store_true", help="exit 1 if the doc would change")
     args = ap.parse_args(argv)
-    lines = _compare_section(json.loads(Path(args.compare).read_text()), args.machine, args.date)
+    begin, end = BEGIN, END
+    lines: list[str] = []
+    if args.block == "main":
+        if args.compare is None:
+            print("error: --compare: required for the main block", file=sys.stderr)
+            return 2
+        lines = _compare_section(
+            json.loads(Path(args.compare).read_text()), args.machine, args.date
+        )
+    else:
+        begin = BEGIN.replace("rl-tables", "rl-tables-options")
+        end = END.replace("rl-tables", "rl-tables-options")
+        if not args.target:
+            print("error: --target: at least one for the options block", file=sys.stderr)
+            return 2
     if args.target:
         targets = [json.loads(Path(t).read_text()) for t in args.target]
-        lines += _target_section(targets, args.machine, args.date)
+        title = args.title or "Target benchmark (issue 15)"
+        lines += _target_section(targets, args.machine, args.date, title)
     doc = Path(args.doc)
     text = doc.read_text()
-    if BEGIN not in text or END not in text:
-        print(f"error: {doc} has no {BEGIN} ... {END} block", file=sys.stderr)
+    if begin not in text or end not in text:
+        print(f"error: {doc} has no {begin} ... {end} block", file=sys.stderr)
         return 2
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    new = head + BEGIN + "\n" + "\n".join(lines) + END + tail
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    new = head + begin + "\n" + "\n".join(lines) + end + tail
     if args.check:
         return int(new != text)
     doc.write_text(new)

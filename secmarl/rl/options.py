@@ -31,8 +31,10 @@ elapsed fraction of the episode's decisions.
 would leave the secure product (:class:`secmarl.rl.secure_product.SecureProduct`: a move of the
 abstraction, Type-B, non-empty copy sets) is replaced by holding the smallest set of its
 switching drones, the rule of the low-level shield (:mod:`secmarl.rl.shield`) applied to the
-abstract move before it is flown.  :meth:`OptionLayer.mask` gives the secure joint moves as an
-action mask.
+abstract move before it is flown.  :meth:`OptionLayer.mask` gives the allowed joint moves as an
+action mask for masked policy-gradient learners (:mod:`secmarl.rl.options_train`); with
+``live=True`` it also removes the moves after which no accepting cycle of the Type-B secure
+product is reachable (:func:`secure_potential`), such as entering the obstacle.
 
 Examples
 --------
@@ -40,7 +42,7 @@ Examples
 >>> env = OptionEnv(EnvConfig(shield=True))
 >>> obs, info = env.reset(seed=0)
 >>> env.action_space, obs.shape
-(Discrete(25), (49,))
+(Discrete(25), (38,))
 >>> obs, reward, terminated, truncated, info = env.step(0)  # both drones stay
 >>> info["env_steps"], info["regions"]
 (40, ['q4', 'q4'])
