@@ -162,44 +162,61 @@ def test_option_env_counts_control_periods_and_ends_a_violated_task():
     assert obs.shape == env.observation_space.shape and env.observation_space.contains(obs)
 
 
-def test_train_then_eval_cli(tmp_path):
-    pytest.importorskip("sb3_contrib")
+def _cli_json(argv):
     from secmarl.cli import main
-    from secmarl.rl.options_train import train_options
 
-    run = train_options(
-        EnvConfig(shield=True),
-        steps=960,
-        seed=0,
-        out=tmp_path / "opt",
-        eval_freq=0,
-        hyperparameters={"n_steps": 12, "batch_size": 12, "n_epochs": 1},
-    )
-    assert run.record["controller"] == "options" and run.record["env_steps"] == 960
     buf = io.StringIO()
     mp = pytest.MonkeyPatch()
     mp.setattr(sys, "stdout", buf)
     try:
-        code = main(
-            [
-                "rl",
-                "eval",
-                "--policy",
-                f"options:{run.model_path}",
-                "--policy",
-                str(run.model_path),
-                "--episodes",
-                "1",
-                "--json",
-            ]
-        )
+        code = main(argv)
     finally:
         mp.undo()
+    return code, buf.getvalue()
+
+
+def test_train_then_eval_cli(tmp_path):
+    pytest.importorskip("sb3_contrib")
+    out = tmp_path / "opt"
+    code, _ = _cli_json(
+        ["rl", "train", "--controller", "options", "--shield", "--steps", "480"]
+        + ["--eval-freq", "0", "--out", str(out)]
+    )
     assert code == 0
-    policies = json.loads(buf.getvalue())["policies"]
-    a, b = policies.values()
+    record = json.loads((out / "train.json").read_text())
+    assert record["controller"] == "options" and record["env_steps"] == 480
+    assert record["decisions"] == 12 and record["options"]["mask"] == "secure+live"
+    model = out / "model.zip"
+    code, text = _cli_json(
+        ["rl", "eval", "--policy", f"options:{model}", "--policy", str(model)]
+        + ["--episodes", "1", "--json"]
+    )
+    assert code == 0
+    a, b = json.loads(text)["policies"].values()
     assert a["type_b_rate"] == b["type_b_rate"] == 1.0  # shielded: secure whatever it learnt
     assert a["return"] == b["return"]  # both specs load the same option policy
+
+
+def test_secure_distance_restricts_the_plain_one():
+    from secmarl.envs.shaping import AbstractionPotential
+    from secmarl.rl.options import secure_potential
+
+    sc, wts = scenario_and_wts("two_drones")
+    layer = OptionLayer(make_parallel_env(EnvConfig()), wts, secure=True)
+    secure = secure_potential(layer)
+    plain = AbstractionPotential.build(wts, layer.task_automaton)
+    everything = AbstractionPotential.build(
+        wts, layer.task_automaton, keep=np.ones(len(layer.region_names) ** 2, dtype=bool)
+    )
+    assert np.array_equal(everything.distance, plain.distance)
+    assert np.all(secure.distance >= plain.distance)
+    q = {n: k for k, n in enumerate(layer.region_names)}
+    start = frozenset(layer.task_automaton.initial)
+    # from the start, the secure route is longer than the plain one (d = 7, docs/rl.md)
+    assert plain.abstract_distance([q["q4"], q["q4"]], start) == 7
+    assert secure.abstract_distance([q["q4"], q["q4"]], start) > 7
+    # a Type-B insecure global state (drone 1 alone in the secret q1) has no secure distance
+    assert not np.isfinite(secure.abstract_distance([q["q1"], q["q6"]], start))
 
 
 def test_eval_of_a_missing_option_model_names_the_field(capsys, tmp_path):
