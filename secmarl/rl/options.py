@@ -390,7 +390,8 @@ class OptionEnv(gymnasium.Env):
         base = self.env.unwrapped
         phi0 = psi0 = 0.0
         if self._psi is not None:
-            phi0, psi0 = base._phi, self._psi.potential(regions, base.leaders)
+            phi0 = float(self._infos[layer.agents[0]]["potential"])
+            psi0 = self._psi.potential(regions, base.leaders)
         total, steps, terminated, truncated = 0.0, 0, False, False
         while not layer.finished and self.env.agents:
             x = np.stack([np.asarray(self._infos[a]["x"], dtype=float) for a in layer.agents])
@@ -407,7 +408,8 @@ class OptionEnv(gymnasium.Env):
             now = layer.state(self._infos)[0]
             M = len(layer.agents)
             psi1 = self._psi.potential(now, base.leaders)
-            total += M * ((base._phi - phi0) + (psi0 - psi1))
+            phi1 = float(self._infos[layer.agents[0]]["potential"])
+            total += M * ((phi1 - phi0) + (psi0 - psi1))
         violated = not self._infos[layer.agents[0]].get("nba_state", [0])
         if violated and self.end_when_violated:
             terminated = True
