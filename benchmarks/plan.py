@@ -189,6 +189,9 @@ KERNEL_CONFIGS = {
     "compiled": ("auto", "compiled", "cycle"),
     "python": ("auto", "python", "cycle"),
     "legacy": ("legacy", "python", "plain"),
+    # the kernels alone on large searches: both with the plain bound
+    "compiled-plain": ("auto", "compiled", "plain"),
+    "python-plain": ("auto", "python", "plain"),
 }
 
 
@@ -362,8 +365,8 @@ def _compare_kernels(args) -> int:
     head = ["case", "agents x regions"]
     for n in names:
         head += [f"{n}: CPU s", "peak MB", "states"]
-    others = [n for n in names if n != "compiled"] if "compiled" in names else []
-    head += ["J (all equal)"] + [f"{n} / compiled" for n in others]
+    others = names[1:]  # ratios against the first configuration
+    head += ["J (all equal)"] + [f"{n} / {names[0]}" for n in others]
     print("| " + " | ".join(head) + " |")
     print("|---|---|" + "---:|" * (3 * len(names) + 1 + len(others)))
     sys.stdout.flush()
@@ -386,7 +389,7 @@ def _compare_kernels(args) -> int:
         row.append(
             " / ".join(f"{c:.4f}" for c in sorted(costs)) + ("" if len(costs) < 2 else " (differ)")
         )
-        base = runs.get("compiled", {})
+        base = runs[names[0]]
         for n in others:
             r = runs[n]
             if base.get("ok") and r.get("ok"):
@@ -422,8 +425,9 @@ def main(argv=None) -> int:
         "--configs",
         nargs="+",
         choices=list(KERNEL_CONFIGS),
-        default=list(KERNEL_CONFIGS),
-        help="configurations of --baseline kernels (default: all)",
+        default=["compiled", "python", "legacy"],
+        help="configurations of --baseline kernels (default: compiled python legacy); CPU "
+        "ratios are against the first",
     )
     args = ap.parse_args(argv)
     baseline = "none" if args.fast_only else args.baseline
