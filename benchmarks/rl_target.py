@@ -131,21 +131,7 @@ def main(argv: list[str] | None = None) -> int:
             "steps<=300000": steps <= 300_000,
             "seconds<=1200": train_seconds + seconds <= 1200,
         },
-        "summary": {
-            k: rec[k]
-            for k in (
-                "task_rate",
-                "secure_task_rate",
-                "laps",
-                "type_a_rate",
-                "type_b_rate",
-                "valid_rate",
-                "accepting_visits",
-                "shield_interventions",
-                "energy",
-                "return",
-            )
-        },
+        "summary": {k: rec[k] for k in _SUMMARY},
     }
     from secmarl.rl.evaluate import json_safe
 

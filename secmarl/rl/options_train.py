@@ -30,13 +30,13 @@ import csv
 import json
 import os
 import time
-from pathlib import Path
 from typing import Any
 
 from secmarl._atomic import atomic_path
 from secmarl.errors import InputError
 from secmarl.rl._deps import require_sb3, require_torch
 from secmarl.rl.factory import EnvConfig, make_parallel_env, scenario_and_wts
+from secmarl.rl.train import output_folder
 
 __all__ = ["train_options", "OPTION_HYPERPARAMETERS", "require_maskable_ppo"]
 
@@ -145,11 +145,7 @@ def train_options(
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.utils import set_random_seed
 
-    out_dir = Path(out)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise InputError(f"cannot create output folder: {err.strerror}", file=str(out)) from err
+    out_dir = output_folder(out)
     if os.path.isfile(config.scenario):
         config = config.with_(scenario=os.path.abspath(config.scenario))
     set_random_seed(seed)

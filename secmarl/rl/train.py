@@ -153,6 +153,16 @@ def _learning_curve_callback(**kwargs: Any) -> Any:
     return VerifiedCurve(**kwargs)
 
 
+def output_folder(out: str | Path) -> Path:
+    """``out`` as a folder that exists (created with its parents), or an :class:`InputError`."""
+    out_dir = Path(out)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InputError(f"cannot create output folder: {err.strerror}", file=str(out)) from err
+    return out_dir
+
+
 def train(
     config: EnvConfig,
     *,
@@ -216,11 +226,7 @@ def train(
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.utils import set_random_seed
 
-    out_dir = Path(out)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise InputError(f"cannot create output folder: {err.strerror}", file=str(out)) from err
+    out_dir = output_folder(out)
     if progress_bar and not (importlib.util.find_spec("tqdm") and importlib.util.find_spec("rich")):
         progress_bar = False
 
