@@ -20,6 +20,7 @@ C++ compiler the install skips it and the planner falls back to the Python kerne
 from __future__ import annotations
 
 import math
+import warnings
 from typing import TYPE_CHECKING
 
 from secmarl._budget import current as current_budget
@@ -27,10 +28,22 @@ from secmarl._budget import current as current_budget
 if TYPE_CHECKING:
     from secmarl._fast import _Found, _Model
 
+_ABI = 1  # the interface of secmarl/_kernel.cpp this module speaks (its ABI constant)
+
 try:
     from secmarl import _kernel
 except ImportError:  # built without a compiler: the Python kernel is used
     _kernel = None
+    _MISSING = "secmarl._kernel is not built (no C++ compiler at install time)"
+else:
+    _MISSING = None
+    if getattr(_kernel, "ABI", None) != _ABI:  # an .so left from an older _kernel.cpp
+        _MISSING = (
+            "secmarl._kernel was built from an older secmarl/_kernel.cpp; "
+            "run `pip install -e .` again to rebuild it"
+        )
+        warnings.warn(f"{_MISSING} (the Python kernel is used meanwhile)", stacklevel=2)
+        _kernel = None
 
 __all__ = ["AVAILABLE", "search", "unsupported"]
 
@@ -45,7 +58,7 @@ def unsupported(model: _Model) -> str | None:
     from secmarl._fast import _Model
 
     if _kernel is None:
-        return "secmarl._kernel is not built (no C++ compiler at install time)"
+        return _MISSING
     if type(model) is not _Model:
         return f"{type(model).__name__} (crossing 'any-order') is searched in Python"
     M, p = model.M, model.p

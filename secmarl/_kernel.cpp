@@ -930,4 +930,14 @@ PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
 
 }  // namespace
 
-PyMODINIT_FUNC PyInit__kernel(void) { return PyModule_Create(&module); }
+// Bump with every change of search()'s spec or result (secmarl/_compiled.py checks it).
+constexpr int ABI = 1;
+
+PyMODINIT_FUNC PyInit__kernel(void) {
+  PyObject* m = PyModule_Create(&module);
+  if (m && PyModule_AddIntConstant(m, "ABI", ABI) < 0) {
+    Py_DECREF(m);
+    return nullptr;
+  }
+  return m;
+}

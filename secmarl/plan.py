@@ -449,14 +449,10 @@ def plan(
     if kernel not in _KERNELS:
         raise InputError(f"must be one of {', '.join(_KERNELS)}, not {kernel!r}", field="kernel")
     if kernel == "compiled":
-        from secmarl._compiled import AVAILABLE
+        from secmarl._compiled import _MISSING, AVAILABLE
 
         if not AVAILABLE:
-            raise InputError(
-                "the compiled kernel is not built (no C++ compiler when secmarl was installed);"
-                " use kernel 'python' or 'auto'",
-                field="kernel",
-            )
+            raise InputError(f"{_MISSING}; use kernel 'python' or 'auto'", field="kernel")
     if crossing != "synchronous" and (algorithm != "fast" or objective != "lasso"):
         raise InputError(
             "crossing 'any-order' needs the fast algorithm and objective 'lasso'", field="crossing"

@@ -130,3 +130,28 @@ def test_plan_kernels_agree_on_the_case_study():
 def test_bad_kernel_name_is_an_input_error():
     with pytest.raises(InputError, match="kernel"):
         plan("two_drones", kernel="numba")
+
+
+def test_a_stale_build_is_not_used(monkeypatch):
+    """An .so built from an older _kernel.cpp (another ABI) falls back to Python, with a warning
+    that says how to rebuild; ``kernel="compiled"`` is then an input error naming it."""
+    import importlib
+    import sys
+    import types
+
+    import secmarl
+
+    stale = types.ModuleType("secmarl._kernel")  # no ABI constant: an older build
+    monkeypatch.setitem(sys.modules, "secmarl._kernel", stale)
+    monkeypatch.setattr(secmarl, "_kernel", stale, raising=False)
+    try:
+        with pytest.warns(UserWarning, match="pip install -e"):
+            mod = importlib.reload(_compiled)
+        assert not mod.AVAILABLE and "older" in mod._MISSING
+        with pytest.raises(InputError, match="older"):
+            plan("two_drones", kernel="compiled")
+        assert plan("two_drones", kernel="auto").stats.kernel == "python"
+    finally:
+        monkeypatch.undo()
+        importlib.reload(_compiled)
+    assert _compiled.AVAILABLE
