@@ -151,3 +151,17 @@ def test_plan_rejects_bad_arguments(kwargs, field):
     with pytest.raises(InputError) as err:
         plan(load_scenario("example1"), **kwargs)
     assert err.value.field == field
+
+
+def test_running_out_of_memory_exits_2_without_a_traceback(capsys, monkeypatch):
+    """A search that outgrows the machine (the compiled kernel raises MemoryError on bad_alloc)
+    is reported like any other bad input: exit 2, a message that says what to bound."""
+    import secmarl.plan
+
+    def exhausted(*args, **kwargs):
+        raise MemoryError
+
+    monkeypatch.setattr(secmarl.plan, "plan", exhausted)
+    assert main(["plan", "two_drones"]) == 2
+    err = capsys.readouterr().err
+    assert "out of memory" in err and "--max-states" in err and "Traceback" not in err

@@ -62,6 +62,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except MemoryError:  # the work outgrew the machine (e.g. a search past its budget's reach)
+        print(
+            f"secmarl {args.command}: error: out of memory; bound the work (for plan:"
+            " --max-states, --timeout) or simplify the input",
+            file=sys.stderr,
+        )
+        return 2
     except BrokenPipeError:  # output piped into `head` and closed early
         _silence_stdout()
         return 0
