@@ -26,7 +26,13 @@ from scipy.sparse.csgraph import dijkstra
 
 from secmarl.labels import split_proposition
 
-__all__ = ["Relaxation", "accepting_cycle_bound", "relaxed_holds"]
+__all__ = [
+    "Relaxation",
+    "accepting_cycle_bound",
+    "cheapest_closed_walk",
+    "cycle_shares",
+    "relaxed_holds",
+]
 
 _INF = math.inf
 _WORK_LIMIT = 50_000_000  # sources x relaxation nodes above which the bound is skipped
@@ -161,24 +167,28 @@ class Relaxation:
         return walks
 
 
-def _cheapest_accepting_cycle(automaton, i: int, labels, succ) -> float:
-    """Cheapest closed walk of agent ``i``'s relaxation through an accepting node (0 when too
-    large to compute)."""
-    walks = Relaxation(automaton, i, labels, succ).closed_walks()
+def cheapest_closed_walk(walks: dict[int, float] | None) -> float:
+    """The cheapest of :meth:`Relaxation.closed_walks` (0 when they were too large to compute,
+    inf when there are none)."""
     if walks is None:
         return 0.0
     return min(walks.values(), default=_INF)
 
 
-def accepting_cycle_bound(wts, parts: Sequence, succ) -> list[float]:
-    """Per-agent lower bounds on the cost of a product cycle through an accepting product state.
-
-    ``parts``: the task's automata (one, or the classes of a
-    :class:`secmarl.conjuncts.ProductAutomaton`, each of which must accept on every such
-    cycle); ``succ[i][r]``: agent ``i``'s moves.  Per agent the largest over the parts of the
-    cheapest accepting closed walk of its relaxation (the module doc); the bound is their sum.
-    """
+def cycle_shares(relaxations: Sequence[Sequence[Relaxation]]) -> list[float]:
+    """Per-agent lower bounds on the cost of a product cycle through an accepting product state,
+    from ``relaxations[j][i]``: agent ``i``'s relaxation of the task's automaton ``j`` (one, or
+    the classes of a :class:`secmarl.conjuncts.ProductAutomaton`, each of which must accept on
+    every such cycle).  Per agent the largest over the automata of the cheapest accepting closed
+    walk of its relaxation (the module doc); the bound is their sum."""
     return [
-        max(_cheapest_accepting_cycle(a, i, w.labels, succ[i]) for a in parts)
-        for i, w in enumerate(wts)
+        max(cheapest_closed_walk(part[i].closed_walks()) for part in relaxations)
+        for i in range(len(relaxations[0]))
     ]
+
+
+def accepting_cycle_bound(wts, parts: Sequence, succ) -> list[float]:
+    """:func:`cycle_shares` of the automata ``parts``; ``succ[i][r]``: agent ``i``'s moves."""
+    return cycle_shares(
+        [[Relaxation(a, i, w.labels, succ[i]) for i, w in enumerate(wts)] for a in parts]
+    )

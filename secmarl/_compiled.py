@@ -28,7 +28,7 @@ from secmarl._budget import current as current_budget
 if TYPE_CHECKING:
     from secmarl._fast import _Found, _Model
 
-_ABI = 1  # the interface of secmarl/_kernel.cpp this module speaks (its ABI constant)
+_ABI = 2  # the interface of secmarl/_kernel.cpp this module speaks (its ABI constant)
 
 try:
     from secmarl import _kernel
@@ -102,7 +102,7 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
         "type_a": model.type_a,
         "type_b": model.type_b,
         "beta": float(beta),
-        "cycle_lb": float(model.stop_lb),
+        "stop_lb": float(model.stop_lb),
         "stride": model.stride,
         "succ": [[[x for move in row for x in move] for row in agent] for agent in model.succ],
         "allowed": model.allowed,

@@ -50,7 +50,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from secmarl._bounds import Relaxation, accepting_cycle_bound
+from secmarl._bounds import Relaxation, cheapest_closed_walk, cycle_shares
 from secmarl._budget import current as current_budget
 from secmarl.labels import global_letter, split_proposition
 from secmarl.twin import initial_problem
@@ -169,8 +169,12 @@ class _Model:
         if hasattr(automaton, "relaxed_bound"):  # per-agent task automata (secmarl.conjuncts)
             self.accepting = automaton.accepting
 
+            part_relaxations: list[list[Relaxation]] = []
+
             def relax(part):
-                tables = self._relaxed_values(wts, part)
+                rels = [Relaxation(part, i, w.labels, self.succ[i]) for i, w in enumerate(wts)]
+                part_relaxations.append(rels)
+                tables = self._relaxed_values(wts, part, relaxations=rels)
                 self.part_tables.append(tables)
                 return tables
 
@@ -203,9 +207,9 @@ class _Model:
         # (secmarl._bounds; the plain cycle_lb above also bounds a lap of objective "run",
         # which need not be closed in the automaton)
         if self._bound is None:
-            shares = [0.0 if c is None else min(c.values(), default=_INF) for c in self.walks]
+            shares = [cheapest_closed_walk(c) for c in self.walks]
         else:
-            shares = accepting_cycle_bound(wts, automaton.parts, self.succ)
+            shares = cycle_shares(part_relaxations)
         self.stop_lb = sum(
             max(min(self.min_cycle[i]), shares[i]) for i in range(M) if terminal[i] is None
         )
@@ -239,9 +243,10 @@ class _Model:
         acc = sorted(automaton.accepting)
         Vs, Us = [], []
         for i, w in enumerate(wts):
-            rel = (
-                relaxations[i] if relaxations else Relaxation(automaton, i, w.labels, self.succ[i])
-            )
+            if relaxations is not None:
+                rel = relaxations[i]
+            else:
+                rel = Relaxation(automaton, i, w.labels, self.succ[i])
             targets = [f * p + r for f in acc for r in range(p)]
             term = None if terminal is None else terminal[i]
             costs = [0.0 if term is None else term[x] for x in targets]

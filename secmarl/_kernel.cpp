@@ -95,7 +95,6 @@ class Table {
     uint32_t id = find(k, &slot);
     return id != NONE ? id : insert(k, slot);
   }
-  size_t bytes() const { return keys_.capacity() * 8 + slots_.capacity() * 4; }
 
  private:
   void grow() {
@@ -149,7 +148,6 @@ class Heap {
     v_.pop_back();
     return e;
   }
-  size_t capacity() const { return v_.capacity(); }
 
  private:
   // ticks ran out: number the entries again in the same order (last ticks follow)
@@ -240,7 +238,7 @@ struct Kernel {
   std::vector<uint8_t> secret;
   std::vector<double> dist;  // [agent][from][to]: shortest distances (cycle bound)
   Bound bound;
-  double beta = 1.0, cycle_lb = 0.0;
+  double beta = 1.0, stop_lb = 0.0;
   PyObject *letter_cb = nullptr, *delta_cb = nullptr, *accepting_cb = nullptr;
   PyObject *cycle_lower_cb = nullptr, *cycle_tables_cb = nullptr, *guard = nullptr;
   long long n_states = 0;  // automaton states (rows of the cycle tables)
@@ -715,7 +713,7 @@ PyObject* solve(Kernel& K, PyObject* init) {
   uint32_t best_a = NONE;
   std::vector<long long> best_codes, codes;
   std::vector<int> best_copy, copy;
-  double lb = K.cycle_lb < INF ? K.cycle_lb : 0.0;
+  double lb = K.stop_lb < INF ? K.stop_lb : 0.0;
   long long accepting_seen = 0, searches = 0;
   CycleSearch cyc(K);
   std::vector<uint64_t> out;
@@ -847,7 +845,7 @@ void load(Kernel& K, PyObject* spec) {
   K.type_a = PyObject_IsTrue(item(spec, "type_a")) == 1;
   K.type_b = PyObject_IsTrue(item(spec, "type_b")) == 1;
   K.beta = as_double(item(spec, "beta"));
-  K.cycle_lb = as_double(item(spec, "cycle_lb"));
+  K.stop_lb = as_double(item(spec, "stop_lb"));
   flatten(item(spec, "stride"), K.stride, as_ll);
   flatten(item(spec, "allowed"), K.allowed, as_u64);
   flatten(item(spec, "csucc"), K.csucc, as_u64);
@@ -931,7 +929,7 @@ PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
 }  // namespace
 
 // Bump with every change of search()'s spec or result (secmarl/_compiled.py checks it).
-constexpr int ABI = 1;
+constexpr int ABI = 2;
 
 PyMODINIT_FUNC PyInit__kernel(void) {
   PyObject* m = PyModule_Create(&module);
