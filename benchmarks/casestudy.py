@@ -81,7 +81,7 @@ def _moves(prefix, suffix, agent, names):
 def layout_report(name: str, paper: dict) -> dict:
     """All numbers of one layout (see the module docstring)."""
     from secmarl.abstraction import build_wts
-    from secmarl.partition import partition_of
+    from secmarl.geometry import partition_of
     from secmarl.plan import evaluate, plan
     from secmarl.scenario import load_scenario
 

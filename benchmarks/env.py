@@ -9,7 +9,7 @@ median over ``--repeat`` runs.  Reported: steps per second, agent-steps per seco
 secmarl / MPE per agent-step (target: >= 1, i.e. not slower than MPE).
 
 secmarl scenarios: the case study ``two_drones`` for 2 drones, a 3 x 6 grid from
-:func:`secmarl.generate.grid_scenario` for 6 drones.  Variants: the bare environment, with
+:func:`secmarl.scenario.generate.grid_scenario` for 6 drones.  Variants: the bare environment, with
 drone-drone contact, and inside the intruder wrapper (WTS built outside the timing).  Random
 actions push the drones into the walls often, so the pymunk contact path is exercised.
 
@@ -87,8 +87,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     spread_name = spread.__name__.rsplit(".", 1)[-1]
     from secmarl.abstraction import build_wts
-    from secmarl.generate import grid_scenario
     from secmarl.scenario import load_scenario
+    from secmarl.scenario.generate import grid_scenario
 
     scenarios = {2: load_scenario("two_drones"), 6: grid_scenario(3, 6, 6, seed=0)}
     rows = []

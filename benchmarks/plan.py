@@ -15,14 +15,15 @@ Usage::
     python benchmarks/plan.py --baseline paper-noqp   # Algorithm 1 without its QPs
     python benchmarks/plan.py --fast-only      # skip the baseline
 
-A grid case is ``grid:AxRxC`` (``A`` agents on an ``R x C`` grid, :mod:`secmarl.generate`,
+A grid case is ``grid:AxRxC`` (``A`` agents on an ``R x C`` grid, :mod:`secmarl.scenario.generate`,
 task ``G F goal_k`` for every agent) or ``grid:AxRxC:TASK`` with ``TASK`` one of ``gf`` (the
 same), ``seq2`` (``G F (goal_k & F home_k)``) and ``seq3`` (``G F (goal_k & F (mid_k & F
 home_k))``; ``A`` non-secret unlabelled cells, the last ones in the generator's order, get the
 label ``mid``).
 
 ``--baseline monolithic`` runs the fast planner twice, each in a child process with the memory
-limit: with the per-agent product automaton (:mod:`secmarl.conjuncts`, ``split=True``) and with
+limit: with the per-agent product automaton (:mod:`secmarl.plan.task_automaton`,
+``split=True``) and with
 the single monolithic translation of the formula, and prints a Markdown table of CPU seconds
 (the planner call, translation and QPs included; ``--timeout`` is then a CPU-time limit per run,
 the wall-clock limit is ten times it), peak resident memory of the child, product states and
@@ -92,8 +93,8 @@ def _with_task(text: str, agents: int, task: str) -> str:
 
 def _scenario(case: str):
     if case.startswith("grid:"):
-        from secmarl.generate import grid_scenario, grid_scenario_text
         from secmarl.scenario import loads_scenario
+        from secmarl.scenario.generate import grid_scenario, grid_scenario_text
 
         spec, _, task = case[5:].partition(":")
         agents, rows, cols = (int(v) for v in spec.split("x"))
@@ -120,8 +121,10 @@ def _run(case: str, algorithm: str, security: str | None) -> dict:
             from secmarl.ltl import translate
 
             p = plan(sc, security=security, automaton=translate(sc.task.ltl))
-        elif algorithm == "fast-split":  # the per-agent product automaton (secmarl.conjuncts)
-            from secmarl.conjuncts import task_automaton
+        elif (
+            algorithm == "fast-split"
+        ):  # the per-agent product automaton (secmarl.plan.task_automaton)
+            from secmarl.plan.task_automaton import task_automaton
 
             p = plan(sc, security=security, automaton=task_automaton(sc.task.ltl, split=True))
         elif algorithm == "paper-noqp":
@@ -163,8 +166,8 @@ def _legacy_automaton(text: str):
     """The task automaton as ``split="auto"`` chose it before issue 17's kernel: the per-agent
     product when the classes' automata multiply to more than 16 states and some conjunct is
     not a plain ``G F b`` / ``F b`` / ``G b`` / ``b``, else the monolithic translation."""
-    from secmarl.conjuncts import ProductAutomaton, _flatten, prune, split_task
     from secmarl.ltl import parse, translate
+    from secmarl.plan.task_automaton import ProductAutomaton, _flatten, prune, split_task
 
     f = parse(text)
     classes = split_task(f)
@@ -198,9 +201,9 @@ KERNEL_CONFIGS = {
 def _run_config(case: str, config: str, security: str | None) -> dict:
     """One fast-planner configuration of :data:`KERNEL_CONFIGS`; CPU time includes the
     abstraction's QPs and the LTL translation."""
-    from secmarl._fast import solve_fast
     from secmarl.abstraction import build_wts
-    from secmarl.conjuncts import task_automaton
+    from secmarl.plan.astar import solve_fast
+    from secmarl.plan.task_automaton import task_automaton
 
     which, kernel, bound = KERNEL_CONFIGS[config]
     sc = _scenario(case)
@@ -226,7 +229,7 @@ def _run_config(case: str, config: str, security: str | None) -> dict:
 
 
 def _automaton(sc):
-    from secmarl.plan import _translate
+    from secmarl.plan.inputs import _translate
 
     return _translate(sc.task.ltl)
 

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from secmarl.abstraction import build_wts
-from secmarl.partition import FACET_TOL
+from secmarl.geometry import FACET_TOL
 from secmarl.scenario import load_scenario
 from secmarl.verify import discretize, read_rollout, verify, write_rollout
 

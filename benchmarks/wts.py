@@ -19,10 +19,10 @@ import itertools
 import time
 
 from secmarl.abstraction import build_wts
-from secmarl.feasibility import candidates, solve_centralized
-from secmarl.generate import grid_scenario_text
-from secmarl.partition import Partition, partition_of
+from secmarl.abstraction.feasibility import candidates, solve_centralized
+from secmarl.geometry import Partition, partition_of
 from secmarl.scenario import load_scenario, loads_scenario, packaged_scenarios
+from secmarl.scenario.generate import grid_scenario_text
 
 
 def _sources(names):

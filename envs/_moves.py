@@ -4,7 +4,7 @@
 :func:`allowed_moves` is the table of moves of Definition 4 that the environment
 (:mod:`secmarl.envs.secure_drones`) checks every region switch against: a transition of the
 agent's WTS between regions that are equal or share a facet, the verifier's two checks
-(``secmarl.verify``).
+(``secmarl.verify``); :func:`checked_wts` checks WTSs given to the environment.
 """
 
 from __future__ import annotations
@@ -14,9 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from secmarl.partition import FACET_TOL
+from secmarl.errors import InputError
+from secmarl.geometry import FACET_TOL
 
-__all__ = ["allowed_moves"]
+__all__ = ["allowed_moves", "checked_wts"]
 
 
 class _Locator:
@@ -58,7 +59,7 @@ def allowed_moves(partition: Any, wts: Sequence[Any]) -> np.ndarray:
     Parameters
     ----------
     partition : Partition
-        The workspace partition (``secmarl.partition.partition_of``), for ``adjacency``.
+        The workspace partition (``secmarl.geometry.partition.partition_of``), for ``adjacency``.
     wts : sequence of WTS
         One WTS per agent over the partition's ``p`` regions.
 
@@ -77,3 +78,34 @@ def allowed_moves(partition: Any, wts: Sequence[Any]) -> np.ndarray:
         for tr in w.transitions:
             allowed[i, int(tr.source), int(tr.target)] = True
     return allowed & adjacent
+
+
+def checked_wts(wts: Sequence[Any] | None, n_agents: int, p: int) -> tuple[Any, ...] | None:
+    """The agents' WTSs given to the environment, as a tuple, checked (``None`` stays ``None``).
+
+    Parameters
+    ----------
+    wts : sequence of WTS or None
+        One WTS per agent, or ``None`` (the environment builds them when needed).
+    n_agents : int
+        ``M``, the scenario's number of agents.
+    p : int
+        The scenario's number of regions.
+
+    Returns
+    -------
+    tuple of WTS or None
+
+    Raises
+    ------
+    InputError
+        If there are not ``M`` WTSs, each over the ``p`` regions.
+    """
+    if wts is None:
+        return None
+    wts = tuple(wts)
+    if len(wts) != n_agents or any(int(w.n_states) != p for w in wts):
+        raise InputError(
+            f"wts must be {n_agents} WTSs over the scenario's {p} regions", field="wts"
+        )
+    return wts

@@ -64,9 +64,9 @@ from typing import Any
 
 import numpy as np
 
-from secmarl.labels import split_proposition
+from secmarl.abstraction.wts import WTS
 from secmarl.ltl.formula import lnot
-from secmarl.wts import WTS
+from secmarl.ltl.labels import split_proposition
 
 __all__ = ["IntruderModel", "intruder_model", "PossibilisticIntruder", "safety_exclusions"]
 

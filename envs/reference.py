@@ -91,11 +91,14 @@ class SecurePlannerPolicy:
         dtype: Any = np.float64,
     ) -> None:
         from secmarl.abstraction import build_wts
-        from secmarl.envs.secure_drones import _load, _Locator
-        from secmarl.partition import partition_of
+        from secmarl.envs._moves import _Locator
+        from secmarl.envs.world import load_geometric_scenario
+        from secmarl.geometry import partition_of
 
         self.scenario = sc = (
-            _load(scenario) if isinstance(scenario, str | os.PathLike) else scenario
+            load_geometric_scenario(scenario)
+            if isinstance(scenario, str | os.PathLike)
+            else scenario
         )
         self.wts = tuple(wts) if wts is not None else build_wts(sc)
         if plan is None:
@@ -108,7 +111,7 @@ class SecurePlannerPolicy:
 
             trajectory = plan_trajectory(plan, self.wts, laps=1)
         self.trajectory = trajectory
-        from secmarl.envs.secure_drones import pettingzoo_agent_names
+        from secmarl.envs.agent_names import pettingzoo_agent_names
 
         # the environment's default agent ids; observations keyed by the scenario's own names
         # (agent_names="scenario") are understood as well

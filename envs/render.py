@@ -1,8 +1,8 @@
 """Rendering of the drone environment with matplotlib (``rgb_array`` and ``human``).
 
-The picture (colours and marks of :mod:`secmarl.style`): on the left the partition as
-:func:`secmarl.plotting.draw_partition` draws it (observation as fill, secret hatched, obstacle
-solid, start marked), the drones as filled dots with their trails and, optionally, the copy
+The picture (colours and marks of :mod:`secmarl.plots.style`): on the left the partition as
+:func:`secmarl.plots.partition.draw_partition` draws it (observation as fill, secret hatched,
+obstacle solid, start marked), the drones as filled dots with their trails and, optionally, the copy
 agents (hollow circles with dashed trails, e.g. the reference plan's copy trajectory passed as
 ``render_copies``); on the right, outside the map, the legend (one colour per drone, real vs
 copy marks, region kinds) and the status box: time, tracked automaton states, each drone's
@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from secmarl import style
+from secmarl.plots import style
 
 __all__ = ["Renderer", "DRONE_COLOURS", "FRAME_SIZE"]
 
@@ -42,7 +42,7 @@ class Renderer:
     """
 
     def __init__(self, env: Any, *, human: bool = False, trail: int = 200) -> None:
-        from secmarl.plotting import draw_partition, partition_handles
+        from secmarl.plots.partition import draw_partition, partition_handles
 
         self.human = human
         self.trail = int(trail)

@@ -45,7 +45,7 @@ in `[0, 1]`.  `env.observation_layout` gives the slices by name.
 
 **Automaton state.** The task formula is translated to a Büchi automaton (`secmarl.ltl`).  The
 environment tracks the *set* of automaton states reachable on the trace so far (the automaton is
-nondeterministic), reading the letter of the global state (`secmarl.labels.global_letter`) from
+nondeterministic), reading the letter of the global state (`secmarl.ltl.labels.global_letter`) from
 the first sample on, as the planner's product does (docs/architecture.md, "Product convention").
 The trace is the one of Definition 4: the automaton reads a new letter only when some agent
 switches region, so staying in a region is stuttering, not a step.  Together with the positions
@@ -164,12 +164,7 @@ Examples
 
 from __future__ import annotations
 
-import dataclasses
-import os
-import re
-import warnings
-from collections.abc import Callable, Mapping, Sequence
-from types import MappingProxyType
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium
@@ -177,15 +172,22 @@ import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec, wrappers
 
-from secmarl.envs._moves import _Locator, allowed_moves
-from secmarl.envs.dynamics import AffineZOH, NoiseModel
-from secmarl.envs.physics import PhysicsLayer
+from secmarl.envs._moves import _Locator, allowed_moves, checked_wts
+from secmarl.envs.actions import InputBox, read_actions
+from secmarl.envs.agent_names import agent_ids, pettingzoo_agent_names
+from secmarl.envs.infos import agent_infos, end_of_episode, termination_reasons
+from secmarl.envs.observations import ObservationModel
+from secmarl.envs.rewards import REWARDS as REWARDS  # importable from here as before the split
+from secmarl.envs.rewards import abstraction_potential, check_penalty, check_reward, step_rewards
 from secmarl.envs.task import TaskTracker
+from secmarl.envs.world import OBSTACLE_LABEL, DroneWorld, scenario_from_state, scenario_state
+from secmarl.envs.world import load_geometric_scenario as _load
 from secmarl.errors import InputError
-from secmarl.labels import global_letter
-from secmarl.partition import FACET_TOL  # noqa: F401 (importable from here before the split)
+from secmarl.geometry import FACET_TOL  # noqa: F401 (importable from here before the split)
+from secmarl.ltl.labels import global_letter
 
-# TaskTracker (envs/task.py) and _Locator (envs/_moves.py) stay importable from this module.
+# pettingzoo_agent_names (agent_names.py), OBSTACLE_LABEL and _load (world.py), TaskTracker
+# (task.py) and _Locator (_moves.py) are defined with the environment's parts, importable here.
 __all__ = [
     "raw_env",
     "env",
@@ -195,54 +197,7 @@ __all__ = [
     "pettingzoo_agent_names",
 ]
 
-OBSTACLE_LABEL = "obs"
 DEFAULT_MAX_CYCLES = 480
-REWARDS = ("progress", "acceptance", "abstraction")
-
-
-_PZ_NAME = re.compile(r"[a-z]+_[0-9]+")
-
-
-def pettingzoo_agent_names(names: Sequence[str]) -> tuple[str, ...]:
-    """Environment agent ids for the scenario's agent ``names``, in PettingZoo's convention.
-
-    A name already of the form ``<descriptor>_<number>`` (``drone_1``) is kept; any other
-    becomes ``<descriptor>_<k>`` with ``k`` its 1-based position (the ``k`` of the task's
-    ``label_k`` propositions) and the descriptor its lower-case letters without the trailing
-    digits (``drone1`` -> ``drone_1``, ``Scout-A`` -> ``scouta_1``; ``agent`` if none).  If that
-    gives duplicates, every agent is ``agent_<k>``.
-
-    >>> pettingzoo_agent_names(["drone1", "drone2"])
-    ('drone_1', 'drone_2')
-    >>> pettingzoo_agent_names(["drone_1", "relay"])
-    ('drone_1', 'relay_2')
-    """
-    out = []
-    for k, name in enumerate(names, start=1):
-        if _PZ_NAME.fullmatch(name):
-            out.append(name)
-            continue
-        descriptor = re.sub(r"[^a-z]", "", name.lower().rstrip("0123456789")) or "agent"
-        out.append(f"{descriptor}_{k}")
-    if len(set(out)) != len(out):
-        out = [f"agent_{k}" for k in range(1, len(names) + 1)]
-    return tuple(out)
-
-
-def _load(scenario: Any) -> Any:
-    from secmarl.scenario import load_scenario
-
-    if isinstance(scenario, str | os.PathLike):
-        scenario = load_scenario(scenario)
-    if getattr(scenario, "kind", None) != "geometric":
-        raise InputError(
-            "the drone environment needs a geometric scenario (workspace, regions with geometry, "
-            f"agent dynamics); {getattr(scenario, 'name', scenario)!r} is "
-            f"{getattr(scenario, 'kind', 'not a scenario')}",
-            file=getattr(scenario, "path", None),
-            field="kind",
-        )
-    return scenario
 
 
 class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
@@ -277,120 +232,80 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         agent_names: str = "pettingzoo",
     ) -> None:
         super().__init__()
+        from secmarl.geometry import partition_of
         from secmarl.ltl import translate
-        from secmarl.partition import partition_of
 
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InputError(
                 f"unknown render_mode {render_mode!r}; use one of {self.metadata['render_modes']}",
                 field="render_mode",
             )
-        if not (isinstance(reward, str) and reward in REWARDS) and not callable(reward):
-            raise InputError(f"unknown reward {reward!r}; use one of {REWARDS}", field="reward")
+        check_reward(reward)
         if int(max_cycles) < 1:
             raise InputError(f"max_cycles must be >= 1, got {max_cycles!r}", field="max_cycles")
         self.scenario = sc = _load(scenario)
         self.partition = partition_of(sc)
         self._locate = _Locator(self.partition)
-        if agent_names not in ("pettingzoo", "scenario"):
-            raise InputError(
-                f"must be 'pettingzoo' or 'scenario', got {agent_names!r}", field="agent_names"
-            )
-        names = [a.name for a in sc.agents]
-        if agent_names == "pettingzoo":
-            names = list(pettingzoo_agent_names(names))
-        self.possible_agents = names
+        self.possible_agents = names = agent_ids([a.name for a in sc.agents], agent_names)
         self.scenario_agent_names = {
             env_id: a.name for env_id, a in zip(names, sc.agents, strict=True)
         }
         self.agents: list[str] = []
         self.n_agents = len(sc.agents)
-        self.dt = float(sc.control.horizon) / int(sc.control.steps)
-        self.dynamics = AffineZOH.from_agents(sc.agents, self.dt)
-        self.noise = NoiseModel(float(process_noise), float(input_disturbance))
+        self.world = world = DroneWorld.from_scenario(
+            sc, self.partition, process_noise=process_noise, input_disturbance=input_disturbance
+        )
+        self.dt, self.dynamics, self.noise = world.dt, world.dynamics, world.noise
+        self.n, self.m = world.n, world.m
         self.normalize_actions = bool(normalize_actions)
         self.max_cycles = int(max_cycles)
         self.render_mode = render_mode
         self.reward_kind = reward
         self.obstacle_penalty = float(obstacle_penalty)
         self.acceptance_bonus = float(acceptance_bonus)
-        penalty = float(invalid_move_penalty)
-        if not np.isfinite(penalty) or penalty < 0:
-            raise InputError(
-                f"must be a finite number >= 0, got {invalid_move_penalty!r}",
-                field="invalid_move_penalty",
-            )
-        self.invalid_move_penalty = penalty
+        self.invalid_move_penalty = check_penalty(invalid_move_penalty, "invalid_move_penalty")
         self.terminate_on_invalid_move = bool(terminate_on_invalid_move)
         self.render_copies = None if render_copies is None else np.asarray(render_copies)
 
-        self.n = int(self.dynamics.Ad.shape[1])
-        self.m = int(self.dynamics.Bd.shape[2])
-        self.u_min = np.stack([np.asarray(a.u_min, dtype=float) for a in sc.agents])
-        self.u_max = np.stack([np.asarray(a.u_max, dtype=float) for a in sc.agents])
-        self._u_mid = 0.5 * (self.u_max + self.u_min)
-        self._u_half = 0.5 * (self.u_max - self.u_min)
-        self.region_names = tuple(r.name for r in sc.regions)
+        self._inputs = box = InputBox(world.u_min, world.u_max, self.normalize_actions)
+        self.u_min, self.u_max, self._u_mid, self._u_half = box.u_min, box.u_max, box.mid, box.half
+        self.region_names, self.region_labels = world.region_names, world.region_labels
         self.p = len(self.region_names)
-        self.label_names = tuple(sorted({lab for r in sc.regions for lab in r.labels}))
-        self.region_labels = tuple(frozenset(r.labels) for r in sc.regions)
-        self._label_matrix = np.array(
-            [[lab in r.labels for lab in self.label_names] for r in sc.regions], dtype=np.float32
-        ).reshape(self.p, len(self.label_names))
-        self._is_obstacle = np.array([OBSTACLE_LABEL in r.labels for r in sc.regions])
-        self.centroids = np.stack(
-            [np.asarray(poly.centroid, dtype=float) for poly in self.partition.regions]
-        )
+        self.label_names, self._is_obstacle = world.label_names, world.is_obstacle
+        self.centroids, self.x_low, self.x_high = world.centroids, world.x_low, world.x_high
 
         self.task = TaskTracker(translate(sc.task.ltl))
-        if wts is not None:
-            wts = tuple(wts)
-            if len(wts) != self.n_agents or any(int(w.n_states) != self.p for w in wts):
-                raise InputError(
-                    f"wts must be {self.n_agents} WTSs over the scenario's {self.p} regions",
-                    field="wts",
-                )
-        self.wts = wts  # built on the first region switch if not given (move check)
+        # the WTSs are built on the first region switch if not given (move check)
+        self.wts = wts = checked_wts(wts, self.n_agents, self.p)
         self._allowed: np.ndarray | None = None  # (M, p, p) moves of Definition 4, lazily
         self.potential = None
         if self.reward_kind == "abstraction":
-            self.potential = self._build_potential(wts)
+            # stacklevel 3: the warning of a fallback names the caller of raw_env
+            self.potential, self.wts = abstraction_potential(
+                sc, self.partition, self.task, self.centroids, wts
+            )
             if self.potential is None:
                 self.reward_kind = "progress"
         self._phi = 0.0
         self._letters: dict[tuple[int, ...], frozenset[str]] = {}
 
-        verts = np.asarray(self.partition.workspace.vertices, dtype=float)
-        self.x_low = verts.min(axis=0)
-        self.x_high = verts.max(axis=0)
-        obstacles = [
-            np.asarray(self.partition.regions[i].vertices, dtype=float)
-            for i in np.flatnonzero(self._is_obstacle)
-        ]
-        if self.n != 2 and (solid_obstacles or drone_contact):
-            raise InputError(
-                f"solid obstacles and drone contact need a 2-D workspace, not n = {self.n}",
-                field="solid_obstacles" if solid_obstacles else "drone_contact",
-            )
-        if self.n != 2 and render_mode is not None:
-            raise InputError(
-                f"rendering draws 2-D workspaces, not n = {self.n}", field="render_mode"
-            )
         self.solid_obstacles = bool(solid_obstacles)
         self.drone_contact = bool(drone_contact)
-        self.physics = PhysicsLayer(
-            verts if self.n == 2 else None,
-            self.n_agents,
-            float(drone_radius),
-            obstacles,
-            solid_obstacles=self.solid_obstacles,
-            drone_contact=self.drone_contact,
+        self.physics = world.physics_layer(
+            drone_radius,
+            solid_obstacles=solid_obstacles,
+            drone_contact=drone_contact,
+            render_mode=render_mode,
         )
 
-        self._build_spaces()
-        M, n = self.n_agents, self.n
-        self._perm = np.array([[i] + [j for j in range(M) if j != i] for i in range(M)])
-        self._eye_p = np.eye(self.p, dtype=np.float32)
+        self._observer = ObservationModel(
+            self.possible_agents, self.x_low, self.x_high, world.label_matrix, self.task
+        )
+        self._observation_spaces = self._observer.spaces
+        self.observation_layout = self._observer.layout
+        self.state_space = self._observer.state_space
+        self._action_spaces = box.spaces(self.possible_agents)
+        M = self.n_agents
         self.x = np.tile(self.centroids[0], (M, 1))
         self.regions = np.zeros(M, dtype=np.int64)
         self.nba: frozenset[int] = frozenset()
@@ -409,47 +324,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.trail: list[np.ndarray] = []
         self._renderer = None
         self.intruder_view: dict[str, dict[str, Any]] | None = None  # set by the intruder wrapper
-        del n
 
     # ------------------------------------------------------------------ spaces
-    def _build_spaces(self) -> None:
-        M, n, p, L, S = self.n_agents, self.n, self.p, len(self.label_names), self.task.n_states
-        margin = 1e-6 * max(1.0, float(np.max(self.x_high - self.x_low)))
-        lo_x = np.tile(self.x_low - margin, M)
-        hi_x = np.tile(self.x_high + margin, M)
-        low = np.concatenate([lo_x, np.zeros(p + L + S)]).astype(np.float32)
-        high = np.concatenate([hi_x, np.ones(p + L + S)]).astype(np.float32)
-        self._obs_low, self._obs_high = low, high
-        self._observation_spaces = {
-            a: gymnasium.spaces.Box(low, high, dtype=np.float32) for a in self.possible_agents
-        }
-        if self.normalize_actions:
-            self._action_spaces = {
-                a: gymnasium.spaces.Box(-1.0, 1.0, shape=(self.m,), dtype=np.float32)
-                for a in self.possible_agents
-            }
-        else:
-            self._action_spaces = {
-                a: gymnasium.spaces.Box(
-                    self.u_min[i].astype(np.float32),
-                    self.u_max[i].astype(np.float32),
-                    dtype=np.float32,
-                )
-                for i, a in enumerate(self.possible_agents)
-            }
-        self.observation_layout = {
-            "own_state": slice(0, n),
-            "other_states": slice(n, M * n),
-            "region": slice(M * n, M * n + p),
-            "labels": slice(M * n + p, M * n + p + L),
-            "nba": slice(M * n + p + L, M * n + p + L + S),
-        }
-        self.state_space = gymnasium.spaces.Box(
-            np.concatenate([lo_x, np.zeros(S)]).astype(np.float32),
-            np.concatenate([hi_x, np.ones(S)]).astype(np.float32),
-            dtype=np.float32,
-        )
-
     def observation_space(self, agent: str) -> gymnasium.spaces.Box:
         """The observation space of ``agent`` (the same object on every call)."""
         return self._observation_spaces[agent]
@@ -467,7 +343,9 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             self.np_random, _ = gymnasium.utils.seeding.np_random(seed)
         options = dict(options or {})  # keys other than "initial" and "x" are ignored
         self.agents = list(self.possible_agents)
-        self.x = self._initial_states(options)
+        self.x = self.world.initial_states(
+            self.scenario.agents, self.possible_agents, options, self.np_random
+        )
         self.regions = self._locate(self.x)
         self.t = 0.0
         self.cycles = 0
@@ -484,33 +362,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             self._phi = self.potential.potential(self.regions, self.leaders, self.x)
         self.trail = [self.x.copy()]
         contacts_step = np.zeros(self.n_agents, dtype=np.int64)
-        return self._observations(), self._infos(contacts_step, with_u=False)
-
-    def _initial_states(self, options: Mapping[str, Any]) -> np.ndarray:
-        x = np.empty((self.n_agents, self.n))
-        initial = options.get("initial") or {}
-        given = options.get("x") or {}
-        for i, agent in enumerate(self.scenario.agents):
-            env_id = self.possible_agents[i]
-            key = env_id if env_id in given else agent.name  # either name is accepted
-            if key in given:
-                xi = np.asarray(given[key], dtype=float).reshape(-1)
-                if xi.shape != (self.n,) or not np.all(np.isfinite(xi)):
-                    raise InputError(
-                        f"initial state of {env_id} must be {self.n} finite numbers",
-                        field="options.x",
-                    )
-                x[i] = xi
-                continue
-            key = env_id if env_id in initial else agent.name
-            if key in initial:
-                name = initial[key]
-            else:
-                name = agent.initial[int(self.np_random.integers(len(agent.initial)))]
-            if name not in self.region_names:
-                raise InputError(f"unknown region {name!r}", field="options.initial")
-            x[i] = self.centroids[self.region_names.index(name)]
-        return x
+        return self._observations(), agent_infos(self, contacts_step, with_u=False)
 
     def step(
         self, actions: Mapping[str, Any]
@@ -524,36 +376,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         """Apply one input per agent for one control period."""
         if not self.agents:
             return {}, {}, {}, {}, {}
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise InputError(
-                f"no action for {missing}: give one action per live agent "
-                f"({list(self.agents)}), as PettingZoo's parallel API expects",
-                field="actions",
-            )
-        u = np.zeros((self.n_agents, self.m))
-        for i, agent in enumerate(self.possible_agents):
-            try:
-                u[i] = np.asarray(actions[agent], dtype=float).reshape(self.m)
-            except (TypeError, ValueError):
-                raise InputError(
-                    f"action of {agent} must be {self.m} numbers, got {actions[agent]!r}",
-                    field="actions",
-                ) from None
-        if not np.isfinite(u).all():
-            bad = [
-                a
-                for a, row in zip(self.possible_agents, u, strict=True)
-                if not np.isfinite(row).all()
-            ]
-            raise InputError(
-                f"actions must be finite numbers; got NaN/inf for {bad}", field="actions"
-            )
-        if self.normalize_actions:
-            u = np.minimum(np.maximum(u, -1.0), 1.0)
-            u = self._u_mid + self._u_half * u
-        else:
-            u = np.minimum(np.maximum(u, self.u_min), self.u_max)
+        u = self._inputs.inputs(read_actions(actions, self.agents, self.possible_agents, self.m))
         rng = self.np_random
         target = self.dynamics.step(self.x, self.noise.disturb_input(u, rng))
         target = self.noise.perturb_state(target, rng)
@@ -584,44 +407,21 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         d_new = self.task.best_distance(self.nba)
         entered_obs = (~outside) & self._is_obstacle[np.maximum(self.regions, 0)]
         entered_obs &= self.regions != previous
-        if callable(self.reward_kind):
-            rewards = {a: float(r) for a, r in self.reward_kind(self).items()}
-        else:
-            shared = self.acceptance_bonus * accepted
-            if self.reward_kind == "progress":
-                shared += float(d_prev - d_new)
-            elif self.potential is not None:
-                phi = self.potential.potential(self.regions, self.leaders, self.x)
-                shared += self._phi - phi
-                self._phi = phi
-            pen = (shared - self.obstacle_penalty * entered_obs).tolist()
-            rewards = dict(zip(self.possible_agents, pen, strict=True))
-        if self.invalid_move_penalty and self.invalid_step.any():
-            for i in np.flatnonzero(self.invalid_step).tolist():
-                rewards[self.possible_agents[i]] -= self.invalid_move_penalty
-        reasons = [
-            (name, np.flatnonzero(flags).tolist())
-            for name, flags in (
-                ("left_workspace", outside),
-                ("obstacle", moved.hit_obstacle),
-                ("invalid_move", self.invalid_step if self.terminate_on_invalid_move else ()),
-            )
-            if np.any(flags)
-        ]
+        rewards, self._phi = step_rewards(self, accepted, d_prev - d_new, entered_obs)
+        reasons = termination_reasons(
+            outside,
+            moved.hit_obstacle,
+            self.invalid_step if self.terminate_on_invalid_move else (),
+        )
         end = bool(reasons)
         trunc = self.cycles >= self.max_cycles
         terminations = dict.fromkeys(self.possible_agents, end)
         truncations = dict.fromkeys(self.possible_agents, trunc and not end)
         self.trail.append(self.x.copy())
         observations = self._observations()
-        infos = self._infos(moved.contacts, with_u=True)
+        infos = agent_infos(self, moved.contacts, with_u=True)
         if end or trunc:
-            reason = reasons[0][0] if end else "max_cycles"
-            culprits = [self.possible_agents[i] for i in reasons[0][1]] if end else []
-            for agent, info in infos.items():
-                info["termination_reason"] = reason
-                info["termination_agents"] = culprits
-                info["terminated_by_self"] = agent in culprits
+            end_of_episode(infos, self.possible_agents, reasons)
             self.agents = []
         if self.render_mode == "human":
             self.render()
@@ -643,29 +443,6 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             self._allowed = allowed_moves(self.partition, self.wts)
         return self._allowed
 
-    def _build_potential(self, wts: Any) -> Any:
-        """The product potential of ``reward="abstraction"``, or ``None`` if too large."""
-        from secmarl.envs.shaping import MAX_PRODUCT_STATES, AbstractionPotential
-
-        p, S, M = self.p, self.task.n_states, self.n_agents
-        if p**M * S > MAX_PRODUCT_STATES:  # checked before building the WTSs (QPs)
-            warnings.warn(
-                f"reward='abstraction': the product has {p}^{M} x {S} = {p**M * S} states "
-                f"(more than {MAX_PRODUCT_STATES}); falling back to reward='progress'",
-                stacklevel=3,
-            )
-            return None
-        if wts is None:
-            from secmarl.abstraction import build_wts
-
-            wts = self.wts = tuple(build_wts(self.scenario))
-        return AbstractionPotential.build(
-            wts,
-            self.task.automaton,
-            centroids=self.centroids,
-            vertices=[np.asarray(r.vertices, dtype=float) for r in self.partition.regions],
-        )
-
     def _letter(self, regions: np.ndarray) -> frozenset[str]:
         key = tuple(int(r) for r in regions)
         letter = self._letters.get(key)
@@ -676,63 +453,11 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         return letter
 
     def _observations(self) -> dict[str, np.ndarray]:
-        M, lay = self.n_agents, self.observation_layout
-        rows = np.zeros((M, self._obs_low.shape[0]), dtype=np.float32)
-        rows[:, : lay["other_states"].stop] = np.minimum(
-            np.maximum(self.x, self.x_low), self.x_high
-        )[self._perm].reshape(M, -1)
-        r = self.regions
-        if r.min() >= 0:
-            rows[:, lay["region"]] = self._eye_p[r]
-            rows[:, lay["labels"]] = self._label_matrix[r]
-        else:
-            inside = r >= 0
-            rows[inside, lay["region"]] = self._eye_p[r[inside]]
-            rows[inside, lay["labels"]] = self._label_matrix[r[inside]]
-        rows[:, lay["nba"]] = self.task.vector(self.nba, self.leaders)
-        return {a: rows[i] for i, a in enumerate(self.possible_agents)}
-
-    def _infos(self, contacts_step: np.ndarray, *, with_u: bool) -> dict[str, dict[str, Any]]:
-        nba = sorted(self.nba)
-        acc = bool(self.nba & self.task.accepting)
-        dist = self.task.best_distance(self.nba)
-        xs = self.x.tolist()
-        us = self.last_u.tolist()
-        regions = self.regions.tolist()
-        contacts = self.contacts.tolist()
-        step_contacts = contacts_step.tolist()
-        invalid_step = self.invalid_step.tolist()
-        invalid_moves = self.invalid_moves.tolist()
-        out = {}
-        for i, agent in enumerate(self.possible_agents):
-            r = regions[i]
-            info = {
-                "region": self.region_names[r] if r >= 0 else None,
-                "region_index": r,
-                "labels": sorted(self.region_labels[r]) if r >= 0 else [],
-                "nba_state": nba,
-                "nba_accepting": acc,
-                "nba_distance": dist,
-                "contacts": contacts[i],
-                "contacts_step": step_contacts[i],
-                "x": xs[i],
-                "t": float(self.t),
-                "path_step": int(self.path_step),
-                "nba_laps": int(self.laps),
-                "invalid_move": invalid_step[i],
-                "invalid_moves": invalid_moves[i],
-            }
-            if self.potential is not None:
-                info["potential"] = float(self._phi)
-            if with_u:
-                info["u"] = us[i]
-            out[agent] = info
-        return out
+        return self._observer.observe(self.x, self.regions, self.nba, self.leaders)
 
     def state(self) -> np.ndarray:
         """Global state: all positions (agent order) and the automaton vector, float32."""
-        pos = np.clip(self.x, self.x_low, self.x_high).reshape(-1)
-        return np.concatenate([pos, self.task.vector(self.nba, self.leaders)]).astype(np.float32)
+        return self._observer.state(self.x, self.nba, self.leaders)
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
@@ -755,26 +480,12 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None
-        state["scenario"] = _scenario_state(self.scenario)
+        state["scenario"] = scenario_state(self.scenario)
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        state["scenario"] = _scenario_from_state(state["scenario"])
+        state["scenario"] = scenario_from_state(state["scenario"])
         self.__dict__.update(state)
-
-
-def _scenario_state(scenario: Any) -> Any:
-    """The scenario with its read-only mapping views as dicts (``mappingproxy`` cannot pickle)."""
-    agents = tuple(dataclasses.replace(a, observation=dict(a.observation)) for a in scenario.agents)
-    return dataclasses.replace(scenario, agents=agents)
-
-
-def _scenario_from_state(scenario: Any) -> Any:
-    agents = tuple(
-        dataclasses.replace(a, observation=MappingProxyType(dict(a.observation)))
-        for a in scenario.agents
-    )
-    return dataclasses.replace(scenario, agents=agents)
 
 
 _GAME_OPTIONS = (

@@ -9,7 +9,7 @@ the automaton instead, the graph the planner searches:
   combination) and an automaton state ``s``.  The gWTS is the synchronous product of the agents'
   WTSs (Definition 2, :func:`secmarl.abstraction.build_wts`), an edge ``(x, s) -> (x', s')``
   exists iff ``x -> x'`` in the gWTS and ``s' in delta(s, L(x'))`` (the product convention of
-  ``docs/architecture.md``; ``L`` is :func:`secmarl.labels.global_letter`).
+  ``docs/architecture.md``; ``L`` is :func:`secmarl.ltl.labels.global_letter`).
 * **Targets.** Accepting nodes (``s in F``) that lie on a cycle of that product (an SCC with
   more than one node, or a self-loop), so acceptance can recur.
 * **Distance.** ``D(x, s)``: fewest *moves* from ``(x, s)`` to a target, one per global step,
@@ -42,7 +42,7 @@ undiscounted difference), telescopes: over an episode it sums to ``phi_0 - phi_T
 
 Examples
 --------
->>> from secmarl.wts import WTS, Transition
+>>> from secmarl.abstraction.wts import WTS, Transition
 >>> from secmarl.ltl import translate
 >>> w = WTS(agent="a", states=("A", "B", "C"), initial=(0,),
 ...         transitions=tuple(Transition(i, j, 1.0) for i, j in
@@ -65,7 +65,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from secmarl.labels import global_letter
+from secmarl.ltl.labels import global_letter
 
 __all__ = ["AbstractionPotential", "ProductTooLarge", "MAX_PRODUCT_STATES"]
 

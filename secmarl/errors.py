@@ -138,7 +138,7 @@ class NoPlanError(SecmarlError, RuntimeError):
     stage
         Which stage emptied the search, e.g. ``"type_b"``, ``"twin"``, ``"prefix"``, ``"suffix"``.
     diagnosis
-        A :class:`secmarl.diagnose.Diagnosis` (which requirement fails and why), if computed.
+        A :class:`secmarl.plan.diagnosis.Diagnosis` (which requirement fails and why), if computed.
     """
 
     def __init__(self, message: str, *, stage: str, diagnosis=None) -> None:

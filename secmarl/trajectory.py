@@ -1,7 +1,8 @@
 """The continuous trajectory of a plan (Algorithm 1, line 11).
 
 Every discrete step ``q -> q'`` of a plan is realised, per agent, by the QP segment of its local
-transition ``(q^i, q^{i'})`` (:meth:`secmarl.wts.WTS.segment`: sampled states and zero-order-hold
+transition ``(q^i, q^{i'})`` (:meth:`secmarl.abstraction.wts.WTS.segment`: sampled states and
+zero-order-hold
 inputs from one centroid to the next).  The trajectory concatenates the segments of the prefix
 steps (``prefix[0] -> ... -> prefix[-1] -> suffix[0]``) and of ``laps`` laps of the suffix
 (``suffix[0] -> ... -> suffix[-1] -> suffix[0]``), for the real agents and -- with Type-A -- the
@@ -20,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from secmarl.abstraction.wts import WTS
 from secmarl.errors import InputError
-from secmarl.wts import WTS
 
 __all__ = ["Trajectory", "plan_trajectory"]
 

@@ -7,9 +7,9 @@ import pytest
 
 from secmarl.abstraction import build_wts
 from secmarl.errors import ScenarioError
-from secmarl.generate import grid_scenario_text
 from secmarl.plan import evaluate, plan
 from secmarl.scenario import as_scenario, load_scenario, packaged_scenarios
+from secmarl.scenario.generate import grid_scenario_text
 from secmarl.trajectory import plan_trajectory
 
 

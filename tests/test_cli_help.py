@@ -35,7 +35,7 @@ def test_every_command_and_option_is_described():
 
 def test_shared_dynamics_error_is_reported_once(tmp_path, capsys):
     from secmarl.cli import main
-    from secmarl.generate import grid_scenario_text
+    from secmarl.scenario.generate import grid_scenario_text
 
     text = grid_scenario_text(1, 3, 3).replace("u_max = [3.0, 3.0]", "u_max = [3.0, 3.0, 1.0]")
     path = tmp_path / "s.toml"

@@ -1,9 +1,9 @@
-"""No-plan diagnosis by relaxation (secmarl.diagnose), against independent oracles.
+"""No-plan diagnosis by relaxation (secmarl.plan.diagnosis), against independent oracles.
 
 Hand-made abstract scenarios whose failing requirement is known by construction, and random
 small instances where the relaxations are checked against the ``paper`` algorithm (explicit
 product) and every "can never be in" / "is never true" claim against the explicit secure graph
-of :func:`secmarl.twin.secure_system`.
+of :func:`secmarl.security.twin.secure_system`.
 """
 
 from __future__ import annotations
@@ -16,12 +16,12 @@ import pytest
 from test_plan_oracle import letter, random_formula, random_wts
 
 from secmarl.cli import main
-from secmarl.diagnose import diagnose
 from secmarl.errors import NoPlanError
 from secmarl.ltl import translate
 from secmarl.plan import plan
+from secmarl.plan.diagnosis import diagnose
 from secmarl.scenario import loads_scenario
-from secmarl.twin import secure_system
+from secmarl.security.twin import secure_system
 
 HEAD = """format = "secmarl.scenario/1"
 name = "diag"
@@ -223,7 +223,7 @@ def test_random_relaxations_and_claims(seed):
 
 
 def test_explicit_analysis_stops_at_the_limit(monkeypatch):
-    import secmarl.diagnose as dg
+    import secmarl.plan.diagnosis as dg
 
     monkeypatch.setattr(dg, "PRODUCT_LIMIT", 1)
     sc = _scenario(TWO, "G F spare_2", "none")

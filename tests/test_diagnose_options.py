@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import pytest
 
+from secmarl.abstraction.wts import WTS, Transition
 from secmarl.errors import NoPlanError
 from secmarl.ltl import translate
 from secmarl.plan import plan
-from secmarl.wts import WTS, Transition
 
 
 def _wts():

@@ -17,7 +17,7 @@ from secmarl.envs.recorder import RolloutRecorder, record_episode
 from secmarl.envs.reference import SecurePlannerPolicy
 from secmarl.envs.secure_drones import pettingzoo_agent_names
 from secmarl.errors import InputError, RolloutError
-from secmarl.partition import partition_of
+from secmarl.geometry import partition_of
 from secmarl.scenario import load_scenario
 from secmarl.verify import verify
 

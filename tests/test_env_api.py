@@ -15,8 +15,8 @@ from secmarl.envs import ENV_ID, secure_drones_v0
 from secmarl.envs.dynamics import zoh
 from secmarl.envs.secure_drones import _Locator
 from secmarl.errors import InputError
-from secmarl.labels import global_letter
-from secmarl.partition import partition_of
+from secmarl.geometry import partition_of
+from secmarl.ltl.labels import global_letter
 from secmarl.scenario import load_scenario
 
 SCENARIOS = ("two_drones", "warehouse_3drones")

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test
 
+from secmarl.abstraction.wts import WTS, Transition
 from secmarl.envs import secure_drones_v0
 from secmarl.envs.belief import PossibilisticIntruder, intruder_model, safety_exclusions
 from secmarl.envs.recorder import RolloutRecorder, record_episode
@@ -24,7 +25,6 @@ from secmarl.envs.reference import SecurePlannerPolicy
 from secmarl.errors import InputError
 from secmarl.scenario import load_scenario
 from secmarl.verify import type_a_agent, verify
-from secmarl.wts import WTS, Transition
 
 
 @pytest.fixture(autouse=True)

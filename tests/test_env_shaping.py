@@ -9,11 +9,11 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from secmarl.abstraction.wts import WTS, Transition
 from secmarl.envs import secure_drones_v0
 from secmarl.envs.shaping import AbstractionPotential, ProductTooLarge
-from secmarl.labels import global_letter
 from secmarl.ltl import translate
-from secmarl.wts import WTS, Transition
+from secmarl.ltl.labels import global_letter
 
 FORMULAS = (
     "G F (a_1 & F b_2) & G !c",
@@ -206,7 +206,7 @@ def test_env_potential_and_rewards_on_the_case_study():
     obs, infos = env.reset(seed=0)
     # both drones at the centroid of q4: c = least, over the oracle's shortest-path successors,
     # mean over moving drones of |centroid(q4) - centroid(next)| / farthest point of q4
-    from secmarl.partition import partition_of
+    from secmarl.geometry import partition_of
 
     regions = partition_of(sc).regions
     cen = [np.asarray(r.centroid, dtype=float) for r in regions]

@@ -15,8 +15,8 @@ pytest.importorskip("pettingzoo")
 
 from secmarl.envs import IntruderObservationWrapper, secure_drones_v0  # noqa: E402
 from secmarl.errors import InputError  # noqa: E402
-from secmarl.generate import grid_scenario  # noqa: E402
-from secmarl.partition import partition_of  # noqa: E402
+from secmarl.geometry import partition_of  # noqa: E402
+from secmarl.scenario.generate import grid_scenario  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from secmarl.abstraction import build_wts
-from secmarl.feasibility import (
+from secmarl.abstraction.feasibility import (
     WEIGHT_FLOOR,
     TransitionQP,
     curvature_bound,
@@ -21,7 +21,7 @@ from secmarl.feasibility import (
     solve_transition,
     zoh,
 )
-from secmarl.partition import partition_of
+from secmarl.geometry import partition_of
 from secmarl.scenario import load_scenario, loads_scenario
 
 FINE = 20

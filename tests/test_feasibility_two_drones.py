@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from secmarl.abstraction import build_wts
-from secmarl.labels import global_letter
-from secmarl.partition import partition_of
+from secmarl.geometry import partition_of
+from secmarl.ltl.labels import global_letter
 from secmarl.plan import evaluate, plan
 from secmarl.scenario import load_scenario
 

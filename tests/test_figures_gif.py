@@ -39,7 +39,7 @@ def test_frame_is_wide_with_a_legend_and_the_status_box_beside_the_map(rendered)
     assert r._text.get_text().startswith("t =   0.0 s")
     from matplotlib.colors import to_hex
 
-    from secmarl import style
+    from secmarl.plots import style
 
     for i, dot in enumerate(r._dots):  # the same drone colours as every other figure
         assert to_hex(dot.get_color()) == to_hex(style.agent_colour(i))

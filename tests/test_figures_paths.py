@@ -12,8 +12,8 @@ from PIL import Image
 from secmarl.abstraction import build_wts
 from secmarl.cli import main
 from secmarl.plan import plan
-from secmarl.plot_paths import PathSet, crossings, locate_path, trajectories_figure
-from secmarl.plotting import draw_partition, figure_of
+from secmarl.plots.partition import draw_partition, figure_of
+from secmarl.plots.paths import PathSet, crossings, locate_path, trajectories_figure
 from secmarl.scenario import load_scenario
 from secmarl.trajectory import plan_trajectory
 
@@ -111,8 +111,8 @@ def test_plan_plot_has_cost_security_region_legend_and_the_shared_palette(
 ):
     from matplotlib.colors import to_hex
 
-    import secmarl.plotting as plotting
-    from secmarl import style
+    import secmarl.plots.partition as plotting
+    from secmarl.plots import style
 
     sc, p, _ = case
     out = tmp_path / "plan.png"
@@ -139,7 +139,7 @@ def test_plan_plot_has_cost_security_region_legend_and_the_shared_palette(
 
 
 def test_compare_with_draws_both_plans_and_their_costs(tmp_path, capsys, monkeypatch):
-    import secmarl.plotting as plotting
+    import secmarl.plots.partition as plotting
 
     seen = {}
 

@@ -7,7 +7,7 @@ import pytest
 
 from secmarl.cli import main
 from secmarl.plan import plan
-from secmarl.plot_timeline import timeline_figure, type_b_witnesses
+from secmarl.plots.timeline import timeline_figure, type_b_witnesses
 from secmarl.scenario import load_scenario
 
 matplotlib.use("Agg")

@@ -9,8 +9,8 @@ import pytest
 from secmarl.abstraction import build_wts
 from secmarl.cli import main
 from secmarl.plan import plan
-from secmarl.plot_paths import locate_path
-from secmarl.plot_rollout import failures, ltl_dead_step, rollout_figure
+from secmarl.plots.paths import locate_path
+from secmarl.plots.rollout import failures, ltl_dead_step, rollout_figure
 from secmarl.scenario import load_scenario
 from secmarl.trajectory import plan_trajectory
 from secmarl.verify import verify, write_rollout

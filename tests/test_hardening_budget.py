@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from secmarl._budget import Budget, budget_scope, current
 from secmarl.cli import main
 from secmarl.errors import BudgetExceededError, InputError, NoPlanError
+from secmarl.util.budget import Budget, budget_scope, current
 
 
 def _many(path, agents: int, weight: str = "1.0"):
@@ -79,8 +79,8 @@ def test_huge_weights_are_input_errors_not_no_plan(tmp_path, capsys):
 
 
 def test_overflowing_wts_weights_raise_input_error():
+    from secmarl.abstraction.wts import WTS, Transition
     from secmarl.plan import plan
-    from secmarl.wts import WTS, Transition
 
     w = WTS(
         agent="a",

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from secmarl.partition import Partition, Polytope
+from secmarl.geometry import Partition, Polytope
 
 
 def _shoelace(V):

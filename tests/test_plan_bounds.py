@@ -1,4 +1,4 @@
-"""The fast planner's bounds (secmarl._bounds) against independent oracles.
+"""The fast planner's bounds (secmarl.plan.bounds) against independent oracles.
 
 * no cycle through an accepting state of the explicit product ``T_g x NBA`` (built here
   directly from the WTS and the automaton, Dijkstra from every accepting product state) is
@@ -21,10 +21,11 @@ from test_plan_conjuncts import _conjunction
 from test_plan_oracle import letter, random_wts, weight
 from test_plan_random import _instance
 
-from secmarl import _fast
-from secmarl._bounds import accepting_cycle_bound
-from secmarl.conjuncts import task_automaton
 from secmarl.ltl import translate
+from secmarl.plan.astar import solve_fast
+from secmarl.plan.bounds import accepting_cycle_bound
+from secmarl.plan.product_model import _Model
+from secmarl.plan.task_automaton import task_automaton
 
 
 def _cheapest_accepting_cycle(wts, aut) -> float:
@@ -84,7 +85,7 @@ def test_stopping_bound_is_not_vacuous():
         rng = random.Random(seed)
         wts = random_wts(rng, 2, 4)
         aut = translate("G F a_1 & G F b_2")
-        model = _fast._Model(wts, aut, False, False)
+        model = _Model(wts, aut, False, False)
         exact = _cheapest_accepting_cycle(wts, aut)
         assert model.stop_lb <= exact + 1e-9
         better += model.stop_lb > model.cycle_lb
@@ -97,7 +98,7 @@ def test_cycle_bound_and_plain_bound_find_the_same_optimum(seed):
     aut = translate(formula)
     costs = []
     for bound in ("cycle", "plain"):
-        res = _fast.solve_fast(wts, aut, security, beta, bound=bound)
+        res = solve_fast(wts, aut, security, beta, bound=bound)
         costs.append(res[0] if isinstance(res, tuple) else res.cost)
     if isinstance(costs[0], str):
         assert costs[0] == costs[1]

@@ -1,4 +1,4 @@
-"""Per-agent task automata (secmarl.conjuncts) against independent oracles.
+"""Per-agent task automata (secmarl.plan.task_automaton) against independent oracles.
 
 * ``split_task`` groups conjuncts exactly by shared propositions;
 * the product automaton accepts exactly the lassos that satisfy the formula (direct semantics);
@@ -23,9 +23,9 @@ import pytest
 from test_plan_oracle import brute_force_optimum, random_formula, random_wts
 from test_plan_random import SECURITY, _run, _verify
 
-from secmarl.conjuncts import ProductAutomaton, prune, split_task, task_automaton
 from secmarl.errors import NoPlanError
 from secmarl.ltl import BuchiAutomaton, accepts_lasso, evaluate_lasso, parse, translate
+from secmarl.plan.task_automaton import ProductAutomaton, prune, split_task, task_automaton
 
 
 def _conjunction(rng: random.Random, agents: int) -> str:
@@ -143,8 +143,8 @@ def test_pruning_makes_recurrence_deterministic():
 
 
 def test_auto_splits_only_where_the_monolithic_translation_grows():
-    from secmarl.conjuncts import AUTO_LIMIT
     from secmarl.errors import TranslationBudgetError
+    from secmarl.plan.task_automaton import AUTO_LIMIT
 
     seq = " & ".join(f"G F (goal_{k} & F home_{k})" for k in range(1, 5))
     assert isinstance(task_automaton(seq), BuchiAutomaton)  # 31 states when monolithic

@@ -1,6 +1,6 @@
-"""The compiled search kernel (secmarl._kernel) against the Python reference kernel.
+"""The compiled search kernel (secmarl.plan._kernel) against the Python reference kernel.
 
-Both kernels run the same search node for node (:mod:`secmarl._compiled`), so on every
+Both kernels run the same search node for node (:mod:`secmarl.plan.kernel_compiled`), so on every
 instance they must return the same plan (prefix, suffix, copies), the same costs and the same
 counters (nodes, states, edges, cycle searches), or fail at the same stage; under a state budget
 both must stop with the same message.  Instances: the random small ones of
@@ -22,12 +22,14 @@ from test_plan_conjuncts import _conjunction
 from test_plan_oracle import random_wts
 from test_plan_random import SECURITY, _instance
 
-from secmarl import _compiled, _fast
-from secmarl._budget import Budget, budget_scope
-from secmarl.conjuncts import task_automaton
 from secmarl.errors import BudgetExceededError, InputError
 from secmarl.ltl import translate
+from secmarl.plan import kernel_compiled as _compiled
 from secmarl.plan import plan
+from secmarl.plan.astar import solve_fast
+from secmarl.plan.product_model import _Model
+from secmarl.plan.task_automaton import task_automaton
+from secmarl.util.budget import Budget, budget_scope
 
 # CI builds the kernel; a machine without a C++ compiler may opt out of this module.
 if os.environ.get("SECMARL_NO_KERNEL") and not _compiled.AVAILABLE:
@@ -35,14 +37,14 @@ if os.environ.get("SECMARL_NO_KERNEL") and not _compiled.AVAILABLE:
 
 
 def test_kernel_is_built():
-    assert _compiled.AVAILABLE, "secmarl._kernel was not built by pip install (C++ compiler?)"
+    assert _compiled.AVAILABLE, "secmarl.plan._kernel was not built by pip install (C++ compiler?)"
 
 
 def _both(wts, aut, security, beta, **kw):
     out = []
     for kernel in ("python", "compiled"):
         try:
-            out.append(_fast.solve_fast(wts, aut, security, beta, kernel=kernel, **kw))
+            out.append(solve_fast(wts, aut, security, beta, kernel=kernel, **kw))
         except BudgetExceededError as err:
             out.append(("budget", str(err)))
     return out
@@ -59,7 +61,7 @@ def _same(py, cc) -> None:
 
 
 def _supported(wts, aut, security) -> bool:
-    model = _fast._Model(wts, aut, security in ("A", "AB"), security in ("B", "AB"))
+    model = _Model(wts, aut, security in ("A", "AB"), security in ("B", "AB"))
     return _compiled.unsupported(model) is None
 
 
@@ -139,11 +141,11 @@ def test_a_stale_build_is_not_used(monkeypatch):
     import sys
     import types
 
-    import secmarl
+    import secmarl.plan
 
-    stale = types.ModuleType("secmarl._kernel")  # no ABI constant: an older build
-    monkeypatch.setitem(sys.modules, "secmarl._kernel", stale)
-    monkeypatch.setattr(secmarl, "_kernel", stale, raising=False)
+    stale = types.ModuleType("secmarl.plan._kernel")  # no ABI constant: an older build
+    monkeypatch.setitem(sys.modules, "secmarl.plan._kernel", stale)
+    monkeypatch.setattr(secmarl.plan, "_kernel", stale, raising=False)
     try:
         with pytest.warns(UserWarning, match="pip install -e"):
             mod = importlib.reload(_compiled)

@@ -23,8 +23,8 @@ import itertools
 import random
 from collections.abc import Sequence
 
-from secmarl.labels import global_letter
-from secmarl.wts import WTS, Transition
+from secmarl.abstraction.wts import WTS, Transition
+from secmarl.ltl.labels import global_letter
 
 Q = tuple[int, ...]
 

@@ -6,9 +6,9 @@ import math
 
 import pytest
 
+from secmarl.abstraction.wts import WTS, Transition
 from secmarl.rl.compare import format_table
 from secmarl.rl.evaluate import EpisodeScore, _path_cost, json_safe, summarize
-from secmarl.wts import WTS, Transition
 
 
 def _wts(agent: str) -> WTS:

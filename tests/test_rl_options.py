@@ -97,7 +97,7 @@ def test_random_options_are_secure_exactly_with_the_filter():
 
 def _definition_oracle(sc, wts, regions, copies, target):
     """Moves of the abstraction, Definition 6 and the Definition 5 estimator, from the scenario."""
-    from secmarl.partition import partition_of
+    from secmarl.geometry import partition_of
 
     names = [r.name for r in sc.regions]
     adjacent = {frozenset(e) for e in partition_of(sc).adjacency}

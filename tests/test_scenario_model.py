@@ -9,9 +9,9 @@ import pytest
 
 from secmarl.abstraction import build_wts
 from secmarl.cli import main
-from secmarl.generate import cell_name, grid_scenario, grid_scenario_text
-from secmarl.partition import partition_of
+from secmarl.geometry import partition_of
 from secmarl.scenario import load_scenario, loads_scenario, packaged_scenarios
+from secmarl.scenario.generate import cell_name, grid_scenario, grid_scenario_text
 
 ABSTRACT = """
 format = "secmarl.scenario/1"

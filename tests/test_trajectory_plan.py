@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from secmarl.abstraction import build_wts
+from secmarl.abstraction.feasibility import simulate
 from secmarl.errors import InputError
-from secmarl.feasibility import simulate
-from secmarl.partition import partition_of
+from secmarl.geometry import partition_of
 from secmarl.plan import plan
 from secmarl.scenario import load_scenario
 from secmarl.trajectory import plan_trajectory

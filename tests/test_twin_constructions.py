@@ -14,8 +14,9 @@ import random
 import pytest
 from test_plan_oracle import random_wts, type_b_ok
 
-from secmarl.product import global_wts, observation, type_b_wts
-from secmarl.twin import initial_problem, secure_system, secure_twin, twin_wts
+from secmarl.abstraction.gwts import global_wts, observation
+from secmarl.security.twin import initial_problem, secure_system, secure_twin, twin_wts
+from secmarl.security.type_b import type_b_wts
 
 
 def _paths(g, length):

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from secmarl.cli import main
-from secmarl.labels import global_letter
 from secmarl.ltl import evaluate_lasso, ltl3, parse
+from secmarl.ltl.labels import global_letter
 from secmarl.verify import verify, write_discrete_rollout, write_rollout
 
 REAL_PREFIX = ["q4 q4", "q4 q6", "q4 q7", "q4 q2", "q6 q3", "q6 q2", "q7 q7", "q2 q6"]

@@ -14,10 +14,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from secmarl.abstraction.wts import WTS, Transition
 from secmarl.errors import RolloutError
-from secmarl.partition import Partition, Polytope
+from secmarl.geometry import Partition, Polytope
 from secmarl.verify import Rollout, apply_semantics, discretize
-from secmarl.wts import WTS, Transition
 
 CELLS = [((0, 1), (0, 1)), ((1, 2), (0, 1)), ((0, 1), (1, 2)), ((1, 2), (1, 2))]
 PARTITION = Partition(

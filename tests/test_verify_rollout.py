@@ -18,7 +18,7 @@ AGENTS = ["drone_1", "drone_2"]
 
 @pytest.fixture(scope="module")
 def q4():
-    from secmarl.partition import partition_of
+    from secmarl.geometry import partition_of
     from secmarl.scenario import load_scenario
 
     sc = load_scenario("two_drones")

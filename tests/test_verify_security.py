@@ -13,8 +13,8 @@ import random
 import numpy as np
 import pytest
 
+from secmarl.abstraction.wts import WTS, Transition
 from secmarl.verify import type_a, type_a_agent, type_b
-from secmarl.wts import WTS, Transition
 
 # ----------------------------------------------------------------------------------------------
 # helpers: random small WTSs and brute-force oracles

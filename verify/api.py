@@ -235,7 +235,7 @@ def _context(sc):
     wts = build_wts(sc)
     partition = None
     if sc.workspace is not None:
-        from secmarl.partition import partition_of
+        from secmarl.geometry import partition_of
 
         partition = partition_of(sc)
     ctx = (sc, wts, partition)
@@ -307,7 +307,7 @@ def _automaton(formula: str):
 
 
 def _letters(path: DiscretePath, wts, aps: frozenset[str] | None) -> list[frozenset[str]]:
-    from secmarl.labels import global_letter
+    from secmarl.ltl.labels import global_letter
 
     uniq, inverse = _unique_rows(path.states)
     table = [

@@ -28,11 +28,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from secmarl.abstraction.wts import WTS
 from secmarl.errors import RolloutError
-from secmarl.partition import FACET_TOL
-from secmarl.wts import WTS
+from secmarl.geometry import FACET_TOL
 
-from .rollout import Rollout
+from .rollout_model import Rollout
 
 __all__ = ["DiscretePath", "discretize", "transition_matrices", "apply_semantics"]
 
@@ -151,7 +151,7 @@ def discretize(rollout: Rollout, scenario, wts: tuple[WTS, ...], partition=None)
             field="x",
         )
     if partition is None:
-        from secmarl.partition import partition_of
+        from secmarl.geometry import partition_of
 
         partition = partition_of(scenario)
     return _continuous(rollout, wts, partition)

@@ -32,7 +32,7 @@ Sets of copy states are Python integers used as bit masks, so a step is a few di
 
 Examples
 --------
->>> from secmarl.wts import WTS, Transition
+>>> from secmarl.abstraction.wts import WTS, Transition
 >>> w = WTS("a", ("s", "n"), (0, 1), (Transition(0, 0, 1), Transition(1, 1, 1)),
 ...         (frozenset(), frozenset()), ("y", "y"), (True, False))
 >>> r = type_a_agent(w, [0, 0], loop=None)
@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from secmarl.wts import WTS
+from secmarl.abstraction.wts import WTS
 
 __all__ = [
     "AgentCopy",

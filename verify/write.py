@@ -26,10 +26,11 @@ from typing import Any
 
 import numpy as np
 
-from secmarl._atomic import atomic_path
 from secmarl.errors import RolloutError
+from secmarl.util.atomic import atomic_path
 
-from .rollout import FORMAT, _check_arrays, _check_header
+from .rollout_checks import _check_arrays, _check_header
+from .rollout_model import FORMAT
 
 __all__ = ["write_rollout", "write_discrete_rollout"]
 

@@ -3,9 +3,10 @@
 * Abstract scenarios list their transitions; a missing weight is ``1.0``.
 * Geometric scenarios: the candidates of agent ``i`` are every self-loop ``(q, q)`` and every
   pair of adjacent regions ``(q, q')``; each candidate is checked by the sampled-data CBF QP of
-  :mod:`secmarl.feasibility`.  A feasible candidate becomes a :class:`~secmarl.wts.Transition`
-  carrying its QP :class:`~secmarl.wts.Segment`; an infeasible one becomes a
-  :class:`~secmarl.wts.Rejected` with the reason.
+  :mod:`secmarl.abstraction.feasibility`.  A feasible candidate becomes a
+  :class:`~secmarl.abstraction.wts.Transition`
+  carrying its QP :class:`~secmarl.abstraction.wts.Segment`; an infeasible one becomes a
+  :class:`~secmarl.abstraction.wts.Rejected` with the reason.
 
 The paper's centralized QP over all real and copy agents separates into one QP per agent and
 local transition (no coupling term), so each local QP is solved once and reused for every
@@ -24,8 +25,8 @@ from __future__ import annotations
 import os
 import weakref
 
+from secmarl.abstraction.wts import WTS, Rejected, Transition
 from secmarl.scenario import Agent, Scenario, as_scenario
-from secmarl.wts import WTS, Rejected, Transition
 
 __all__ = ["build_wts", "DEFAULT_WEIGHT"]
 
@@ -88,8 +89,8 @@ def _abstract_wts(scenario: Scenario, agent: Agent) -> WTS:
 
 
 def _geometric_wts(scenario: Scenario) -> tuple[WTS, ...]:
-    from secmarl.feasibility import agent_transitions
-    from secmarl.partition import partition_of
+    from secmarl.abstraction.feasibility import agent_transitions
+    from secmarl.geometry import partition_of
 
     partition = partition_of(scenario)
     shared: dict[bytes | None, list] = {}

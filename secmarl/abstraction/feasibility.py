@@ -26,7 +26,7 @@ no coupling, so it separates; :func:`solve_centralized` stacks the moves into on
 Examples
 --------
 >>> from secmarl.scenario import load_scenario
->>> from secmarl.partition import partition_of
+>>> from secmarl.geometry.partition import partition_of
 >>> sc = load_scenario("two_drones")
 >>> part = partition_of(sc)
 >>> res = solve_transition(sc, part, 0, sc.region_index("q4"), sc.region_index("q6"))
@@ -45,10 +45,10 @@ import piqp
 import scipy.sparse as sp
 from scipy.linalg import expm
 
+from secmarl.abstraction.wts import Segment
 from secmarl.errors import SolverError
-from secmarl.partition import Partition
+from secmarl.geometry import Partition
 from secmarl.scenario import Agent, Control, Scenario
-from secmarl.wts import Segment
 
 __all__ = [
     "WEIGHT_FLOOR",

@@ -8,8 +8,8 @@ format, verify it, and write
 * ``rollout.jsonl``: the flown episode (a lasso: its last lap repeats forever);
 * ``verdict.json``: the verifier's verdict;
 * ``trajectories.png``: per drone, the real and the copy trajectory over the partition (the
-  paper's Figure 2, :mod:`secmarl.plot_paths`);
-* ``timeline.png``: the security argument step by step (:mod:`secmarl.plot_timeline`);
+  paper's Figure 2, :mod:`secmarl.plots.paths`);
+* ``timeline.png``: the security argument step by step (:mod:`secmarl.plots.timeline`);
 * ``episode.gif``: an animation of the episode (``--frames``, default 150, from t = 0; drone
   colours, real vs copy markers and the intruder's view in a panel beside the map).
 
@@ -32,9 +32,9 @@ from typing import Any
 
 import numpy as np
 
-from secmarl._atomic import atomic_path
 from secmarl.cli._args import nonnegative_float, positive_int
 from secmarl.errors import OutputError
+from secmarl.util.atomic import atomic_path
 
 __all__ = ["register", "run_demo", "DemoResult"]
 
@@ -84,8 +84,8 @@ def _region_names(states, regions) -> str:
 
 
 def _trajectories_png(path: Path, scenario, episode, x_copy, policy, title: str) -> None:
-    from secmarl.plot_paths import PathSet, trajectories_figure
-    from secmarl.plotting import save_figure
+    from secmarl.plots.partition import save_figure
+    from secmarl.plots.paths import PathSet, trajectories_figure
 
     period = policy.lap_samples * policy.dt
     paths = PathSet("flown", episode.t, episode.x, x_copy, policy.prefix_samples, period)
@@ -276,7 +276,7 @@ def _run_demo_in(
     from secmarl.envs.intruder import IntruderObservationWrapper
     from secmarl.envs.recorder import RolloutRecorder, record_episode
     from secmarl.envs.reference import SecurePlannerPolicy
-    from secmarl.envs.secure_drones import _load
+    from secmarl.envs.world import load_geometric_scenario as _load
     from secmarl.plan import plan as make_plan
     from secmarl.trajectory import plan_trajectory
     from secmarl.verify import verify
@@ -353,15 +353,15 @@ def _run_demo_in(
     online = {"type_a": intruder.type_a_secure, "type_b": intruder.type_b_secure}
     files = {"rollout": str(final / "rollout.jsonl"), "verdict": str(final / "verdict.json")}
     if png:
-        from secmarl.plot_paths import plan_title
+        from secmarl.plots.paths import plan_title
 
         t = time.perf_counter()
         x_copy = policy.copy_states(episode.x.shape[0])
         _trajectories_png(
             out / "trajectories.png", sc, episode, x_copy, policy, plan_title(sc.name, plan)
         )
-        from secmarl.plot_timeline import timeline_figure
-        from secmarl.plotting import save_figure
+        from secmarl.plots.partition import save_figure
+        from secmarl.plots.timeline import timeline_figure
 
         save_figure(
             timeline_figure(sc, plan, title=plan_title(sc.name, plan)), out / "timeline.png"

@@ -236,10 +236,10 @@ def read_lasso_document(path: str | os.PathLike, wts) -> dict:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from secmarl._budget import Budget, budget_scope
     from secmarl.abstraction import build_wts
     from secmarl.plan import plan
     from secmarl.scenario import load_scenario
+    from secmarl.util.budget import Budget, budget_scope
 
     scenario = load_scenario(args.scenario)
     _check_outputs(args, scenario)
@@ -313,9 +313,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot:
         _plot(args.plot, p, scenario, args.compare_with)
     if args.timeline:
-        from secmarl.plot_paths import plan_title
-        from secmarl.plot_timeline import timeline_figure
-        from secmarl.plotting import save_figure
+        from secmarl.plots.partition import save_figure
+        from secmarl.plots.paths import plan_title
+        from secmarl.plots.timeline import timeline_figure
 
         save_figure(timeline_figure(scenario, p, title=plan_title(scenario.name, p)), args.timeline)
     return 0
@@ -348,7 +348,7 @@ def _task_automaton(scenario):
 def _ltl_line(path) -> int | None:
     if path is None:
         return None
-    from secmarl._scenario_fields import _Context
+    from secmarl.scenario.fields import _Context
 
     try:
         return _Context(Path(path).read_text(encoding="utf-8"), None).line_of("task.ltl")
@@ -358,7 +358,7 @@ def _ltl_line(path) -> int | None:
 
 def _check_outputs(args: argparse.Namespace, scenario) -> None:
     """Every output path is checked before planning (folder, type, not an input, writable)."""
-    from secmarl._atomic import check_output
+    from secmarl.util.atomic import check_output
 
     inputs = [scenario.path, args.evaluate, getattr(args, "compare_with", None)]
     seen: dict[Path, str] = {}
@@ -492,7 +492,7 @@ def _evaluate_document(scenario, path: str, wts, **kwargs):
 
 
 def _paths(label: str, p, wts):
-    from secmarl.plot_paths import PathSet
+    from secmarl.plots.paths import PathSet
     from secmarl.trajectory import plan_trajectory
 
     tr = plan_trajectory(p, wts)
@@ -502,8 +502,8 @@ def _paths(label: str, p, wts):
 
 def _plot(path: str, p, scenario, compare_with: str | None = None) -> None:
     from secmarl.abstraction import build_wts
-    from secmarl.plot_paths import comparison_figure, plan_title, trajectories_figure
-    from secmarl.plotting import save_figure
+    from secmarl.plots.partition import save_figure
+    from secmarl.plots.paths import comparison_figure, plan_title, trajectories_figure
 
     if scenario.kind != "geometric":
         raise InputError(

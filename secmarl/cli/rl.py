@@ -345,7 +345,8 @@ def _train(args: argparse.Namespace) -> int:
 def _eval(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from secmarl.rl.compare import evaluate_specs, format_table
+    from secmarl.rl.compare_report import format_table
+    from secmarl.rl.compare_scores import evaluate_specs
     from secmarl.rl.evaluate import json_safe
     from secmarl.rl.factory import EnvConfig
     from secmarl.rl.policies import model_spec_kind, spec_model_path
@@ -377,7 +378,7 @@ def _eval(args: argparse.Namespace) -> int:
         specs.append((name, spec))
     scenario = args.scenario
     if scenario is None:  # a model's own scenario, else the case study
-        from secmarl.rl.policies import read_train_record
+        from secmarl.rl.records import read_train_record
 
         models = [p for p in (spec_model_path(spec) for _, spec in specs) if p is not None]
         record = (read_train_record(models[0]) or {}) if models else {}
@@ -420,7 +421,7 @@ def _progress(name: str, done: int, total: int) -> None:
 
 
 def _model_label(path: str) -> str:
-    from secmarl.rl.policies import read_train_record
+    from secmarl.rl.records import read_train_record
 
     record = read_train_record(path) or {}
     return str(record.get("label") or record.get("algo") or path)

@@ -87,8 +87,8 @@ def register(sub: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from secmarl._atomic import atomic_path
     from secmarl.rl.intruder import format_intruder_table, intruder_table
+    from secmarl.util.atomic import atomic_path
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():

@@ -136,7 +136,7 @@ def _show(args: argparse.Namespace) -> int:
     if errors:
         return _report(errors)
     if args.plot:
-        from secmarl._atomic import check_output
+        from secmarl.util.atomic import check_output
 
         out = Path(args.plot)
         from secmarl.cli._args import check_image_type
@@ -156,7 +156,7 @@ def _show(args: argparse.Namespace) -> int:
     else:
         _print_text(scenario, wts, doc, seconds)
     if args.plot:
-        from secmarl.plotting import figure_of, save_figure
+        from secmarl.plots.partition import figure_of, save_figure
 
         save_figure(figure_of(scenario, wts), args.plot)
         if not args.json:
@@ -187,7 +187,7 @@ def _print_text(scenario, wts, doc, seconds: float) -> None:
             f"{{{', '.join(r['labels'])}}}{flags}{cen}"
         )
     if scenario.kind == "geometric":
-        from secmarl.partition import partition_of
+        from secmarl.geometry import partition_of
 
         part = partition_of(scenario)
         names = scenario.region_names

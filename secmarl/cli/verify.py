@@ -134,8 +134,8 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise InputError("must be >= 1", field="--jobs")
     if args.plot is not None:  # checked before any work: type, folder, not an input
-        from secmarl._atomic import check_output
         from secmarl.cli._args import check_image_type
+        from secmarl.util.atomic import check_output
 
         if len(args.rollouts) != 1:
             raise InputError("draws one rollout: give exactly one ROLLOUT", field="--plot")
@@ -171,8 +171,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _plot(args: argparse.Namespace) -> None:
     """Draw ``args.rollouts[0]`` with its verdict into ``args.plot``."""
-    from secmarl.plot_rollout import rollout_figure
-    from secmarl.plotting import save_figure
+    from secmarl.plots.partition import save_figure
+    from secmarl.plots.rollout import rollout_figure
     from secmarl.verify import verify
     from secmarl.verify.api import resolve_scenario
     from secmarl.verify.rollout import read_rollout

@@ -119,8 +119,8 @@ class Formula:
     def __eq__(self, other: object) -> bool:
         return self is other
 
-    def __reduce__(self):  # re-intern on unpickling; as text, so any depth pickles
-        return (_from_text, (str(self),))
+    def __reduce__(self):  # re-intern on unpickling; as a flat node table, so any depth pickles
+        return (_from_nodes, (_to_nodes(self),))
 
     def __repr__(self) -> str:
         return f"Formula({str(self)!r})"
@@ -182,10 +182,29 @@ class Formula:
         return self.op == "ap" or (self.op == "not" and self.args[0].op == "ap")
 
 
-def _from_text(text: str) -> Formula:
-    from secmarl.ltl.parser import parse
+_Node = tuple[str, str | None, tuple[int, ...]]
 
-    return parse(text)
+
+def _to_nodes(f: Formula) -> tuple[_Node, ...]:
+    """``f`` as a flat table: ``(op, name, operand indices)`` per distinct subformula.
+
+    Children come before parents and ``f`` is the last entry; iterative, so any depth works, and
+    a shared subformula is stored once (the table is as large as the DAG, not the tree).
+    """
+    index: dict[int, int] = {}
+    nodes: list[_Node] = []
+    for g in f.subformulas():  # children first
+        index[id(g)] = len(nodes)
+        nodes.append((g.op, g.name, tuple(index[id(a)] for a in g.args)))
+    return tuple(nodes)
+
+
+def _from_nodes(nodes: tuple[_Node, ...]) -> Formula:
+    """Rebuild (re-intern) the formula of a :func:`_to_nodes` table."""
+    built: list[Formula] = []
+    for op, name, args in nodes:
+        built.append(Formula(op, tuple(built[i] for i in args), name))
+    return built[-1]
 
 
 _ARITY = {"true": 0, "false": 0, "ap": 0, **dict.fromkeys(UNARY, 1), **dict.fromkeys(BINARY, 2)}

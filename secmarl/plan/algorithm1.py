@@ -1,12 +1,14 @@
 """Algorithm 1 as the paper writes it: the baseline every speed claim is measured against.
 
-1. Build the secure gWTS ``W`` explicitly (:func:`secmarl.twin.secure_system`) over the
+1. Build the secure gWTS ``W`` explicitly (:func:`secmarl.security.twin.secure_system`) over the
    *candidate* transitions: for geometric scenarios every local move the abstraction considered
    (the WTS transitions plus the rejected ones), for abstract scenarios the given transitions.
 2. Geometric scenarios: check every transition of ``W`` with one centralized QP over all real
-   and copy agents (:func:`secmarl.feasibility.solve_centralized`), with no reuse between
+   and copy agents (:func:`secmarl.abstraction.feasibility.solve_centralized`), with no reuse
+   between
    transitions; an infeasible QP removes the transition.  (Abstract scenarios have no QP.)
-3. Build the product ``A_P = W x B`` explicitly with networkx (:func:`secmarl.product.product`).
+3. Build the product ``A_P = W x B`` explicitly with networkx
+   (:func:`secmarl.plan.product.product`).
 4. For each accepting state: a Dijkstra from the initial states for the prefix and a Dijkstra
    from the accepting state for the cheapest cycle back to it; keep the best
    ``J = beta J_prefix + (1 - beta) J_suffix``.
@@ -24,10 +26,11 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 
-from secmarl._budget import current as current_budget
-from secmarl.product import GlobalWTS, letter_of, product
-from secmarl.twin import TwinWTS, initial_problem, secure_system
-from secmarl.wts import WTS, Transition
+from secmarl.abstraction.gwts import GlobalWTS, letter_of
+from secmarl.abstraction.wts import WTS, Transition
+from secmarl.plan.product import product
+from secmarl.security.twin import TwinWTS, initial_problem, secure_system
+from secmarl.util.budget import current as current_budget
 
 __all__ = ["PaperResult", "solve_paper"]
 
@@ -77,8 +80,8 @@ def _moves(x, system) -> tuple[tuple[int, ...], ...]:
 
 def _qp_filter(system, wts: Sequence[WTS], scenario) -> tuple[object, int]:
     """Check every transition of ``system`` with one centralized QP (no reuse)."""
-    from secmarl.feasibility import solve_centralized  # geometric scenarios only
-    from secmarl.partition import partition_of
+    from secmarl.abstraction.feasibility import solve_centralized  # geometric scenarios only
+    from secmarl.geometry import partition_of
 
     partition = partition_of(scenario)
     qps = 0

@@ -12,7 +12,7 @@ takes and the relaxed guard is weaker.
 through an accepting state: such a cycle projects onto a closed walk (of one step or more) of
 each agent's relaxation through an accepting automaton state, and costs add over agents.  The
 fast planner stops its prefix search once ``beta (g + h) + (1 - beta) lb`` reaches the best
-lasso (:mod:`secmarl._fast`), so a larger ``lb`` cuts the search without changing the plan.
+lasso (:mod:`secmarl.plan.astar`), so a larger ``lb`` cuts the search without changing the plan.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from secmarl.labels import split_proposition
+from secmarl.ltl.labels import split_proposition
 
 __all__ = [
     "Relaxation",
@@ -178,7 +178,8 @@ def cheapest_closed_walk(walks: dict[int, float] | None) -> float:
 def cycle_shares(relaxations: Sequence[Sequence[Relaxation]]) -> list[float]:
     """Per-agent lower bounds on the cost of a product cycle through an accepting product state,
     from ``relaxations[j][i]``: agent ``i``'s relaxation of the task's automaton ``j`` (one, or
-    the classes of a :class:`secmarl.conjuncts.ProductAutomaton`, each of which must accept on
+    the classes of a :class:`secmarl.plan.task_automaton.ProductAutomaton`, each of which must
+    accept on
     every such cycle).  Per agent the largest over the automata of the cheapest accepting closed
     walk of its relaxation (the module doc); the bound is their sum."""
     return [

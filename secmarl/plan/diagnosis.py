@@ -20,7 +20,7 @@ planning again with weaker requirements, in this order:
 
 Examples
 --------
->>> from secmarl.wts import WTS, Transition
+>>> from secmarl.abstraction.wts import WTS, Transition
 >>> from secmarl.ltl import translate
 >>> w = WTS(agent="a1", states=("A", "B"), initial=(0,),
 ...         transitions=(Transition(0, 1, 1.0), Transition(1, 1, 1.0)),
@@ -39,16 +39,20 @@ from __future__ import annotations
 import itertools
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import networkx as nx
 
-from secmarl.errors import NoPlanError
-from secmarl.labels import split_proposition
-from secmarl.product import is_type_b, letter_of, observation
-from secmarl.wts import WTS
+from secmarl.abstraction.gwts import letter_of, observation
+from secmarl.abstraction.wts import WTS
+from secmarl.ltl.labels import split_proposition
+from secmarl.plan.inputs import Problem, as_scenario_or_none, resolve
+from secmarl.plan.options import PlanOptions
+from secmarl.plan.result import Plan
+from secmarl.plan.solve import NoLasso, solve
+from secmarl.security.type_b import is_type_b
 
-__all__ = ["Diagnosis", "diagnose", "PRODUCT_LIMIT"]
+__all__ = ["Diagnosis", "diagnose", "diagnose_problem", "PRODUCT_LIMIT"]
 
 PRODUCT_LIMIT = 20_000
 """Product states explored at most by the explicit reachability analysis of the long form."""
@@ -98,22 +102,25 @@ def diagnose(
 ) -> Diagnosis:
     """Diagnose a scenario without a plan under ``security`` (arguments as :func:`plan`).
 
-    The relaxations are solved with :func:`secmarl.plan.plan` (``AB`` itself only when none, B
-    and A all have plans).  If every kind tried has a plan the diagnosis says so with
+    The relaxations are solved with :func:`secmarl.plan.solve.solve` (``AB`` itself only when
+    none, B and A all have plans).  If every kind tried has a plan the diagnosis says so with
     ``failing = ""``.
     """
-    from secmarl.plan import _as_scenario, _inputs, plan
+    problem = resolve(as_scenario_or_none(scenario), security, wts, automaton, beta)
+    return diagnose_problem(problem, algorithm)
 
-    scenario = _as_scenario(scenario)
-    security, wts, automaton, beta, _, _ = _inputs(scenario, security, wts, automaton, beta)
+
+def diagnose_problem(problem: Problem, algorithm: str = "fast") -> Diagnosis:
+    """:func:`diagnose` of resolved inputs (what :func:`secmarl.plan.plan` calls on failure)."""
+    security, wts, automaton = problem.security, problem.wts, problem.automaton
     kinds = _ORDER.get(security, (security,))
     plans: dict[str, object] = {}
     results: list[tuple[str, bool]] = []
     for kind in kinds:
-        plans[kind] = _try(plan, kind, wts, automaton, beta, algorithm)
+        plans[kind] = _try(problem, kind, algorithm)
         results.append((kind, plans[kind] is not None))
     if security == "AB" and all(ok for _, ok in results):  # AB is stricter than A and B
-        plans["AB"] = _try(plan, "AB", wts, automaton, beta, algorithm)
+        plans["AB"] = _try(problem, "AB", algorithm)
         results.append(("AB", plans["AB"] is not None))
     failed = [k for k, ok in results if not ok]
     if not failed:
@@ -148,19 +155,12 @@ def diagnose(
     return Diagnosis(security, failing, tuple(results), summary, tuple(details))
 
 
-def _try(plan, kind, wts, automaton, beta, algorithm):
-    try:
-        return plan(
-            None,
-            security=kind,
-            wts=wts,
-            automaton=automaton,
-            beta=beta,
-            algorithm=algorithm,
-            diagnose=False,
-        )
-    except NoPlanError:
-        return None
+def _try(problem: Problem, kind: str, algorithm: str) -> Plan | None:
+    """The plan of ``problem`` under security ``kind`` (Definition 5's copies, no diagnosis)."""
+    relaxed = replace(problem, scenario=None, security=kind)
+    options = PlanOptions(security=kind, algorithm=algorithm, beta=problem.beta, diagnose=False)
+    res = solve(relaxed, options)
+    return None if isinstance(res, NoLasso) else res
 
 
 # -- reachability helpers ---------------------------------------------------------------------

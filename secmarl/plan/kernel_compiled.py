@@ -1,7 +1,8 @@
-"""The compiled search kernel (``secmarl._kernel``, C++) behind the fast planner.
+"""The compiled search kernel (``secmarl.plan._kernel``, C++) behind the fast planner.
 
 :func:`search` runs the same prefix A* and cycle searches as
-:func:`secmarl._fast._search_python`, the reference kernel, node for node: the same nodes,
+:func:`secmarl.plan.kernel_python.search_python`, the reference kernel, node for node: the same
+nodes,
 bounds, pruning rules and tie-break (``f``, then insertion order), so both return the same plan
 and the same counters.  What differs is the representation: a node is packed into a few machine
 words (level and automaton state, the real state's code, the agents' copy masks, ``64 // p`` to a
@@ -12,7 +13,7 @@ between searches.  The model's tables (moves, copy masks, observations, label cl
 bounds) are handed over once; letters, automaton successors, acceptance and the per-state cycle
 bound stay in Python and are called once per distinct argument.
 
-The kernel is built by ``pip install`` from ``secmarl/_kernel.cpp`` (``setup.py``).  Without a
+The kernel is built by ``pip install`` from ``secmarl/plan/_kernel.cpp`` (``setup.py``).  Without a
 C++ compiler the install skips it and the planner falls back to the Python kernel;
 :data:`AVAILABLE` tells which.
 """
@@ -21,25 +22,23 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import TYPE_CHECKING
 
-from secmarl._budget import current as current_budget
+from secmarl.plan.kernel_python import _Found
+from secmarl.plan.product_model import _Model
+from secmarl.util.budget import current as current_budget
 
-if TYPE_CHECKING:
-    from secmarl._fast import _Found, _Model
-
-_ABI = 2  # the interface of secmarl/_kernel.cpp this module speaks (its ABI constant)
+_ABI = 2  # the interface of secmarl/plan/_kernel.cpp this module speaks (its ABI constant)
 
 try:
-    from secmarl import _kernel
+    from secmarl.plan import _kernel
 except ImportError:  # built without a compiler: the Python kernel is used
     _kernel = None
-    _MISSING = "secmarl._kernel is not built (no C++ compiler at install time)"
+    _MISSING = "secmarl.plan._kernel is not built (no C++ compiler at install time)"
 else:
     _MISSING = None
     if getattr(_kernel, "ABI", None) != _ABI:  # an .so left from an older _kernel.cpp
         _MISSING = (
-            "secmarl._kernel was built from an older secmarl/_kernel.cpp; "
+            "secmarl.plan._kernel was built from an older secmarl/plan/_kernel.cpp; "
             "run `pip install -e .` again to rebuild it"
         )
         warnings.warn(f"{_MISSING} (the Python kernel is used meanwhile)", stacklevel=2)
@@ -55,8 +54,6 @@ _WORDS = 80  # node key words the kernel's buffers hold
 
 def unsupported(model: _Model) -> str | None:
     """Why the compiled kernel cannot search ``model`` (None: it can)."""
-    from secmarl._fast import _Model
-
     if _kernel is None:
         return _MISSING
     if type(model) is not _Model:
@@ -127,8 +124,6 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
 
 def search(model: _Model, init: list[tuple], beta: float) -> _Found:
     """The fast planner's search in the compiled kernel (``init``: level-0 nodes)."""
-    from secmarl._fast import _Found
-
     (best, g, prefix, c_cost, cycle, copy, nodes, states, edges, searches, seen) = _kernel.search(
         _spec(model, init, beta)
     )

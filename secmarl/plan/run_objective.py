@@ -28,7 +28,8 @@ So ``J*_run = min over settled level-0 prefix nodes x of beta g(x) + (1 - beta) 
 ``g`` the prefix search's exact cost (Dijkstra, no bound: the period may start anywhere) and
 ``lap(x)`` the cheapest real cycle from ``q`` whose relations close for ``x``: a Dijkstra/A*
 over ``(level, real, A/F rows, R rows)`` micro-nodes, bounded by the budget it needs to win.
-Both searches reuse :class:`secmarl._fast._Model` (micro-moves, Type-B, copy post-images).
+Both searches reuse :class:`secmarl.plan.product_model._Model` (micro-moves, Type-B, copy
+post-images).
 """
 
 from __future__ import annotations
@@ -38,8 +39,9 @@ import itertools
 import math
 import time
 
-from secmarl._fast import FastResult, _bits, _copy_run, _Model
-from secmarl.twin import initial_problem
+from secmarl.plan.astar import FastResult, _copy_run
+from secmarl.plan.product_model import _bits, _Model
+from secmarl.security.twin import initial_problem
 
 __all__ = ["solve_run"]
 

@@ -100,7 +100,7 @@ def split_task(formula: Formula | str) -> list[Formula]:
 AUTO_LIMIT = 1000
 """``split="auto"`` keeps the monolithic translation while it stays within this many states
 (the translator's budget, counted before its reductions) and takes the per-agent product
-beyond: with the fast planner's bound (terminal cycle costs, :mod:`secmarl._bounds`) the
+beyond: with the fast planner's bound (terminal cycle costs, :mod:`secmarl.plan.bounds`) the
 monolithic automaton searches faster wherever it can be built (docs/performance.md)."""
 
 
@@ -272,7 +272,7 @@ class ProductAutomaton:
     def relaxed_bound(self, relaxation):
         """A consistent lower bound on the cost to an accepting product state, per node.
 
-        ``relaxation(part)`` returns ``(V, U)`` of :func:`secmarl._fast.relaxation` for one
+        ``relaxation(part)`` returns ``(V, U)`` of :func:`secmarl.plan.astar.relaxation` for one
         class automaton (``V[i][s][r]``: agent ``i``'s cheapest cost in its own relaxation of
         that class from region ``r`` in state ``s`` to an accepting state; ``U`` the same before
         the letter of ``r`` is read).  Returns ``bound(level, state, real) -> float``: per agent
@@ -322,7 +322,7 @@ class ProductAutomaton:
         per class, agent, class state and region).  ``succ[i][r]``: agent ``i``'s
         ``(target, weight)`` moves.
         """
-        from secmarl._bounds import relaxed_holds
+        from secmarl.plan.bounds import relaxed_holds
 
         p = len(succ[0])
         cache: dict[tuple[int, int, int, int], float] = {}

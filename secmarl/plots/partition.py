@@ -1,6 +1,6 @@
 """Matplotlib drawings of a scenario's partition (reused by every secmarl figure).
 
-:func:`draw_partition` draws the regions on an ``Axes`` in the style of :mod:`secmarl.style`:
+:func:`draw_partition` draws the regions on an ``Axes`` in the style of :mod:`secmarl.plots.style`:
 the intruder's observation symbol as the fill, secret regions hatched, obstacles (label
 ``obs``) as a solid inset (the observation fill shows around it), and the initial regions as a
 green start marker -- so all four properties of a region show at once.  With ``agent=i`` the
@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from secmarl import style
-from secmarl._atomic import atomic_path
+from secmarl.abstraction.wts import WTS
+from secmarl.plots import style
 from secmarl.scenario import Scenario
-from secmarl.wts import WTS
+from secmarl.util.atomic import atomic_path
 
 __all__ = [
     "draw_partition",

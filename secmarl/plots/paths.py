@@ -1,6 +1,6 @@
 """Real and copy trajectories over the partition, per agent (the paper's Figure 2).
 
-One panel per agent shows the partition as that agent sees it (:func:`secmarl.plotting.
+One panel per agent shows the partition as that agent sees it (:func:`secmarl.plots.partition.
 draw_partition` with ``agent=i``), its real trajectory (solid, the agent's colour) and, for
 Type-A plans, its copy (dashed, darker).  Read along a path:
 
@@ -41,8 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from secmarl import style
-from secmarl.plotting import OBSTACLE_LABEL, draw_partition, partition_handles
+from secmarl.plots import style
+from secmarl.plots.partition import OBSTACLE_LABEL, draw_partition, partition_handles
 from secmarl.scenario import Scenario
 
 __all__ = [

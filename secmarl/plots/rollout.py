@@ -1,6 +1,6 @@
 """A logged rollout over the partition with its verdict (``secmarl verify ROLLOUT --plot F``).
 
-One panel per agent (:func:`secmarl.plot_paths.draw_agent_paths`: the logged trajectory with
+One panel per agent (:func:`secmarl.plots.paths.draw_agent_paths`: the logged trajectory with
 its moves and switching times), the verdict in the title, and, for every requirement that
 fails, a red star where it first fails, on the panel of the agent it names:
 
@@ -36,9 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from secmarl import style
 from secmarl.errors import InputError
-from secmarl.plot_paths import PathSet, draw_agent_paths
+from secmarl.plots import style
+from secmarl.plots.paths import PathSet, draw_agent_paths
 
 __all__ = ["Failure", "failures", "rollout_figure", "ltl_dead_step"]
 
@@ -59,8 +59,8 @@ def ltl_dead_step(scenario, path) -> int | None:
 
     ``path`` is the verdict's global path (region names per agent per step).
     """
-    from secmarl.labels import global_letter
     from secmarl.ltl import translate
+    from secmarl.ltl.labels import global_letter
 
     aut = translate(scenario.task.ltl)
     states = frozenset(aut.initial)
@@ -108,7 +108,7 @@ def _sample(t: np.ndarray, loop: int | None, dt: float, time: float) -> int:
 def _step_times(scenario, ro) -> tuple[np.ndarray, int | None, int]:
     """Switching time of every step of the log's global path, and its loop and length."""
     from secmarl.abstraction import build_wts
-    from secmarl.partition import partition_of
+    from secmarl.geometry import partition_of
     from secmarl.verify.discretize import discretize
 
     path = discretize(ro, scenario, build_wts(scenario), partition_of(scenario))

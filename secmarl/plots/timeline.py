@@ -3,7 +3,7 @@
 One column per step of the run ``prefix + suffix`` (the suffix lap shaded: it repeats forever),
 and per agent up to four rows: the real agent's region, its observation ``H_i``, the copy's
 observation and the copy's region.  Cells are filled with the observation colour of
-:mod:`secmarl.style`; a secret region (``Q_S^i``) is hatched red.  Between the two observation
+:mod:`secmarl.plots.style`; a secret region (``Q_S^i``) is hatched red.  Between the two observation
 rows an ``=`` says the intruder sees the same symbol from the real agent and its copy (``≠`` in
 red if not).  Reading a column:
 
@@ -32,8 +32,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from secmarl import style
-from secmarl.plotting import _symbols, observation_of, secret_of
+from secmarl.plots import style
+from secmarl.plots.partition import _symbols, observation_of, secret_of
 from secmarl.scenario import Scenario
 
 __all__ = ["timeline_figure", "type_b_witnesses"]

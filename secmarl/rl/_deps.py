@@ -4,16 +4,19 @@
 and turn a missing package into a :class:`secmarl.errors.BackendUnavailableError` that says which
 extra to install.  They also pin torch to one thread: the comparison budgets are sized for small
 shared machines, where torch's default of one thread per core only adds contention.
+sb3-contrib's ``MaskablePPO`` (the option-level learner, :mod:`secmarl.rl.options_train`) is
+imported the same way.
 """
 
 from __future__ import annotations
 
 import importlib
 from types import ModuleType
+from typing import Any
 
 from secmarl.errors import BackendUnavailableError
 
-__all__ = ["INSTALL_HINT", "require_sb3", "require_torch"]
+__all__ = ["INSTALL_HINT", "require_sb3", "require_torch", "require_maskable_ppo"]
 
 INSTALL_HINT = (
     "install the RL extra: pip install 'secmarl[rl]' "
@@ -57,3 +60,16 @@ def require_sb3() -> ModuleType:
         raise BackendUnavailableError(
             f"stable-baselines3 is not installed; {INSTALL_HINT}"
         ) from err
+
+
+def require_maskable_ppo() -> Any:
+    """sb3-contrib's ``MaskablePPO``, or a :class:`BackendUnavailableError` saying what to do."""
+    require_sb3()
+    try:
+        from sb3_contrib import MaskablePPO
+    except ImportError as err:
+        raise BackendUnavailableError(
+            "the option-level learner needs sb3-contrib (MaskablePPO): "
+            "pip install sb3-contrib==2.9.2 (the version matching stable-baselines3 2.9.2)"
+        ) from err
+    return MaskablePPO

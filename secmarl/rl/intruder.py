@@ -99,7 +99,7 @@ class IntruderTrainingEnv(gymnasium.Env):
     ) -> None:
         from secmarl.abstraction import build_wts
         from secmarl.envs import secure_drones_v0
-        from secmarl.envs.secure_drones import _load
+        from secmarl.envs.world import load_geometric_scenario as _load
 
         if not (isinstance(history, int) and 1 <= history <= 64):
             raise InputError(f"must be an integer in 1..64, got {history!r}", field="history")

@@ -2,10 +2,10 @@
 
 The *options* are the moves of the planner's abstraction (paper Sec. 4.2): per drone, stay in
 its region or go to a neighbouring region along a transition of its WTS.  An option is executed
-by the feasibility QP's segment of that transition (:meth:`secmarl.wts.WTS.segment`, centroid to
-centroid in ``control.steps`` control periods, the segments the reference planner flies), applied
-with the reference policy's exact one-step feedback correction ``u = u_ref - B_d^+ A_d (x -
-x_ref)`` (:class:`secmarl.envs.reference.SecurePlannerPolicy`).  All drones' options of one
+by the feasibility QP's segment of that transition (:meth:`secmarl.abstraction.wts.WTS.segment`,
+centroid to centroid in ``control.steps`` control periods, the segments the reference planner
+flies), applied with the reference policy's exact one-step feedback correction ``u = u_ref - B_d^+
+A_d (x - x_ref)`` (:class:`secmarl.envs.reference.SecurePlannerPolicy`).  All drones' options of one
 decision start together and last the same number of periods, and every segment crosses its facet
 at the same sample (``control.crossing``), so the drones that switch do so at one step of
 Definition 4.  **The learner does not learn low-level control**: it learns which abstract move
@@ -203,7 +203,7 @@ class OptionLayer:
     def live_after(self, regions: np.ndarray, target: np.ndarray, states: frozenset[int]) -> bool:
         """Whether an accepting cycle of the secure product is reachable after the move."""
         if not np.array_equal(target, regions):
-            from secmarl.labels import global_letter
+            from secmarl.ltl.labels import global_letter
 
             labels = [self.wts[i].labels[int(t)] for i, t in enumerate(target)]
             letter = global_letter(labels, restrict=frozenset(self.task_automaton.aps))
@@ -520,8 +520,8 @@ def load_option_policy(path: str, parallel_env: Any, *, name: str | None = None)
     """
     from pathlib import Path
 
-    from secmarl.rl.options_train import require_maskable_ppo
-    from secmarl.rl.policies import read_train_record
+    from secmarl.rl._deps import require_maskable_ppo
+    from secmarl.rl.records import read_train_record
 
     if not Path(path).is_file():
         raise InputError("no such model file", file=str(path), field="policy")
@@ -532,7 +532,7 @@ def load_option_policy(path: str, parallel_env: Any, *, name: str | None = None)
         if algo == "maskable_ppo":
             model = require_maskable_ppo().load(str(path), device="cpu")
         else:
-            from secmarl.rl.policies import load_model
+            from secmarl.rl.algos import load_model
 
             model = load_model(path, algo)
     except InputError:

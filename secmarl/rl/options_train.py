@@ -11,7 +11,7 @@ and writes into ``out``:
     ``{"format": "secmarl.rl-train/1", "controller": "options", "algo": "maskable_ppo",
     "steps", "env_steps", "decisions", "options": {...}, "env": <EnvConfig>, ...}``.
 ``learning_curve.csv``
-    The fields of :data:`secmarl.rl.train.CURVE_FIELDS`, ``steps`` in environment steps
+    The fields of :data:`secmarl.rl.records.CURVE_FIELDS`, ``steps`` in environment steps
     (control periods), scored every ``eval_freq`` environment steps by the verifier.
 
 **Budget.** ``steps`` counts control periods of the real environment (what every other learner
@@ -32,11 +32,17 @@ import os
 import time
 from typing import Any
 
-from secmarl._atomic import atomic_path
 from secmarl.errors import InputError
-from secmarl.rl._deps import require_sb3, require_torch
+from secmarl.rl._deps import require_maskable_ppo, require_torch
 from secmarl.rl.factory import EnvConfig, make_parallel_env, scenario_and_wts
-from secmarl.rl.train import output_folder
+from secmarl.rl.records import (
+    CURVE_FIELDS,
+    CURVE_SEED_OFFSET,
+    TRAIN_FORMAT,
+    TrainResult,
+    output_folder,
+)
+from secmarl.util.atomic import atomic_path
 
 __all__ = ["train_options", "OPTION_HYPERPARAMETERS", "require_maskable_ppo"]
 
@@ -54,25 +60,9 @@ OPTION_HYPERPARAMETERS: dict[str, Any] = {
 }
 
 
-def require_maskable_ppo() -> Any:
-    """sb3-contrib's ``MaskablePPO``, or a :class:`BackendUnavailableError` saying what to do."""
-    require_sb3()
-    try:
-        from sb3_contrib import MaskablePPO
-    except ImportError as err:
-        from secmarl.errors import BackendUnavailableError
-
-        raise BackendUnavailableError(
-            "the option-level learner needs sb3-contrib (MaskablePPO): "
-            "pip install sb3-contrib==2.9.2 (the version matching stable-baselines3 2.9.2)"
-        ) from err
-    return MaskablePPO
-
-
 def _curve(model: Any, config: EnvConfig, seed: int, episodes: int, steps: int, live: bool) -> dict:
     from secmarl.rl.evaluate import evaluate_policy, summarize
     from secmarl.rl.options import OptionPolicy
-    from secmarl.rl.train import CURVE_FIELDS, CURVE_SEED_OFFSET
 
     scenario, wts = scenario_and_wts(config.scenario)
     env = make_parallel_env(config.with_(security_penalty=0.0))
@@ -131,10 +121,9 @@ def train_options(
 
     Returns
     -------
-    secmarl.rl.train.TrainResult
+    secmarl.rl.records.TrainResult
     """
     from secmarl.rl.options import OptionEnv
-    from secmarl.rl.train import CURVE_FIELDS, TRAIN_FORMAT, TrainResult
 
     if steps < 1:
         raise InputError(f"must be >= 1, got {steps}", field="steps")

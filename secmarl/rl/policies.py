@@ -8,11 +8,12 @@ record at which execution continues after the last of ``n_records`` records, so 
 verified as the infinite run it is.
 
 ``load_policy("reference" | "random" | PATH, ...)`` builds one from the CLI's ``--policy``.
+``load_model``, ``ALGOS`` (:mod:`secmarl.rl.algos`) and ``read_train_record``
+(:mod:`secmarl.rl.records`) are importable from here too.
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -20,6 +21,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from secmarl.errors import InputError
+from secmarl.rl.algos import ALGOS, load_model
+from secmarl.rl.records import read_train_record
 
 __all__ = [
     "Policy",
@@ -30,8 +33,6 @@ __all__ = [
     "load_model",
     "ALGOS",
 ]
-
-ALGOS = ("ppo", "sac", "td3")
 
 
 @runtime_checkable
@@ -158,54 +159,6 @@ class SB3Policy:
         obs = self.layout.flatten_observations(observations)
         action, _ = self.model.predict(obs, deterministic=self.deterministic)
         return self.layout.split_action(action)
-
-
-def read_train_record(model_path: str | Path) -> dict[str, Any] | None:
-    """The ``train.json`` written beside a model by ``secmarl rl train``, if there is one."""
-    path = Path(model_path)
-    for candidate in (path.parent / "train.json", path.parent.parent / "train.json"):
-        if candidate.is_file():
-            try:
-                return json.loads(candidate.read_text())
-            except json.JSONDecodeError as err:
-                raise InputError(
-                    f"invalid JSON: {err.msg}", file=str(candidate), line=err.lineno
-                ) from err
-    return None
-
-
-def load_model(path: str | Path, algo: str | None = None) -> Any:
-    """Load an SB3 model zip (``algo`` from ``train.json`` when not given, else tried in turn).
-
-    Raises
-    ------
-    InputError
-        If the file is missing or no algorithm can load it.
-    BackendUnavailableError
-        If stable-baselines3 is not installed.
-    """
-    from secmarl.rl._deps import require_sb3
-
-    sb3 = require_sb3()
-    path = Path(path)
-    if not path.is_file():
-        raise InputError("no such model file", file=str(path), field="policy")
-    if algo is None:
-        record = read_train_record(path) or {}
-        algo = record.get("algo")
-    order = [algo] if algo else list(ALGOS)
-    errors = []
-    for name in order:
-        if name not in ALGOS:
-            raise InputError(f"unknown algorithm {name!r}, expected one of {ALGOS}", field="algo")
-        cls = getattr(sb3, name.upper())
-        try:
-            return cls.load(str(path), device="cpu")
-        except Exception as err:  # SB3 raises many kinds for a wrong algorithm or a bad zip
-            errors.append(f"{name}: {err}")
-    raise InputError(
-        "not a stable-baselines3 model (" + "; ".join(errors) + ")", file=str(path), field="policy"
-    )
 
 
 def model_spec_kind(spec: str) -> str:

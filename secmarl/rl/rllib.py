@@ -167,7 +167,7 @@ def train_rllib(
         "versions": {"ray": ray.__version__, "torch": torch.__version__},
         "model": "checkpoint",
     }
-    from secmarl._atomic import atomic_path
+    from secmarl.util.atomic import atomic_path
 
     with atomic_path(out_dir / "train.json") as tmp:
         tmp.write_text(json.dumps(record, indent=2) + "\n")

@@ -19,7 +19,7 @@ Examples
 --------
 >>> from secmarl.rl.factory import scenario_and_wts
 >>> sc, wts = scenario_and_wts("two_drones")
->>> from secmarl.partition import partition_of
+>>> from secmarl.geometry.partition import partition_of
 >>> sp = SecureProduct(partition_of(sc), wts)
 >>> q = {name: k for k, name in enumerate(wts[0].states)}
 >>> start = np.array([q["q4"], q["q4"]])

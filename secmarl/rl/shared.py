@@ -176,9 +176,9 @@ def train_shared(
     """
     import json
 
-    from secmarl._atomic import atomic_path
     from secmarl.rl._deps import require_sb3, require_torch
-    from secmarl.rl.train import default_hyperparameters
+    from secmarl.rl.algos import default_hyperparameters
+    from secmarl.util.atomic import atomic_path
 
     sb3 = require_sb3()
     torch = require_torch()
@@ -329,7 +329,7 @@ def callable_policy(spec: str, parallel_env: Any) -> Any:
 
 def load_decentralized(spec: str, parallel_env: Any) -> Any:
     """``shared:PATH`` or ``per-agent:AGENT=PATH,...`` as a :class:`DecentralizedSB3Policy`."""
-    from secmarl.rl.policies import load_model
+    from secmarl.rl.algos import load_model
 
     kind, _, rest = spec.partition(":")
     agents = tuple(parallel_env.possible_agents)
@@ -352,6 +352,6 @@ def load_decentralized(spec: str, parallel_env: Any) -> Any:
 
 
 def _is_ppo(path: str) -> bool:
-    from secmarl.rl.policies import read_train_record
+    from secmarl.rl.records import read_train_record
 
     return (read_train_record(path) or {}).get("algo") == "ppo"

@@ -16,10 +16,10 @@ global state
 
 then the shield *holds* a smallest set of the switching drones in their regions (subsets tried
 by size, so a safe part of a joint move still happens).  A held drone's input is the solution of
-the region-invariance QP of the sampled-data controller (:mod:`secmarl.feasibility`'s constraint
-for a self-loop): ``min |u - u_policy|^2 + rho |s|^2`` subject to ``A_R (A_d x + B_d u + c_d) <=
-b_R`` (hard), ``<= b_R - delta + s`` (soft margin), ``u`` in the input box.  Held drones stay
-in their region, so the global state does not change and stays secure.
+the region-invariance QP of the sampled-data controller (:mod:`secmarl.abstraction.feasibility`'s
+constraint for a self-loop): ``min |u - u_policy|^2 + rho |s|^2`` subject to ``A_R (A_d x + B_d u +
+c_d) <= b_R`` (hard), ``<= b_R - delta + s`` (soft margin), ``u`` in the input box.  Held drones
+stay in their region, so the global state does not change and stays secure.
 
 Guarantee: in the noise-free environment every step keeps the run a run of the abstraction that
 is Type-B secure with non-empty copy sets, so the verifier finds every shielded log Type-A and

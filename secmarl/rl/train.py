@@ -21,6 +21,10 @@
 Seeding: ``seed`` seeds Python, NumPy and torch (SB3 ``set_random_seed``), the model, the training
 environment's first reset, and the learning-curve episodes (seeds ``10_000 + seed + k``, disjoint
 from the default evaluation seeds).
+
+The names of the run's files (:data:`CURVE_FIELDS`, :class:`TrainResult`, ...) are defined in
+:mod:`secmarl.rl.records`, the algorithms' defaults in :mod:`secmarl.rl.algos`; both are
+importable from here too.
 """
 
 from __future__ import annotations
@@ -31,55 +35,23 @@ import json
 import os
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from secmarl._atomic import atomic_path
 from secmarl.errors import InputError
 from secmarl.rl._deps import require_sb3, require_torch
+from secmarl.rl.algos import ALGOS, default_hyperparameters
 from secmarl.rl.factory import EnvConfig, make_centralized_env, make_parallel_env, scenario_and_wts
-from secmarl.rl.policies import ALGOS
+from secmarl.rl.records import (
+    CURVE_FIELDS,
+    CURVE_SEED_OFFSET,
+    TRAIN_FORMAT,
+    TrainResult,
+    output_folder,
+)
+from secmarl.util.atomic import atomic_path
 
 __all__ = ["TrainResult", "train", "CURVE_FIELDS", "default_hyperparameters"]
-
-TRAIN_FORMAT = "secmarl.rl-train/1"
-CURVE_FIELDS = (
-    "steps",
-    "ltl_rate",
-    "ltl3_satisfied_rate",
-    "ltl3_violated_rate",
-    "type_a_rate",
-    "type_b_rate",
-    "detection_rate",
-    "valid_rate",
-    "return",
-    "accepting_visits",
-    "invalid_moves",
-    "task_rate",
-    "secure_task_rate",
-    "laps",
-)
-CURVE_SEED_OFFSET = 10_000
-
-
-@dataclass(frozen=True)
-class TrainResult:
-    """Where :func:`train` put things, and how long it took."""
-
-    out: Path
-    model_path: Path
-    record: dict[str, Any]
-    seconds: float
-
-
-def default_hyperparameters(algo: str, steps: int) -> dict[str, Any]:
-    """Small-budget defaults: SB3's, with rollout and buffer sizes shrunk to fit ``steps``."""
-    if algo == "ppo":
-        n_steps = 1024 if steps >= 4096 else max(64, min(1024, steps))
-        return {"n_steps": n_steps, "batch_size": min(64, n_steps), "n_epochs": 10}
-    learning_starts = min(1000, max(10, steps // 10))
-    return {"buffer_size": max(1000, min(200_000, steps)), "learning_starts": learning_starts}
 
 
 def _write_json(path: Path, data: Mapping[str, Any]) -> None:
@@ -151,16 +123,6 @@ def _learning_curve_callback(**kwargs: Any) -> Any:
                 writer.writerows(self.rows)
 
     return VerifiedCurve(**kwargs)
-
-
-def output_folder(out: str | Path) -> Path:
-    """``out`` as a folder that exists (created with its parents), or an :class:`InputError`."""
-    out_dir = Path(out)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise InputError(f"cannot create output folder: {err.strerror}", file=str(out)) from err
-    return out_dir
 
 
 def train(

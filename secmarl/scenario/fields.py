@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from secmarl.errors import ScenarioError
-from secmarl.partition import Polytope
+from secmarl.geometry import Polytope
 
 __all__: list[str] = []  # private module; the names are used by secmarl.scenario
 

@@ -13,8 +13,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from secmarl._scenario_fields import _matrix
-from secmarl.partition import Partition
+from secmarl.geometry import Partition
+from secmarl.scenario.fields import _matrix
 
 __all__: list[str] = []  # private module; the names are used by secmarl.scenario
 

@@ -1,7 +1,7 @@
 """Private helpers of :mod:`secmarl.scenario`: the limits a scenario must respect.
 
 ``scenario check`` accepts only what ``plan`` / ``show`` can run: every number has a finite
-range (:data:`~secmarl._scenario_fields.MAX_ABS`, and per field below), the state and input
+range (:data:`~secmarl.scenario.fields.MAX_ABS`, and per field below), the state and input
 dimensions are small, and the largest array the pipeline builds for one agent (the dense
 re-simulation map of the feasibility QP, ``(steps + 1) n x steps m`` floats) must fit in
 :data:`MEMORY_BUDGET`; the message gives the estimate.  The accepted ranges are listed in

@@ -1,368 +1,58 @@
-"""Scenario files: the paper's setting (Sections 2.2 and 5) as a validated, frozen model.
+"""Parsing a scenario's TOML tables into the model, every problem reported with its field.
 
-A scenario is a TOML file (``format = "secmarl.scenario/1"``, see ``docs/scenario-format.md``)
-of one of two kinds:
-
-* *geometric*: a polytopic workspace partitioned into convex regions, agents with affine
-  dynamics ``x' = A x + B u + b`` and an input box; transitions are found by the QP of
-  :mod:`secmarl.feasibility`;
-* *abstract*: regions without geometry and explicit ``[[transitions]]`` (a finite WTS, e.g. the
-  paper's Example 1).
-
-:func:`load_scenario` reads a path or a packaged name (``"two_drones"`` is
-``secmarl/envs/scenarios/two_drones.toml``) and returns a :class:`Scenario`; every problem in the
-file is reported as a :class:`~secmarl.errors.ScenarioError` naming the file, the line (best
-effort: ``tomllib`` gives none, so the line is found by scanning the text) and the field.
-
-Examples
---------
->>> sc = load_scenario("example1")
->>> sc.kind, [r.name for r in sc.regions], sc.agents[0].secret == frozenset({"A", "B", "F"})
-('abstract', ['A', 'F', 'B', 'E', 'C', 'D'], True)
->>> sc.region_index("E")
-3
+:func:`_parse` walks the tables of a ``secmarl.scenario/1`` document (top level, regions, task,
+control, transitions, agents), records each problem on a :class:`~secmarl.scenario.fields._Context`
+(file, line, field) and returns the :class:`~secmarl.scenario.model.Scenario`, or ``None`` when a
+problem was found.  Private: :func:`secmarl.scenario.loads_scenario` is the entry point.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import importlib.resources
-import os
-import re
-import tomllib
-from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
 
 import numpy as np
 
-from secmarl._scenario_fields import (  # noqa: F401  (re-exported: importable as before)
-    _LABEL,
-    _RESERVED,
+from secmarl.geometry import Partition
+from secmarl.ltl.labels import is_agent_suffixed
+from secmarl.scenario.fields import (
     _Abort,
     _Context,
     _get,
-    _matrix,
     _number,
     _polytope,
-    _shape,
     _show,
     _string,
     _string_list,
     _table,
-    _type_name,
     _unknown,
     _valid_label,
 )
-from secmarl._scenario_geometry import (  # noqa: F401  (re-exported: importable as before)
+from secmarl.scenario.geometry import (
     _check_partition,
-    _find_gap_point,
-    _geometry_key,
     _parse_dynamics,
 )
-from secmarl._scenario_limits import (
+from secmarl.scenario.limits import (
     MAX_GAMMA,
     MAX_HORIZON,
     MAX_STEPS,
     check_dynamics_limits,
 )
-from secmarl._scenario_task import check_task, task_problems, unknown_propositions
-from secmarl.errors import ScenarioError
-from secmarl.labels import is_agent_suffixed
-from secmarl.partition import Partition, Polytope
+from secmarl.scenario.model import (
+    CONTROL_DEFAULTS,
+    FORMAT,
+    SECURITY_KINDS,
+    WEIGHT_KINDS,
+    Agent,
+    Control,
+    FrozenMap,
+    Region,
+    Scenario,
+    Task,
+    TransitionSpec,
+)
+from secmarl.scenario.task import check_task
 
-__all__ = [
-    "FORMAT",
-    "Region",
-    "Agent",
-    "TransitionSpec",
-    "Task",
-    "Control",
-    "Scenario",
-    "load_scenario",
-    "loads_scenario",
-    "as_scenario",
-    "packaged_scenarios",
-    "packaged_path",
-    "task_problems",
-    "unknown_propositions",
-]
-
-FORMAT = "secmarl.scenario/1"
-SECURITY_KINDS = ("none", "A", "B", "AB")
-WEIGHT_KINDS = ("energy", "distance")
-
-CONTROL_DEFAULTS: dict[str, Any] = {
-    "horizon": 4.0,
-    "steps": 40,
-    "crossing": 0.5,
-    "gamma": 1.0,
-    "epsilon": 0.01,
-    "weight": "energy",
-}
-
-
-# ---------------------------------------------------------------------------------- models
-class FrozenMap(Mapping[str, str]):
-    """A read-only, hashable, picklable mapping (per-agent observation tables)."""
-
-    __slots__ = ("_data",)
-
-    def __init__(self, data: Mapping[str, str]) -> None:
-        object.__setattr__(self, "_data", dict(data))
-
-    def __getitem__(self, key: str) -> str:
-        return self._data[key]
-
-    def __iter__(self):
-        return iter(self._data)
-
-    def __len__(self) -> int:
-        return len(self._data)
-
-    def __hash__(self) -> int:
-        return hash(frozenset(self._data.items()))
-
-    def __setattr__(self, name, value):
-        raise AttributeError("FrozenMap is read-only")
-
-    def __reduce__(self):
-        return (FrozenMap, (self._data,))
-
-    def __repr__(self) -> str:
-        return f"FrozenMap({self._data!r})"
-
-
-@dataclass(frozen=True)
-class Region:
-    """A region ``q``: labels ``L(q)``, observation ``H(q)``, secret flag, optional polytope."""
-
-    name: str
-    labels: frozenset[str]
-    observation: str
-    secret: bool
-    polytope: Polytope | None = field(default=None, compare=False, repr=False)
-
-
-@dataclass(frozen=True)
-class TransitionSpec:
-    """Abstract transitions ``source -> t`` for every ``t`` in ``targets`` (weight or None)."""
-
-    source: str
-    targets: tuple[str, ...]
-    weight: float | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class Agent:
-    """One agent: initial regions, ``Q_S^i``, ``H_i`` (after overrides) and dynamics.
-
-    ``A, B, b, u_min, u_max`` are read-only arrays for geometric scenarios and ``None`` for
-    abstract ones; ``transitions`` is the agent's own list (abstract) or ``None`` (use the
-    scenario's shared list).
-    """
-
-    name: str
-    initial: tuple[str, ...]
-    secret: frozenset[str]
-    observation: Mapping[str, str]
-    A: np.ndarray | None = None
-    B: np.ndarray | None = None
-    b: np.ndarray | None = None
-    u_min: np.ndarray | None = None
-    u_max: np.ndarray | None = None
-    transitions: tuple[TransitionSpec, ...] | None = None
-
-    def dynamics_key(self) -> bytes | None:
-        """Bytes identifying the dynamics (agents with equal keys share QP results)."""
-        if self.A is None:
-            return None
-        parts = (self.A, self.B, self.b, self.u_min, self.u_max)
-        return (
-            b"|".join(np.ascontiguousarray(p, dtype=float).tobytes() for p in parts)
-            + repr(tuple(p.shape for p in parts)).encode()
-        )
-
-
-@dataclass(frozen=True)
-class Task:
-    """``[task]``: the LTL formula (Spot syntax), the security kind and ``beta``.
-
-    ``allow_unknown`` lets ``ltl`` use propositions no region carries (false everywhere);
-    without it they are an error at load time.
-    """
-
-    ltl: str
-    security: Literal["none", "A", "B", "AB"] = "none"
-    beta: float = 0.5
-    allow_unknown: bool = False
-
-
-@dataclass(frozen=True)
-class Control:
-    """``[control]``: QP horizon ``t_f``, samples, ``t_c / t_f``, CBF ``gamma``, ``epsilon``."""
-
-    horizon: float = 4.0
-    steps: int = 40
-    crossing: float = 0.5
-    gamma: float = 1.0
-    epsilon: float = 0.01
-    weight: Literal["energy", "distance"] = "energy"
-
-    @property
-    def dt(self) -> float:
-        """Sampling period ``horizon / steps``."""
-        return self.horizon / self.steps
-
-    @property
-    def crossing_index(self) -> int:
-        """Sample index ``k_c = round(crossing * steps)`` of the facet crossing."""
-        return int(round(self.crossing * self.steps))
-
-
-@dataclass(frozen=True, eq=False)
-class Scenario:
-    """A validated scenario; see the module docstring and ``docs/architecture.md``."""
-
-    name: str
-    path: Path | None
-    kind: Literal["geometric", "abstract"]
-    workspace: Polytope | None
-    regions: tuple[Region, ...]
-    agents: tuple[Agent, ...]
-    transitions: tuple[TransitionSpec, ...]
-    task: Task
-    control: Control
-    _partition: Partition | None = field(default=None, repr=False, compare=False)
-    #: SHA-256 (hex) of the file's bytes as read, ``None`` for text given in memory.
-    sha256: str | None = field(default=None, repr=False, compare=False)
-
-    def region_index(self, name: str) -> int:
-        """Index of region ``name`` (``KeyError`` if unknown)."""
-        for i, r in enumerate(self.regions):
-            if r.name == name:
-                return i
-        raise KeyError(name)
-
-    @property
-    def region_names(self) -> tuple[str, ...]:
-        """Region names in file order."""
-        return tuple(r.name for r in self.regions)
-
-    @property
-    def dim(self) -> int | None:
-        """State dimension ``n`` (``None`` for abstract scenarios)."""
-        return None if self.workspace is None else self.workspace.dim
-
-
-# ---------------------------------------------------------------------------------- loading
-def packaged_scenarios() -> tuple[str, ...]:
-    """Names of the scenarios shipped in ``secmarl.envs.scenarios``."""
-    root = importlib.resources.files("secmarl.envs.scenarios")
-    return tuple(sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml")))
-
-
-def packaged_path(name: str) -> Path | None:
-    """The file of packaged scenario ``name`` (``"two_drones"`` or ``"two_drones.toml"``).
-
-    ``None`` if there is no such packaged scenario; the working folder is never consulted.
-    """
-    if not name or "/" in name or os.sep in name or name.startswith("."):
-        return None
-    stem = name[:-5] if name.endswith(".toml") else name
-    candidate = importlib.resources.files("secmarl.envs.scenarios") / f"{stem}.toml"
-    return Path(str(candidate)) if candidate.is_file() else None
-
-
-def _resolve(source: str | os.PathLike) -> Path:
-    path = Path(source)
-    if path.is_file():
-        return path
-    text = os.fspath(source)
-    if "/" not in text and os.sep not in text:
-        stem = text[:-5] if text.endswith(".toml") else text
-        candidate = importlib.resources.files("secmarl.envs.scenarios") / f"{stem}.toml"
-        if candidate.is_file():
-            return Path(str(candidate))
-    known = ", ".join(packaged_scenarios())
-    raise ScenarioError(
-        f"no such scenario file or packaged scenario (packaged: {known})", file=text
-    )
-
-
-def as_scenario(source: Scenario | str | os.PathLike) -> Scenario:
-    """``source`` itself if it is a :class:`Scenario`, else :func:`load_scenario` of it.
-
-    Every public entry point that takes a scenario (``plan``, ``evaluate``, ``build_wts``,
-    ``plan_trajectory``, ``diagnose``, ``verify``, the environment) accepts a path, a packaged
-    name or a :class:`Scenario` through this function.
-
-    Raises
-    ------
-    ScenarioError
-        ``source`` is neither (the message names its type), or the file is invalid.
-    """
-    if isinstance(source, Scenario):
-        return source
-    if isinstance(source, str | os.PathLike):
-        return load_scenario(source)
-    raise ScenarioError(
-        "expected a Scenario, a scenario file path or a packaged scenario name, got "
-        f"{type(source).__name__}",
-        field="scenario",
-    )
-
-
-def load_scenario(source: str | os.PathLike) -> Scenario:
-    """Read and validate a scenario file or packaged scenario.
-
-    Parameters
-    ----------
-    source
-        A path to a TOML file, or the name of a packaged scenario (``"two_drones"``).
-
-    Returns
-    -------
-    Scenario
-
-    Raises
-    ------
-    ScenarioError
-        Every problem of the file; the exception's ``errors`` attribute lists all problems
-        found (the message is the first).
-    """
-    path = _resolve(source)
-    try:
-        raw = path.read_bytes()
-        text = raw.decode("utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"cannot read the file: {err}", file=os.fspath(source)) from None
-    sc = loads_scenario(text, source=os.fspath(source), path=path)
-    return dataclasses.replace(sc, sha256=hashlib.sha256(raw).hexdigest())
-
-
-def loads_scenario(text: str, *, source: str | None = None, path: Path | None = None) -> Scenario:
-    """Validate a scenario given as TOML text (``source`` names it in error messages)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        m = re.search(r"line (\d+)", str(err))
-        raise ScenarioError(
-            f"invalid TOML: {err}", file=source, line=int(m.group(1)) if m else None
-        ) from None
-    except RecursionError:
-        raise ScenarioError(
-            "invalid TOML: arrays or tables nested too deeply", file=source
-        ) from None
-    except ValueError as err:  # an integer of more than 4300 digits
-        raise ScenarioError(f"invalid TOML: {err}".split(";")[0], file=source) from None
-    ctx = _Context(text, source)
-    scenario = _parse(data, ctx, path)
-    ctx.raise_if_any()
-    assert scenario is not None
-    return scenario
+__all__: list[str] = []  # private: secmarl.scenario.loads_scenario is the entry point
 
 
 # ---------------------------------------------------------------------------------- parse

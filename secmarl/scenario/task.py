@@ -33,7 +33,7 @@ import re
 from dataclasses import dataclass
 
 from secmarl.errors import LTLSyntaxError, ScenarioError
-from secmarl.labels import split_proposition
+from secmarl.ltl.labels import split_proposition
 
 __all__: list[str] = []  # private module
 

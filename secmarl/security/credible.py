@@ -37,7 +37,7 @@ import itertools
 from collections.abc import Sequence
 
 from secmarl.errors import InputError
-from secmarl.labels import split_proposition
+from secmarl.ltl.labels import split_proposition
 
 __all__ = ["safe_regions", "credible_copy", "COPY_MODES"]
 

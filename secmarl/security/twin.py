@@ -18,12 +18,12 @@ secure, which the definitions do not ask for and which can lose secure plans.  P
 
 Examples
 --------
->>> from secmarl.wts import WTS, Transition
+>>> from secmarl.abstraction.wts import WTS, Transition
 >>> w = WTS(agent="a", states=("A", "B"), initial=(0, 1),
 ...         transitions=(Transition(0, 1, 1.0), Transition(1, 0, 1.0)),
 ...         labels=(frozenset(), frozenset()), observations=("y", "y"),
 ...         secret=(False, True))
->>> from secmarl.product import global_wts
+>>> from secmarl.abstraction.gwts import global_wts
 >>> vs = secure_twin(twin_wts(global_wts([w])))
 >>> vs.states                     # ((1,), (1,)) is gone: the agent is secret in both
 (((0,), (0,)), ((0,), (1,)), ((1,), (0,)))
@@ -37,15 +37,9 @@ import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from secmarl.product import (
-    GlobalState,
-    GlobalWTS,
-    global_wts,
-    is_type_b,
-    observation,
-    type_b_wts,
-)
-from secmarl.wts import WTS
+from secmarl.abstraction.gwts import GlobalState, GlobalWTS, global_wts, observation
+from secmarl.abstraction.wts import WTS
+from secmarl.security.type_b import is_type_b, type_b_wts
 
 __all__ = [
     "TwinState",

@@ -1,0 +1,31 @@
+"""The abstraction (paper Sec. 4.2, Definitions 1-2): from dynamics to transition systems.
+
+* :mod:`secmarl.abstraction.feasibility` -- the sampled-data CBF QP of a transition (piqp;
+  Problem 2, Lemma 1, Remarks 4-5) and the centralized QP of Algorithm 1;
+* :mod:`secmarl.abstraction.wts` -- the frozen :class:`WTS` (Definition 1), its
+  :class:`Transition` and :class:`Segment` (the QP's motion), :class:`Rejected` candidates;
+* :mod:`secmarl.abstraction.build` -- :func:`build_wts`: one WTS per agent of a scenario;
+* :mod:`secmarl.abstraction.gwts` -- the global WTS ``T_g`` (Definition 2).
+
+Examples
+--------
+>>> from secmarl.abstraction import build_wts
+>>> [(w.agent, w.n_states) for w in build_wts("example1")]
+[('agent1', 6), ('agent2', 6)]
+"""
+
+from secmarl.abstraction.build import DEFAULT_WEIGHT, build_wts
+from secmarl.abstraction.gwts import GlobalState, GlobalWTS, global_wts
+from secmarl.abstraction.wts import WTS, Rejected, Segment, Transition
+
+__all__ = [
+    "build_wts",
+    "DEFAULT_WEIGHT",
+    "WTS",
+    "Transition",
+    "Segment",
+    "Rejected",
+    "GlobalState",
+    "GlobalWTS",
+    "global_wts",
+]

@@ -1,0 +1,193 @@
+"""The cost of a given lasso under the plan objective, or why it is no secure run.
+
+:func:`evaluate` restricts the secure product (real lasso, copies if given, the task's automaton)
+to the runs that project onto the given lasso and returns the cost of its cheapest accepting
+lasso (Algorithm 1 on the restricted product), so a hand-written or published plan (the paper's)
+can be scored exactly as the planner scores its own.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+import networkx as nx
+
+from secmarl.abstraction.gwts import GlobalState, letter_of, observation
+from secmarl.abstraction.wts import WTS
+from secmarl.plan.inputs import as_scenario_or_none, resolve
+from secmarl.plan.options import PlanOptions
+from secmarl.plan.result import Evaluation, PlanStats, make_plan, run_costs
+from secmarl.security.type_b import is_type_b
+
+__all__ = ["evaluate"]
+
+
+def _path_problem(wts, seq, nxt, k, security) -> tuple[str, int] | None:
+    """Why the real lasso is not a path of the secure gWTS (reason, step), or ``None``."""
+    M = len(wts)
+    for step, q in enumerate(seq):
+        if len(q) != M:
+            return f"has {len(q)} regions, expected one per agent ({M})", step
+    if any(seq[0][i] not in wts[i].initial for i in range(M)):
+        bad = next(i for i in range(M) if seq[0][i] not in wts[i].initial)
+        return f"agent {wts[bad].agent} does not start in an initial region", 0
+    for step, q in enumerate(seq):
+        q2 = seq[nxt[step]]
+        for i in range(M):
+            if not wts[i].has_transition(q[i], q2[i]):
+                a, b = wts[i].states[q[i]], wts[i].states[q2[i]]
+                return f"agent {wts[i].agent}: {a} -> {b} is not a transition", step
+        if security in ("B", "AB") and not is_type_b(wts, q):
+            return "violates Type-B (Def. 6): a secret agent's observation is unshared", step
+    return None
+
+
+def evaluate(
+    scenario,
+    prefix: Sequence[GlobalState],
+    suffix: Sequence[GlobalState],
+    *,
+    copy_prefix: Sequence[GlobalState] | None = None,
+    copy_suffix: Sequence[GlobalState] | None = None,
+    security: str | None = None,
+    wts: Sequence[WTS] | None = None,
+    automaton=None,
+    beta: float | None = None,
+    objective: str = "lasso",
+) -> Evaluation:
+    """Check a lasso is a run of the secure product and give its cost under the plan objective.
+
+    The product is restricted to runs whose real projection is ``prefix + suffix^omega`` (and
+    whose copy projection is ``copy_prefix + copy_suffix^omega`` if given); the cost is that of
+    the cheapest lasso of this restricted product (Algorithm 1 on it), which may go round the
+    suffix ``laps > 1`` times when the copy or the automaton needs a longer period.  With
+    ``objective="run"`` the cost is instead that of the real run at its own split
+    (:func:`run_split`), whatever product lasso realises it.
+    """
+    problem = resolve(as_scenario_or_none(scenario), security, wts, automaton, beta)
+    security, wts, automaton, beta = problem.security, problem.wts, problem.automaton, problem.beta
+    PlanOptions(security=security, beta=beta, objective=objective).check_args()
+    prefix = [tuple(q) for q in prefix]
+    suffix = [tuple(q) for q in suffix]
+    if not suffix:
+        return Evaluation(False, reason="the suffix is empty")
+    seq = prefix + suffix
+    k, n = len(prefix), len(seq)
+    nxt = [i + 1 if i + 1 < n else k for i in range(n)]
+    problem = _path_problem(wts, seq, nxt, k, security)
+    if problem is not None:
+        return Evaluation(False, reason=problem[0], step=problem[1])
+    type_a = security in ("A", "AB")
+    copies = None
+    if type_a and copy_suffix is not None:
+        cseq = [tuple(q) for q in (copy_prefix or [])] + [tuple(q) for q in copy_suffix]
+        if len(cseq) != n:
+            return Evaluation(False, reason="copy run and real run differ in length")
+        if any(len(c) != len(wts) for c in cseq):
+            return Evaluation(False, reason="copy states need one region per agent")
+        copies = [[c] for c in cseq]
+    graph, init = _restricted_product(wts, automaton, seq, nxt, type_a, copies)
+    acc = [v for v in graph.nodes if v[2] in automaton.accepting]
+    best = (math.inf, None, None, math.inf, math.inf)
+    for a in acc:
+        try:
+            pc, ppath = nx.multi_source_dijkstra(graph, init, target=a)
+        except nx.NetworkXNoPath:
+            continue
+        dist, paths = nx.single_source_dijkstra(graph, a)
+        for pred in graph.predecessors(a):
+            if pred in dist:
+                sc = dist[pred] + graph.edges[pred, a]["weight"]
+                j = beta * pc + (1.0 - beta) * sc
+                if j < best[0]:
+                    best = (j, ppath[:-1], paths[pred], pc, sc)
+    if best[1] is None:
+        if not init:
+            why = "no initial product state (no initial copy for Type-A, or the first letter)"
+        else:
+            why = "no accepting product lasso projects onto this run"
+            why += " (no copy run for Type-A, Def. 5, or the trace violates the task)"
+        return Evaluation(False, reason=why)
+    j, ppath, cpath, pc, sc = best
+    laps = sum(1 for v in cpath if v[0] == cpath[0][0])
+    if objective == "run":
+        pc, sc, _, _ = run_costs(wts, prefix, suffix)
+        j = beta * pc + (1.0 - beta) * sc
+    pl = make_plan(
+        wts,
+        [(seq[v[0]], v[1]) for v in ppath],
+        [(seq[v[0]], v[1]) for v in cpath],
+        security,
+        beta,
+        PlanStats(graph.number_of_nodes(), graph.number_of_edges(), 0, {}, "evaluate"),
+    )
+    return Evaluation(True, cost=j, prefix_cost=pc, suffix_cost=sc, laps=laps, plan=pl)
+
+
+def _restricted_product(wts, automaton, seq, nxt, type_a, copies):
+    """Product of the given real lasso (positions), copies and the NBA, as a networkx graph."""
+    M = len(wts)
+    letter = letter_of(wts, automaton.aps)
+
+    def copy_options(pos):
+        if not type_a:
+            return [None]
+        if copies is not None:
+            return copies[pos]
+        q = seq[pos]
+        per_agent = []
+        for i, w in enumerate(wts):
+            per_agent.append(
+                [
+                    c
+                    for c in range(w.n_states)
+                    if w.observations[c] == w.observations[q[i]]
+                    and not (w.secret[c] and w.secret[q[i]])
+                ]
+            )
+        return list(itertools.product(*per_agent))
+
+    options = [copy_options(p) for p in range(len(seq))]
+
+    def copy_ok(c, c2) -> bool:
+        return c is None or all(wts[i].has_transition(c[i], c2[i]) for i in range(M))
+
+    def secure(pos, c) -> bool:
+        if c is None:
+            return True
+        q = seq[pos]
+        return observation(wts, q) == observation(wts, c) and not any(
+            w.secret[a] and w.secret[b] for w, a, b in zip(wts, q, c, strict=True)
+        )
+
+    graph = nx.DiGraph()
+    init = []
+    l0 = frozenset(letter(seq[0]))
+    for c in options[0]:
+        if c is not None and any(c[i] not in wts[i].initial for i in range(M)):
+            continue
+        if not secure(0, c):
+            continue
+        for s0 in automaton.initial:
+            for s in automaton.successors(s0, l0):
+                init.append((0, c, s))
+    init = list(dict.fromkeys(init))
+    stack = list(init)
+    graph.add_nodes_from(init)
+    while stack:
+        pos, c, s = stack.pop()
+        p2 = nxt[pos]
+        wgt = float(sum(w.weight(a, b) for w, a, b in zip(wts, seq[pos], seq[p2], strict=True)))
+        lt = frozenset(letter(seq[p2]))
+        for c2 in options[p2]:
+            if not (copy_ok(c, c2) and secure(p2, c2)):
+                continue
+            for s2 in automaton.successors(s, lt):
+                v = (p2, c2, s2)
+                if v not in graph:
+                    graph.add_node(v)
+                    stack.append(v)
+                graph.add_edge((pos, c, s), v, weight=wgt)
+    return graph, init

@@ -1,0 +1,107 @@
+"""The inputs of a planning run: the scenario, its WTSs, the task automaton, security, beta.
+
+:func:`resolve` fills in what the caller did not give (the WTSs from the scenario's QPs, the
+automaton from its task, security and ``beta`` from ``[task]``) and checks the transition
+weights; the result is one frozen :class:`Problem` that the searches, the evaluation and the
+diagnosis read.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from secmarl.abstraction import build_wts
+from secmarl.abstraction.wts import WTS
+from secmarl.errors import InputError
+from secmarl.plan.task_automaton import task_automaton
+from secmarl.scenario import Scenario, as_scenario
+
+__all__ = ["Problem", "resolve", "as_scenario_or_none", "MAX_WEIGHT"]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A planning run's inputs, defaults resolved (:func:`resolve`).
+
+    ``qps`` counts the feasibility QPs solved to build ``wts`` (agents with equal dynamics share
+    theirs) and ``seconds`` times the QP and translation stages (``"qp"``, ``"ltl"``).
+    """
+
+    scenario: Scenario | None
+    security: str
+    wts: tuple[WTS, ...]
+    automaton: object
+    beta: float
+    qps: int = 0
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+def _translate(text: str):
+    """The task's automaton: per-class automata with their product on the fly when the formula
+    splits into conjuncts over disjoint propositions (:mod:`secmarl.plan.task_automaton`), else
+    one."""
+    return task_automaton(text)
+
+
+def as_scenario_or_none(scenario: Scenario | str | os.PathLike | None) -> Scenario | None:
+    """:func:`secmarl.scenario.as_scenario`, passing ``None`` through (inputs given directly)."""
+    return None if scenario is None else as_scenario(scenario)
+
+
+def resolve(
+    scenario: Scenario | None,
+    security: str | None,
+    wts: Sequence[WTS] | None,
+    automaton,
+    beta: float | None,
+) -> Problem:
+    """The inputs of a planning run with every default filled in from the scenario.
+
+    ``wts`` defaults to :func:`secmarl.abstraction.build_wts` (its QPs are counted),
+    ``automaton`` to the translation of ``task.ltl``, ``security`` and ``beta`` to the task's.
+    """
+    seconds = {"qp": 0.0, "ltl": 0.0}
+    qps = 0
+    if security is None:
+        if scenario is None:
+            raise InputError("give a scenario or an explicit security", field="security")
+        security = scenario.task.security
+    if beta is None:
+        if scenario is None:
+            raise InputError("give a scenario or an explicit beta", field="beta")
+        beta = scenario.task.beta
+    if wts is None:
+        t = time.perf_counter()
+        wts = build_wts(scenario)
+        seconds["qp"] = time.perf_counter() - t
+        if scenario.kind == "geometric":  # agents with equal dynamics share their QPs
+            per_key = {}
+            for agent, w in zip(scenario.agents, wts, strict=True):
+                per_key[agent.dynamics_key()] = len(w.transitions) + len(w.rejected)
+            qps = sum(per_key.values())
+    if automaton is None:
+        t = time.perf_counter()
+        automaton = _translate(scenario.task.ltl)
+        seconds["ltl"] = time.perf_counter() - t
+    _check_weights(wts)
+    return Problem(scenario, security, tuple(wts), automaton, float(beta), qps, seconds)
+
+
+#: Largest transition weight: any sum of up to 1e200 of them stays a finite float.
+MAX_WEIGHT = 1e100
+
+
+def _check_weights(wts) -> None:
+    """Costs that would overflow to ``inf`` are bad input, not "no plan" (issue 11)."""
+    for w in wts:
+        for t in w.transitions:
+            if not (0.0 <= t.weight <= MAX_WEIGHT):  # also rejects NaN
+                raise InputError(
+                    f"agent {w.agent!r}: transition {w.states[t.source]} -> "
+                    f"{w.states[t.target]} has weight {t.weight!r}; weights must be finite "
+                    f"and at most {MAX_WEIGHT:g} so that plan costs cannot overflow",
+                    field="weight",
+                )

@@ -1,0 +1,205 @@
+"""The reference search kernel of the fast planner (Python), node for node as the C++ one.
+
+:func:`search_python` is the multi-source A* on the prefix with one :func:`_cycle` search per
+accepting settled node (idea 3 of :mod:`secmarl.plan.astar`); :class:`_Found` is what both
+kernels return.  Every change here must keep ``tests/test_plan_kernel.py`` (same plan, same
+counters as :mod:`secmarl.plan.kernel_compiled`) green.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from dataclasses import dataclass
+
+from secmarl.plan.product_model import _bits, _Model
+from secmarl.util.budget import current as current_budget
+
+__all__: list[str] = []  # private to secmarl.plan
+
+_INF = math.inf
+
+
+def _closes(model: _Model, node: tuple, target: tuple, starts) -> bool:
+    """Whether a cycle-search node is back at ``target`` with some copy back to itself."""
+    if node[0] != 0 or node[1] != target[1] or node[2] != target[2]:
+        return False
+    if not model.type_a:
+        return True
+    return all(
+        any((rows[k] >> c) & 1 for k, c in enumerate(st))
+        for rows, st in zip(node[3], starts, strict=True)
+    )
+
+
+def _cycle(model: _Model, a: tuple, budget: float):
+    """Cheapest cycle from accepting subset node ``a`` back to it (cost < budget) or None.
+
+    Returns ``(cost, nodes, copy)``: the real cycle's level-0 nodes from ``a`` and the copy
+    global state it closes on.
+    """
+    if model.type_a:
+        starts = [_bits(m) for m in a[3]]
+        start = (a[0], a[1], a[2], tuple(tuple(1 << c for c in st) for st in starts))
+    else:
+        starts, start = [], a
+    target = model.real_of(a[2])
+    dists = model.dist
+    stride, p, M = model.stride, model.p, model.M
+    tables = model.cycle_tables(a[1], target)
+
+    def h(node: tuple) -> float:  # consistent lower bound: every agent gets back (docstrings)
+        lvl, s, code = node[0], node[1], node[2]
+        if tables is None:
+            return sum(dists[i][(code // stride[i]) % p][target[i]] for i in range(M))
+        out = 0.0
+        for i in range(M):
+            out += (tables[1] if i < lvl else tables[0])[i][s][(code // stride[i]) % p]
+        return out
+
+    dist: dict[tuple, float] = {}
+    parent: dict[tuple, tuple] = {}
+    heap: list = []
+    tick = itertools.count()
+    for v, w in model.successors(start, True):
+        f = w + h(v)
+        if f < budget and w < dist.get(v, _INF):
+            dist[v] = w
+            parent[v] = start
+            heapq.heappush(heap, (f, next(tick), w, v))
+    guard = current_budget()
+    while heap:
+        f, _, d, u = heapq.heappop(heap)
+        if guard is not None:
+            guard.check("suffix search", len(dist))
+        if f >= budget:
+            return None
+        if d > dist[u]:
+            continue  # stale entry
+        if _closes(model, u, a, starts):
+            chain = [u]
+            v = parent[u]
+            while True:  # u may equal start (the copy came back to the identity relation)
+                chain.append(v)
+                if v == start:
+                    break
+                v = parent[v]
+            chain.reverse()  # start ... u
+            copy = None
+            if model.type_a:
+                copy = tuple(
+                    next(c for k, c in enumerate(st) if (rows[k] >> c) & 1)
+                    for rows, st in zip(u[3], starts, strict=True)
+                )
+            return d, [n for n in chain[:-1] if n[0] == 0], copy
+        for v, w in model.successors(u, True):
+            nd = d + w
+            if nd < dist.get(v, _INF):
+                f2 = nd + h(v)
+                if f2 < budget:
+                    dist[v] = nd
+                    parent[v] = u
+                    heapq.heappush(heap, (f2, next(tick), nd, v))
+    return None
+
+
+@dataclass(frozen=True)
+class _Found:
+    """Outcome of the prefix search: the best lasso (``cost`` inf: none) and counters."""
+
+    cost: float
+    prefix_cost: float
+    prefix_codes: list[int]  # real codes of the prefix's level-0 nodes, ending at the accepting
+    suffix_cost: float
+    cycle_codes: list[int]  # real codes of the cycle's level-0 nodes, from the accepting one
+    copy: tuple[int, ...] | None  # the copy global state the cycle closes on (Type-A)
+    nodes: int
+    states: int
+    edges: int
+    cycle_searches: int
+    accepting_seen: int
+    kernel: str = "python"
+
+
+def search_python(model: _Model, init: list[tuple], beta: float) -> _Found:
+    """The reference kernel: multi-source A* on the prefix, one :func:`_cycle` per accepting
+    settled node (the module docstring)."""
+    # A* on the prefix with the consistent bound h = to_accepting: nodes are settled with exact
+    # prefix costs, ordered by g + h; a node can still lead to a lasso with
+    # J >= beta (g + h) + (1 - beta) lb, which gives the stopping rule.
+    hd = model.to_accepting
+    dist: dict[tuple, float] = dict.fromkeys(init, 0.0)
+    parent: dict[tuple, tuple | None] = dict.fromkeys(init)
+    tick = itertools.count()
+    heap = [(hd(v), next(tick), 0.0, v) for v in init]
+    heap = [e for e in heap if e[0] < _INF]
+    heapq.heapify(heap)
+    done: set[tuple] = set()
+    best, best_a, best_cycle = _INF, None, None
+    lb = model.stop_lb if model.stop_lb < _INF else 0.0
+    accepting_seen = searches = 0
+    settled: dict[tuple, list[tuple]] = {}
+    guard = current_budget()
+    while heap:
+        f, _, d, u = heapq.heappop(heap)
+        if guard is not None:
+            guard.check("prefix search", len(dist))
+        if u in done or d > dist[u]:
+            continue
+        if beta * f + (1.0 - beta) * lb >= best:
+            break
+        done.add(u)
+        if model.type_a:
+            # dominance: a node settled earlier (so no dearer: same key, same bound h) whose
+            # copy sets contain ours reaches every twin state we reach, at no higher cost
+            key = u[:3]
+            sets = settled.setdefault(key, [])
+            if any(all(c & ~o == 0 for c, o in zip(u[3], other, strict=True)) for other in sets):
+                continue
+            sets.append(u[3])
+        if u[0] == 0 and u[1] in model.accepting:
+            accepting_seen += 1
+            budget = _INF if beta >= 1.0 or best == _INF else (best - beta * d) / (1.0 - beta)
+            real = model.real_of(u[2])
+            if model.cycle_lower(u[1], real) >= budget:
+                found = None  # no cycle through u can be cheap enough
+            else:
+                searches += 1
+                found = _cycle(model, u, budget)
+            if found is not None:
+                j = beta * d + (1.0 - beta) * found[0]
+                if j < best:
+                    best, best_a, best_cycle = j, u, found
+        for v, w in model.successors(u, False):
+            nd = d + w
+            if nd < dist.get(v, _INF):
+                h = hd(v)
+                if h == _INF:
+                    continue  # no accepting state reachable from v
+                dist[v] = nd
+                parent[v] = u
+                heapq.heappush(heap, (nd + h, next(tick), nd, v))
+    states = sum(1 for n in dist if n[0] == 0)
+    if best_a is None:
+        return _Found(
+            _INF, 0.0, [], 0.0, [], None, len(dist), states, model.edges, searches, accepting_seen
+        )
+    chain = [best_a]
+    while parent[chain[-1]] is not None:
+        chain.append(parent[chain[-1]])
+    chain.reverse()
+    c_cost, cycle_nodes, copy_a = best_cycle
+    return _Found(
+        cost=best,
+        prefix_cost=dist[best_a],
+        prefix_codes=[n[2] for n in chain if n[0] == 0],
+        suffix_cost=c_cost,
+        cycle_codes=[n[2] for n in cycle_nodes],
+        copy=copy_a,
+        nodes=len(dist),
+        states=states,
+        edges=model.edges,
+        cycle_searches=searches,
+        accepting_seen=accepting_seen,
+    )

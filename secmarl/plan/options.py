@@ -1,0 +1,102 @@
+"""How to plan: the options of :func:`secmarl.plan.plan` as one small frozen object.
+
+:class:`PlanOptions` carries every choice that is not an input (the scenario, its WTSs and the
+task automaton are inputs, :mod:`secmarl.plan.inputs`): the security kind, the algorithm, the
+objective, the copy and crossing models, the search kernel, ``beta`` and whether to diagnose a
+missing plan.  The keyword API of :func:`secmarl.plan.plan` builds one and hands it down; the
+layers below read the fields they need instead of threading a dozen keyword arguments.
+
+Examples
+--------
+>>> opts = PlanOptions(security="AB", crossing="any-order")
+>>> opts.type_a, opts.type_b, opts.kernel
+(True, True, 'auto')
+>>> PlanOptions(security="C").check_args()
+Traceback (most recent call last):
+    ...
+secmarl.errors.InputError: security: must be one of none, A, B, AB, not 'C'
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from secmarl.errors import InputError
+from secmarl.security.credible import COPY_MODES
+from secmarl.security.crossing import CROSSINGS
+from secmarl.security.twin import SECURITY_KINDS
+
+__all__ = ["PlanOptions", "ALGORITHMS", "OBJECTIVES", "KERNELS"]
+
+ALGORITHMS = ("fast", "paper")
+OBJECTIVES = ("lasso", "run")
+KERNELS = ("auto", "compiled", "python")
+
+
+def _one_of(value: object, allowed: tuple[str, ...], field: str) -> None:
+    if value not in allowed:
+        raise InputError(f"must be one of {', '.join(allowed)}, not {value!r}", field=field)
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """The options of one planning run (see :func:`secmarl.plan.plan` for each field).
+
+    ``security`` and ``beta`` may be ``None`` (the scenario's ``task.security`` and
+    ``task.beta``) until :func:`secmarl.plan.inputs.resolve` fills them in; ``ltl`` is the task
+    formula when there is no scenario (credible copies need it).
+    """
+
+    security: str | None = None
+    algorithm: str = "fast"
+    beta: float | None = None
+    objective: str = "lasso"
+    copies: str = "paper"
+    crossing: str = "synchronous"
+    kernel: str = "auto"
+    ltl: str | None = None
+    diagnose: bool = True
+
+    @property
+    def type_a(self) -> bool:
+        """Whether Type-A security (Def. 5) is required."""
+        return self.security in ("A", "AB")
+
+    @property
+    def type_b(self) -> bool:
+        """Whether Type-B security (Def. 6) is required."""
+        return self.security in ("B", "AB")
+
+    def check_args(self) -> None:
+        """The checks shared by planning and evaluation: objective, security, algorithm, beta."""
+        _one_of(self.objective, OBJECTIVES, "objective")
+        _one_of(self.security, SECURITY_KINDS, "security")
+        _one_of(self.algorithm, ALGORITHMS, "algorithm")
+        beta = self.beta
+        if beta is None or not (0.0 <= beta <= 1.0) or math.isnan(beta):
+            raise InputError(f"must be in [0, 1], not {beta}", field="beta")
+
+    def check(self) -> None:
+        """Every check of a planning run (:class:`~secmarl.errors.InputError` naming the field),
+        in the order :func:`secmarl.plan.plan` has always applied them."""
+        self.check_args()
+        if self.objective == "run" and self.algorithm != "fast":
+            raise InputError("objective 'run' needs the fast algorithm", field="algorithm")
+        _one_of(self.crossing, CROSSINGS, "crossing")
+        _one_of(self.kernel, KERNELS, "kernel")
+        if self.kernel == "compiled":
+            from secmarl.plan.kernel_compiled import _MISSING, AVAILABLE
+
+            if not AVAILABLE:
+                raise InputError(f"{_MISSING}; use kernel 'python' or 'auto'", field="kernel")
+        if self.crossing != "synchronous" and (
+            self.algorithm != "fast" or self.objective != "lasso"
+        ):
+            raise InputError(
+                "crossing 'any-order' needs the fast algorithm and objective 'lasso'",
+                field="crossing",
+            )
+        _one_of(self.copies, COPY_MODES, "copies")
+        if self.copies == "task-safe" and self.algorithm != "fast":
+            raise InputError("copies 'task-safe' needs the fast algorithm", field="algorithm")
