@@ -282,7 +282,7 @@ PyObject* py_search(PyObject*, PyObject* spec) {
 PyMethodDef methods[] = {
     {"search", py_search, METH_O,
      "search(spec) -> (J, prefix_cost, prefix, suffix_cost, cycle, copy, nodes, states, edges, "
-     "cycle_searches, accepting_seen): the fast planner's search (see secmarl._fast)."},
+     "cycle_searches, accepting_seen): the fast planner's search (see secmarl.plan.kernel_python)."},
     {nullptr, nullptr, 0, nullptr}};
 
 PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
