@@ -3,7 +3,7 @@
 For each size (10^5 .. 10^6 samples) and agent count (2 .. 6), a lasso rollout is assembled from
 the case study's QP segments (the paper's plan, its suffix repeated until the log is long enough;
 agents beyond two replay drone 1 / drone 2), written in both formats, and verified end to end
-(read + Definition 4 + LTL + Type-A/B).  Reported: seconds of the whole `verify` call and of its
+(read + Definition 7 + LTL + Type-A/B).  Reported: seconds of the whole `verify` call and of its
 parts, side by side for the two formats, and for JSON Lines the time ``json.loads`` alone takes
 on the same records (the parsing floor the reader cannot beat).
 

@@ -1,7 +1,7 @@
 """Where the drones are and which region switches the abstraction allows (private helpers).
 
 :class:`_Locator` locates all drones in the partition at once with the partition's facet rule;
-:func:`allowed_moves` is the table of moves of Definition 4 that the environment
+:func:`allowed_moves` is the table of moves of Definition 7 that the environment
 (:mod:`secmarl.envs.secure_drones`) checks every region switch against: a transition of the
 agent's WTS between regions that are equal or share a facet, the verifier's two checks
 (``secmarl.verify``); :func:`checked_wts` checks WTSs given to the environment.
@@ -54,7 +54,7 @@ class _Locator:
 
 
 def allowed_moves(partition: Any, wts: Sequence[Any]) -> np.ndarray:
-    """``allowed[i, a, b]``: agent ``i`` may go ``a -> b`` in one step of Definition 4.
+    """``allowed[i, a, b]``: agent ``i`` may go ``a -> b`` in one step of Definition 7.
 
     Parameters
     ----------

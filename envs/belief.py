@@ -1,7 +1,7 @@
 """The possibilistic intruder: what an observer of the drones' observation symbols can know.
 
 The intruder of the paper (Section 3.1) knows every drone's transition system and sees, at every
-discrete step of the path (Definition 4), each drone's observation symbol ``H_i(q)``.  Its
+discrete step of the path (Definition 7), each drone's observation symbol ``H_i(q)``.  Its
 *belief* about drone ``i`` after the observations ``o_0 .. o_k`` is the set of states in which a
 path of the drone's WTS with exactly those observations can end::
 

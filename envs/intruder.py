@@ -3,7 +3,7 @@
 The passive intruder knows every drone's transition system and sees, at every sample, each
 drone's observation symbol ``H_i(q)`` (Section 3.1).  :class:`IntruderObservationWrapper` shows
 that stream and runs the two security checks forward, one discrete step at a time (the steps of
-Definition 4: a step happens when some drone switches region):
+Definition 7: a step happens when some drone switches region):
 
 * **Type-A** (Definition 5), per drone: the set ``C_i`` of *copy states* still possible, i.e. the
   last states of the copy paths ``tau'_i`` that start in an initial state, follow the drone's
@@ -191,7 +191,7 @@ class IntruderObservationWrapper(BaseParallelWrapper):
         before = self._copies.any(axis=1)
         changed = not np.array_equal(regions, self._regions)
         moved = changed and bool((regions >= 0).all())
-        if moved:  # a step of Definition 4: the estimator advances
+        if moved:  # a step of Definition 7: the estimator advances
             for i in range(len(self._agents)):
                 reach = self._copies[i] @ self._trans[i] if self._copies[i].any() else None
                 if reach is None:

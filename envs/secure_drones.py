@@ -9,7 +9,7 @@
 | action space | `Box(u_min, u_max, (m,), float32)` or `Box(-1, 1)` with `normalize_actions=True` |
 | observation space | `Box(float32)`, layout below |
 | control period | `dt = control.horizon / control.steps` of the scenario |
-| paper | Mitsos, Dimarogonas, Liu, Section 5 (case study), Eq. (1), Definition 4 |
+| paper | Mitsos, Dimarogonas, Liu, Section 5 (case study), Eq. (1), Definition 7 |
 
 Drones fly in the partitioned workspace of a *geometric* scenario (default: the paper's two-drone
 case study) under the affine dynamics `x' = A x + B u + b`, integrated **exactly** under
@@ -47,7 +47,7 @@ in `[0, 1]`.  `env.observation_layout` gives the slices by name.
 environment tracks the *set* of automaton states reachable on the trace so far (the automaton is
 nondeterministic), reading the letter of the global state (`secmarl.ltl.labels.global_letter`) from
 the first sample on, as the planner's product does (docs/architecture.md, "Product convention").
-The trace is the one of Definition 4: the automaton reads a new letter only when some agent
+The trace is the one of Definition 7: the automaton reads a new letter only when some agent
 switches region, so staying in a region is stuttering, not a step.  Together with the positions
 this makes the task Markov.  An empty set means the task is violated for good.  The slice is 1
 for a tracked state reached by a run with the most accepting visits so far (the runs whose next
@@ -92,7 +92,7 @@ to `phi_0 - phi_T` over an episode.  Products with more than 2e6 states fall bac
 
 ## Invalid moves
 
-At every step where some drone switches region (a step of the discrete path of Definition 4),
+At every step where some drone switches region (a step of the discrete path of Definition 7),
 each drone's move ``previous region -> new region`` (a self-loop for a drone that stays) is
 checked against its WTS (``secmarl.abstraction.build_wts``, or the ``wts`` argument): it is
 *invalid* if it is not a transition of the WTS or the two regions share no facet
@@ -277,7 +277,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.task = TaskTracker(translate(sc.task.ltl))
         # the WTSs are built on the first region switch if not given (move check)
         self.wts = wts = checked_wts(wts, self.n_agents, self.p)
-        self._allowed: np.ndarray | None = None  # (M, p, p) moves of Definition 4, lazily
+        self._allowed: np.ndarray | None = None  # (M, p, p) moves of Definition 7, lazily
         self.potential = None
         if self.reward_kind == "abstraction":
             # stacklevel 3: the warning of a fallback names the caller of raw_env
@@ -429,7 +429,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
 
     # ------------------------------------------------------------------ helpers
     def _moves(self) -> np.ndarray:
-        """``allowed[i, a, b]``: agent ``i`` may go ``a -> b`` in one step of Definition 4.
+        """``allowed[i, a, b]``: agent ``i`` may go ``a -> b`` in one step of Definition 7.
 
         True iff ``a -> b`` is a transition of agent ``i``'s WTS and the regions are equal or
         share a facet (``partition.adjacency``), the two checks of the verifier

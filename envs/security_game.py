@@ -9,7 +9,7 @@ environment.  It adds one agent, ``intruder_0``, that sees exactly what the pape
 * name: `intruder_0` (option `intruder_name`);
 * observation: `Box(0, 1, (M (K + 1) + 1,), float32)`: per drone a one-hot of its observation
   symbol `H_i(q)` over the `K` symbols of `env.observation_symbols` plus one "not seen" slot
-  (outside the workspace), then a flag that is 1 when a discrete step (Definition 4: some drone
+  (outside the workspace), then a flag that is 1 when a discrete step (Definition 7: some drone
   switched region) happened at this sample.  Never positions, regions or labels;
 * action, `guess="secret"`: `MultiDiscrete([2] * M)`, 1 = "drone `i` is in a secret region now";
 * action, `guess="region"`: `MultiDiscrete([p + 1] * M)`, the guessed region index of drone `i`,

@@ -15,7 +15,7 @@ the automaton instead, the graph the planner searches:
 * **Distance.** ``D(x, s)``: fewest *moves* from ``(x, s)`` to a target, one per global step,
   where a move is a gWTS edge with ``x' != x``.  Edges with ``x' = x`` (every agent stays) are
   kept for the cycle test only: the environment reads a new letter only when some drone switches
-  region (Definition 4), so staying is stuttering and never advances its automaton.  ``D`` is
+  region (Definition 7), so staying is stuttering and never advances its automaton.  ``D`` is
   computed once, by a multi-source breadth-first search backwards from the targets
   (``scipy.sparse.csgraph``, unit weights).
 * **Potential of the environment's state** (regions ``x``, tracked automaton set ``S``,

@@ -1,7 +1,7 @@
 """Tracking the task automaton on a trace: the set of reachable Büchi states.
 
 The environment (:mod:`secmarl.envs.secure_drones`) feeds :class:`TaskTracker` one global letter
-(``secmarl.ltl.labels.global_letter``) per step of the discrete path of Definition 4 and reads its
+(``secmarl.ltl.labels.global_letter``) per step of the discrete path of Definition 7 and reads its
 rewards and the automaton slice of the observations from the tracked states.
 
 Examples

@@ -17,7 +17,7 @@ The sub-packages follow the paper's pipeline, each depending only on those befor
     plan          plan(), evaluate(), diagnosis; Algorithm 1, the    Sec. 4.3-4.4, Alg. 1
                   A* product search, its bounds and kernels
     trajectory    the continuous trajectory of a plan                Alg. 1, line 11
-    verify        logged rollouts: LTL acceptance, Type-A/B          Defs. 4-6
+    verify        logged rollouts: LTL acceptance, Type-A/B          Defs. 5-7
     plots         one palette, one module per figure                 Fig. 2
     envs, rl, cli the PettingZoo environment, RL comparisons, the command line
 

@@ -146,7 +146,7 @@ def test_automaton_state_set_follows_the_discrete_trace():
             {a: rng.uniform(-3, 3, 2).astype(np.float32) for a in env.agents}
         )
         now = tuple(infos[a]["region_index"] for a in env.possible_agents)
-        if now != last:  # Definition 4: a new letter only when some drone switches region
+        if now != last:  # Definition 7: a new letter only when some drone switches region
             expected = _subset_oracle(aut, expected, letter(infos))
             steps += 1
             last = now

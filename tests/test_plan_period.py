@@ -1,4 +1,4 @@
-"""The lasso closes on the whole twin state: a copy may force a longer period (Defs. 7-8).
+"""The lasso closes on the whole twin state: a copy may force a longer period (Defs. 8-9).
 
 One agent sits in a secret region forever (a self-loop of weight 1); the only copies with its
 observation alternate between two non-secret regions.  Any single copy path has period 2, so the

@@ -35,7 +35,7 @@ def _secret(wts, i, q):
 
 
 def _type_a_copies(wts, path):
-    """All copy paths of Def. 4, by enumerating every global path of the same length."""
+    """All copy paths of Def. 5, by enumerating every global path of the same length."""
     names = wts[0].states
     out = []
     for cand in itertools.product(itertools.product(names, repeat=len(wts)), repeat=len(path)):
@@ -53,7 +53,7 @@ def _type_a_copies(wts, path):
 
 
 def _type_b_violations(wts, path):
-    """Steps j (1-based) at which Def. 5 fails."""
+    """Steps j (1-based) at which Def. 6 fails."""
     bad = []
     for j, state in enumerate(path, start=1):
         obs = _obs(wts, state)

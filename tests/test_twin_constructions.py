@@ -1,4 +1,4 @@
-"""Definitions 2, 7, 8, 9 (explicit constructions) and Propositions 1-2 on random instances.
+"""Definitions 2, 8, 9, 10 (explicit constructions) and Propositions 1-2 on random instances.
 
 Each construction is compared with its definition restated here element by element, and the
 Secure Twin-gWTS is checked against Definitions 5/6 by the oracles of ``test_plan_oracle``:

@@ -81,7 +81,7 @@ def test_paper_plan_rollout_verifies_ok(tmp_path, case):
     assert v.semantics == "lasso"
     assert v.ltl.verdict == "satisfied" and direct_ltl(v, sc, wts)
     assert v.type_a.verdict == "secure" and v.type_b.verdict == "secure" and v.ok
-    # the unrolled discrete path is the plan's run (Definition 4 merges no step here)
+    # the unrolled discrete path is the plan's run (Definition 7 merges no step here)
     run = states(REAL_PREFIX) + states(REAL_SUFFIX) * 3
     unrolled = [
         v.path[j if j < len(v.path) else v.loop + (j - v.loop) % (len(v.path) - v.loop)]

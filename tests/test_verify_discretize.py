@@ -1,4 +1,4 @@
-"""Definition 4 (samples -> global path) against a sequential oracle written from the text.
+"""Definition 7 (samples -> global path) against a sequential oracle written from the text.
 
 The partition is a 2 x 2 grid of unit squares; the oracle locates every sample with plain box
 tests, applies the shared-facet rule of ``docs/architecture.md`` sample by sample, records a
@@ -88,7 +88,7 @@ class Bad(Exception):
 
 
 def oracle_path(x: np.ndarray, wts, loop=None):
-    """(states, loop, stutter) by Definition 4, or raise Bad(kind)."""
+    """(states, loop, stutter) by Definition 7, or raise Bad(kind)."""
     T, M, _ = x.shape
     r = [oracle_regions(x[:, i]) for i in range(M)]
     if any(-1 in ri for ri in r):

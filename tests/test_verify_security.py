@@ -1,8 +1,8 @@
-"""Type-A / Type-B of the verifier against the definitions, by brute force (paper Defs. 5-10).
+"""Type-A / Type-B of the verifier against the definitions, by brute force (paper Defs. 5-6, 8-10).
 
 Oracles here never call the verifier's kernels: Type-A is decided by enumerating every path of
 the (g)WTS of the needed length and testing Definition 5 literally; Type-B by Definition 6 step
-by step; the Secure Twin-gWTS (Definitions 7-9) is built directly from its definition.
+by step; the Secure Twin-gWTS (Definitions 8-10) is built directly from its definition.
 """
 
 from __future__ import annotations
@@ -304,7 +304,7 @@ def test_type_b_equals_definition6(seed):
 
 
 # ----------------------------------------------------------------------------------------------
-# Propositions 1 and 2 with a Secure Twin-gWTS built from Definitions 7-9
+# Propositions 1 and 2 with a Secure Twin-gWTS built from Definitions 8-10
 
 
 def secure_twin(wts, type_b_states: bool):

@@ -1,8 +1,8 @@
-"""Rollout verifier: LTL acceptance and Type-A/B security of logged runs (paper Defs. 4-6).
+"""Rollout verifier: LTL acceptance and Type-A/B security of logged runs (paper Defs. 5-7).
 
 Any policy's run (the reference planner, an RL agent, a hand-written controller, a flight log)
 is written in the ``secmarl.rollout/1`` format (``docs/formats.md``) and checked by
-:func:`verify`, which returns a :class:`Verdict` with evidence: the global path of Definition 4,
+:func:`verify`, which returns a :class:`Verdict` with evidence: the global path of Definition 7,
 the LTL verdict, a Type-A copy path (or the first agent and step at which none can exist) and
 the first Type-B violation.  ``secmarl verify`` is the command-line front end.
 

@@ -1,7 +1,7 @@
 """``verify(rollout, scenario)``: LTL acceptance and Type-A/B security of one logged rollout.
 
 The pipeline: read the log (:mod:`.rollout`), resolve its scenario, build the agents' WTSs,
-turn the records into a global path (Definition 4, :mod:`.discretize`), close it according to
+turn the records into a global path (Definition 7, :mod:`.discretize`), close it according to
 the semantics, then check the task formula (Büchi automaton product with the lasso, or LTL3 on
 a finite path) and Type-A / Type-B security (:mod:`.security`).
 
@@ -70,7 +70,7 @@ def verify(
     security
         ``"none"``, ``"A"``, ``"B"`` or ``"AB"``; default the scenario's ``task.security``.
     semantics
-        For finite logs: ``"stutter"`` (the last global state repeats forever, Definition 4's
+        For finite logs: ``"stutter"`` (the last global state repeats forever, Definition 7's
         convention; the default) or ``"finite"`` (LTL3 verdict, security on the finite path).
         Lasso logs are always checked exactly (``semantics = "lasso"`` in the verdict).
     crossing
@@ -119,7 +119,7 @@ def verify(
             if not w.has_transition(int(last[i]), int(last[i])):
                 warnings.append(
                     f"agent {sc.agents[i].name!r} remains in region {w.states[last[i]]!r}, which "
-                    "has no self-loop in its WTS: the repetition is Definition 4's convention "
+                    "has no self-loop in its WTS: the repetition is Definition 7's convention "
                     "(for the copy as well), not a transition"
                 )
     names = wts[0].states

@@ -1,4 +1,4 @@
-"""From a logged rollout to a global path of the gWTS (paper Definition 4).
+"""From a logged rollout to a global path of the gWTS (paper Definition 7).
 
 Continuous samples are located in the partition (vectorised, with the shared-facet rule of
 ``docs/architecture.md``: a sample on a facet keeps the previous sample's region if it is one of
@@ -18,7 +18,7 @@ the switching times of the loop part are taken from the *second* lap, whose firs
 the last sample (so whether record ``k`` starts a new global state is decided against the last
 sample, not against sample ``k - 1``); the discrete cycle is the global states of one such lap,
 and it closes into a cycle of the gWTS.  When the second lap has no switching time at all, the
-system remains in one global state forever, which Definition 4 turns into its indefinite
+system remains in one global state forever, which Definition 7 turns into its indefinite
 repetition (``stutter``, see :class:`DiscretePath`).
 """
 
@@ -49,7 +49,7 @@ class DiscretePath:
         ``None`` for a finite path; otherwise the path is the lasso
         ``states[:loop] (states[loop:])^omega``.
     stutter : bool
-        The cycle is the single state ``states[-1]`` repeated by the convention of Definition 4
+        The cycle is the single state ``states[-1]`` repeated by the convention of Definition 7
         (the system remains there), not by a self-loop transition: no self-loop is required.
     time : ndarray, shape (N,) or None
         Time of each step (the switching time; ``record * dt`` for discrete logs with ``dt``).
@@ -110,7 +110,7 @@ def transition_matrices(wts: tuple[WTS, ...]) -> list[np.ndarray]:
 
 
 def discretize(rollout: Rollout, scenario, wts: tuple[WTS, ...], partition=None) -> DiscretePath:
-    """The global path of ``rollout`` in the scenario's gWTS (Definition 4).
+    """The global path of ``rollout`` in the scenario's gWTS (Definition 7).
 
     Parameters
     ----------
@@ -162,7 +162,7 @@ def apply_semantics(path: DiscretePath, semantics: str) -> tuple[DiscretePath, s
 
     Returns the path and the semantics actually used: ``"lasso"`` for lasso logs (exact; the
     option does not apply), ``"stutter"`` (the last global state repeats forever, Definition
-    4's convention: ``loop = N - 1`` with ``stutter = True``) or ``"finite"`` (``loop = None``).
+    7's convention: ``loop = N - 1`` with ``stutter = True``) or ``"finite"`` (``loop = None``).
     """
     if semantics not in ("stutter", "finite"):
         raise ValueError(f"semantics must be 'stutter' or 'finite', got {semantics!r}")

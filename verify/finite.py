@@ -3,7 +3,7 @@
 A finite log of a recurrence task (``G F ...``) never satisfies the task (LTL3 ``satisfied`` is
 impossible) and, closed by the stutter convention, fails it unless its last global state alone
 satisfies it.  What the log *can* show, and what :func:`finite_scores` computes on the global path
-``tau(0..N-1)`` of Definition 4, with the trace ``w = L(tau(0)) .. L(tau(N-1))`` read from its
+``tau(0..N-1)`` of Definition 7, with the trace ``w = L(tau(0)) .. L(tau(N-1))`` read from its
 first letter (the product convention of ``docs/architecture.md``):
 
 ``ltl3``

@@ -7,7 +7,7 @@ every agent has a local copy; per agent we search the twin construction *restric
 path*: nodes ``(j, c)`` (step ``j``, copy state ``c``) with ``H_i(c) = H_i(tau_i(j))`` and ``c``
 not secret when ``tau_i(j)`` is, initial nodes ``(0, c)`` with ``c`` in ``Q_0^i``, and edges
 ``(j, c) -> (j + 1, c')`` for ``c -> c'`` in the agent's WTS.  This is the Secure Twin-gWTS of
-Definition 8 with the real component fixed to the path.
+Definition 9 with the real component fixed to the path.
 
 * Finite path of length ``N``: secure iff a node at step ``N - 1`` is reachable.
 * Lasso ``tau(0..K-1) (tau(K..N-1))^omega``: steps past ``N - 1`` wrap to ``K``; secure iff a

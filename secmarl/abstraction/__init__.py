@@ -1,7 +1,7 @@
 """The abstraction (paper Sec. 4.2, Definitions 1-2): from dynamics to transition systems.
 
 * :mod:`secmarl.abstraction.feasibility` -- the sampled-data CBF QP of a transition (piqp;
-  Problem 2, Lemma 1, Remarks 4-5) and the centralized QP of Algorithm 1;
+  Problem 2, Lemma 3, Remarks 3-4) and the centralized QP of Algorithm 1;
 * :mod:`secmarl.abstraction.wts` -- the frozen :class:`WTS` (Definition 1), its
   :class:`Transition` and :class:`Segment` (the QP's motion), :class:`Rejected` candidates;
 * :mod:`secmarl.abstraction.build` -- :func:`build_wts`: one WTS per agent of a scenario;

@@ -1,4 +1,4 @@
-"""Transition feasibility: the paper's sampled-data CBF QP (Sec. 4.2, Problem 2, Lemma 1, Rem. 4-5).
+"""Transition feasibility: the paper's sampled-data CBF QP (Sec. 4.2, Problem 2, Lemma 3, Rem. 3-4).
 
 For one agent ``x' = A x + B u + b`` and one candidate transition ``(q, q')`` (adjacent regions, or
 a self-loop ``q = q'``) the QP finds inputs ``u_0 .. u_{N-1}`` held constant on

@@ -60,7 +60,7 @@ class System(Protocol):
 
 @dataclass(frozen=True)
 class GlobalWTS:
-    """A global WTS ``T_g`` (Def. 2) or one of its restrictions (Def. 9).
+    """A global WTS ``T_g`` (Def. 2) or one of its restrictions (Def. 10).
 
     Attributes
     ----------

@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "verify",
         help="verify logged rollouts (LTL task, Type-A/B security)",
         description="Check rollout logs (secmarl.rollout/1: .jsonl, .jsonl.gz, .npz) for the "
-        "scenario's LTL task and Type-A/B security (paper Definitions 4-6).",
+        "scenario's LTL task and Type-A/B security (paper Definitions 5-7).",
     )
     p.add_argument("rollouts", nargs="+", metavar="ROLLOUT", help="rollout log files")
     p.add_argument(

@@ -3,7 +3,7 @@
 :func:`plan` computes the cheapest prefix-suffix run (lasso) of the product of the secure gWTS
 (none: ``T_g``; B: ``T_g^B``; A: Secure Twin-gWTS ``V_s``; AB: ``V_s`` on top of ``T_g^B``) with
 the Büchi automaton of the task, under ``J = beta J_prefix + (1 - beta) J_suffix`` with the
-weights of the real agents (copy moves cost nothing, Def. 7).  Two algorithms return the same
+weights of the real agents (copy moves cost nothing, Def. 8).  Two algorithms return the same
 optimum:
 
 * ``"paper"`` (:mod:`secmarl.plan.algorithm1`): explicit product, one centralized QP per

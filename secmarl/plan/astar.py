@@ -1,6 +1,6 @@
 """The fast planner (``algorithm="fast"``): the cheapest lasso of (secure twin) x NBA, on the fly.
 
-The optimum is exactly Algorithm 1's on the product of Definition 10 (reading the first letter)
+The optimum is exactly Algorithm 1's on the product of Definition 11 (reading the first letter)
 over :func:`secmarl.security.twin.secure_system`:
 
 ``J* = min over accepting a = (q, c, s) of  beta d(a) + (1 - beta) cyc(a)``
@@ -8,7 +8,7 @@ over :func:`secmarl.security.twin.secure_system`:
 (``q`` real, ``c`` copy global state, ``s`` NBA state; ``d`` the cheapest product path from the
 initial states, ``cyc`` the cheapest product cycle through ``a``).  Three ideas make it cheap:
 
-1. **Copies as exact sets, closed by membership.**  Copy moves cost nothing and, by Defs. 7-8,
+1. **Copies as exact sets, closed by membership.**  Copy moves cost nothing and, by Defs. 8-9,
    constrain each agent separately (equal observation, not both secret, a WTS move).  So along a
    real path the copies it admits are, per agent, exactly a set ``C_i`` that evolves
    deterministically (the post-image restricted to the admissible copies of the new real
@@ -20,7 +20,7 @@ initial states, ``cyc`` the cheapest product cycle through ``a``).  Three ideas 
    copy of every agent has come back to itself.  The lasso closes on the whole twin state -- this
    is *not* the subset construction that closes on the set (that one changes the cost).
 2. **Micro-moves.**  A synchronous step is serialised into one move per agent (agent ``0``, then
-   ``1``, ...); when the last agent has moved, Type-B (Def. 9) is checked on the new real state
+   ``1``, ...); when the last agent has moved, Type-B (Def. 10) is checked on the new real state
    and the automaton reads its letter.  A path between two level-0 nodes is one product edge of
    weight ``sum_i w_i = w_g``, so costs are unchanged while the edges per step drop from the
    product of the agents' branchings to their sum.

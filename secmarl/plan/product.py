@@ -1,4 +1,4 @@
-"""The product of a (secure) transition system with the task's Büchi automaton (Def. 10).
+"""The product of a (secure) transition system with the task's Büchi automaton (Def. 11).
 
 :func:`product` builds the PBA ``A_P`` explicitly, for Algorithm 1 (:mod:`secmarl.plan.algorithm1`)
 and the diagnosis, with one deliberate correction of the paper: the paper reads the label of the
@@ -24,7 +24,7 @@ __all__ = ["product"]
 def product(
     system: System, automaton, letter: Callable[[GlobalState], Iterable[str]]
 ) -> tuple[nx.DiGraph, list[tuple[Hashable, int]], list[tuple[Hashable, int]]]:
-    """The product Büchi automaton ``A_P = system x B`` (Def. 10, reading the first letter).
+    """The product Büchi automaton ``A_P = system x B`` (Def. 11, reading the first letter).
 
     Parameters
     ----------

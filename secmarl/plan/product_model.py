@@ -284,7 +284,7 @@ class _Model:
         return [(code // s) % self.p for s in self.stride]
 
     def full_info(self, code: int) -> int:
-        """Letter id of the real state ``code``, or -1 if it violates Type-B (Def. 9)."""
+        """Letter id of the real state ``code``, or -1 if it violates Type-B (Def. 10)."""
         lid = self._full.get(code)
         if lid is None:
             real = self.real_of(code)

@@ -1,7 +1,7 @@
 """What the planner returns: :class:`Plan`, its :class:`PlanStats`, and :class:`Evaluation`.
 
 A plan is the lasso ``prefix + suffix^omega`` of real global states (and, for Type-A, of copy
-global states), with its cost ``J = beta J_prefix + (1 - beta) J_suffix`` (paper Sec. 4.4).
+global states), with its cost ``J = beta J_prefix + (1 - beta) J_suffix`` (paper Sec. 4.3).
 :func:`lasso_costs` gives the two sums of a lasso, :func:`run_split` the real run's own split
 (shortest pre-period and period; the ``run`` objective), :func:`make_plan` builds a
 :class:`Plan` from the ``(real, copy)`` pairs a search returns.

@@ -14,7 +14,7 @@ shortest period.  This module computes ``J*_run = min over secure accepting runs
 
 A real lasso ``u v^omega`` is a run of the secure product iff (i) it is a path of ``T_g`` (of
 ``T_g^B`` for Type-B), (ii) the automaton accepts its word and (iii) for Type-A, every agent has
-an infinite copy path (Defs. 5, 7-8; the copy constraints are per agent and do not involve the
+an infinite copy path (Defs. 5, 8-9; the copy constraints are per agent and do not involve the
 automaton).  Write ``x = (q, s, C)`` for the prefix search's subset node at the end of ``u``
 (``q`` the first state of ``v``, ``s`` an automaton state there, ``C_i`` the copies agent ``i``
 admits there).  Reading one lap of ``v`` acts on automaton states as a relation ``A`` with a

@@ -4,11 +4,11 @@
 the intruder's observation symbol as the fill, secret regions hatched, obstacles (label
 ``obs``) as a solid inset (the observation fill shows around it), and the initial regions as a
 green start marker -- so all four properties of a region show at once.  With ``agent=i`` the
-observations, secrets and initial regions are agent ``i``'s own (Definition 1: ``H_i``,
-``Q_S^i``, ``Q_0^i``); without it, the scenario's defaults and every agent's start.  Each region
-shows its name and its propositions (``L(q)``) away from the centroid, where paths start and end.
-If WTSs are given, the feasible transitions are drawn as arrows between centroids.  Abstract
-scenarios are drawn as a graph with the regions on a circle.  Only
+observations, secrets and initial regions are agent ``i``'s own (Definition 1 as extended in
+Section 3.1: ``H_i``, ``Q_S^i``, ``Q_0^i``); without it, the scenario's defaults and every agent's
+start.  Each region shows its name and its propositions (``L(q)``) away from the centroid, where
+paths start and end.  If WTSs are given, the feasible transitions are drawn as arrows between
+centroids.  Abstract scenarios are drawn as a graph with the regions on a circle.  Only
 ``matplotlib.figure.Figure`` is used (no pyplot), so no GUI backend is needed.
 
 Examples

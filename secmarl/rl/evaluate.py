@@ -24,7 +24,7 @@ judged by the same code.  Per episode:
 ``path_cost``
     Sum of the gWTS weights ``w_g`` (the planner's cost measure, self-loop weights for drones
     that stay) over the steps of the verifier's discrete path of the logged episode (Definition
-    4, no closing edge); ``nan`` if the log is not a run of the abstraction.  Two drones whose
+    7, no closing edge); ``nan`` if the log is not a run of the abstraction.  Two drones whose
     planned crossings are simultaneous may cross a few samples apart, which adds a step with
     self-loops, so the flown cost can exceed the plan's.
 ``return``

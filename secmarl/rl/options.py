@@ -8,7 +8,7 @@ flies), applied with the reference policy's exact one-step feedback correction `
 A_d (x - x_ref)`` (:class:`secmarl.envs.reference.SecurePlannerPolicy`).  All drones' options of one
 decision start together and last the same number of periods, and every segment crosses its facet
 at the same sample (``control.crossing``), so the drones that switch do so at one step of
-Definition 4.  **The learner does not learn low-level control**: it learns which abstract move
+Definition 7.  **The learner does not learn low-level control**: it learns which abstract move
 to make in the product MDP, and the planner's abstraction supplies the controllers.
 
 :class:`OptionLayer` holds the options and their execution; :class:`OptionEnv` is a gymnasium

@@ -1,6 +1,6 @@
 """One step of the secure product: is a global region move allowed, Type-B secure, Type-A alive?
 
-The planner's secure construction (paper Sec. 4.3) keeps the real drones in the Type-B gWTS and
+The planner's secure construction (paper Sec. 4.1) keeps the real drones in the Type-B gWTS and
 the intruder's copy component non-empty.  :class:`SecureProduct` holds the tables this needs,
 built from the drones' WTSs, and answers the one question both the low-level security shield
 (:mod:`secmarl.rl.shield`) and the option-level learner (:mod:`secmarl.rl.options`) ask before a
@@ -13,7 +13,7 @@ global move ``regions -> target``:
 * Type-A (Definition 5): every drone's set of copy states stays non-empty after the step
   (the forward estimator of :mod:`secmarl.envs.intruder`).
 
-A move that changes no region is no step of Definition 4 and always passes.
+A move that changes no region is no step of Definition 7 and always passes.
 
 Examples
 --------

@@ -2,7 +2,7 @@
 
 :class:`SecurityShield` wraps the intruder-wrapped parallel environment
 (:func:`secmarl.rl.factory.make_parallel_env`) as an action filter built from the secure
-construction of the planner (paper Sec. 4.3): the real component of the secure product lives in
+construction of the planner (paper Sec. 4.1): the real component of the secure product lives in
 the Type-B gWTS and the intruder's copy component must stay non-empty.  Before every control
 period it predicts, with the environment's own noise-free dynamics, physics and point location,
 the global region state the inputs lead to.  If the drones would switch regions and the new

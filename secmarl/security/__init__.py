@@ -1,7 +1,7 @@
 """Security (paper Definitions 5-10): what the intruder may not learn, as constructions.
 
-* :mod:`secmarl.security.type_b` -- Type-B (Defs. 6, 9): :func:`is_type_b`, the Type-B gWTS;
-* :mod:`secmarl.security.twin` -- Type-A (Defs. 5, 7, 8): the Twin-gWTS and the Secure
+* :mod:`secmarl.security.type_b` -- Type-B (Defs. 6, 10): :func:`is_type_b`, the Type-B gWTS;
+* :mod:`secmarl.security.twin` -- Type-A (Defs. 5, 8, 9): the Twin-gWTS and the Secure
   Twin-gWTS, :func:`secure_system` for a security kind;
 * :mod:`secmarl.security.credible` -- credible copies (``copies="task-safe"``): copies that
   keep the task's invariants;

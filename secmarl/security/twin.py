@@ -1,10 +1,10 @@
-"""Twin-gWTS and Secure Twin-gWTS (paper Defs. 7-8) and the secure graph of each security kind.
+"""Twin-gWTS and Secure Twin-gWTS (paper Defs. 8-9) and the secure graph of each security kind.
 
-* :func:`twin_wts` -- Definition 7: states are pairs ``(q1, q2)`` of global states with
+* :func:`twin_wts` -- Definition 8: states are pairs ``(q1, q2)`` of global states with
   ``H_g(q1) = H_g(q2)`` (``q1`` the *real*, ``q2`` the *copy* state); a twin transition moves both
   components along ``->_g`` and keeps the observations equal; its weight is ``w_g(q1, q1')``:
   copy moves cost nothing; the label is the real state's.
-* :func:`secure_twin` -- Definition 8: drop every twin state in which some agent's real and copy
+* :func:`secure_twin` -- Definition 9: drop every twin state in which some agent's real and copy
   states are both secret.
 * :func:`secure_system` -- the graph the planner searches for a security kind: ``T_g`` (none),
   ``T_g^B`` (B), ``V_s`` over ``T_g`` (A), and for A/B the Twin built "on top of" ``T_g^B``
@@ -59,7 +59,7 @@ SECURITY_KINDS = ("none", "A", "B", "AB")
 
 @dataclass(frozen=True)
 class TwinWTS:
-    """A Twin-gWTS ``V`` (Def. 7) or Secure Twin-gWTS ``V_s`` (Def. 8).
+    """A Twin-gWTS ``V`` (Def. 8) or Secure Twin-gWTS ``V_s`` (Def. 9).
 
     Attributes
     ----------
@@ -89,14 +89,14 @@ class TwinWTS:
 
 
 def twin_wts(real: GlobalWTS, copy: GlobalWTS | None = None) -> TwinWTS:
-    """The Twin-gWTS of ``real`` (Definition 7), with copies taken from ``copy`` (default: same).
+    """The Twin-gWTS of ``real`` (Definition 8), with copies taken from ``copy`` (default: same).
 
     Parameters
     ----------
     real
         The gWTS the real component moves in.
     copy
-        The gWTS the copy component moves in; ``None`` means ``real`` (Def. 7 verbatim).
+        The gWTS the copy component moves in; ``None`` means ``real`` (Def. 8 verbatim).
     """
     copy = real if copy is None else copy
     wts = real.wts
@@ -125,7 +125,7 @@ def _both_secret(wts: tuple[WTS, ...], x: TwinState) -> bool:
 
 
 def secure_twin(twin: TwinWTS) -> TwinWTS:
-    """The Secure Twin-gWTS ``V_s`` (Definition 8): drop states where an agent is secret twice."""
+    """The Secure Twin-gWTS ``V_s`` (Definition 9): drop states where an agent is secret twice."""
     keep = {x for x in twin.states if not _both_secret(twin.wts, x)}
     states = tuple(x for x in twin.states if x in keep)
     initial = tuple(x for x in twin.initial if x in keep)
@@ -150,8 +150,8 @@ def secure_system(wts: tuple[WTS, ...] | list[WTS], security: str) -> GlobalWTS 
 def initial_problem(wts: tuple[WTS, ...] | list[WTS], security: str) -> tuple[str, str] | None:
     """``(stage, message)`` if the secure graph of ``security`` has no initial state, else None.
 
-    Checked on the initial states only (cheap): Type-B first (Def. 9), then the secure twin
-    (Defs. 7-8: an initial copy with the same observation that is never secret where the real
+    Checked on the initial states only (cheap): Type-B first (Def. 10), then the secure twin
+    (Defs. 8-9: an initial copy with the same observation that is never secret where the real
     agent is).
     """
     initial = list(itertools.product(*(w.initial for w in wts)))

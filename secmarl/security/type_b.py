@@ -1,8 +1,8 @@
-"""Type-B security (paper Definitions 6 and 9): secrets hidden behind shared observations.
+"""Type-B security (paper Definitions 6 and 10): secrets hidden behind shared observations.
 
 A global state is Type-B secure when every agent in a secret region shares its observation with
 some other agent (:func:`is_type_b`, the set ``Q_g^B``); :func:`type_b_wts` restricts ``T_g`` to
-those states, ``T_g^B`` of Definition 9.
+those states, ``T_g^B`` of Definition 10.
 
 Examples
 --------
@@ -27,7 +27,7 @@ __all__ = ["is_type_b", "type_b_wts"]
 
 
 def is_type_b(wts: Sequence[WTS], q: GlobalState) -> bool:
-    """Whether ``q in Q_g^B``: each agent in a secret state shares its observation (Def. 9)."""
+    """Whether ``q in Q_g^B``: each agent in a secret state shares its observation (Def. 10)."""
     obs = observation(wts, q)
     for i, (w, qi) in enumerate(zip(wts, q, strict=True)):
         if w.secret[qi] and not any(obs[k] == obs[i] for k in range(len(q)) if k != i):
@@ -36,7 +36,7 @@ def is_type_b(wts: Sequence[WTS], q: GlobalState) -> bool:
 
 
 def type_b_wts(g: GlobalWTS) -> GlobalWTS:
-    """The Type-B gWTS ``T_g^B`` (Definition 9): ``T_g`` restricted to ``Q_g^B``.
+    """The Type-B gWTS ``T_g^B`` (Definition 10): ``T_g`` restricted to ``Q_g^B``.
 
     "All other components are inherited": initial states and transitions are those of ``T_g``
     between kept states.
