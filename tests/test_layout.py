@@ -267,3 +267,25 @@ def test_benchmarks_and_tests_import_what_exists() -> None:
                         except ImportError:
                             missing.append(f"{f.name}: from {node.module} import {alias.name}")
     assert missing == []
+
+
+def test_packages_load_their_names_on_use() -> None:
+    """Importing a package (or a light module of it) does not pull in the heavy libraries of
+    the stages that use them: the QP solver, scipy, matplotlib, PettingZoo, torch."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import secmarl.plan, secmarl.scenario, secmarl.abstraction.wts, secmarl.security,"
+        " secmarl.geometry, secmarl.plots\n"
+        "from secmarl.plan import plan\n"
+        "heavy = ('piqp', 'scipy', 'matplotlib', 'pettingzoo', 'torch', 'gymnasium')\n"
+        "print(sorted(m for m in heavy if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+    from secmarl.abstraction import build_wts
+    from secmarl.plan import PlanOptions, plan
+
+    assert callable(build_wts) and callable(plan) and PlanOptions().algorithm == "fast"

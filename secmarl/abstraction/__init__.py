@@ -14,9 +14,9 @@ Examples
 [('agent1', 6), ('agent2', 6)]
 """
 
-from secmarl.abstraction.build import DEFAULT_WEIGHT, build_wts
-from secmarl.abstraction.gwts import GlobalState, GlobalWTS, global_wts
-from secmarl.abstraction.wts import WTS, Rejected, Segment, Transition
+from typing import TYPE_CHECKING
+
+from secmarl.util.lazy import exports
 
 __all__ = [
     "build_wts",
@@ -29,3 +29,23 @@ __all__ = [
     "GlobalWTS",
     "global_wts",
 ]
+
+__getattr__, __dir__ = exports(
+    __name__,
+    {
+        "DEFAULT_WEIGHT": "secmarl.abstraction.build",
+        "build_wts": "secmarl.abstraction.build",
+        "GlobalState": "secmarl.abstraction.gwts",
+        "GlobalWTS": "secmarl.abstraction.gwts",
+        "global_wts": "secmarl.abstraction.gwts",
+        "WTS": "secmarl.abstraction.wts",
+        "Rejected": "secmarl.abstraction.wts",
+        "Segment": "secmarl.abstraction.wts",
+        "Transition": "secmarl.abstraction.wts",
+    },
+)
+
+if TYPE_CHECKING:  # the names as static tools see them; loaded on first use at run time
+    from secmarl.abstraction.build import DEFAULT_WEIGHT, build_wts
+    from secmarl.abstraction.gwts import GlobalState, GlobalWTS, global_wts
+    from secmarl.abstraction.wts import WTS, Rejected, Segment, Transition

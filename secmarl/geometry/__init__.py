@@ -6,8 +6,9 @@
   location with the facet rule), :func:`partition_of` a scenario.
 """
 
-from secmarl.geometry.partition import FACET_TOL, Partition, PartitionIssue, partition_of
-from secmarl.geometry.polytope import TOL, Polytope, chebyshev_ball
+from typing import TYPE_CHECKING
+
+from secmarl.util.lazy import exports
 
 __all__ = [
     "Polytope",
@@ -18,3 +19,20 @@ __all__ = [
     "FACET_TOL",
     "TOL",
 ]
+
+__getattr__, __dir__ = exports(
+    __name__,
+    {
+        "FACET_TOL": "secmarl.geometry.partition",
+        "Partition": "secmarl.geometry.partition",
+        "PartitionIssue": "secmarl.geometry.partition",
+        "partition_of": "secmarl.geometry.partition",
+        "TOL": "secmarl.geometry.polytope",
+        "Polytope": "secmarl.geometry.polytope",
+        "chebyshev_ball": "secmarl.geometry.polytope",
+    },
+)
+
+if TYPE_CHECKING:  # the names as static tools see them; loaded on first use at run time
+    from secmarl.geometry.partition import FACET_TOL, Partition, PartitionIssue, partition_of
+    from secmarl.geometry.polytope import TOL, Polytope, chebyshev_ball

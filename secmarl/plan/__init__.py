@@ -16,11 +16,9 @@
   (``objective="run"``), and :mod:`~secmarl.plan.task_automaton` (per-agent task automata).
 """
 
-from secmarl.plan.api import plan
-from secmarl.plan.diagnosis import Diagnosis, diagnose
-from secmarl.plan.evaluation import evaluate
-from secmarl.plan.options import ALGORITHMS, KERNELS, OBJECTIVES, PlanOptions
-from secmarl.plan.result import Evaluation, Plan, PlanStats, lasso_costs, run_split
+from typing import TYPE_CHECKING
+
+from secmarl.util.lazy import exports
 
 __all__ = [
     "Plan",
@@ -37,3 +35,29 @@ __all__ = [
     "OBJECTIVES",
     "KERNELS",
 ]
+
+__getattr__, __dir__ = exports(
+    __name__,
+    {
+        "plan": "secmarl.plan.api",
+        "Diagnosis": "secmarl.plan.diagnosis",
+        "diagnose": "secmarl.plan.diagnosis",
+        "evaluate": "secmarl.plan.evaluation",
+        "ALGORITHMS": "secmarl.plan.options",
+        "KERNELS": "secmarl.plan.options",
+        "OBJECTIVES": "secmarl.plan.options",
+        "PlanOptions": "secmarl.plan.options",
+        "Evaluation": "secmarl.plan.result",
+        "Plan": "secmarl.plan.result",
+        "PlanStats": "secmarl.plan.result",
+        "lasso_costs": "secmarl.plan.result",
+        "run_split": "secmarl.plan.result",
+    },
+)
+
+if TYPE_CHECKING:  # the names as static tools see them; loaded on first use at run time
+    from secmarl.plan.api import plan
+    from secmarl.plan.diagnosis import Diagnosis, diagnose
+    from secmarl.plan.evaluation import evaluate
+    from secmarl.plan.options import ALGORITHMS, KERNELS, OBJECTIVES, PlanOptions
+    from secmarl.plan.result import Evaluation, Plan, PlanStats, lasso_costs, run_split

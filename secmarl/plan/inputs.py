@@ -12,12 +12,14 @@ import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from secmarl.abstraction import build_wts
 from secmarl.abstraction.wts import WTS
 from secmarl.errors import InputError
 from secmarl.plan.task_automaton import task_automaton
-from secmarl.scenario import Scenario, as_scenario
+
+if TYPE_CHECKING:
+    from secmarl.scenario import Scenario
 
 __all__ = ["Problem", "resolve", "as_scenario_or_none", "MAX_WEIGHT"]
 
@@ -48,7 +50,11 @@ def _translate(text: str):
 
 def as_scenario_or_none(scenario: Scenario | str | os.PathLike | None) -> Scenario | None:
     """:func:`secmarl.scenario.as_scenario`, passing ``None`` through (inputs given directly)."""
-    return None if scenario is None else as_scenario(scenario)
+    if scenario is None:
+        return None
+    from secmarl.scenario import as_scenario  # loading a file needs the geometry (scipy)
+
+    return as_scenario(scenario)
 
 
 def resolve(
@@ -74,6 +80,8 @@ def resolve(
             raise InputError("give a scenario or an explicit beta", field="beta")
         beta = scenario.task.beta
     if wts is None:
+        from secmarl.abstraction import build_wts  # the QPs (piqp), only when not given
+
         t = time.perf_counter()
         wts = build_wts(scenario)
         seconds["qp"] = time.perf_counter() - t

@@ -15,12 +15,9 @@ import time
 from dataclasses import dataclass, replace
 
 from secmarl.errors import InputError
-from secmarl.plan.algorithm1 import solve_paper
-from secmarl.plan.astar import solve_fast
 from secmarl.plan.inputs import Problem
 from secmarl.plan.options import PlanOptions
 from secmarl.plan.result import Plan, PlanStats, make_plan, run_costs
-from secmarl.plan.run_objective import solve_run
 from secmarl.security.credible import credible_copy, safe_regions
 
 __all__ = ["NoLasso", "solve"]
@@ -57,7 +54,11 @@ def solve(problem: Problem, options: PlanOptions, t0: float | None = None) -> Pl
     if hasattr(automaton, "to_buchi") and not (default and crossing == "synchronous"):
         automaton = automaton.to_buchi()  # per-agent task automata made explicit for the others
     kernel = options.kernel
+    from secmarl.plan.astar import solve_fast  # the searches load with their kernels (scipy)
+
     if objective == "run":
+        from secmarl.plan.run_objective import solve_run
+
         res = solve_fast(wts, automaton, security, beta, masks, kernel=kernel)  # bounds the run
         if not isinstance(res, tuple):
             pc, sc, _, _ = run_costs(wts, [r for r, _ in res.prefix], [r for r, _ in res.suffix])
@@ -70,6 +71,8 @@ def solve(problem: Problem, options: PlanOptions, t0: float | None = None) -> Pl
     elif fast:
         res = solve_fast(wts, automaton, security, beta, kernel=kernel)
     else:
+        from secmarl.plan.algorithm1 import solve_paper  # explicit product, centralized QPs
+
         res = solve_paper(wts, automaton, security, beta, scenario=problem.scenario)
     if isinstance(res, tuple):
         return NoLasso(res[0], res[1], automaton, masks is not None)

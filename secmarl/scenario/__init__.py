@@ -17,23 +17,9 @@ Examples
 ('abstract', 2)
 """
 
-from secmarl.scenario.load import (
-    as_scenario,
-    load_scenario,
-    loads_scenario,
-    packaged_path,
-    packaged_scenarios,
-)
-from secmarl.scenario.model import (
-    FORMAT,
-    Agent,
-    Control,
-    Region,
-    Scenario,
-    Task,
-    TransitionSpec,
-)
-from secmarl.scenario.task import task_problems, unknown_propositions
+from typing import TYPE_CHECKING
+
+from secmarl.util.lazy import exports
 
 __all__ = [
     "FORMAT",
@@ -51,3 +37,42 @@ __all__ = [
     "task_problems",
     "unknown_propositions",
 ]
+
+__getattr__, __dir__ = exports(
+    __name__,
+    {
+        "as_scenario": "secmarl.scenario.load",
+        "load_scenario": "secmarl.scenario.load",
+        "loads_scenario": "secmarl.scenario.load",
+        "packaged_path": "secmarl.scenario.load",
+        "packaged_scenarios": "secmarl.scenario.load",
+        "FORMAT": "secmarl.scenario.model",
+        "Agent": "secmarl.scenario.model",
+        "Control": "secmarl.scenario.model",
+        "Region": "secmarl.scenario.model",
+        "Scenario": "secmarl.scenario.model",
+        "Task": "secmarl.scenario.model",
+        "TransitionSpec": "secmarl.scenario.model",
+        "task_problems": "secmarl.scenario.task",
+        "unknown_propositions": "secmarl.scenario.task",
+    },
+)
+
+if TYPE_CHECKING:  # the names as static tools see them; loaded on first use at run time
+    from secmarl.scenario.load import (
+        as_scenario,
+        load_scenario,
+        loads_scenario,
+        packaged_path,
+        packaged_scenarios,
+    )
+    from secmarl.scenario.model import (
+        FORMAT,
+        Agent,
+        Control,
+        Region,
+        Scenario,
+        Task,
+        TransitionSpec,
+    )
+    from secmarl.scenario.task import task_problems, unknown_propositions

@@ -12,18 +12,9 @@ A new security notion goes here as one module that defines the secure system (th
 moves the planner may use); ``docs/architecture.md`` says what else to touch.
 """
 
-from secmarl.security.credible import COPY_MODES, credible_copy, safe_regions
-from secmarl.security.crossing import CROSSINGS, step_is_robust
-from secmarl.security.twin import (
-    SECURITY_KINDS,
-    TwinState,
-    TwinWTS,
-    initial_problem,
-    secure_system,
-    secure_twin,
-    twin_wts,
-)
-from secmarl.security.type_b import is_type_b, type_b_wts
+from typing import TYPE_CHECKING
+
+from secmarl.util.lazy import exports
 
 __all__ = [
     "SECURITY_KINDS",
@@ -41,3 +32,37 @@ __all__ = [
     "CROSSINGS",
     "step_is_robust",
 ]
+
+__getattr__, __dir__ = exports(
+    __name__,
+    {
+        "COPY_MODES": "secmarl.security.credible",
+        "credible_copy": "secmarl.security.credible",
+        "safe_regions": "secmarl.security.credible",
+        "CROSSINGS": "secmarl.security.crossing",
+        "step_is_robust": "secmarl.security.crossing",
+        "SECURITY_KINDS": "secmarl.security.twin",
+        "TwinState": "secmarl.security.twin",
+        "TwinWTS": "secmarl.security.twin",
+        "initial_problem": "secmarl.security.twin",
+        "secure_system": "secmarl.security.twin",
+        "secure_twin": "secmarl.security.twin",
+        "twin_wts": "secmarl.security.twin",
+        "is_type_b": "secmarl.security.type_b",
+        "type_b_wts": "secmarl.security.type_b",
+    },
+)
+
+if TYPE_CHECKING:  # the names as static tools see them; loaded on first use at run time
+    from secmarl.security.credible import COPY_MODES, credible_copy, safe_regions
+    from secmarl.security.crossing import CROSSINGS, step_is_robust
+    from secmarl.security.twin import (
+        SECURITY_KINDS,
+        TwinState,
+        TwinWTS,
+        initial_problem,
+        secure_system,
+        secure_twin,
+        twin_wts,
+    )
+    from secmarl.security.type_b import is_type_b, type_b_wts
