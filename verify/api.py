@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from secmarl.errors import RolloutError, ScenarioError
+from secmarl.scenario.model import SECURITY_KINDS  # the kinds of [task] security, named once
 
 from .discretize import DiscretePath, apply_semantics, discretize
 from .finite import DEFAULT_LAPS, FiniteScores, finite_scores
@@ -42,7 +43,6 @@ from .write import write_discrete_rollout  # noqa: F401 (doctest)
 
 __all__ = ["verify", "resolve_scenario", "fold_lasso", "SECURITY_KINDS", "SEMANTICS"]
 
-SECURITY_KINDS = ("none", "A", "B", "AB")
 SEMANTICS = ("stutter", "finite")
 
 _CONTEXTS: OrderedDict[Any, tuple] = OrderedDict()  # scenario -> (scenario, wts, partition)

@@ -12,11 +12,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from secmarl.geometry import Partition, Polytope
+if TYPE_CHECKING:
+    from secmarl.geometry import Partition, Polytope
 
 __all__ = [
     "FORMAT",

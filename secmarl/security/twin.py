@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 from secmarl.abstraction.gwts import GlobalState, GlobalWTS, global_wts, observation
 from secmarl.abstraction.wts import WTS
+from secmarl.scenario.model import SECURITY_KINDS  # the kinds of [task] security, named once
 from secmarl.security.type_b import is_type_b, type_b_wts
 
 __all__ = [
@@ -53,8 +54,6 @@ __all__ = [
 
 TwinState = tuple[GlobalState, GlobalState]
 """``(real global state, copy global state)``."""
-
-SECURITY_KINDS = ("none", "A", "B", "AB")
 
 
 @dataclass(frozen=True)
