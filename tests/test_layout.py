@@ -289,3 +289,17 @@ def test_packages_load_their_names_on_use() -> None:
     from secmarl.plan import PlanOptions, plan
 
     assert callable(build_wts) and callable(plan) and PlanOptions().algorithm == "fast"
+
+
+def test_file_paths_in_the_docs_exist() -> None:
+    """Every repository path written in README.md and docs/*.md (``secmarl/plan/astar.py``,
+    ``envs/world.py``, ...) names a file that exists, so the module map cannot go stale."""
+    path = re.compile(
+        r"\b(?:secmarl|envs|verify|tests|benchmarks)/[\w./-]+\.(?:py|cpp|hpp|toml|json)"
+    )
+    missing = []
+    for doc in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        missing += [
+            f"{doc.name}: {p}" for p in path.findall(doc.read_text()) if not (ROOT / p).exists()
+        ]
+    assert missing == []
