@@ -229,9 +229,9 @@ def _run_config(case: str, config: str, security: str | None) -> dict:
 
 
 def _automaton(sc):
-    from secmarl.plan.inputs import _translate
+    from secmarl.plan.task_automaton import task_automaton
 
-    return _translate(sc.task.ltl)
+    return task_automaton(sc.task.ltl)
 
 
 def _child(queue, case, algorithm, security, memory_gb, cpu_limit=None):

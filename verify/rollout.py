@@ -34,7 +34,6 @@ from pathlib import Path
 
 from secmarl.errors import RolloutError
 
-from .rollout_checks import _check_arrays, _check_header  # noqa: F401  (old import path)
 from .rollout_jsonl import read_jsonl
 from .rollout_model import FORMAT, Rollout
 from .rollout_npz import read_npz

@@ -13,9 +13,9 @@ from __future__ import annotations
 import itertools
 
 from secmarl.plan.product_model import _Model
-from secmarl.security.crossing import CROSSINGS, step_is_robust
+from secmarl.security.crossing import step_is_robust
 
-__all__ = ["RobustModel", "step_is_robust", "CROSSINGS"]
+__all__ = ["RobustModel"]
 
 
 class RobustModel(_Model):

@@ -118,18 +118,19 @@ def plan(
         Unknown security, algorithm or objective, beta outside [0, 1].
     """
     t0 = time.perf_counter()
-    problem = resolve(as_scenario_or_none(scenario), security, wts, automaton, beta)
+    scenario = as_scenario_or_none(scenario)
     options = PlanOptions(
-        security=problem.security,
+        security=security,
         algorithm=algorithm,
-        beta=problem.beta,
+        beta=beta,
         objective=objective,
         copies=copies,
         crossing=crossing,
         kernel=kernel,
         ltl=ltl,
         diagnose=diagnose,
-    )
+    ).with_defaults(scenario)
+    problem = resolve(scenario, wts, automaton)
     res = solve(problem, options, t0)
     if isinstance(res, NoLasso):
         raise _no_plan(problem, options, res)
@@ -144,7 +145,7 @@ def _no_plan(problem: Problem, options: PlanOptions, res: NoLasso) -> NoPlanErro
     automaton = res.automaton
     if hasattr(automaton, "to_buchi"):
         automaton = automaton.to_buchi()
-    d = diagnose_problem(replace(problem, automaton=automaton), options.algorithm)
+    d = diagnose_problem(replace(problem, automaton=automaton), options)
     if not d.failing and (options.crossing != "synchronous" or res.copy_masks):
         d = _option_diagnosis(d, options.crossing, options.copies if res.copy_masks else None)
     return NoPlanError(

@@ -106,21 +106,24 @@ def diagnose(
     none, B and A all have plans).  If every kind tried has a plan the diagnosis says so with
     ``failing = ""``.
     """
-    problem = resolve(as_scenario_or_none(scenario), security, wts, automaton, beta)
-    return diagnose_problem(problem, algorithm)
+    scenario = as_scenario_or_none(scenario)
+    options = PlanOptions(security=security, beta=beta, algorithm=algorithm)
+    options = options.with_defaults(scenario)
+    return diagnose_problem(resolve(scenario, wts, automaton), options)
 
 
-def diagnose_problem(problem: Problem, algorithm: str = "fast") -> Diagnosis:
-    """:func:`diagnose` of resolved inputs (what :func:`secmarl.plan.plan` calls on failure)."""
-    security, wts, automaton = problem.security, problem.wts, problem.automaton
+def diagnose_problem(problem: Problem, options: PlanOptions) -> Diagnosis:
+    """:func:`diagnose` of resolved inputs under ``options`` (security, beta and algorithm
+    read; what :func:`secmarl.plan.plan` calls on failure)."""
+    security, wts, automaton = options.security, problem.wts, problem.automaton
     kinds = _ORDER.get(security, (security,))
     plans: dict[str, object] = {}
     results: list[tuple[str, bool]] = []
     for kind in kinds:
-        plans[kind] = _try(problem, kind, algorithm)
+        plans[kind] = _try(problem, kind, options)
         results.append((kind, plans[kind] is not None))
     if security == "AB" and all(ok for _, ok in results):  # AB is stricter than A and B
-        plans["AB"] = _try(problem, "AB", algorithm)
+        plans["AB"] = _try(problem, "AB", options)
         results.append(("AB", plans["AB"] is not None))
     failed = [k for k, ok in results if not ok]
     if not failed:
@@ -155,11 +158,12 @@ def diagnose_problem(problem: Problem, algorithm: str = "fast") -> Diagnosis:
     return Diagnosis(security, failing, tuple(results), summary, tuple(details))
 
 
-def _try(problem: Problem, kind: str, algorithm: str) -> Plan | None:
+def _try(problem: Problem, kind: str, options: PlanOptions) -> Plan | None:
     """The plan of ``problem`` under security ``kind`` (Definition 5's copies, no diagnosis)."""
-    relaxed = replace(problem, scenario=None, security=kind)
-    options = PlanOptions(security=kind, algorithm=algorithm, beta=problem.beta, diagnose=False)
-    res = solve(relaxed, options)
+    relaxed = PlanOptions(
+        security=kind, algorithm=options.algorithm, beta=options.beta, diagnose=False
+    )
+    res = solve(replace(problem, scenario=None), relaxed)
     return None if isinstance(res, NoLasso) else res
 
 

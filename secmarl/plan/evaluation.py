@@ -66,9 +66,12 @@ def evaluate(
     ``objective="run"`` the cost is instead that of the real run at its own split
     (:func:`run_split`), whatever product lasso realises it.
     """
-    problem = resolve(as_scenario_or_none(scenario), security, wts, automaton, beta)
-    security, wts, automaton, beta = problem.security, problem.wts, problem.automaton, problem.beta
-    PlanOptions(security=security, beta=beta, objective=objective).check_args()
+    scenario = as_scenario_or_none(scenario)
+    options = PlanOptions(security=security, beta=beta, objective=objective)
+    options = options.with_defaults(scenario)
+    problem = resolve(scenario, wts, automaton)
+    options.check_args()
+    security, beta, wts, automaton = options.security, options.beta, problem.wts, problem.automaton
     prefix = [tuple(q) for q in prefix]
     suffix = [tuple(q) for q in suffix]
     if not suffix:

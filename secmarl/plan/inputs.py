@@ -1,9 +1,9 @@
-"""The inputs of a planning run: the scenario, its WTSs, the task automaton, security, beta.
+"""The inputs of a planning run: the scenario, its WTSs and the task automaton.
 
 :func:`resolve` fills in what the caller did not give (the WTSs from the scenario's QPs, the
-automaton from its task, security and ``beta`` from ``[task]``) and checks the transition
-weights; the result is one frozen :class:`Problem` that the searches, the evaluation and the
-diagnosis read.
+automaton from its task) and checks the transition weights; the result is one frozen
+:class:`Problem` that the searches, the evaluation and the diagnosis read.  The choices of the
+run, security and ``beta`` among them, are :class:`~secmarl.plan.options.PlanOptions`.
 """
 
 from __future__ import annotations
@@ -26,26 +26,17 @@ __all__ = ["Problem", "resolve", "as_scenario_or_none", "MAX_WEIGHT"]
 
 @dataclass(frozen=True)
 class Problem:
-    """A planning run's inputs, defaults resolved (:func:`resolve`).
+    """A planning run's inputs, defaults filled in (:func:`resolve`).
 
     ``qps`` counts the feasibility QPs solved to build ``wts`` (agents with equal dynamics share
     theirs) and ``seconds`` times the QP and translation stages (``"qp"``, ``"ltl"``).
     """
 
     scenario: Scenario | None
-    security: str
     wts: tuple[WTS, ...]
     automaton: object
-    beta: float
     qps: int = 0
     seconds: dict[str, float] = field(default_factory=dict)
-
-
-def _translate(text: str):
-    """The task's automaton: per-class automata with their product on the fly when the formula
-    splits into conjuncts over disjoint propositions (:mod:`secmarl.plan.task_automaton`), else
-    one."""
-    return task_automaton(text)
 
 
 def as_scenario_or_none(scenario: Scenario | str | os.PathLike | None) -> Scenario | None:
@@ -57,28 +48,16 @@ def as_scenario_or_none(scenario: Scenario | str | os.PathLike | None) -> Scenar
     return as_scenario(scenario)
 
 
-def resolve(
-    scenario: Scenario | None,
-    security: str | None,
-    wts: Sequence[WTS] | None,
-    automaton,
-    beta: float | None,
-) -> Problem:
+def resolve(scenario: Scenario | None, wts: Sequence[WTS] | None, automaton) -> Problem:
     """The inputs of a planning run with every default filled in from the scenario.
 
     ``wts`` defaults to :func:`secmarl.abstraction.build_wts` (its QPs are counted),
-    ``automaton`` to the translation of ``task.ltl``, ``security`` and ``beta`` to the task's.
+    ``automaton`` to the task automaton of ``task.ltl`` (:func:`secmarl.plan.task_automaton.
+    task_automaton`: per-class automata with their product on the fly when the formula splits
+    into conjuncts over disjoint propositions, else one).
     """
     seconds = {"qp": 0.0, "ltl": 0.0}
     qps = 0
-    if security is None:
-        if scenario is None:
-            raise InputError("give a scenario or an explicit security", field="security")
-        security = scenario.task.security
-    if beta is None:
-        if scenario is None:
-            raise InputError("give a scenario or an explicit beta", field="beta")
-        beta = scenario.task.beta
     if wts is None:
         from secmarl.abstraction import build_wts  # the QPs (piqp), only when not given
 
@@ -92,10 +71,10 @@ def resolve(
             qps = sum(per_key.values())
     if automaton is None:
         t = time.perf_counter()
-        automaton = _translate(scenario.task.ltl)
+        automaton = task_automaton(scenario.task.ltl)
         seconds["ltl"] = time.perf_counter() - t
     _check_weights(wts)
-    return Problem(scenario, security, tuple(wts), automaton, float(beta), qps, seconds)
+    return Problem(scenario, tuple(wts), automaton, qps, seconds)
 
 
 #: Largest transition weight: any sum of up to 1e200 of them stays a finite float.

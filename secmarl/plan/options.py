@@ -20,12 +20,16 @@ secmarl.errors.InputError: security: must be one of none, A, B, AB, not 'C'
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 from secmarl.errors import InputError
 from secmarl.security.credible import COPY_MODES
 from secmarl.security.crossing import CROSSINGS
 from secmarl.security.twin import SECURITY_KINDS
+
+if TYPE_CHECKING:
+    from secmarl.scenario import Scenario
 
 __all__ = ["PlanOptions", "ALGORITHMS", "OBJECTIVES", "KERNELS"]
 
@@ -44,8 +48,8 @@ class PlanOptions:
     """The options of one planning run (see :func:`secmarl.plan.plan` for each field).
 
     ``security`` and ``beta`` may be ``None`` (the scenario's ``task.security`` and
-    ``task.beta``) until :func:`secmarl.plan.inputs.resolve` fills them in; ``ltl`` is the task
-    formula when there is no scenario (credible copies need it).
+    ``task.beta``) until :meth:`with_defaults` fills them in; ``ltl`` is the task formula when
+    there is no scenario (credible copies need it).
     """
 
     security: str | None = None
@@ -57,6 +61,20 @@ class PlanOptions:
     kernel: str = "auto"
     ltl: str | None = None
     diagnose: bool = True
+
+    def with_defaults(self, scenario: Scenario | None) -> PlanOptions:
+        """These options with ``security`` and ``beta`` taken from ``scenario.task`` where unset
+        (an :class:`~secmarl.errors.InputError` when unset and there is no scenario)."""
+        security, beta = self.security, self.beta
+        if security is None:
+            if scenario is None:
+                raise InputError("give a scenario or an explicit security", field="security")
+            security = scenario.task.security
+        if beta is None:
+            if scenario is None:
+                raise InputError("give a scenario or an explicit beta", field="beta")
+            beta = scenario.task.beta
+        return replace(self, security=security, beta=float(beta))
 
     @property
     def type_a(self) -> bool:

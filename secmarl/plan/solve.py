@@ -1,11 +1,11 @@
 """One planning run: the options dispatched to the search they name, the lasso made a Plan.
 
-:func:`solve` takes resolved inputs (:class:`~secmarl.plan.inputs.Problem`) and checked
-options (:class:`~secmarl.plan.options.PlanOptions`) and runs Algorithm 1 as written
-(:mod:`secmarl.plan.algorithm1`), the fast A* product search (:mod:`secmarl.plan.astar`; its
-robust-step model for ``crossing="any-order"``, copy masks for ``copies="task-safe"``) or the
-run objective (:mod:`secmarl.plan.run_objective`).  It returns the :class:`~secmarl.plan.Plan`
-or a :class:`NoLasso` saying which stage found nothing; the diagnosis of a missing plan is
+:func:`solve` takes resolved inputs (:class:`~secmarl.plan.inputs.Problem`) and options with their
+defaults filled in (:meth:`~secmarl.plan.options.PlanOptions.with_defaults`) and runs Algorithm 1 as
+written (:mod:`secmarl.plan.algorithm1`), the fast A* product search (:mod:`secmarl.plan.astar`; its
+robust-step model for ``crossing="any-order"``, copy masks for ``copies="task-safe"``) or the run
+objective (:mod:`secmarl.plan.run_objective`).  It returns the :class:`~secmarl.plan.Plan` or a
+:class:`NoLasso` saying which stage found nothing; the diagnosis of a missing plan is
 :mod:`secmarl.plan.diagnosis`, applied by :func:`secmarl.plan.plan`.
 """
 
