@@ -33,12 +33,13 @@ def test_demo_writes_verified_rollout_png_and_gif(tmp_path, capsys):
     assert header["loop"] is not None
     # the folder holds only files the demo knows it writes, so the README's command can be
     # run again into the same folder (the demo replaces a folder of its own files only)
-    from secmarl.cli.demo import DEMO_FILES
+    from secmarl.cli.demo import DEMO_FILES, MANIFEST
 
-    assert {f.name for f in out.iterdir()} <= set(DEMO_FILES)
+    assert {f.name for f in out.iterdir()} == set(DEMO_FILES) | {MANIFEST}
     capsys.readouterr()
     assert main(["demo", "--out", str(out), "--frames", "6", "--quiet", "--no-gif"]) == 0
-    assert {f.name for f in out.iterdir()} <= set(DEMO_FILES)
+    # the earlier run's GIF was the demo's own (its bytes are in the manifest): removed as stale
+    assert {f.name for f in out.iterdir()} == set(DEMO_FILES) - {"episode.gif"} | {MANIFEST}
 
 
 def test_demo_rejects_abstract_and_missing_scenarios(tmp_path, capsys):

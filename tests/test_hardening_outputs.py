@@ -160,18 +160,19 @@ def test_demo_out_existing_file_is_refused(tmp_path, capsys):
 
 
 def test_demo_never_writes_through_a_symlink_in_out(tmp_path):
+    """A symlink at one of the demo's names is not the demo's: refused, nothing touched."""
+    from secmarl.errors import OutputError
+
     out = tmp_path / "out"
     out.mkdir()
     precious = tmp_path / "precious.txt"
     precious.write_text("precious")
     (out / "verdict.json").symlink_to("../precious.txt")
-    result = _demo(out)
+    with pytest.raises(OutputError, match="verdict.json.*symlink"):
+        _demo(out)
     assert precious.read_text() == "precious"
-    assert not (out / "verdict.json").is_symlink()
-    assert json.loads((out / "verdict.json").read_text())["rollout"] == str(
-        out.resolve() / "rollout.jsonl"
-    )
-    assert result.files["verdict"] == str(out.resolve() / "verdict.json")
+    assert (out / "verdict.json").is_symlink()
+    assert sorted(p.name for p in out.iterdir()) == ["verdict.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "precious.txt"]
 
 
@@ -179,19 +180,16 @@ def test_demo_interrupted_leaves_the_old_folder_untouched(tmp_path, monkeypatch)
     import secmarl.cli.demo as demo
 
     out = tmp_path / "out"
-    out.mkdir()
-    old = {name: f"old {name}".encode() for name in demo.DEMO_FILES}
-    for name, data in old.items():
-        (out / name).write_bytes(data)
+    _demo(out)  # an earlier demo's own files (recorded in its manifest)
+    old = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert set(old) == {"rollout.jsonl", "verdict.json", demo.MANIFEST}
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(demo, "_trajectories_png", interrupted)
-    from secmarl.cli.demo import run_demo
-
     with pytest.raises(KeyboardInterrupt):
-        run_demo("two_drones", out, laps=1, gif=False, progress=False, report=lambda *_: None)
+        demo.run_demo("two_drones", out, laps=1, gif=False, progress=False, report=lambda *_: None)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == old
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no temporary sibling left
 

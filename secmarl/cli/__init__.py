@@ -8,9 +8,12 @@ violated (LTL or security), 2 bad input (any :class:`secmarl.errors.InputError`)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 
 from secmarl.errors import BackendUnavailableError, InputError, NoPlanError, SecmarlError
 
@@ -42,10 +45,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(SystemExit):
+    """Raised in the main thread on SIGTERM / SIGHUP, so that every ``finally`` and every
+    temporary-file cleanup runs (``atomic_path``, the demo's staging folder); exit ``128 + N``."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated(128 + signum)
+
+
+@contextlib.contextmanager
+def _cleanup_on_signals() -> Iterator[None]:
+    """Turn SIGTERM and SIGHUP into :class:`Terminated` while a command runs (main thread only;
+    the previous handlers are restored afterwards, so in-process callers keep theirs)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    kinds = [getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    previous = {k: signal.getsignal(k) for k in kinds}
+    for k in kinds:
+        if previous[k] in (signal.SIG_DFL, None):  # a handler someone installed is kept
+            signal.signal(k, _terminate)
+    try:
+        yield
+    finally:
+        for k, handler in previous.items():
+            if handler is not None:
+                signal.signal(k, handler)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code instead of exiting."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    with _cleanup_on_signals():
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args))
     except InputError as err:

@@ -74,9 +74,23 @@ def check_image_type(path: str, *, field: str) -> None:
 
     kinds = Figure().canvas.get_supported_filetypes()
     suffix = Path(path).suffix
-    if suffix.lstrip(".").lower() not in kinds:
+    kind = suffix.lstrip(".").lower()
+    if kind not in kinds:
         raise InputError(
             f"unsupported image type {suffix or '(none)'!r}; use one of {', '.join(sorted(kinds))}",
             file=path,
             field=field,
         )
+    if kind == "pgf":  # matplotlib writes PGF through a LaTeX run: refuse it up front without one
+        import shutil
+
+        import matplotlib
+
+        tex = matplotlib.rcParams["pgf.texsystem"]
+        if shutil.which(tex) is None:
+            raise InputError(
+                f"a .pgf figure needs {tex} (matplotlib's pgf.texsystem), which is not on PATH; "
+                "use .pdf or .svg, or install a TeX system",
+                file=path,
+                field=field,
+            )

@@ -22,9 +22,7 @@ import argparse
 import dataclasses
 import json
 import os
-import shutil
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,11 +30,18 @@ from typing import Any
 
 import numpy as np
 
-from secmarl.cli._args import nonnegative_float, positive_int
-from secmarl.errors import OutputError
+from secmarl.cli._args import nonnegative_float, nonnegative_int, positive_int
+from secmarl.cli.demo_out import DEMO_FILES, MANIFEST, check_out_folder, staged_output
 from secmarl.util.atomic import atomic_path
 
-__all__ = ["register", "run_demo", "DemoResult"]
+__all__ = [
+    "register",
+    "run_demo",
+    "DemoResult",
+    "DEMO_FILES",
+    "MANIFEST",
+    "check_out_folder",
+]
 
 REPRODUCTION_TOL = 1e-6  # largest flown-vs-planned position error accepted without noise
 GIF_FPS = 15  # episode.gif: the default 150 frames play in 10 s
@@ -163,16 +168,16 @@ def run_demo(
 
     Notes
     -----
-    Everything is written into a temporary sibling folder, which then takes the place of
-    ``out`` (the old folder is removed): an interrupted run leaves ``out`` as it was.
+    Everything is written into a temporary sibling folder; when all is written, each file moves
+    into ``out`` (:mod:`secmarl.cli.demo_out`).  Only files an earlier demo wrote (recorded in
+    ``out``'s manifest) are ever replaced, and an interrupted run leaves ``out`` as it was.
     """
     seconds: dict[str, float] = {}
     t_all = time.perf_counter()
     final = check_out_folder(out)
-    out = Path(tempfile.mkdtemp(prefix=f".{final.name}.new-", dir=final.parent))
-    try:
+    with staged_output(final) as staging:
         result = _run_demo_in(
-            out,
+            staging,
             final,
             scenario,
             security,
@@ -188,69 +193,8 @@ def run_demo(
             seconds,
             t_all,
         )
-        _swap_folder(out, final)
-    except BaseException:
-        shutil.rmtree(out, ignore_errors=True)
-        raise
     report("  wrote  " + ", ".join(result.files.values()))
     return result
-
-
-#: The files ``secmarl demo`` writes; an existing ``--out`` holding anything else is refused.
-DEMO_FILES = ("rollout.jsonl", "verdict.json", "trajectories.png", "timeline.png", "episode.gif")
-
-
-def check_out_folder(out: str | os.PathLike) -> Path:
-    """Validate ``--out`` before any work; returns the folder that will be replaced.
-
-    ``--out`` may be missing (it is created), or an existing folder holding only the demo's
-    own files (:data:`DEMO_FILES`); a symlink to a folder is followed.  Refused: an existing
-    file, a folder with other files in it, the working folder or one of its parents, a parent
-    folder that is missing or not writable.
-
-    Raises
-    ------
-    OutputError
-    """
-    given = os.fspath(out)
-    where = {"file": given, "field": "--out"}
-    path = Path(os.path.realpath(given))
-    if path.exists() and not path.is_dir():
-        raise OutputError("exists and is not a folder: give a folder name", **where)
-    cwd = Path.cwd().resolve()
-    if path == cwd or path in cwd.parents:
-        raise OutputError(
-            "is the working folder (or one of its parents): give a subfolder", **where
-        )
-    if path.is_dir():
-        foreign = sorted(e.name for e in path.iterdir() if e.name not in DEMO_FILES)
-        if foreign:
-            shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
-            raise OutputError(
-                f"holds files the demo did not write ({shown}); the demo replaces the whole "
-                "folder: choose a new or empty --out",
-                **where,
-            )
-    parent = path.parent
-    if not parent.is_dir():
-        raise OutputError(f"the folder {str(parent)!r} does not exist", **where)
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"the folder {str(parent)!r} is not writable", **where)
-    return path
-
-
-def _swap_folder(new: Path, final: Path) -> None:
-    """Put the finished folder ``new`` in place of ``final``: never half old, half new."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(new, 0o777 & ~umask)
-    if not final.exists():
-        os.rename(new, final)
-        return
-    old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
-    os.rename(final, old / final.name)  # the old folder leaves first ...
-    os.rename(new, final)  # ... then the new one takes its name
-    shutil.rmtree(old, ignore_errors=True)  # symlinks inside are removed, never followed
 
 
 def _run_demo_in(
@@ -459,7 +403,9 @@ def register(subparsers: Any) -> None:
         default=150,
         help="GIF frames, about evenly spread over the episode, plus t = 0 (default 150)",
     )
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="environment seed (default 0)")
+    p.add_argument(
+        "--seed", type=nonnegative_int, default=0, metavar="S", help="environment seed (default 0)"
+    )
     p.add_argument(
         "--process-noise",
         type=nonnegative_float,
