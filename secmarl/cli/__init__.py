@@ -19,11 +19,32 @@ from secmarl.errors import BackendUnavailableError, InputError, NoPlanError, Sec
 
 __all__ = ["main", "build_parser"]
 
-SUBCOMMANDS = ("scenario", "ltl", "plan", "verify", "demo", "rl")
+#: The sub-commands, in the order ``secmarl --help`` lists them, with their one-line help.  Only
+#: the sub-command that runs is imported (``secmarl --version`` and ``--help`` import none);
+#: ``tests/test_cli_startup.py`` checks that these lines equal each module's own ``help=``.
+SUMMARIES = {
+    "scenario": "check or show a scenario file",
+    "ltl": "translate LTL to Büchi automata, check lasso words",
+    "plan": "optimal secure plan of a scenario (Algorithm 1)",
+    "verify": "verify logged rollouts (LTL task, Type-A/B security)",
+    "demo": "plan the case study, fly it in the environment, verify it, draw it",
+    "rl": "train / evaluate / compare RL policies (extra `rl`)",
+}
+SUBCOMMANDS = tuple(SUMMARIES)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every available sub-command registered."""
+def build_parser(command: str | None = None, *, stubs: bool = False) -> argparse.ArgumentParser:
+    """The top-level parser.
+
+    Parameters
+    ----------
+    command
+        With ``stubs=True``: the one sub-command to register in full (its module is imported);
+        the others get a stub that only shows their help line.  ``None``: every sub-command in
+        full (or, with ``stubs=True``, none).
+    stubs
+        Register the sub-commands other than ``command`` as stubs (what :func:`main` does).
+    """
     from secmarl import __version__
 
     parser = argparse.ArgumentParser(
@@ -34,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in SUBCOMMANDS:
+        if stubs and name != command:
+            sub.add_parser(name, help=SUMMARIES[name], add_help=False)
+            continue
         module_name = f"secmarl.cli.{name}"
         try:
             module = importlib.import_module(module_name)
@@ -43,6 +67,16 @@ def build_parser() -> argparse.ArgumentParser:
             raise
         module.register(sub)
     return parser
+
+
+def _command_in(argv: Sequence[str]) -> str | None:
+    """The sub-command named in ``argv`` (its first word that is not an option), if any."""
+    for word in argv:
+        if word == "--":
+            return None
+        if not word.startswith("-"):
+            return word if word in SUMMARIES else None
+    return None
 
 
 class Terminated(SystemExit):
@@ -76,7 +110,8 @@ def _cleanup_on_signals() -> Iterator[None]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code instead of exiting."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command_in(argv), stubs=True)
     args = parser.parse_args(argv)
     with _cleanup_on_signals():
         return _run(args)
