@@ -76,9 +76,10 @@ def test_task_failure_names_the_impossible_proposition():
         plan(sc)
     d = info.value.diagnosis
     assert d.failing == "task" and d.relaxations[0] == ("none", False)
-    assert "even without security" in str(info.value)
-    assert "spare_2 is never true: agent d2 can be in a region labelled 'spare'" in d.summary
-    assert any("no accepting Büchi state is reachable" in x for x in d.details)
+    assert "the task is unsatisfiable in this workspace" in str(info.value)
+    assert "spare_2 is never true: agent d2 (from h) can reach no region labelled 'spare'" in (
+        d.summary
+    )
 
 
 def test_accepting_but_no_cycle():
@@ -97,7 +98,8 @@ def test_unsatisfiable_formula():
     with pytest.raises(NoPlanError) as info:
         plan(sc)
     assert info.value.diagnosis.failing == "task"
-    assert "the task formula is unsatisfiable" in str(info.value)
+    assert "the task is unsatisfiable on its own" in str(info.value)
+    assert "F goal_1 and G !goal_1 conflict" in str(info.value)
 
 
 def test_type_b_failure_names_agent_region_observation():
@@ -226,9 +228,9 @@ def test_explicit_analysis_stops_at_the_limit(monkeypatch):
     import secmarl.plan.diagnosis as dg
 
     monkeypatch.setattr(dg, "PRODUCT_LIMIT", 1)
-    sc = _scenario(TWO, "G F spare_2", "none")
+    sc = _scenario(TWO, "F G goal_1", "none")  # reading 3: only the product can tell
     d = dg.diagnose(sc)
     assert d.failing == "task"
+    assert "no run of the agents from their initial regions" in d.summary
     assert any("explored the first 1 product states only" in x for x in d.details)
-    assert not any("no accepting Büchi state is reachable" in x for x in d.details)  # unproven
-    assert "spare_2 is never true" in d.summary  # the per-agent claim needs no product
+    assert not any("none lies on a cycle" in x for x in d.details)  # unproven at the limit

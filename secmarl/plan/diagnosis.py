@@ -4,8 +4,10 @@ When :func:`secmarl.plan.plan` finds no secure plan, the requirement that kills 
 planning again with weaker requirements, in this order:
 
 1. ``none`` -- does the task have a run in ``T_g`` at all?  If not the *task* fails (no security
-   involved): the long form lists propositions no agent can make true, the Büchi states the
-   product never reaches and whether accepting states are reachable but on no cycle.
+   involved), in one of three readings (:mod:`secmarl.plan.diagnosis_task`): unsatisfiable on
+   its own (naming conflicting conjuncts), unsatisfiable in this workspace (naming the
+   propositions no agent can reach, and from where), or no run of ``T_g`` from the initial
+   regions (the Büchi states the product never reaches, accepting states on no cycle).
 2. ``B`` -- with Type-B only (for ``B`` and ``AB``).  If not, *Type-B* fails: the long form names
    the agents and secret regions whose observation no other agent can share (Def. 6 forbids
    them), the first step of the cheapest unsecured plan that violates Type-B, and the task
@@ -46,6 +48,7 @@ import networkx as nx
 from secmarl.abstraction.gwts import letter_of, observation
 from secmarl.abstraction.wts import WTS
 from secmarl.ltl.labels import split_proposition
+from secmarl.plan.diagnosis_task import task_reading
 from secmarl.plan.inputs import Problem, as_scenario_or_none, resolve
 from secmarl.plan.options import PlanOptions
 from secmarl.plan.result import Plan
@@ -130,9 +133,17 @@ def diagnose_problem(problem: Problem, options: PlanOptions) -> Diagnosis:
         return Diagnosis(security, "", tuple(results), f"a plan exists (security {security})", ())
     first = failed[0]
     if first == "none":
-        details = _task_details(wts, automaton)
-        head = "the task has no run in T_g even without security"
         failing = "task"
+        scenario = problem.scenario
+        reading = task_reading(wts, automaton, None if scenario is None else scenario.task.ltl)
+        if reading is not None:
+            head, details = reading
+        else:
+            details = _task_details(wts, automaton)
+            head = (
+                "no run of the agents from their initial regions satisfies the task, even "
+                "without security"
+            )
     elif first == "B":
         details = _type_b_details(wts, automaton, plans["none"])
         head = "Type-B security makes the task infeasible (a plan exists without security)"
