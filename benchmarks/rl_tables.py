@@ -50,13 +50,30 @@ def _compare_section(data: dict, machine: str, date: str) -> list[str]:
         f"{b['seconds']:.0f} s ({runs} training runs {total:.0f} s, evaluation "
         f"{b.get('eval_seconds', float('nan')):.0f} s).",
         "",
-        "PPO rows: mean over the training seeds, interval = 95% Student-t over the seeds "
-        "(rates clipped to [0, 1]) when there are several; reference and random: 95% intervals "
-        "over evaluation episodes (Wilson for rates).",
+        _interval_text(b),
         "",
         format_table(data["policies"]).rstrip(),
         "",
     ]
+
+
+def _interval_text(budget: dict) -> str:
+    """How the recorded run's intervals were computed: runs since issue 24 record it in
+    ``budget.intervals``; older runs used Student-t for means (which can go negative)."""
+    iv = budget.get("intervals")
+    if iv is None:
+        return (
+            "PPO rows: mean over the training seeds, interval = 95% Student-t over the seeds "
+            "(rates clipped to [0, 1]) when there are several; reference and random: 95% "
+            "intervals over evaluation episodes (Wilson for rates, Student-t for means: this run "
+            "predates the bootstrap intervals of issue 24, so a count's interval can go "
+            "negative)."
+        )
+    return (
+        f"PPO rows: mean over the training seeds, interval = {iv['seeds']} over the seeds when "
+        f"there are several; reference and random: {iv['rates']} for rates, {iv['means']} for "
+        "means, over evaluation episodes."
+    )
 
 
 def _target_section(

@@ -15,6 +15,11 @@ Examples
 [[1.0, -1.0]]
 >>> InputBox(u_min, u_max, normalize=True).inputs(u).tolist()
 [[1.0, -2.0]]
+>>> try:
+...     read_actions({"d1": [0.0, 0.0]}, ["drone_1"], ["drone_1"], 2)
+... except InputError as err:
+...     print(err.message.split(":")[0])
+no action for ['drone_1']; unknown agent key(s) 'd1' (did you mean 'drone_1'?)
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
+from secmarl.envs.checks import real_vector
 from secmarl.errors import InputError
 
 __all__ = ["InputBox", "read_actions"]
@@ -108,25 +114,45 @@ def read_actions(
     Raises
     ------
     InputError
-        If a live agent has no action, or an action is not ``m`` finite numbers.
+        If ``actions`` is not a mapping, a live agent has no action, a key is no agent id
+        (the message names the missing agents and the unknown keys given, with the closest
+        agent id for each: ``'d1'`` for ``'drone_1'``), or an action is not ``m``
+        finite real numbers (strings, complex numbers, booleans and integers beyond the float
+        range are refused, not cast; :func:`secmarl.envs.checks.real_vector`).
     """
-    missing = [a for a in live if a not in actions]
-    if missing:
+    if not isinstance(actions, Mapping):
         raise InputError(
-            f"no action for {missing}: give one action per live agent "
-            f"({list(live)}), as PettingZoo's parallel API expects",
+            f"must be a dict of one action per live agent ({list(live)}), "
+            f"got {type(actions).__name__}",
             field="actions",
         )
+    missing = [a for a in live if a not in actions]
+    unknown = [k for k in actions if k not in agents]
+    if missing or unknown:
+        raise InputError(_key_problem(missing, unknown, live, agents), field="actions")
     u = np.zeros((len(agents), m))
     for i, agent in enumerate(agents):
-        try:
-            u[i] = np.asarray(actions[agent], dtype=float).reshape(m)
-        except (TypeError, ValueError):
-            raise InputError(
-                f"action of {agent} must be {m} numbers, got {actions[agent]!r}",
-                field="actions",
-            ) from None
-    if not np.isfinite(u).all():
-        bad = [a for a, row in zip(agents, u, strict=True) if not np.isfinite(row).all()]
-        raise InputError(f"actions must be finite numbers; got NaN/inf for {bad}", field="actions")
+        if agent in actions:
+            u[i] = real_vector(actions[agent], m, field="actions", what=f"action of {agent}")
     return u
+
+
+def _key_problem(
+    missing: Sequence[str], unknown: Sequence[Any], live: Sequence[str], agents: Sequence[str]
+) -> str:
+    """The message for wrong keys: what is missing, what was given that is no agent."""
+    import difflib
+
+    parts = []
+    if missing:
+        parts.append(f"no action for {list(missing)}")
+    if unknown:
+        hints = []
+        for key in unknown:
+            close = difflib.get_close_matches(str(key), [str(a) for a in agents], n=1, cutoff=0.4)
+            hints.append(f"{key!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        parts.append(f"unknown agent key(s) {', '.join(hints)}")
+    return (
+        "; ".join(parts) + f": give one action per live agent ({list(live)}), keyed by agent id "
+        f"as PettingZoo's parallel API expects (agent ids: {list(agents)})"
+    )

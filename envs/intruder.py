@@ -47,12 +47,15 @@ Examples
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from typing import Any
 
 import gymnasium
 import numpy as np
 from pettingzoo.utils.wrappers import BaseParallelWrapper
+
+from secmarl.errors import InputError
 
 __all__ = ["IntruderObservationWrapper"]
 
@@ -80,8 +83,15 @@ class IntruderObservationWrapper(BaseParallelWrapper):
         wts: Sequence[Any] | None = None,
     ) -> None:
         super().__init__(env)
-        if not (np.isfinite(security_penalty) and security_penalty >= 0):
-            raise ValueError(f"security_penalty must be >= 0, got {security_penalty!r}")
+        if not (
+            isinstance(security_penalty, numbers.Real)
+            and not isinstance(security_penalty, bool)
+            and np.isfinite(security_penalty)
+            and security_penalty >= 0
+        ):
+            raise InputError(
+                f"must be a finite number >= 0, got {security_penalty!r}", field="security_penalty"
+            )
         self.security_penalty = float(security_penalty)
         self.in_observation = bool(in_observation)
         base = env.unwrapped

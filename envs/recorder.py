@@ -211,8 +211,10 @@ def record_episode(
     env : ParallelEnv
         A ``secure_drones_v0`` parallel environment (possibly wrapped).
     policy : callable
-        ``actions = policy(observations, infos)``; ``policy.reset()`` is called when present, and
-        ``policy.lasso_loop(n_records)`` gives the loop of an episode that was not terminated.
+        ``actions = policy(observations, infos)``; ``policy.reset()`` is called when present
+        (``policy.reset(seed=seed)`` when it takes a ``seed``: a randomised plan draws the
+        episode's run from it), and ``policy.lasso_loop(n_records)`` gives the loop of an
+        episode that was not terminated.
     path : path, optional
         Output rollout; nothing is written when ``None``.
     seed, options
@@ -231,7 +233,7 @@ def record_episode(
     rec = env if isinstance(env, RolloutRecorder) else RolloutRecorder(env)
     observations, infos = rec.reset(seed=seed, options=options)
     if hasattr(policy, "reset"):
-        policy.reset()
+        _reset_policy(policy, seed)
     done = 0
     while rec.agents and (steps is None or done < steps):
         observations, _, terms, truncs, infos = rec.step(policy(observations, infos))
@@ -245,3 +247,17 @@ def record_episode(
     if path is None:
         return rec.episode(loop)
     return rec.write(path, loop=loop, metadata=metadata)
+
+
+def _reset_policy(policy: Any, seed: int | None) -> None:
+    """``policy.reset(seed=seed)`` if its ``reset`` takes a ``seed``, else ``policy.reset()``."""
+    import inspect
+
+    try:
+        takes_seed = "seed" in inspect.signature(policy.reset).parameters
+    except (TypeError, ValueError):  # a builtin without a signature
+        takes_seed = False
+    if takes_seed:
+        policy.reset(seed=seed)
+    else:
+        policy.reset()

@@ -19,6 +19,14 @@ Feedback (per drone, with the exact ZOH map ``x+ = A_d x + B_d u + c_d`` of the 
   particular drones whose plan switches region at the same sample (as Type-B security needs)
   still switch together.
 
+A randomised secure plan (issue 21; ``opacity=theta`` or ``policy=OpacityPlan``) is a mixture
+of lassos: at every :meth:`SecurePlannerPolicy.reset` the policy draws one run with its
+probability and flies that run's trajectory, as above, for the episode.  With
+``reset(seed=s)`` the draw depends on ``s`` alone (``numpy.random.default_rng([s, 0x0A9C])``):
+:func:`~secmarl.envs.recorder.record_episode` passes the episode's seed (the one it gives
+``env.reset``), so the same seed flies the same run.  Without a seed the draw comes from the
+policy's own generator, seeded by its ``seed`` argument.
+
 Examples
 --------
 >>> from secmarl.envs import secure_drones_v0
@@ -41,6 +49,7 @@ from secmarl.envs.dynamics import AffineZOH
 __all__ = ["SecurePlannerPolicy", "CoordinatedPlannerPolicy"]
 
 _ON_TRACK = 1e-6
+_DRAW = 0x0A9C  # the stream of the run drawn from an episode's seed
 
 
 class SecurePlannerPolicy:
@@ -67,13 +76,25 @@ class SecurePlannerPolicy:
         exactly (the environment computes in float64), so a noise-free rollout reproduces the plan
         to rounding error; ``float32`` actions (the action space's dtype) round the inputs to
         ~1e-7 relative, which moves the states by ~1e-8.
+    opacity : float, optional
+        Fly a randomised secure plan: ``plan(scenario, security=..., opacity=opacity)``
+        (:func:`secmarl.plan.opacity.opacity_plan`), one run drawn per episode (module
+        docstring).
+    policy : OpacityPlan, optional
+        The same with a precomputed randomised plan (of these WTSs).
+    seed : int, optional
+        Seeds the policy's own generator (draws by :meth:`reset` without a seed).
 
     Attributes
     ----------
     plan : Plan
+        The plan flown (with a randomised plan: the run drawn, as a ``Plan``).
     trajectory : Trajectory
         One prefix and one lap of the suffix; ``trajectory.loop`` is the lap's first sample.
     dt : float
+    policy : OpacityPlan or None
+        The randomised plan; ``run_index`` and ``run_probability`` (a ``Fraction``) name the run
+        drawn (``None`` for a deterministic plan).
     """
 
     def __init__(
@@ -89,9 +110,11 @@ class SecurePlannerPolicy:
         wts: Sequence[Any] | None = None,
         trajectory: Any = None,
         dtype: Any = np.float64,
+        opacity: float | None = None,
+        policy: Any = None,
+        seed: int | None = None,
     ) -> None:
         from secmarl.abstraction import build_wts
-        from secmarl.envs._moves import _Locator
         from secmarl.envs.world import load_geometric_scenario
         from secmarl.geometry import partition_of
 
@@ -101,16 +124,15 @@ class SecurePlannerPolicy:
             else scenario
         )
         self.wts = tuple(wts) if wts is not None else build_wts(sc)
-        if plan is None:
+        self.policy = self._randomised(sc, security, algorithm, plan, trajectory, opacity, policy)
+        self.run_index: int | None = None
+        self.run_probability = None
+        self._runs: dict[int, tuple] = {}  # run -> (plan, trajectory, regions)
+        self._draws = np.random.default_rng(seed)
+        if self.policy is None and plan is None:
             from secmarl.plan import plan as make_plan
 
             plan = make_plan(sc, security=security, algorithm=algorithm, wts=self.wts)
-        self.plan = plan
-        if trajectory is None:
-            from secmarl.trajectory import plan_trajectory
-
-            trajectory = plan_trajectory(plan, self.wts, laps=1)
-        self.trajectory = trajectory
         from secmarl.envs.agent_names import pettingzoo_agent_names
 
         # the environment's default agent ids; observations keyed by the scenario's own names
@@ -124,18 +146,11 @@ class SecurePlannerPolicy:
         self.feedback = bool(feedback)
         self.delta = float(delta)
         self.dtype = np.dtype(dtype)
-        self._x = np.asarray(trajectory.x, dtype=float)
-        self._u = np.asarray(trajectory.u, dtype=float)
-        self.n_samples = self._x.shape[0]
-        loop = trajectory.loop
-        self.loop = int(loop) if loop is not None else None
         self.partition = partition_of(sc)
-        locate = _Locator(self.partition)
-        regions = np.empty(self._x.shape[:2], dtype=np.int64)
-        prev = None
-        for k in range(self.n_samples):
-            prev = regions[k] = locate(self._x[k], prev)
-        self._regions = regions
+        if self.policy is None:
+            self._fly(plan, trajectory)
+        else:
+            self._draw(None)
         self._K = np.stack(
             [
                 np.linalg.pinv(self.dynamics.Bd[i]) @ self.dynamics.Ad[i]
@@ -192,8 +207,85 @@ class SecurePlannerPolicy:
         return k if k >= self.prefix_samples else None
 
     def reset(self, seed: int | None = None) -> None:
-        """Restart the plan from its first sample (call it with every ``env.reset``)."""
+        """Restart the plan from its first sample (call it with every ``env.reset``); with a
+        randomised plan, draw the episode's run (from ``seed`` if given, module docstring)."""
         self.k = 0
+        if self.policy is not None:
+            self._draw(seed)
+
+    # ------------------------------------------------------------------ the plan flown
+    def _randomised(self, sc, security, algorithm, plan, trajectory, opacity, policy):
+        """The randomised plan asked for (``opacity`` or ``policy``), or ``None``."""
+        from secmarl.errors import InputError
+
+        if opacity is None and policy is None:
+            return None
+        if opacity is not None and policy is not None:
+            raise InputError("give opacity or policy, not both", field="policy")
+        if plan is not None or trajectory is not None:
+            raise InputError(
+                "a randomised plan flies its own runs: not with plan or trajectory",
+                field="policy",
+            )
+        if policy is None:
+            from secmarl.plan import plan as make_plan
+
+            return make_plan(
+                sc, security=security, algorithm=algorithm, wts=self.wts, opacity=opacity
+            )
+        from secmarl.plan.opacity import OpacityPlan
+
+        if not isinstance(policy, OpacityPlan):
+            raise InputError(
+                f"must be an OpacityPlan (secmarl.plan.plan(..., opacity=theta)), not "
+                f"{type(policy).__name__}",
+                field="policy",
+            )
+        return policy
+
+    def _draw(self, seed: int | None) -> None:
+        """Draw a run of the randomised plan with its probability and fly it."""
+        from fractions import Fraction
+
+        rng = self._draws if seed is None else np.random.default_rng([int(seed), _DRAW])
+        u = Fraction(float(rng.random()))
+        runs = self.policy.runs
+        j, total = len(runs) - 1, Fraction(0)
+        for k, r in enumerate(runs):
+            total += r.probability
+            if u < total:
+                j = k
+                break
+        self.run_index, self.run_probability = j, runs[j].probability
+        if j not in self._runs:
+            from secmarl.plan.opacity import run_plan
+
+            self._fly(run_plan(self.policy, j, self.wts), None)
+            self._runs[j] = (self.plan, self.trajectory, self._regions)
+        else:
+            self._fly(*self._runs[j])
+
+    def _fly(self, plan: Any, trajectory: Any, regions: np.ndarray | None = None) -> None:
+        """Make ``plan`` (its ``trajectory``, computed if ``None``) the plan flown."""
+        from secmarl.envs._moves import _Locator
+
+        if trajectory is None:
+            from secmarl.trajectory import plan_trajectory
+
+            trajectory = plan_trajectory(plan, self.wts, laps=1)
+        self.plan, self.trajectory = plan, trajectory
+        self._x = np.asarray(trajectory.x, dtype=float)
+        self._u = np.asarray(trajectory.u, dtype=float)
+        self.n_samples = self._x.shape[0]
+        loop = trajectory.loop
+        self.loop = int(loop) if loop is not None else None
+        if regions is None:
+            locate = _Locator(self.partition)
+            regions = np.empty(self._x.shape[:2], dtype=np.int64)
+            prev = None
+            for k in range(self.n_samples):
+                prev = regions[k] = locate(self._x[k], prev)
+        self._regions = regions
 
     # ------------------------------------------------------------------ acting
     def __call__(

@@ -57,7 +57,9 @@ accepting visit pays the bonus, see Rewards; before the first acceptance every t
 ## Actions
 
 The input `u_i`, held over one period.  Every live agent needs an action (a missing one is an
-`InputError`, as PettingZoo's parallel API expects).  Out-of-box actions are clipped.  With
+`InputError`, as PettingZoo's parallel API expects), of `m` finite real numbers: strings,
+complex numbers, booleans, NaN/inf and integers beyond the float range are an `InputError` (not
+cast), in the AEC form too.  Out-of-box actions are clipped.  With
 `normalize_actions=True` an action `a in [-1, 1]^m` maps affinely onto `[u_min, u_max]`.
 
 ## Rewards
@@ -140,7 +142,11 @@ obstacle; `max_cycles` is the truncation).
 `invalid_move_penalty` (>= 0, default 0), `terminate_on_invalid_move` (default False),
 `agent_names` (`"pettingzoo"`, default, or `"scenario"`, see Agent names).
 `reset(seed=..., options={"initial": {agent: region}, "x": {agent: state}})` chooses where drones
-start (default: the centroid of an initial region drawn from `np_random`).
+start (default: the centroid of an initial region drawn from `np_random`).  `seed` is `None` or
+an integer >= 0 (a bool, a float or a string is an `InputError`); `options` is `None` or a dict
+(other keys are ignored, as PettingZoo's API tests expect) whose two keys each map agents (id
+or scenario name, each at most once, not in both) to a region name or to `n` finite real
+numbers inside the workspace; anything else is an `InputError` naming the option.
 `intruder="agent"` adds the intruder as a PettingZoo agent `intruder_0` (`"builtin"`: played by
 the optimal possibilistic observer), see :mod:`secmarl.envs.security_game` and
 docs/security-game.md.
@@ -175,6 +181,7 @@ from pettingzoo.utils import parallel_to_aec, wrappers
 from secmarl.envs._moves import _Locator, allowed_moves, checked_wts
 from secmarl.envs.actions import InputBox, read_actions
 from secmarl.envs.agent_names import agent_ids, pettingzoo_agent_names
+from secmarl.envs.checks import check_seed, real_vector
 from secmarl.envs.infos import agent_infos, end_of_episode, termination_reasons
 from secmarl.envs.observations import ObservationModel
 from secmarl.envs.rewards import REWARDS as REWARDS  # importable from here as before the split
@@ -338,14 +345,16 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        """Start an episode; see the module docstring for ``options``."""
+        """Start an episode; see the module docstring for ``seed`` and ``options``."""
+        seed = check_seed(seed)
         if seed is not None or not hasattr(self, "np_random"):
             self.np_random, _ = gymnasium.utils.seeding.np_random(seed)
-        options = dict(options or {})  # keys other than "initial" and "x" are ignored
-        self.agents = list(self.possible_agents)
-        self.x = self.world.initial_states(
+        # checked before anything changes: a refused reset leaves the episode as it was
+        x = self.world.initial_states(
             self.scenario.agents, self.possible_agents, options, self.np_random
         )
+        self.agents = list(self.possible_agents)
+        self.x = x
         self.regions = self._locate(self.x)
         self.t = 0.0
         self.cycles = 0
@@ -496,6 +505,8 @@ _GAME_OPTIONS = (
     "intruder_security_penalty",
     "observation_noise",
     "knows_task",
+    "policy",
+    "bayes_switches",
 )
 
 
@@ -503,16 +514,19 @@ def parallel_env(scenario: Any = "two_drones", *, intruder: str | None = None, *
     """The parallel environment (actions are clipped to the box inside ``raw_env``).
 
     ``intruder="agent"`` adds the intruder agent ``intruder_0`` and ``intruder="builtin"`` plays
-    it with the optimal possibilistic observer (:mod:`secmarl.envs.security_game`; its options
-    ``intruder_name``, ``guess``, ``detection_reward``, ``false_alarm_cost``,
-    ``intruder_security_penalty`` (the drones' ``security_penalty`` in the game),
-    ``observation_noise`` and ``knows_task`` are passed through).
+    it with the optimal possibilistic observer, ``intruder="bayes"`` with the policy-aware
+    Bayes intruder (:mod:`secmarl.envs.security_game`; its options ``intruder_name``,
+    ``guess``, ``detection_reward``, ``false_alarm_cost``, ``intruder_security_penalty`` (the
+    drones' ``security_penalty`` in the game), ``observation_noise``, ``knows_task``,
+    ``policy`` and ``bayes_switches`` are passed through).
     """
     game = {k: kwargs.pop(k) for k in _GAME_OPTIONS if k in kwargs}
     base = raw_env(scenario, **kwargs)
     if intruder is None:
         if game:
-            raise InputError(f"{sorted(game)} need intruder='agent' or 'builtin'", field="intruder")
+            raise InputError(
+                f"{sorted(game)} need intruder='agent', 'builtin' or 'bayes'", field="intruder"
+            )
         return base
     from secmarl.envs.security_game import SecurityGameWrapper
 
@@ -530,5 +544,34 @@ def env(scenario: Any = "two_drones", **kwargs: Any):
     par = parallel_env(scenario, **kwargs)
     aec = parallel_to_aec(par)
     if par is par.unwrapped:
-        aec = wrappers.ClipOutOfBoundsWrapper(aec)
+        aec = _CheckedClipWrapper(aec)
     return aec
+
+
+class _CheckedClipWrapper(wrappers.ClipOutOfBoundsWrapper):
+    """PettingZoo's clipping wrapper, with a bad action refused by an ``InputError`` naming the
+    agent (PettingZoo's own checks are bare ``assert`` statements): an action of a live agent
+    must be ``m`` finite real numbers, a finished agent's must be ``None``."""
+
+    def step(self, action: Any) -> None:
+        agent = self.agent_selection
+        done = self.terminations.get(agent, False) or self.truncations.get(agent, False)
+        if done:
+            if action is not None:
+                raise InputError(
+                    f"{agent} has finished its episode: its action must be None, got "
+                    f"{type(action).__name__}",
+                    field="action",
+                )
+        elif action is None:
+            raise InputError(f"no action for the live agent {agent}", field="action")
+        else:
+            space = self.action_space(agent)
+            checked = real_vector(action, space.shape[0], field="action", what=f"action of {agent}")
+            given = np.asarray(action)
+            if given.dtype.kind == "f":  # as given: the clipping wrapper sees its dtype
+                action = given.reshape(space.shape)
+            else:  # integers (no false out-of-bounds warning) and checked Python numbers
+                with np.errstate(over="ignore"):  # beyond float32: inf, clipped below
+                    action = checked.astype(space.dtype).reshape(space.shape)
+        super().step(action)

@@ -13,7 +13,9 @@ environment.  It adds one agent, ``intruder_0``, that sees exactly what the pape
   switched region) happened at this sample.  Never positions, regions or labels;
 * action, `guess="secret"`: `MultiDiscrete([2] * M)`, 1 = "drone `i` is in a secret region now";
 * action, `guess="region"`: `MultiDiscrete([p + 1] * M)`, the guessed region index of drone `i`,
-  `p` = no guess;
+  `p` = no guess.  A guess must be integers of the space (a list, or an integer array): floats
+  (`0.5`, even `1.0`), complex numbers, strings, booleans and integers beyond `int64` are an
+  `InputError` naming the intruder, never cast;
 * reward: the sum over drones of `detection_reward` for a correct detection and
   `-false_alarm_cost` for a wrong one (below).
 
@@ -30,6 +32,13 @@ adversarial (zero-sum per drone when ``security_penalty = 1``).
 
 ``intruder="builtin"`` plays the intruder with :class:`~secmarl.envs.belief.PossibilisticIntruder`
 (the optimal possibilistic observer; no extra agent): the drones then train against it.
+``intruder="bayes"`` plays it with :class:`~secmarl.envs.bayes.BayesIntruder`, the Bayes-optimal
+intruder who also knows the drones' *policy* (option ``policy``: default the deterministic plan,
+or an :class:`~secmarl.plan.opacity.OpacityPlan`; issue 21): it guesses "secret" when its exact
+posterior ``P`` gives ``P * detection_reward > (1 - P) * false_alarm_cost``, and
+``infos[drone]["intruder_game"]`` also holds ``bayes_posterior`` (per drone, ``None`` once no
+run of the policy explains the symbols), ``bayes_max_posterior`` and ``bayes_off_policy_at``.
+Option ``bayes_switches`` (default False): it also conditions on the discrete-step flag.
 
 Options: ``observation_noise`` (probability that a drone's symbol is replaced by a uniformly
 random symbol at a sample, independently per drone), ``knows_task`` (the built-in intruder
@@ -60,11 +69,12 @@ import numpy as np
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from secmarl.envs.belief import PossibilisticIntruder, intruder_model
+from secmarl.envs.checks import check_guess, check_seed
 from secmarl.errors import InputError
 
 __all__ = ["SecurityGameWrapper", "INTRUDER_MODES", "GUESS_KINDS"]
 
-INTRUDER_MODES = ("agent", "builtin")
+INTRUDER_MODES = ("agent", "builtin", "bayes")
 GUESS_KINDS = ("secret", "region")
 
 
@@ -75,8 +85,9 @@ class SecurityGameWrapper(BaseParallelWrapper):
     ----------
     env
         A ``secure_drones_v0`` parallel environment (possibly wrapped).
-    intruder : {"agent", "builtin"}
-        ``"agent"`` adds ``intruder_name`` to the agents; ``"builtin"`` plays it internally.
+    intruder : {"agent", "builtin", "bayes"}
+        ``"agent"`` adds ``intruder_name`` to the agents; ``"builtin"`` (possibilistic) and
+        ``"bayes"`` (policy-aware) play it internally.
     intruder_name : str
         The intruder agent's name (PettingZoo convention ``name_index``).
     guess : {"secret", "region"}
@@ -91,6 +102,11 @@ class SecurityGameWrapper(BaseParallelWrapper):
         The built-in observer uses the task's safety conjuncts.
     wts : sequence of WTS, optional
         The drones' WTSs (the intruder's model); default ``build_wts(scenario)``.
+    policy : Plan, OpacityPlan or mixture, optional
+        ``intruder="bayes"`` only: the policy the intruder knows
+        (:func:`secmarl.envs.bayes.policy_runs`; default the deterministic plan).
+    bayes_switches : bool
+        ``intruder="bayes"`` only: it also sees the discrete-step flag.
     """
 
     def __init__(
@@ -106,6 +122,8 @@ class SecurityGameWrapper(BaseParallelWrapper):
         observation_noise: float = 0.0,
         knows_task: bool = False,
         wts: Sequence[Any] | None = None,
+        policy: Any = None,
+        bayes_switches: bool = False,
     ) -> None:
         super().__init__(env)
         _choice("intruder", intruder, INTRUDER_MODES)
@@ -136,6 +154,20 @@ class SecurityGameWrapper(BaseParallelWrapper):
         self.knows_task = bool(knows_task)
         self.model = intruder_model(wts, task=base.scenario.task.ltl if knows_task else None)
         self.observer = PossibilisticIntruder(self.model)
+        if intruder != "bayes" and (policy is not None or bayes_switches):
+            raise InputError("the Bayes intruder's options: need intruder='bayes'", field="policy")
+        self.bayes = None
+        if intruder == "bayes":
+            from secmarl.envs.bayes import BayesIntruder
+
+            self.bayes = BayesIntruder(
+                base.scenario,
+                wts,
+                self.model,
+                policy,
+                noise=self.observation_noise,
+                switches=bayes_switches,
+            )
         self.drones = tuple(base.possible_agents)
         if intruder_name in self.drones:
             raise InputError(f"{intruder_name!r} is a drone's name", field="intruder_name")
@@ -175,8 +207,9 @@ class SecurityGameWrapper(BaseParallelWrapper):
     # ------------------------------------------------------------------ API
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset the drones and the observer (``seed`` also seeds the observation noise)."""
+        seed = check_seed(seed)
         observations, infos = self.env.reset(seed=seed, options=options)
-        self._rng = np.random.default_rng(None if seed is None else [int(seed), 0x5EC])
+        self._rng = np.random.default_rng(None if seed is None else [seed, 0x5EC])
         self.agents = list(self.possible_agents)
         self._regions = self._regions_of(infos, self._regions)
         self._detections[:] = 0
@@ -186,12 +219,19 @@ class SecurityGameWrapper(BaseParallelWrapper):
         self._new_step = False
         self._seen = self._noisy(self.model.symbols_of(self._regions))
         self.observer.reset(self._seen)
+        if self.bayes is not None:
+            self.bayes.reset(self._seen)
         self._note_first()
         zero = np.zeros(len(self.drones))
         return self._obs(observations), self._infos(infos, zero)
 
     def step(self, actions: Mapping[str, Any]):
         """Score the intruder's guess on the observed sample, then step the drones."""
+        if not isinstance(actions, Mapping):
+            raise InputError(
+                f"must be a dict of one action per live agent, got {type(actions).__name__}",
+                field="actions",
+            )
         if self.mode == "agent":
             if self.intruder_name not in actions:
                 raise InputError(
@@ -199,6 +239,8 @@ class SecurityGameWrapper(BaseParallelWrapper):
                     field="actions",
                 )
             guess = self._check_guess(actions[self.intruder_name])
+        elif self.mode == "bayes":
+            guess = self.bayes_guess()
         else:
             guess = self.builtin_guess()
         score = self._score(guess)
@@ -216,6 +258,8 @@ class SecurityGameWrapper(BaseParallelWrapper):
             self._path_step += 1
             self.observer.update(self._seen)
             self._note_first()
+        if self.bayes is not None:
+            self.bayes.step(self._seen, changed)
         rewards = dict(rewards)
         if self.security_penalty:
             for i, a in enumerate(self.drones):
@@ -239,17 +283,21 @@ class SecurityGameWrapper(BaseParallelWrapper):
         r = self.observer.guess_region()
         return np.where(r >= 0, r, len(self.model.states)).astype(np.int64)
 
+    def bayes_guess(self) -> np.ndarray:
+        """The Bayes intruder's guess (``intruder="bayes"``) in this wrapper's action encoding."""
+        r, c = self.detection_reward, self.false_alarm_cost
+        if self.guess == "secret":
+            return self.bayes.guess_secret(r, c)
+        return self.bayes.guess_region(r, c)
+
     # ------------------------------------------------------------------ kernels
     def _check_guess(self, action: Any) -> np.ndarray:
-        a = np.asarray(action)
-        if a.shape != self._intruder_act_space.shape or not self._intruder_act_space.contains(
-            a.astype(np.int64)
-        ):
-            raise InputError(
-                f"intruder action must lie in {self._intruder_act_space}, got {action!r}",
-                field="actions",
-            )
-        return a.astype(np.int64)
+        return check_guess(
+            action,
+            self._intruder_act_space,
+            field="actions",
+            what=f"intruder action (guess) of {self.intruder_name}",
+        )
 
     def _score(self, guess: np.ndarray) -> np.ndarray:
         M, p = len(self.drones), len(self.model.states)
@@ -317,6 +365,10 @@ class SecurityGameWrapper(BaseParallelWrapper):
             ],
             "path_step": self._path_step,
         }
+        if self.bayes is not None:
+            view["bayes_posterior"] = self.bayes.posterior()
+            view["bayes_max_posterior"] = list(self.bayes.max_posterior)
+            view["bayes_off_policy_at"] = self.bayes.off_policy_at
         out = {a: dict(v) for a, v in infos.items()}
         if self.mode == "agent":
             out[self.intruder_name] = view

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from secmarl.envs.checks import real_vector
 from secmarl.envs.dynamics import AffineZOH, NoiseModel
 from secmarl.envs.physics import PhysicsLayer
 from secmarl.errors import InputError
@@ -270,7 +271,7 @@ class DroneWorld:
         self,
         agents: Sequence[Any],
         ids: Sequence[str],
-        options: Mapping[str, Any],
+        options: Any,
         rng: np.random.Generator,
     ) -> np.ndarray:
         """The drones' states at the start of an episode.
@@ -281,9 +282,10 @@ class DroneWorld:
             The scenario's agents (their ``name`` and ``initial`` regions).
         ids : sequence of str
             The environment's agent ids, in the same order.
-        options : mapping
+        options : mapping or None
             ``reset``'s options: ``"x"`` maps an agent (id or scenario name) to its state,
-            ``"initial"`` to its initial region's name; other keys are ignored.
+            ``"initial"`` to a region's name; other keys are ignored (PettingZoo's API tests
+            pass one).
         rng : numpy.random.Generator
             Draws the initial region of an agent given neither (one of its ``initial``).
 
@@ -295,29 +297,98 @@ class DroneWorld:
         Raises
         ------
         InputError
-            If a given state is not ``n`` finite numbers or a region is unknown.
+            Naming ``options``, ``options.x`` or ``options.initial``: options that are not a
+            mapping, an entry that is not a mapping of agents, an unknown
+            agent (or one given twice, by id and by scenario name, or in both), a state that is
+            not ``n`` finite real numbers or lies outside the workspace, an unknown region.
         """
+        initial, given = _start_options(options, agents, ids)
         x = np.empty((self.n_agents, self.n))
-        initial = options.get("initial") or {}
-        given = options.get("x") or {}
         for i, agent in enumerate(agents):
             env_id = ids[i]
-            key = env_id if env_id in given else agent.name  # either name is accepted
-            if key in given:
-                xi = np.asarray(given[key], dtype=float).reshape(-1)
-                if xi.shape != (self.n,) or not np.all(np.isfinite(xi)):
+            if i in given:
+                field = f"options.x.{given[i][0]}"
+                what = f"initial state of {env_id}"
+                xi = real_vector(given[i][1], self.n, field=field, what=what)
+                if self.partition.locate(xi[None, :])[0] < 0:
                     raise InputError(
-                        f"initial state of {env_id} must be {self.n} finite numbers",
-                        field="options.x",
+                        f"initial state {xi.tolist()} of {env_id} lies outside the workspace "
+                        "(in no region)",
+                        field=field,
                     )
                 x[i] = xi
                 continue
-            key = env_id if env_id in initial else agent.name
-            if key in initial:
-                name = initial[key]
+            if i in initial:
+                key, name = initial[i]
+                if not isinstance(name, str) or name not in self.region_names:
+                    raise InputError(
+                        f"unknown region {_short(name)}; the regions are "
+                        f"{', '.join(self.region_names)}",
+                        field=f"options.initial.{key}",
+                    )
             else:
                 name = agent.initial[int(rng.integers(len(agent.initial)))]
-            if name not in self.region_names:
-                raise InputError(f"unknown region {name!r}", field="options.initial")
             x[i] = self.centroids[self.region_names.index(name)]
         return x
+
+
+#: The keys ``reset(options=...)`` accepts.
+RESET_OPTIONS = ("initial", "x")
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _start_options(
+    options: Any, agents: Sequence[Any], ids: Sequence[str]
+) -> tuple[dict[int, tuple[str, Any]], dict[int, tuple[str, Any]]]:
+    """``reset``'s options checked: ``(initial, x)``, each ``{agent index: (key, value)}``."""
+    if options is None:
+        return {}, {}
+    if not isinstance(options, Mapping):
+        raise InputError(
+            f"must be a dict with keys {' and '.join(map(repr, RESET_OPTIONS))} or None, "
+            f"got {type(options).__name__}",
+            field="options",
+        )
+    # other keys are ignored: PettingZoo's API tests pass {"options": 1} and expect a reset
+    index = {}
+    for i, agent in enumerate(agents):
+        index[ids[i]] = i
+        index.setdefault(agent.name, i)
+    out: dict[str, dict[int, tuple[str, Any]]] = {}
+    for key in RESET_OPTIONS:
+        entry = options.get(key)
+        if entry is None:
+            out[key] = {}
+            continue
+        if not isinstance(entry, Mapping):
+            raise InputError(
+                f"must map agents to {'regions' if key == 'initial' else 'states'}, "
+                f"got {type(entry).__name__}",
+                field=f"options.{key}",
+            )
+        chosen: dict[int, tuple[str, Any]] = {}
+        for name, value in entry.items():
+            i = index.get(name) if isinstance(name, str) else None
+            if i is None:
+                raise InputError(
+                    f"unknown agent {_short(name)}; the agents are {', '.join(ids)}",
+                    field=f"options.{key}",
+                )
+            if i in chosen:
+                raise InputError(
+                    f"agent {ids[i]} given twice ({chosen[i][0]!r} and {name!r})",
+                    field=f"options.{key}",
+                )
+            chosen[i] = (name, value)
+        out[key] = chosen
+    both = sorted(set(out["initial"]) & set(out["x"]))
+    if both:
+        raise InputError(
+            f"{', '.join(ids[i] for i in both)} given both a state (x) and a region (initial)",
+            field="options",
+        )
+    return out["initial"], out["x"]

@@ -19,6 +19,8 @@ __all__ = [
     "SecmarlError",
     "InputError",
     "ScenarioError",
+    "ArgumentTypeError",
+    "ScenarioTypeError",
     "LTLSyntaxError",
     "RolloutError",
     "PlanFormatError",
@@ -80,6 +82,17 @@ def _rebuild(cls, message, file, line, field):
 
 class ScenarioError(InputError):
     """A scenario file is malformed or inconsistent."""
+
+
+class ArgumentTypeError(InputError, TypeError):
+    """An argument of a public function has the wrong type; also a ``TypeError``.
+
+    ``field`` names the argument (``automaton``, ``wts``, ``beta``, ...).
+    """
+
+
+class ScenarioTypeError(ScenarioError, ArgumentTypeError):
+    """A scenario argument has the wrong type (neither a Scenario, a path nor a name)."""
 
 
 class RolloutError(InputError):

@@ -46,6 +46,25 @@ def test_missing_action_is_an_error(grid):
     env.step({first: np.zeros(2), second: np.zeros(2)})  # a full dict is fine
 
 
+def test_wrong_action_keys_name_the_missing_agents_and_the_unknown_keys(grid):
+    # issue 24: "d1" for "drone_1" reported the missing agents but not the keys given
+    env = secure_drones_v0.parallel_env(grid)
+    env.reset(seed=0)
+    first, second = env.agents
+    typo = first.replace("_", "")  # drone_1 -> drone1
+    with pytest.raises(InputError) as err:
+        env.step({typo: np.zeros(2), second: np.zeros(2)})
+    msg = err.value.message
+    assert f"no action for ['{first}']" in msg
+    assert f"unknown agent key(s) '{typo}' (did you mean '{first}'?)" in msg
+    assert err.value.field == "actions"
+    with pytest.raises(InputError, match="unknown agent key\\(s\\) 'intruder'"):
+        env.step({first: np.zeros(2), second: np.zeros(2), "intruder": 0})  # no missing agent
+    with pytest.raises(InputError, match="no action for"):  # the earlier check stays
+        env.step({first: np.zeros(2)})
+    env.step({first: np.zeros(2), second: np.zeros(2)})
+
+
 def test_termination_reason_obstacle_and_max_cycles(grid):
     start, push = _obstacle_push(grid)
     env = secure_drones_v0.parallel_env(grid, solid_obstacles=True, max_cycles=200)

@@ -194,3 +194,21 @@ def test_pgf_figures_need_latex(tmp_path, capsys):
         code, err = _run(capsys, "plan", "two_drones", flag, tmp_path / "p.pgf")
         assert code == 2 and flag in err and "p.pgf" in err and "not on PATH" in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_output_and_header_names_too_long_for_the_file_system(tmp_path, capsys):
+    import json
+
+    long_out = tmp_path / ("x" * 300 + ".jsonl")
+    code, err = _run(capsys, "plan", "example1", "--rollout", long_out)
+    assert code == 2 and "--rollout" in err and "cannot be a file name" in err
+    log = tmp_path / "ok.jsonl"
+    assert main(["plan", "example1", "--rollout", str(log)]) == 0
+    lines = log.read_text().splitlines()
+    header = json.loads(lines[0])
+    header["scenario"] = "y" * 5000
+    log.write_text("\n".join([json.dumps(header), *lines[1:]]) + "\n")
+    capsys.readouterr()
+    code, err = _run(capsys, "verify", log)
+    assert code == 2 and "scenario" in err and "(5000 characters)" in err
+    assert "cannot be a file name" in err

@@ -52,7 +52,7 @@ def test_deep_distinct_untils_stop_at_the_budget() -> None:
     text = "".join(f"p{i} U (" for i in range(N)) + "b" + ")" * N
     with pytest.raises(TranslationBudgetError) as info:
         translate(text)
-    assert info.value.stage in ("degeneralize", "gba products")
+    assert info.value.stage in ("vwaa", "degeneralize", "gba products")
 
 
 @pytest.mark.parametrize(

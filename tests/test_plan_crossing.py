@@ -2,11 +2,12 @@
 
 The oracle (independent of the planner) replays every step of a lasso in every order of its
 crossing agents (permutations: every intermediate state of an order with ties is also one of
-some strict order) and checks Definition 6 on each intermediate global state; for Type-A it lets
-each copy agent cross at the instant its real agent does (copies of agents that stay cross
-last) and checks equal observations and "never both secret" on every intermediate pair.  The
-robust plan must pass it, be no dearer than any robust lasso of the secure product up to a
-length (Algorithm 1's lasso form), and equal the cheapest one when it is short enough.
+some strict order) and checks Definition 6 on each intermediate global state; for Type-A it is
+``secure_every_order_a`` of ``test_any_order_refinement``: every fine run (each occurrence of a
+step in any order with ties, the agents that have not crossed or have already crossed waiting)
+has a copy, waits included.  The robust plan must pass it, be no dearer than any robust lasso of
+the secure product up to a length (Algorithm 1's lasso form), and equal the cheapest one when it
+is short enough.  ``test_any_order_refinement`` checks the fine runs themselves.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import math
 import random
 
 import pytest
+from test_any_order_refinement import secure_every_order_a
 from test_plan_oracle import (
     _same_shape_copy,
     _same_shape_run,
@@ -66,31 +68,14 @@ def robust_type_b(wts, seq, loop) -> bool:
     return True
 
 
-def robust_copy(wts, seq, cseq, loop) -> bool:
-    """Every order of every step, with the copy crossing alongside the real agents."""
-    closed = list(seq) + [seq[loop]]
-    cclosed = list(cseq) + [cseq[loop]]
-    for j in range(len(seq)):
-        a, b, ca, cb = closed[j], closed[j + 1], cclosed[j], cclosed[j + 1]
-        for perm, _ in _orders(a, b):
-            cur, cop = list(a), list(ca)
-            for i in list(perm) + [i for i in range(len(a)) if i not in perm]:
-                cur[i], cop[i] = b[i], cb[i]
-                for k, w in enumerate(wts):
-                    if w.observations[cur[k]] != w.observations[cop[k]]:
-                        return False
-                    if w.secret[cur[k]] and w.secret[cop[k]]:
-                        return False
-    return True
-
-
 def _brute(wts, aut, security, beta, max_len):
     best = None
     for seq, loop in lassos(wts, max_len):
         if security in ("B", "AB") and not (type_b_ok(wts, seq) and robust_type_b(wts, seq, loop)):
             continue
-        if security in ("A", "AB") and not all(
-            _same_shape_copy(w, [q[i] for q in seq], loop) for i, w in enumerate(wts)
+        if security in ("A", "AB") and not (
+            all(_same_shape_copy(w, [q[i] for q in seq], loop) for i, w in enumerate(wts))
+            and secure_every_order_a(wts, seq, loop)
         ):
             continue
         if not _same_shape_run(aut, [letter(wts, q) & aut.aps for q in seq], loop):
@@ -122,10 +107,12 @@ def test_robust_plan_is_secure_for_every_order_and_optimal(seed):
     sync = _plan(wts, aut, security, beta, "synchronous")
     max_len = 4 if len(wts) == 2 else 3
     brute = _brute(wts, aut, security, beta, max_len)
-    if security in ("none", "A"):  # no Type-B: every synchronous plan is robust
+    if security == "none":  # no security: every synchronous plan is robust
         assert isinstance(p, NoPlanError) == isinstance(sync, NoPlanError)
         if not isinstance(p, NoPlanError):
             assert math.isclose(p.cost, sync.cost, abs_tol=1e-9)
+    if isinstance(sync, NoPlanError):  # robustness only removes plans
+        assert isinstance(p, NoPlanError)
     if isinstance(p, NoPlanError):
         assert brute is None
         return
@@ -139,8 +126,8 @@ def test_robust_plan_is_secure_for_every_order_and_optimal(seed):
         assert type_b_ok(wts, seq) and robust_type_b(wts, seq, loop)
     if security in ("A", "AB"):
         cseq = list(p.copy_prefix) + list(p.copy_suffix)
-        assert check_copy_run(wts, seq, cseq, loop)
-        assert robust_copy(wts, seq, cseq, loop)
+        assert check_copy_run(wts, seq, cseq, loop)  # the plan's copy: the synchronous run's
+        assert secure_every_order_a(wts, seq, loop)
     if not isinstance(sync, NoPlanError):
         assert p.cost >= sync.cost - 1e-9  # robustness can only cost
     if brute is not None:

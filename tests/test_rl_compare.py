@@ -131,7 +131,9 @@ def test_aggregate_seeds_intervals_are_over_seeds():
     per = {0: summarize([score(0, True), score(1, True)]), 1: summarize([score(0, False)] * 2)}
     rec = aggregate_seeds(per)
     assert rec["task_rate"] == 0.5 and rec["task_rate_seeds"] == [1.0, 0.0]
-    # two seeds at 100% and 0%: the t interval over seeds covers [0, 1] (clipped)
+    # two seeds at 100% and 0%: the bootstrap interval over seeds is [0, 1], inside the support
     assert rec["task_rate_ci95"] == [0.0, 1.0]
+    lo, hi = rec["energy_ci95"]  # energies 0.5 and 0.0 per seed: never below the smallest
+    assert 0.0 <= lo <= rec["energy"] <= hi <= 0.5
     assert rec["task_rate_episodes_ci95"][0] > 0.0  # pooled Wilson over 4 episodes is narrower
     assert rec["episodes"] == 4 and rec["laps"] == 1.0

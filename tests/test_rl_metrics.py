@@ -90,8 +90,63 @@ def test_table_has_one_row_per_policy_and_percentages():
     assert lines[2].startswith("| reference | 1 | ")
     header = [c.strip() for c in lines[0].strip("|").split("|")]
     row = [c.strip() for c in lines[2].strip("|").split("|")]
-    assert row[header.index("LTL")].startswith("100% [")
-    assert row[header.index("task (>=K laps, safe)")].startswith("0% [")  # no laps recorded
+    assert row[header.index("LTL (infinite run: lasso or stutter)")].startswith("100% [")
+    # no laps recorded
+    assert row[header.index("task (finite log: >=K laps, LTL3 safe)")].startswith("0% [")
+
+
+def test_every_verdict_column_names_its_semantics():
+    # "LTL 0 %" next to "task 100 %" (issue 24): each header says finite log or infinite run
+    from secmarl.rl.compare_report import TABLE_NOTE
+
+    s = summarize(
+        [_score(0, ltl=False, ltl3="inconclusive", a=True, b=True, det=False, energy=1.0, ret=0.0)]
+    )
+    header = [c.strip() for c in format_table({"p": s}).splitlines()[0].strip("|").split("|")]
+    verdicts = [
+        h
+        for h in header
+        if h.split(" (")[0]
+        in (
+            "task",
+            "secure task",
+            "verified laps",
+            "safety part",
+            "LTL",
+            "LTL3 sat.",
+            "LTL3 viol.",
+            "Type-A",
+            "Type-B",
+        )
+    ]
+    assert len(verdicts) == 9
+    for h in verdicts:
+        assert "(finite log" in h or "(infinite run" in h, h
+    assert next(h for h in header if h.startswith("LTL (")).startswith("LTL (infinite run")
+    assert next(h for h in header if h.startswith("task (")).startswith("task (finite log")
+    assert "bootstrap percentile" in TABLE_NOTE and "Wilson" in TABLE_NOTE
+
+
+def test_count_intervals_stay_non_negative():
+    # issue 24: "contacts 648 [-375, 1.67e+03]" -- a t interval of a skewed count
+    import dataclasses
+
+    base = _score(0, ltl=False, ltl3="inconclusive", a=True, b=True, det=False, energy=0.0, ret=0.0)
+    contacts = [0.0, 0.0, 0.0, 1900.0, 1340.0]
+    scores = [
+        dataclasses.replace(base, seed=k, contacts=c, energy=c / 10, invalid_moves=c // 500)
+        for k, c in enumerate(contacts)
+    ]
+    s = summarize(scores)
+    assert s["contacts"] == pytest.approx(648.0)
+    for key, values in (
+        ("contacts", contacts),
+        ("energy", [c / 10 for c in contacts]),
+        ("invalid_moves", [c // 500 for c in contacts]),
+    ):
+        lo, hi = s[f"{key}_ci95"]
+        assert min(values) <= lo <= s[key] <= hi <= max(values), key
+    assert s["contacts_ci95"][0] >= 0.0 and s["contacts_ci95"][1] > s["contacts"]
 
 
 def test_json_safe_gives_strict_json():

@@ -1,8 +1,10 @@
 """``verify(..., crossing="any-order")``: Type-B on every intermediate state of every step.
 
 Checked against the permutation oracle of ``test_plan_crossing`` on random discrete paths, and
-end to end on the case study: the robust plan's continuous rollout verifies under any order, and
-a synchronous plan that is not robust (decided by the oracle on its discrete path) does not.
+end to end on the case study: the robust plan's continuous rollout verifies under any order
+(Type-A included), and a synchronous plan that is not robust (decided by the oracle on its
+discrete path) does not.  Type-A for every order (waits included) is checked against fine logs
+in ``test_any_order_refinement``.
 """
 
 from __future__ import annotations

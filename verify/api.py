@@ -31,19 +31,23 @@ from typing import Any
 
 import numpy as np
 
-from secmarl.errors import RolloutError, ScenarioError
+from secmarl.errors import ArgumentTypeError, InputError, RolloutError, ScenarioError
 from secmarl.scenario.model import SECURITY_KINDS  # the kinds of [task] security, named once
 
+from .crossing import type_a_any_order
 from .discretize import DiscretePath, apply_semantics, discretize
 from .finite import DEFAULT_LAPS, FiniteScores, finite_scores
-from .rollout import Rollout, read_rollout
+from .rollout import Rollout, read_rollout, rollout_path
+from .rollout_checks import check_rollout
 from .security import type_a, type_b, type_b_any_order, unfold_copy
 from .verdict import LTLResult, TypeAResult, TypeBResult, Verdict
 from .write import write_discrete_rollout  # noqa: F401 (doctest)
 
-__all__ = ["verify", "resolve_scenario", "fold_lasso", "SECURITY_KINDS", "SEMANTICS"]
+__all__ = ["verify", "resolve_scenario", "fold_lasso", "SECURITY_KINDS", "SEMANTICS", "COPIES"]
 
 SEMANTICS = ("stutter", "finite")
+CROSSINGS = ("synchronous", "any-order")
+COPIES = ("paper", "task-safe")  # as the planner's copies (secmarl.security.credible.COPY_MODES)
 
 _CONTEXTS: OrderedDict[Any, tuple] = OrderedDict()  # scenario -> (scenario, wts, partition)
 _SCENARIOS: OrderedDict[tuple, Any] = OrderedDict()  # (resolved path, mtime) -> Scenario
@@ -57,6 +61,7 @@ def verify(
     semantics: str = "stutter",
     crossing: str = "synchronous",
     laps: int = DEFAULT_LAPS,
+    copies: str = "paper",
 ) -> Verdict:
     """Verify one rollout against its scenario's task and security requirement.
 
@@ -76,12 +81,21 @@ def verify(
     crossing
         ``"synchronous"`` (default, Definition 7) or ``"any-order"``: agents that switch
         between the same two samples may have crossed in any order, and Type-B must hold on
-        every intermediate state (Type-A needs nothing more: a copy crosses with its agent).
+        every intermediate state and Type-A on every such order, waits included
+        (:mod:`~secmarl.verify.crossing`).
         With ``"finite"`` the verdict also carries :attr:`Verdict.finite`
         (:class:`~secmarl.verify.finite.FiniteScores`: verified accepting laps, safety part,
         Type-A/B on the logged path, ``task``), for lasso logs on the logged records alone.
     laps
         The lap threshold ``k`` of ``Verdict.finite.task`` (default 2).
+    copies
+        Which copies witness Type-A: ``"paper"`` (default, Definition 5: any copy with the
+        same observations) or ``"task-safe"``: only *credible* copies, which also keep the
+        task's invariants ``G b`` (the notion of ``plan(..., copies="task-safe")``: per agent the
+        regions of :func:`secmarl.security.credible.safe_regions`; for the case study the copy
+        never enters the obstacle).  A path whose only copies break an invariant is Type-A
+        secure under ``paper`` and insecure under ``task-safe``.  A task outside that fragment
+        is an :class:`InputError` on ``copies``.
 
     Returns
     -------
@@ -90,20 +104,35 @@ def verify(
     Raises
     ------
     RolloutError
-        A malformed log, a missing scenario, or a log that is not a run of the abstraction.
+        A malformed log (a file, or a ``Rollout`` built in memory: checked with the readers'
+        rules, :func:`~secmarl.verify.rollout_checks.check_rollout`), a missing scenario, or a
+        log that is not a run of the abstraction.
     ScenarioError
         The scenario file itself is malformed.
+    ArgumentTypeError
+        ``rollout`` is neither a path (``str``, ``os.PathLike``; not ``bytes``) nor a
+        ``Rollout``, ``scenario`` is of another type, ``laps`` is not an integer >= 0.
+    InputError
+        An unknown ``security``, ``semantics``, ``crossing`` or ``copies``; with
+        ``copies="task-safe"``, a task whose safety conjuncts are outside the fragment.
     """
-    if semantics not in SEMANTICS:
-        raise ValueError(f"semantics must be one of {SEMANTICS}, got {semantics!r}")
-    if crossing not in ("synchronous", "any-order"):
-        raise ValueError(f"crossing must be synchronous or any-order, got {crossing!r}")
-    ro = rollout if isinstance(rollout, Rollout) else read_rollout(rollout)
+    _choice(semantics, SEMANTICS, "semantics")
+    _choice(crossing, CROSSINGS, "crossing")
+    _choice(copies, COPIES, "copies")
+    if security is not None:
+        _choice(security, SECURITY_KINDS, "security")
+    if isinstance(laps, bool) or not isinstance(laps, int | np.integer) or laps < 0:
+        raise ArgumentTypeError(f"must be an integer >= 0, got {laps!r}", field="laps")
+    if isinstance(rollout, Rollout):
+        ro = check_rollout(rollout)
+    else:
+        what = "a rollout file path (str or os.PathLike) or a secmarl.verify.Rollout"
+        ro = read_rollout(rollout_path(rollout, "rollout", what))
     sc = resolve_scenario(ro, scenario)
     sc, wts, partition = _context(sc)
     kind = sc.task.security if security is None else security
     if kind not in SECURITY_KINDS:
-        raise ValueError(f"security must be one of {SECURITY_KINDS}, got {kind!r}")
+        raise InputError(f"must be one of {SECURITY_KINDS}, got {kind!r}", field="security")
     warnings = list(_agent_warnings(ro, sc)) + _time_warnings(ro)
     path = discretize(ro, sc, wts, partition if ro.kind == "continuous" else None)
     path, used = apply_semantics(path, semantics)
@@ -131,12 +160,18 @@ def verify(
             file=None if sc.path is None else str(sc.path),
             field="task.ltl",
         ) from None
-    ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
+    allowed = _copy_masks(sc, wts, copies) if "A" in kind else None
+    ta = (
+        _type_a(path, wts, sc, names, crossing, allowed)
+        if "A" in kind
+        else TypeAResult("not_checked")
+    )
     tb = _type_b(path, wts, sc, names, crossing) if "B" in kind else TypeBResult("not_checked")
     ok = ltl.verdict == "satisfied" and "insecure" not in (ta.verdict, tb.verdict)
     finite = None
     if semantics == "finite":
-        finite = _finite(sc, wts, path, kind, laps, (ltl, ta, tb) if used == "finite" else None)
+        done = (ltl, ta, tb) if used == "finite" else None
+        finite = _finite(sc, wts, path, kind, laps, done, allowed)
     return Verdict(
         ok=ok,
         semantics=used,
@@ -152,6 +187,7 @@ def verify(
         scenario_sha256=_sha256_of(sc),
         crossing=crossing,
         finite=finite,
+        copies=copies,
     )
 
 
@@ -166,7 +202,11 @@ def resolve_scenario(ro: Rollout, scenario: Any = None):
     if isinstance(scenario, Scenario):
         return scenario
     if scenario is not None:
-        return _load_cached(Path(os.fspath(scenario)), load_scenario, name=os.fspath(scenario))
+        what = "a Scenario, a scenario file path (str or os.PathLike) or a packaged name"
+        text = rollout_path(scenario, "scenario", what)
+        if os.path.exists(text) and not os.path.isfile(text):  # never opened
+            raise ScenarioError(f"is {_not_a_file(Path(text))}: refused before reading", file=text)
+        return _load_cached(Path(text), load_scenario, name=text)
     ref = ro.scenario
     where = {"file": ro.file, "line": 1 if ro.lines is not None else None, "field": "scenario"}
     if ref is None:
@@ -179,8 +219,18 @@ def resolve_scenario(ro: Rollout, scenario: Any = None):
         candidate = ro.path.parent / ref
     else:  # an in-memory log has no folder: the working folder stands in for it
         candidate = Path(ref)
-    if candidate.is_file():
+    try:
+        is_file, exists = candidate.is_file(), candidate.exists()
+    except (OSError, ValueError) as err:  # a name too long for the file system, a NUL byte
+        shown = ref if len(ref) <= 80 else ref[:60] + f"... ({len(ref)} characters)"
+        why = getattr(err, "strerror", None) or str(err)
+        raise RolloutError(f"scenario {shown!r} cannot be a file name ({why})", **where) from None
+    if is_file:
         return _load_cached(candidate, load_scenario)
+    if exists:  # a folder, a FIFO, a device: never opened
+        raise RolloutError(
+            f"scenario {ref!r} is {_not_a_file(candidate)}: refused before reading", **where
+        )
     if os.path.isabs(ref) or "/" in ref or os.sep in ref:
         raise RolloutError(f"scenario file {ref!r} not found", **where)
     packaged = packaged_path(ref)
@@ -192,6 +242,19 @@ def resolve_scenario(ro: Rollout, scenario: Any = None):
             **where,
         )
     return _load_cached(packaged, load_scenario)
+
+
+def _not_a_file(path: Path) -> str:
+    return "a folder" if path.is_dir() else "not a regular file (a FIFO, device or socket)"
+
+
+def _choice(value: Any, allowed: tuple[str, ...], field: str) -> None:
+    if not isinstance(value, str):
+        raise ArgumentTypeError(
+            f"must be one of {', '.join(allowed)}, got {type(value).__name__}", field=field
+        )
+    if value not in allowed:
+        raise InputError(f"must be one of {', '.join(allowed)}, got {value!r}", field=field)
 
 
 def _sha256_of(sc) -> str | None:
@@ -387,12 +450,31 @@ def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
     return LTLResult("violated", formula, "automaton", cx)
 
 
-def _type_a(path: DiscretePath, wts, sc, names) -> TypeAResult:
+def _copy_masks(sc, wts, copies: str) -> list[int] | None:
+    """Per agent, the bit mask of the regions a witness copy may use: ``None`` (every region)
+    for ``paper``; for ``task-safe`` the regions that keep the task's invariants, computed by
+    the planner's own :func:`secmarl.security.credible.safe_regions` so that ``plan`` and
+    ``verify`` mean the same by a credible copy (the copy search stays the verifier's)."""
+    if copies == "paper":
+        return None
+    from secmarl.security.credible import safe_regions
+
+    formula = (sc.task.ltl or "").strip() or "true"
+    return [safe_regions(formula, w.labels, len(wts))[i] for i, w in enumerate(wts)]
+
+
+def _type_a(
+    path: DiscretePath, wts, sc, names, crossing="synchronous", allowed=None
+) -> TypeAResult:
     if path.loop is None or path.stutter:
-        out = type_a(path.states, None, wts)
+        states, loop = path.states, None
     else:  # the same infinite real path, shortest form: steps and copy are unrolled-aligned
-        n, k = fold_lasso(path.states, path.loop)
-        out = type_a(path.states[:n], k, wts)
+        n, loop = fold_lasso(path.states, path.loop)
+        states = path.states[:n]
+    out = type_a(states, loop, wts, allowed)
+    if out.secure and crossing == "any-order":  # every order of every step's switches
+        every = type_a_any_order(states, loop, wts, allowed)
+        out = out if every.secure else every
     if not out.secure:
         return TypeAResult(
             "insecure",
@@ -430,7 +512,7 @@ def _type_b(path: DiscretePath, wts, sc, names, crossing="synchronous") -> TypeB
     )
 
 
-def _finite(sc, wts, path: DiscretePath, kind: str, k: int, done) -> FiniteScores:
+def _finite(sc, wts, path: DiscretePath, kind: str, k: int, done, allowed=None) -> FiniteScores:
     """Finite-log scores of ``path`` read as a finite path (its loop, if any, dropped);
     ``done`` = the ``(ltl, type_a, type_b)`` already computed on exactly that finite path."""
     from dataclasses import replace
@@ -441,7 +523,11 @@ def _finite(sc, wts, path: DiscretePath, kind: str, k: int, done) -> FiniteScore
         path = replace(path, loop=None, stutter=False)
         names = wts[0].states
         ltl = _check_ltl(sc, wts, path)
-        ta = _type_a(path, wts, sc, names) if "A" in kind else TypeAResult("not_checked")
+        ta = (
+            _type_a(path, wts, sc, names, allowed=allowed)
+            if "A" in kind
+            else TypeAResult("not_checked")
+        )
         tb = _type_b(path, wts, sc, names) if "B" in kind else TypeBResult("not_checked")
     else:
         ltl, ta, tb = done

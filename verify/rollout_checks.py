@@ -21,9 +21,12 @@ format
 from __future__ import annotations
 
 import math
+import os
+import stat
 import sys
 from collections.abc import Callable
-from typing import Any
+from pathlib import Path
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -32,6 +35,69 @@ from secmarl.errors import RolloutError
 from .rollout_model import FORMAT
 
 _FLOAT_MAX = sys.float_info.max
+
+
+def regular_file(path: Path, file: str | None = None) -> None:
+    """Refuse, before anything opens it, a path that is missing or not a regular file.
+
+    A FIFO would block a reader forever and a device (``/dev/zero``) never ends, so both are
+    refused by their type, as are folders and sockets.
+
+    Raises
+    ------
+    RolloutError
+        Naming the file: missing, unreadable, a folder, or not a regular file.
+    """
+    file = str(path) if file is None else file
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise RolloutError("no such rollout file", file=file) from None
+    except OSError as err:
+        raise RolloutError(f"cannot read ({err.strerror})", file=file) from None
+    _check_mode(st.st_mode, file)
+
+
+def _check_mode(mode: int, file: str) -> None:
+    if stat.S_ISDIR(mode):
+        raise RolloutError("is a folder, not a rollout file", file=file)
+    if not stat.S_ISREG(mode):
+        if stat.S_ISFIFO(mode):
+            kind = "a FIFO"
+        elif stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+            kind = "a device"
+        else:
+            kind = "a socket" if stat.S_ISSOCK(mode) else "not a file"
+        raise RolloutError(
+            f"is not a regular file ({kind}): refused before reading (give a rollout file)",
+            file=file,
+        )
+
+
+def open_regular(path: Path) -> BinaryIO:
+    """``path`` opened for binary reading, if it is a regular file (checked by type first, then
+    on the opened descriptor, so a file swapped for a FIFO in between cannot block).
+
+    Raises
+    ------
+    RolloutError
+        As :func:`regular_file`, or the file cannot be opened.
+    """
+    file = str(path)
+    regular_file(path, file)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise RolloutError("no such rollout file", file=file) from None
+    except OSError as err:
+        raise RolloutError(f"cannot read ({err.strerror})", file=file) from None
+    try:
+        _check_mode(os.fstat(fd).st_mode, file)
+    except BaseException:
+        os.close(fd)
+        raise
+    return os.fdopen(fd, "rb")
 
 
 def _check_header(h: Any, file: str, line: int | None) -> dict[str, Any]:
@@ -173,3 +239,147 @@ def _check_arrays(
                 field="t",
                 **where(k),
             )
+
+
+def check_rollout(ro: Any) -> Any:
+    """An in-memory :class:`~secmarl.verify.rollout_model.Rollout`, checked like a file.
+
+    The readers check what they build; a ``Rollout`` made in Python is checked here with the
+    same rules (``docs/formats.md``): ``kind`` is ``"continuous"`` or ``"discrete"``; ``agents``
+    unique non-empty names; ``dt`` ``None`` or a finite number > 0 (required for continuous
+    records); ``loop`` ``None`` or a record index ``0 <= loop < T``; a continuous log has ``t``
+    ``(T,)`` strictly increasing, ``x`` ``(T, M, n)`` and optionally ``u`` ``(T, M, m)``, all
+    finite real numbers, and no ``q``; a discrete log has ``q``, ``T >= 1`` rows of ``M`` region
+    names, and no ``t``/``x``/``u``; ``header`` is a dict whose ``scenario``, if given, is a
+    non-empty string; ``lines``, if given, one line number per record.
+
+    Returns
+    -------
+    Rollout
+        The same log with arrays as float64 ``numpy`` arrays and ``q`` as tuples.
+
+    Raises
+    ------
+    RolloutError
+        Naming the field (and the file, if the object says where it was read from).
+    """
+    import dataclasses
+
+    path = ro.path
+    if path is not None and not (
+        isinstance(path, str | os.PathLike) and isinstance(os.fspath(path), str) and str(path)
+    ):
+        raise RolloutError(
+            f"must be None or the path the log was read from, got {type(path).__name__}",
+            field="path",
+        )
+    path = None if path is None else Path(path)
+    file = None if path is None else str(path)
+
+    def bad(msg: str, field: str) -> RolloutError:
+        return RolloutError(msg, file=file, field=field)
+
+    if not isinstance(ro.header, dict):
+        raise bad(f"must be a dict, got {type(ro.header).__name__}", "header")
+    sc = ro.header.get("scenario")
+    if sc is not None and (not isinstance(sc, str) or not sc):
+        raise bad("must be a scenario path or packaged name", "scenario")
+    if ro.kind not in ("continuous", "discrete"):
+        raise bad(f"must be 'continuous' or 'discrete', got {_show(ro.kind)}", "kind")
+    agents = ro.agents
+    if (
+        isinstance(agents, str)
+        or not isinstance(agents, tuple | list)
+        or not agents
+        or not all(isinstance(a, str) and a for a in agents)
+    ):
+        raise bad("must be a non-empty sequence of agent names", "agents")
+    if len(set(agents)) != len(agents):
+        raise bad("agent names must be unique", "agents")
+    M = len(agents)
+    dt = ro.dt
+    if dt is not None and (not _is_number(dt) or dt <= 0):
+        raise bad(f"must be a positive finite number of seconds or None, got {_show(dt)}", "dt")
+    if ro.kind == "discrete":
+        for name in ("t", "x", "u"):
+            if getattr(ro, name) is not None:
+                raise bad("a discrete rollout holds q only (t, x and u belong to continuous)", name)
+        q = _check_q(ro.q, M, bad)
+        T = len(q)
+        arrays: dict[str, Any] = {"q": q}
+    else:
+        if ro.q is not None:
+            raise bad("a continuous rollout holds t, x (and u), not q", "q")
+        if dt is None:
+            raise bad("continuous rollouts need the sampling period dt", "dt")
+        t = _real_array(ro.t, "t", 1, bad)
+        x = _real_array(ro.x, "x", 3, bad)
+        u = None if ro.u is None else _real_array(ro.u, "u", 3, bad)
+        T = t.shape[0]
+        if T == 0:
+            raise bad("must hold at least one sample", "t")
+        if x.shape[0] != T:
+            raise bad(f"has {T} samples but x has {x.shape[0]}", "t")
+        if x.shape[1] != M or x.shape[2] == 0:
+            raise bad(f"must have shape (T, {M}, n) for {M} agents, got {x.shape}", "x")
+        if u is not None and (u.shape[:2] != x.shape[:2] or u.shape[2] == 0):
+            raise bad(f"must have shape ({T}, {M}, m), got {u.shape}", "u")
+        _check_arrays(t, x, u, M, file, lambda k: None)
+        arrays = {"t": t, "x": x, "u": u}
+    loop = ro.loop
+    if loop is not None:
+        if isinstance(loop, bool) or not isinstance(loop, int | np.integer) or loop < 0:
+            raise bad(f"must be a record index >= 0 or None, got {_show(loop)}", "loop")
+        if loop >= T:
+            raise bad(f"loop = {_show(loop)} but the rollout has only {T} records", "loop")
+        loop = int(loop)
+    lines = ro.lines
+    if lines is not None:
+        try:
+            lines = np.asarray(lines)
+        except (TypeError, ValueError, OverflowError):
+            lines = np.zeros(0, dtype=object)
+        if lines.dtype.kind not in "iu" or lines.shape != (T,) or (lines < 1).any():
+            raise bad(f"must be one line number >= 1 per record ({T}), or None", "lines")
+    return dataclasses.replace(
+        ro,
+        path=path,
+        agents=tuple(agents),
+        dt=None if dt is None else float(dt),
+        loop=loop,
+        lines=lines,
+        **arrays,
+    )
+
+
+def _check_q(q: Any, M: int, bad: Callable[[str, str], RolloutError]) -> tuple:
+    if isinstance(q, str | bytes) or not isinstance(q, tuple | list | np.ndarray):
+        raise bad(f"must be a sequence of records of {M} region names", "q")
+    rows = []
+    for k, row in enumerate(q.tolist() if isinstance(q, np.ndarray) else q):
+        if isinstance(row, str) or not isinstance(row, tuple | list):
+            raise bad(f"record {k}: must be a list of {M} region names", "q")
+        if len(row) != M:
+            raise bad(f"record {k}: {len(row)} regions for {M} agents", "q")
+        if not all(isinstance(s, str) for s in row):
+            raise bad(f"record {k}: must be region names (strings)", "q")
+        rows.append(tuple(row))
+    if not rows:
+        raise bad("must hold at least one record", "q")
+    return tuple(rows)
+
+
+def _real_array(
+    v: Any, name: str, ndim: int, bad: Callable[[str, str], RolloutError]
+) -> np.ndarray:
+    if v is None:
+        raise bad("missing", name)
+    try:
+        a = np.asarray(v)
+    except (TypeError, ValueError, OverflowError):
+        raise bad("must be an array of numbers (ragged?)", name) from None
+    if a.dtype.kind not in "iuf":
+        raise bad(f"must be real numbers, got dtype {a.dtype}", name)
+    if a.ndim != ndim:
+        raise bad(f"must have {ndim} dimension(s), got shape {a.shape}", name)
+    return a.astype(np.float64, copy=False)

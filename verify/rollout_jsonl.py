@@ -1,11 +1,12 @@
 """Reading JSON Lines rollout logs (``.jsonl``, and gzip-compressed ``.jsonl.gz`` / ``.gz``).
 
-The first line is the header object, every further line one record.  The records are parsed in
-one C call and turned into arrays directly when everything looks right (the fast path); any
-doubt sends the log through the slow path, which checks record by record and names the 1-based
-line and the field of the first problem in its :class:`secmarl.errors.RolloutError`.  Gzip is
-decompressed in chunks against the caller's byte limit, so a decompression bomb is refused before
-it is allocated.  :func:`secmarl.verify.rollout.read_rollout` is the entry point.
+The first line is the header object, every further line one record: exactly one JSON value per
+line (a record split over two lines, or two records on one line, is refused at its line).  The
+file is streamed in chunks (gzip decompressed as it is read) and cut into lines against the
+caller's limits, so a decompression bomb, a huge line or too many records are refused before
+they are allocated; every line is parsed on its own, and a problem is reported by a
+:class:`secmarl.errors.RolloutError` naming the file, the 1-based line and the field.
+:func:`secmarl.verify.rollout.read_rollout` is the entry point.
 
 Examples
 --------
@@ -21,30 +22,56 @@ Examples
 from __future__ import annotations
 
 import json
+import os
 import zlib
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
 from secmarl.errors import RolloutError
 
-from .rollout_checks import _check_arrays, _check_header, _check_matrix, _is_number, _show
+from .rollout_checks import (
+    _check_arrays,
+    _check_header,
+    _check_matrix,
+    _is_number,
+    _show,
+    open_regular,
+)
 from .rollout_model import Rollout
 
 __all__ = ["read_jsonl"]
 
+_CHUNK = 1 << 20  # bytes read (and decompressed) at a time
 
-def read_jsonl(p: Path, *, max_bytes: int) -> Rollout:
+
+class _Truncated(Exception):
+    """The gzip stream ends before its end-of-stream marker."""
+
+
+def read_jsonl(
+    p: Path,
+    *,
+    max_bytes: int,
+    max_line_bytes: int | None = None,
+    max_records: int | None = None,
+) -> Rollout:
     """Read and validate a JSON Lines log, gzip-compressed if its name ends in ``.gz``.
 
     Parameters
     ----------
     p
-        The log file (it exists: :func:`secmarl.verify.rollout.read_rollout` checked).
+        The log file (a regular file: :func:`~secmarl.verify.rollout_checks.open_regular`).
     max_bytes
         Largest text read, after gzip decompression
         (:data:`secmarl.verify.rollout.MAX_TEXT_BYTES`).
+    max_line_bytes
+        Longest line, in bytes (:data:`secmarl.verify.rollout.MAX_LINE_BYTES`); default
+        ``max_bytes``.
+    max_records
+        Most records (:data:`secmarl.verify.rollout.MAX_RECORDS`); default no limit.
 
     Returns
     -------
@@ -53,91 +80,162 @@ def read_jsonl(p: Path, *, max_bytes: int) -> Rollout:
     Raises
     ------
     RolloutError
-        Too large, unreadable or corrupt file, truncated gzip stream or line, invalid JSON or
-        UTF-8, or any invalid header field or record; the message names the file, the line and
-        the field.
+        Too large, unreadable or corrupt file, truncated gzip stream or line, a line too long,
+        too many records, invalid JSON or UTF-8, not one JSON value per line, or any invalid
+        header field or record; the message names the file, the line and the field.
     """
-    truncated = False
-    try:
-        if p.stat().st_size > max_bytes:
+    file = str(p)
+    max_line = max_bytes if max_line_bytes is None else max_line_bytes
+    gz = p.name.endswith(".gz")
+    with open_regular(p) as fh:
+        size = os.fstat(fh.fileno()).st_size
+        if not gz and size > max_bytes:
             raise RolloutError(
-                f"{p.stat().st_size} bytes, above the limit of {max_bytes} bytes for JSON "
+                f"{size} bytes, above the limit of {max_bytes} bytes for JSON "
                 "Lines logs (write long logs as .npz)",
-                file=str(p),
+                file=file,
             )
-        raw = p.read_bytes()
-        if p.name.endswith(".gz"):
-            raw, truncated = _gunzip(raw, str(p), max_bytes)
-    except (zlib.error, OSError) as err:
-        raise RolloutError(f"cannot read ({err}); corrupt file?", file=str(p)) from err
-    try:
-        text = raw.decode("utf-8", errors="replace" if truncated else "strict")
-    except UnicodeDecodeError as err:
-        raise RolloutError(f"not UTF-8 text ({err})", file=str(p)) from err
-    if truncated:  # report the line the stream breaks off in
-        n = text.count("\n")
-        if text and not text.endswith("\n"):
-            raise RolloutError(
-                "truncated record: the gzip stream ends inside a line", file=str(p), line=n + 1
-            )
-        raise RolloutError(f"truncated gzip stream after line {n}", file=str(p), line=n + 1)
-    return _parse_jsonl(text, p)
+        try:
+            chunks = _gunzip(fh) if gz else iter(lambda: fh.read(_CHUNK), b"")
+            lines = _lines(_capped(chunks, file, max_bytes, size if gz else None), file, max_line)
+            return _parse_lines(lines, p, max_records)
+        except (zlib.error, OSError) as err:
+            raise RolloutError(f"cannot read ({err}); corrupt file?", file=file) from err
 
 
-def _gunzip(data: bytes, file: str, max_bytes: int) -> tuple[bytes, bool]:
-    """Decompress (possibly concatenated) gzip members; ``(data, truncated)``.
+def _gunzip(fh: BinaryIO) -> Iterator[bytes]:
+    """The decompressed bytes of (possibly concatenated) gzip members, in chunks of at most
+    ``_CHUNK`` bytes; raises :class:`_Truncated` if the stream ends inside a member."""
+    d = zlib.decompressobj(wbits=31)
+    fed = full = False
+    data = b""
+    while True:
+        if d.eof:  # a member ended: what follows is the next member
+            data = d.unused_data
+            d = zlib.decompressobj(wbits=31)
+            fed = full = False
+        if not data:
+            if full:  # the output limit was reached: zlib may still hold output
+                out = d.decompress(b"", _CHUNK)
+                full = len(out) == _CHUNK
+                if out:
+                    yield out
+                continue
+            data = fh.read(_CHUNK)
+            if not data:
+                if fed:
+                    raise _Truncated
+                return
+        fed = True
+        out = d.decompress(data, _CHUNK)
+        data = d.unconsumed_tail
+        full = len(out) == _CHUNK
+        if out:
+            yield out
 
-    Streams in chunks and stops with a :class:`RolloutError` as soon as the output would pass
-    ``max_bytes`` (a decompression bomb never gets allocated).
-    """
-    out: list[bytes] = []
-    size = 0
-    while data:
-        d = zlib.decompressobj(wbits=31)
-        chunk = d.decompress(data, 1 << 24)
-        while True:
-            size += len(chunk)
-            if size > max_bytes:
+
+def _capped(
+    chunks: Iterator[bytes], file: str, max_bytes: int, compressed: int | None
+) -> Iterator[bytes]:
+    """``chunks``, stopped with a :class:`RolloutError` once they pass ``max_bytes``."""
+    total = 0
+    for chunk in chunks:
+        total += len(chunk)
+        if total > max_bytes:
+            if compressed is not None:
                 raise RolloutError(
                     f"the gzip stream expands to more than {max_bytes} bytes "
-                    f"(from {len(data)} compressed bytes); refused (write long logs as .npz)",
+                    f"(from {compressed} compressed bytes); refused (write long logs as .npz)",
                     file=file,
                 )
-            out.append(chunk)
-            if d.eof or not d.unconsumed_tail:
-                break
-            chunk = d.decompress(d.unconsumed_tail, 1 << 24)
-        if not d.eof:
-            return b"".join(out), True
-        data = d.unused_data
-    return b"".join(out), False
+            raise RolloutError(
+                f"more than {max_bytes} bytes, above the limit for JSON Lines logs "
+                "(write long logs as .npz)",
+                file=file,
+            )
+        yield chunk
 
 
-def _parse_jsonl(text: str, path: Path) -> Rollout:
-    """The whole decoded text -> Rollout (header on line 1, one record a line after it)."""
+def _lines(chunks: Iterator[bytes], file: str, max_line: int) -> Iterator[tuple[int, bytes, bool]]:
+    """``(line number, line without its newline, ended by a newline)`` of the text in
+    ``chunks``; a line longer than ``max_line`` bytes is refused as soon as it is seen."""
+
+    def too_long(n: int) -> RolloutError:
+        return RolloutError(
+            f"line longer than {max_line} bytes; refused (one JSON record per line, "
+            "secmarl.verify.rollout.MAX_LINE_BYTES)",
+            file=file,
+            line=n,
+        )
+
+    partial: list[bytes] = []
+    size = 0
+    n = 0
+    try:
+        for chunk in chunks:
+            parts = chunk.split(b"\n")
+            for piece in parts[:-1]:
+                n += 1
+                if partial:
+                    partial.append(piece)
+                    piece = b"".join(partial)
+                    partial, size = [], 0
+                if len(piece) > max_line:
+                    raise too_long(n)
+                yield n, piece, True
+            if parts[-1]:
+                partial.append(parts[-1])
+                size += len(parts[-1])
+                if size > max_line:
+                    raise too_long(n + 1)
+    except _Truncated:  # report the line the stream breaks off in
+        if partial:
+            raise RolloutError(
+                "truncated record: the gzip stream ends inside a line", file=file, line=n + 1
+            ) from None
+        raise RolloutError(f"truncated gzip stream after line {n}", file=file, line=n + 1) from None
+    if partial:
+        yield n + 1, b"".join(partial), False
+
+
+def _decode(raw: bytes, file: str, line: int) -> str:
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise RolloutError(f"not UTF-8 text ({err})", file=file, line=line) from None
+
+
+def _parse_lines(
+    lines: Iterator[tuple[int, bytes, bool]], path: Path, max_records: int | None
+) -> Rollout:
+    """Header on line 1, one record a line after it -> Rollout."""
     file = str(path)
-    lines = text.split("\n")
-    ends_with_newline = text.endswith("\n")
-    if ends_with_newline:
-        lines.pop()
-    if not lines or not lines[0].strip():
+    first = next(lines, None)
+    if first is None or not first[1].strip():
         raise RolloutError("empty file: missing header", file=file, line=1)
-    header = _loads_line(lines[0], file, 1, last=len(lines) == 1 and not ends_with_newline)
+    _, raw, ended = first
+    header = _loads_line(_decode(raw, file, 1), file, 1, last=not ended)
     header = _check_header(header, file, 1)
-    body = lines[1:]
-    if not body:
+    records: list[Any] = []
+    # JSON booleans would be silently read as 0/1 by numpy: the checked path rejects them
+    typed = True
+    u_count = 0
+    for n, raw, ended in lines:
+        if max_records is not None and len(records) >= max_records:
+            raise RolloutError(
+                f"more than {max_records} records; refused (secmarl.verify.rollout.MAX_RECORDS)",
+                file=file,
+                line=n,
+            )
+        if typed and (b"true" in raw or b"false" in raw):
+            typed = False
+        u_count += raw.count(b'"u"')
+        records.append(_loads_line(_decode(raw, file, n), file, n, last=not ended))
+    if not records:
         raise RolloutError("the rollout has a header but no records", file=file, line=2)
-    joined = ",".join(body)
-    records = _fast_records(joined, len(body))
-    # JSON booleans would be silently read as 0/1 by numpy: let the slow path reject them
-    typed = records is not None and "true" not in joined and "false" not in joined
-    u_count = joined.count('"u"') if typed else None
-    if records is None:
-        records = [
-            _loads_line(s, file, k + 2, last=(k == len(body) - 1 and not ends_with_newline))
-            for k, s in enumerate(body)
-        ]
-    return _build_from_records(header, records, path, first_line=2, u_count=u_count)
+    return _build_from_records(
+        header, records, path, first_line=2, u_count=u_count if typed else None
+    )
 
 
 def _loads_line(s: str, file: str, line: int, *, last: bool) -> Any:
@@ -160,17 +258,6 @@ def _loads_line(s: str, file: str, line: int, *, last: bool) -> Any:
         raise RolloutError(
             f"invalid JSON: {str(err).split(';')[0]}", file=file, line=line
         ) from None
-
-
-def _fast_records(joined: str, n_lines: int) -> list[Any] | None:
-    """Parse all record lines in one C call; ``None`` if anything looks off (slow path)."""
-    try:
-        records = json.loads("[" + joined + "]")
-    except (ValueError, RecursionError):  # JSONDecodeError, a 4300+ digit integer, deep nesting
-        return None
-    if len(records) != n_lines:
-        return None
-    return records
 
 
 def _build_from_records(

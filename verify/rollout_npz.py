@@ -24,18 +24,19 @@ import json
 import math
 import zipfile
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
 from secmarl.errors import RolloutError
 
-from .rollout_checks import _check_arrays, _check_header, _show
+from .rollout_checks import _check_arrays, _check_header, _show, open_regular
 from .rollout_model import Rollout
 
 __all__ = ["read_npz"]
 
 
-def read_npz(p: Path, *, max_bytes: int) -> Rollout:
+def read_npz(p: Path, *, max_bytes: int, max_records: int | None = None) -> Rollout:
     """Read and validate an npz log.
 
     Parameters
@@ -45,6 +46,9 @@ def read_npz(p: Path, *, max_bytes: int) -> Rollout:
     max_bytes
         Largest total size of the declared arrays
         (:data:`secmarl.verify.rollout.MAX_NPZ_BYTES`).
+    max_records
+        Most records (the first dimension of ``t``, ``x``, ``u`` and ``q``;
+        :data:`secmarl.verify.rollout.MAX_RECORDS`); default no limit.
 
     Returns
     -------
@@ -54,17 +58,27 @@ def read_npz(p: Path, *, max_bytes: int) -> Rollout:
     Raises
     ------
     RolloutError
-        Not a readable archive, an array declaring more than it stores or than ``max_bytes``,
-        object arrays, a missing or invalid header or array, NaN/inf, non-increasing times, bad
-        ``loop``; the message names the file and the array.
+        Not a readable archive, an encrypted member or one compressed by a method other than
+        stored, deflate, bzip2 or lzma, an array declaring more than it stores, than
+        ``max_bytes`` or than ``max_records`` records, object arrays, a missing or invalid
+        header or array, NaN/inf, non-increasing times, bad ``loop``; the message names the
+        file and the array.
     """
     file = str(p)
-    try:
-        _check_npz_sizes(p, max_bytes)
-        with np.load(p, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as err:
-        raise RolloutError(f"not a readable npz archive ({err}); truncated?", file=file) from err
+    with open_regular(p) as fh:
+        try:
+            _check_npz_sizes(fh, file, max_bytes, max_records)
+            fh.seek(0)
+            with np.load(fh, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in z.files}
+        except RolloutError:
+            raise
+        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as err:
+            raise RolloutError(
+                f"not a readable npz archive ({err}); truncated?", file=file
+            ) from err
+        except (NotImplementedError, RuntimeError) as err:  # what zipfile cannot decompress
+            raise RolloutError(f"cannot read the npz archive ({err})", file=file) from err
     if "header" not in arrays:
         raise RolloutError("missing header array", file=file, field="header")
     h = arrays["header"]
@@ -119,31 +133,57 @@ def read_npz(p: Path, *, max_bytes: int) -> Rollout:
     return Rollout(p, header, "continuous", agents, float(header["dt"]), loop, t=t, x=x, u=u)
 
 
-def _check_npz_sizes(p: Path, max_bytes: int) -> None:
-    """Refuse arrays whose declared size exceeds their stored data or ``max_bytes`` in total.
+#: The zip compression methods ``zipfile`` reads (stored, deflate, bzip2, lzma).
+_METHODS = {
+    zipfile.ZIP_STORED: "stored",
+    zipfile.ZIP_DEFLATED: "deflate",
+    zipfile.ZIP_BZIP2: "bzip2",
+    zipfile.ZIP_LZMA: "lzma",
+}
+_RECORD_ARRAYS = ("t", "x", "u", "q")
 
-    Reads only each member's ``.npy`` header, before numpy allocates anything: an npz whose
-    header declares shape ``(10**12,)`` would otherwise ask for terabytes.
+
+def _check_npz_sizes(fh: BinaryIO, file: str, max_bytes: int, max_records: int | None) -> None:
+    """Refuse members that cannot be read or whose declared size is too large, before numpy
+    allocates anything.
+
+    Reads the zip directory and each member's ``.npy`` header only: an encrypted member or an
+    unknown compression method is refused by its flags, and a member declaring more bytes than
+    it stores, more than ``max_bytes`` in total, or a record array (``t``, ``x``, ``u``,
+    ``q``) with more than ``max_records`` records is refused by its declared shape (a
+    compressed npz of zeros declaring ``(10**8, ...)`` would otherwise be inflated in memory).
     """
-    file = str(p)
     total = 0
-    with zipfile.ZipFile(p) as zf:
+    with zipfile.ZipFile(fh) as zf:
         for info in zf.infolist():
             name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
-            with zf.open(info) as fh:
+            if info.flag_bits & 0x1:
+                raise RolloutError(
+                    "the member is encrypted; npz logs are plain zip archives",
+                    file=file,
+                    field=name,
+                )
+            if info.compress_type not in _METHODS:
+                raise RolloutError(
+                    f"unknown zip compression method {info.compress_type}; npz logs use "
+                    f"{', '.join(_METHODS.values())}",
+                    file=file,
+                    field=name,
+                )
+            with zf.open(info) as member:
                 try:
-                    version = np.lib.format.read_magic(fh)
+                    version = np.lib.format.read_magic(member)
                     read = (
                         np.lib.format.read_array_header_1_0
                         if version == (1, 0)
                         else np.lib.format.read_array_header_2_0
                     )
-                    shape, _, dtype = read(fh)
+                    shape, _, dtype = read(member)
                 except (ValueError, EOFError, SyntaxError, TypeError) as err:
                     raise RolloutError(
                         f"not a valid .npy array header ({err})", file=file, field=name
                     ) from None
-                header_len = fh.tell()
+                header_len = member.tell()
             count = math.prod(shape)
             need = count * dtype.itemsize
             stored = info.file_size - header_len
@@ -152,6 +192,13 @@ def _check_npz_sizes(p: Path, max_bytes: int) -> None:
             if need > stored:
                 raise RolloutError(
                     f"declares shape {shape} ({need} bytes) but stores only {stored} bytes",
+                    file=file,
+                    field=name,
+                )
+            if max_records is not None and name in _RECORD_ARRAYS and shape[:1] > (max_records,):
+                raise RolloutError(
+                    f"declares {shape[0]} records (shape {shape}), above the limit of "
+                    f"{max_records} (secmarl.verify.rollout.MAX_RECORDS)",
                     file=file,
                     field=name,
                 )

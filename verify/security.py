@@ -106,9 +106,12 @@ class TypeBOutcome:
 
 
 class _Kernel:
-    """Bit-mask transition kernel of one agent's twin graph restricted to a real path."""
+    """Bit-mask transition kernel of one agent's twin graph restricted to a real path.
 
-    def __init__(self, wts: WTS) -> None:
+    ``allowed`` (a bit mask of copy states, ``None``: all) confines the copy further, e.g. to
+    the regions the task's invariants allow (``copies="task-safe"``)."""
+
+    def __init__(self, wts: WTS, allowed: int | None = None) -> None:
         n = wts.n_states
         self.n = n
         self.succ = [0] * n
@@ -119,11 +122,12 @@ class _Kernel:
         obs = wts.observation_ids
         sec = np.asarray(wts.secret, dtype=bool)
         # valid[q]: copy states allowed when the real agent is in q
+        keep = (1 << n) - 1 if allowed is None else int(allowed) & ((1 << n) - 1)
         self.valid = []
         for q in range(n):
             ok = (obs == obs[q]) & ~(sec & sec[q])
-            self.valid.append(sum(1 << int(c) for c in np.nonzero(ok)[0]))
-        self.init = sum(1 << int(c) for c in wts.initial)
+            self.valid.append(sum(1 << int(c) for c in np.nonzero(ok)[0]) & keep)
+        self.init = sum(1 << int(c) for c in wts.initial) & keep
         self.public = sum(1 << c for c in range(n) if not wts.secret[c])
         self._image: dict[int, int] = {}
         self._memo: dict[tuple[int, int], int] = {}
@@ -197,7 +201,9 @@ def _bits(mask: int) -> list[int]:
     return out
 
 
-def type_a_agent(wts: WTS, real: Sequence[int], loop: int | None) -> AgentCopy:
+def type_a_agent(
+    wts: WTS, real: Sequence[int], loop: int | None, allowed: int | None = None
+) -> AgentCopy:
     """Type-A copy of one agent's real path (finite if ``loop`` is None, else a lasso).
 
     Parameters
@@ -208,6 +214,9 @@ def type_a_agent(wts: WTS, real: Sequence[int], loop: int | None) -> AgentCopy:
         The agent's states along the path, ``tau_i(0 .. N-1)``.
     loop
         ``None`` for a finite path; ``K`` for the lasso ``real[:K] (real[K:])^omega``.
+    allowed
+        Bit mask of the states the copy may use (``None``: every state, Definition 5 as
+        written); ``copies="task-safe"`` passes the regions the task's invariants allow.
 
     Returns
     -------
@@ -217,7 +226,7 @@ def type_a_agent(wts: WTS, real: Sequence[int], loop: int | None) -> AgentCopy:
     N = len(real)
     if N == 0:
         raise ValueError("empty path")
-    ker = _Kernel(wts)
+    ker = _Kernel(wts, allowed)
     start = ker.init & ker.valid[real[0]]
     if loop is None:
         layers = ker.scan(start, real[1:])
@@ -329,7 +338,12 @@ def _first_empty(ker: _Kernel, arrive: int, lap: list[int], K: int) -> int:
     raise AssertionError("reachable copies persist although no lap cycle is reachable")
 
 
-def type_a(states: np.ndarray, loop: int | None, wts: Sequence[WTS]) -> TypeAOutcome:
+def type_a(
+    states: np.ndarray,
+    loop: int | None,
+    wts: Sequence[WTS],
+    allowed: Sequence[int | None] | None = None,
+) -> TypeAOutcome:
     """Type-A of a global path: a global copy path, or the first failing agent and step.
 
     Parameters
@@ -340,6 +354,8 @@ def type_a(states: np.ndarray, loop: int | None, wts: Sequence[WTS]) -> TypeAOut
         ``None`` (finite path) or the lasso's loop index.
     wts
         One WTS per agent.
+    allowed
+        Per agent, a bit mask of the states its copy may use (``None``: all).
 
     Returns
     -------
@@ -349,7 +365,8 @@ def type_a(states: np.ndarray, loop: int | None, wts: Sequence[WTS]) -> TypeAOut
         unrolled real path.  When insecure, the agent with the earliest failing step (lowest
         index on ties) and that step.
     """
-    results = [type_a_agent(w, states[:, i], loop) for i, w in enumerate(wts)]
+    masks = list(allowed) if allowed is not None else [None] * len(wts)
+    results = [type_a_agent(w, states[:, i], loop, masks[i]) for i, w in enumerate(wts)]
     bad = [(r.fail_step, i) for i, r in enumerate(results) if not r.secure]
     if bad:
         step, agent = min(bad)

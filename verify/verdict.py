@@ -158,6 +158,9 @@ class Verdict:
         With ``semantics="finite"`` requested: the scores a finite log can earn (verified
         accepting laps, safety part, Type-A/B on the logged prefix, ``task``;
         :mod:`secmarl.verify.finite`), computed on the logged path without its loop.
+    copies : {"paper", "task-safe"}
+        Which copies could witness Type-A: any copy of Definition 5 (``paper``) or only those
+        that keep the task's invariants (``task-safe``, ``verify(..., copies=...)``).
     """
 
     ok: bool
@@ -174,6 +177,7 @@ class Verdict:
     scenario_sha256: str | None = None
     crossing: str = "synchronous"
     finite: Any = None
+    copies: str = "paper"
 
     def to_dict(self) -> dict[str, Any]:
         """The ``secmarl.verdict/1`` JSON object (see ``docs/formats.md``)."""
@@ -192,6 +196,7 @@ class Verdict:
             "type_b": self.type_b.to_dict(),
             "warnings": list(self.warnings),
             "crossing": self.crossing,
+            "copies": self.copies,
             **({"finite": self.finite.to_dict()} if self.finite is not None else {}),
         }
 

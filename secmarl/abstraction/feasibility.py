@@ -46,9 +46,10 @@ import scipy.sparse as sp
 from scipy.linalg import expm
 
 from secmarl.abstraction.wts import Segment
-from secmarl.errors import SolverError
+from secmarl.errors import BudgetExceededError, SolverError
 from secmarl.geometry import Partition
 from secmarl.scenario import Agent, Control, Scenario
+from secmarl.util.budget import check_time
 
 __all__ = [
     "WEIGHT_FLOOR",
@@ -69,6 +70,11 @@ WEIGHT_FLOOR = 1e-3
 """Smallest transition weight: keeps self-loops (zero distance, possibly zero energy) positive."""
 
 _CHECK_TOL = 1e-6
+
+#: Largest transition QP, in constraint nonzeros (estimated before it is built): else exit 2.
+MAX_QP_NONZEROS = 5_000_000  # about 1 GB with piqp (measured: 60 MB at 256k)
+#: Largest dense re-simulation map (entries, 32 MB); longer horizons re-simulate step by step.
+DENSE_RESIMULATION = 1 << 22
 
 
 # ---------------------------------------------------------------------------------- dynamics
@@ -241,6 +247,9 @@ class TransitionQP:
         self.xu = np.concatenate([np.full(self.nx, np.inf), np.tile(agent.u_max, N)])
         self.t = np.linspace(0.0, control.horizon, N + 1)
         self._built: dict[tuple[int, int], _QPData] = {}
+        self._Gamma = None  # long horizons: re-simulated step by step (Gamma is O(N^2))
+        if (N + 1) * n * N * m > DENSE_RESIMULATION:
+            return
         # exact re-simulation as one affine map: x = Phi x_0 + Gamma vec(u) + C
         Phi = np.zeros((N + 1, n, n))
         Gamma = np.zeros((N + 1, n, N * m))
@@ -260,8 +269,24 @@ class TransitionQP:
         """The QP matrices of the candidate ``source -> target`` (built once, then reused)."""
         data = self._built.get((source, target))
         if data is None:
+            self._check_size(source, target)
             data = self._built[(source, target)] = self._build(source, target)
         return data
+
+    def _check_size(self, source: int, target: int) -> None:
+        """Refuse, before allocating, a QP with more than :data:`MAX_QP_NONZEROS` nonzeros."""
+        regions = self.partition.regions
+        facets = regions[source].n_facets + regions[target].n_facets
+        n, m, N = self.n, self.m, self.N
+        nnz = N * n * (1 + n + m) + 3 * n * (N + 1) * facets  # dynamics + facet constraints
+        if nnz > MAX_QP_NONZEROS:
+            raise BudgetExceededError(
+                f"the QP of transition {source} -> {target} (region indices) would have about "
+                f"{nnz} nonzeros ({N} steps, state dimension {n}, {facets} facets), above the "
+                f"limit of {MAX_QP_NONZEROS}; lower control.steps",
+                stage="abstraction",
+                field="control.steps",
+            )
 
     def _build(self, source: int, target: int) -> _QPData:
         regions = self.partition.regions
@@ -368,7 +393,12 @@ class TransitionQP:
         q = self.partition.regions[source]
         q2 = self.partition.regions[target]
         x0 = q.centroid
-        x = (self._Phi @ x0 + self._Gamma @ u.ravel() + self._C).reshape(self.N + 1, self.n)
+        if self._Gamma is not None:
+            x = (self._Phi @ x0 + self._Gamma @ u.ravel() + self._C).reshape(self.N + 1, self.n)
+        else:  # step by step: O(N) memory
+            x, drive = np.empty((self.N + 1, self.n)), u @ self.Bd.T + self.cd
+            for k in range(self.N):
+                x[k + 1] = self.Ad @ (x0 if k == 0 else x[k]) + drive[k]
         x[0] = x0
         kc = 0 if source == target else self.kc
         problems = []
@@ -485,9 +515,13 @@ def transition_qp(partition: Partition, agent: Agent, control: Control) -> Trans
 
 
 def agent_transitions(scenario: Scenario, partition: Partition, agent: Agent) -> list[LocalResult]:
-    """Solve every candidate of ``agent``: all self-loops and all adjacent ordered pairs."""
+    """Solve every candidate of ``agent`` (self-loops, adjacent pairs); ``--timeout`` per QP."""
     qp = transition_qp(partition, agent, scenario.control)
-    return [qp.solve(i, j) for i, j in candidates(partition)]
+    out = []
+    for k, (i, j) in enumerate(candidates(partition)):
+        check_time("abstraction (transition QPs)", k, "QPs solved")
+        out.append(qp.solve(i, j))
+    return out
 
 
 def solve_transition(

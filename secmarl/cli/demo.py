@@ -131,10 +131,10 @@ class _FirstFrame:
         self._calls += 1
         return self._policy(observations, infos)
 
-    def reset(self) -> None:
+    def reset(self, seed: int | None = None) -> None:
         self._calls = 0
         if hasattr(self._policy, "reset"):
-            self._policy.reset()
+            self._policy.reset(seed=seed)
 
     def lasso_loop(self, n_records: int):
         return self._policy.lasso_loop(n_records)
@@ -154,8 +154,14 @@ def run_demo(
     png: bool = True,
     progress: bool = True,
     report=print,
+    opacity: float | None = None,
 ) -> DemoResult:
     """Plan, fly, log, verify and draw one scenario; see the module docstring.
+
+    With ``opacity=theta`` the plan is randomised (``plan(..., opacity=theta)``, issue 21):
+    the reference policy draws one run of the mixture from ``seed`` and flies it; the report
+    names the run and its probability, and the policy-aware intruder's largest posterior on the
+    flown episode (:func:`secmarl.verify.policy.score_rollout`) against the bound.
 
     Returns
     -------
@@ -192,6 +198,7 @@ def run_demo(
             report,
             seconds,
             t_all,
+            opacity,
         )
     report("  wrote  " + ", ".join(result.files.values()))
     return result
@@ -213,6 +220,7 @@ def _run_demo_in(
     report,
     seconds,
     t_all,
+    opacity=None,
 ) -> DemoResult:
     """The demo's work, writing into the temporary folder ``out`` (renamed to ``final``)."""
     from secmarl.abstraction import build_wts
@@ -230,12 +238,20 @@ def _run_demo_in(
     wts = build_wts(sc)
     seconds["abstraction"] = time.perf_counter() - t
     t = time.perf_counter()
-    plan = make_plan(sc, security=security, wts=wts)
+    mixture = (
+        None if opacity is None else make_plan(sc, security=security, wts=wts, opacity=opacity)
+    )
+    plan = make_plan(sc, security=security, wts=wts) if mixture is None else None
     seconds["plan"] = time.perf_counter() - t
     t = time.perf_counter()
-    traj = plan_trajectory(plan, wts, laps=1)
+    if mixture is None:
+        traj = plan_trajectory(plan, wts, laps=1)
+        policy = SecurePlannerPolicy(sc, plan=plan, wts=wts, trajectory=traj)
+    else:  # the run flown is the one record_episode's reset(seed) draws: drawn here the same
+        policy = SecurePlannerPolicy(sc, wts=wts, policy=mixture)
+        policy.reset(seed=seed)
+        plan = policy.plan
     seconds["trajectory"] = time.perf_counter() - t
-    policy = SecurePlannerPolicy(sc, plan=plan, wts=wts, trajectory=traj)
     steps = policy.episode_length(laps)
     regions = [r.name for r in sc.regions]
     report(
@@ -251,6 +267,10 @@ def _run_demo_in(
         f"  cost   J = {plan.cost:.4f} (prefix {plan.prefix_cost:.4f}, suffix "
         f"{plan.suffix_cost:.4f}, beta {plan.beta})"
     )
+    if mixture is not None:
+        from secmarl.cli.demo_opacity import report_mixture
+
+        report_mixture(report, mixture, policy, seed)
 
     copies = policy.copy_states(steps + 1)
     base = secure_drones_v0.parallel_env(
@@ -281,7 +301,8 @@ def _run_demo_in(
         rollout_path,
         seed=seed,
         steps=steps,
-        metadata={"policy": "SecurePlannerPolicy", "laps": laps},
+        metadata={"policy": "SecurePlannerPolicy", "laps": laps}
+        | ({} if mixture is None else {"policy_run": policy.run_index, "opacity": opacity}),
         progress=on_step,
     )
     seconds["episode"] = time.perf_counter() - t
@@ -289,12 +310,19 @@ def _run_demo_in(
     max_error = float(np.max(np.abs(episode.x - ref)))
 
     t = time.perf_counter()
-    verdict = verify(rollout_path, sc, security=plan.security)
+    credible = "task-safe" if plan.credible else "paper"  # a credible plan: credible witness
+    verdict = verify(rollout_path, sc, security=plan.security, copies=credible)
     verdict = dataclasses.replace(verdict, rollout=str(final / "rollout.jsonl"))
     seconds["verify"] = time.perf_counter() - t
     with atomic_path(out / "verdict.json") as tmp:
         tmp.write_text(verdict.to_json(indent=2) + "\n", encoding="utf-8")
     online = {"type_a": intruder.type_a_secure, "type_b": intruder.type_b_secure}
+    if mixture is not None:
+        from secmarl.cli.demo_opacity import score_episode
+
+        online["policy"] = score_episode(
+            rollout_path, sc, mixture, wts, report, run=policy.run_index
+        )
     files = {"rollout": str(final / "rollout.jsonl"), "verdict": str(final / "verdict.json")}
     if png:
         from secmarl.plots.paths import plan_title
@@ -323,6 +351,7 @@ def _run_demo_in(
 
     noiseless = process_noise == 0 and input_disturbance == 0
     ok = bool(verdict.ok) and (not noiseless or max_error <= REPRODUCTION_TOL)
+    ok = ok and online.get("policy", {}).get("ok", True)
     report(
         f"  flown  {steps} steps of dt = {policy.dt:g} s ({policy.prefix_samples} prefix + "
         f"{laps} x {policy.lap_samples} suffix samples), max |x - x_plan| = {max_error:.2e}, "
@@ -357,6 +386,7 @@ def _handler(args: argparse.Namespace) -> int:
         input_disturbance=args.input_disturbance,
         gif=not args.no_gif,
         progress=not args.quiet,
+        opacity=args.opacity,
     )
     if args.json:
         print(
@@ -419,6 +449,16 @@ def register(subparsers: Any) -> None:
         default=0.0,
         metavar="SIGMA",
         help="std of the environment's Gaussian input disturbance (default 0)",
+    )
+    from secmarl.cli.plan_opacity import open_unit_interval
+
+    p.add_argument(
+        "--opacity",
+        type=open_unit_interval,
+        default=None,
+        metavar="THETA",
+        help="fly a randomised secure plan with posterior bound THETA (0 < THETA < 1, "
+        "docs/opacity.md): one run drawn from --seed; the report names it and the posterior",
     )
     p.add_argument("--no-gif", action="store_true", help="skip episode.gif")
     p.add_argument("--quiet", action="store_true", help="no progress bars")

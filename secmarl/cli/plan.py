@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import stat
 import sys
 from pathlib import Path
 
@@ -27,6 +28,9 @@ PLAN_FORMAT = "secmarl.plan/1"
 EVAL_FORMAT = "secmarl.plan-evaluation/1"
 #: Default of ``--max-states``: stops a blown-up search after a few GB instead of being killed.
 DEFAULT_MAX_STATES = 2_000_000
+#: Largest plan document ``--evaluate`` / ``--compare-with`` read (16 MiB, some 800,000 global
+#: states of two agents); larger files, and files that are not regular, are refused unread.
+MAX_DOCUMENT_BYTES = 16 * 2**20
 
 DIAGNOSIS_FORMAT = "secmarl.plan-diagnosis/1"
 
@@ -79,6 +83,9 @@ def register(subparsers) -> None:
         help="synchronous (default): Definition 7; any-order: secure for every order of the"
         " agents' crossings within a step (docs/planning.md)",
     )
+    from secmarl.cli.plan_opacity import add_argument
+
+    add_argument(p)  # --opacity THETA (issue 21)
     p.add_argument("--json", action="store_true", help=f"print the {PLAN_FORMAT} document")
     p.add_argument("--rollout", metavar="OUT", help="write the plan's trajectory as a rollout")
     p.add_argument(
@@ -113,7 +120,8 @@ def register(subparsers) -> None:
         type=nonnegative_int,
         default=DEFAULT_MAX_STATES,
         metavar="N",
-        help="stop with exit 2 once a stage (global WTS, product, prefix or suffix search) "
+        help="stop with exit 2 once a stage (translation, global WTS, product, prefix or suffix "
+        "search, --evaluate) "
         f"holds more than N states or edges (default {DEFAULT_MAX_STATES}, a few GB; "
         "0: no limit)",
     )
@@ -122,7 +130,8 @@ def register(subparsers) -> None:
         type=positive_float,
         default=None,
         metavar="SECONDS",
-        help="stop with exit 2 once planning has run SECONDS seconds (default: no limit)",
+        help="stop with exit 2 once planning (translation, QPs, search, --evaluate) has run "
+        "SECONDS seconds (default: no limit)",
     )
     p.set_defaults(func=_run)
 
@@ -196,13 +205,35 @@ def _states(doc: dict, key: str, wts, file: str, required: bool):
     return out
 
 
+def _read_document(file: str, field: str | None = None) -> bytes:
+    """The bytes of plan document ``file``: a regular file (a FIFO, device or folder is refused
+    before anything is read) of at most :data:`MAX_DOCUMENT_BYTES` bytes."""
+    try:
+        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO: no wait
+    except OSError as err:
+        raise PlanFormatError(f"cannot read: {err.strerror}", file=file, field=field) from err
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise PlanFormatError(
+                "not a regular file (a FIFO, device or folder); give a plan document",
+                file=file,
+                field=field,
+            )
+        data = fh.read(MAX_DOCUMENT_BYTES + 1)
+    if len(data) > MAX_DOCUMENT_BYTES:
+        raise PlanFormatError(
+            f"larger than {MAX_DOCUMENT_BYTES} bytes, the limit for a plan document",
+            file=file,
+            field=field,
+        )
+    return data
+
+
 def read_lasso_document(path: str | os.PathLike, wts) -> dict:
     """Read a plan document's lasso: ``{"prefix", "suffix", "copy_prefix", "copy_suffix"}``."""
     file = os.fspath(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as err:
-        raise PlanFormatError(f"cannot read: {err.strerror}", file=file) from err
+        text = _read_document(file).decode("utf-8")
     except UnicodeDecodeError as err:
         raise PlanFormatError(
             f"not UTF-8 text (byte {err.start}: {err.reason})", file=file
@@ -243,17 +274,27 @@ def _run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     _check_outputs(args, scenario)
-    automaton = _task_automaton(scenario)
+    if getattr(args, "opacity", None) is not None:
+        from secmarl.cli.plan_opacity import check_args
+
+        check_args(args)
+    for flag in ("--evaluate", "--compare-with"):  # refused before any work, not after it
+        doc_path = getattr(args, flag[2:].replace("-", "_"), None)
+        if doc_path:
+            _read_document(doc_path, flag)
+    # one budget for every stage: translation, QPs, search, the documents' evaluation
+    budget = Budget(max_states=args.max_states or None, timeout=args.timeout)
     if args.evaluate:
-        wts = build_wts(scenario)
-        ev = _evaluate_document(
-            scenario,
-            args.evaluate,
-            wts,
-            security=args.security,
-            automaton=automaton,
-            objective=args.objective,
-        )
+        with budget_scope(budget):
+            wts = build_wts(scenario)
+            ev = _evaluate_document(
+                scenario,
+                args.evaluate,
+                wts,
+                security=args.security,
+                automaton=_task_automaton(scenario),
+                objective=args.objective,
+            )
         security = args.security or scenario.task.security
         if args.json:
             doc = {
@@ -286,24 +327,28 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(
             "needs --plot OUT.png (the figure to draw the comparison in)", field="--compare-with"
         )
-    budget = Budget(max_states=args.max_states or None, timeout=args.timeout)
     try:
         with budget_scope(budget):
             p = plan(
                 scenario,
                 security=args.security,
                 algorithm=args.algorithm,
-                automaton=automaton,
+                automaton=_task_automaton(scenario),
                 objective=args.objective,
                 copies=args.copies,
                 crossing=args.crossing,
                 kernel=args.kernel,
+                opacity=getattr(args, "opacity", None),
             )
     except NoPlanError as err:
         if args.explain and err.diagnosis is not None:
             _print_diagnosis(err.diagnosis, scenario.name, args.json)
         raise
     name = str(scenario.path.resolve()) if scenario.path is not None else scenario.name
+    if getattr(args, "opacity", None) is not None:
+        from secmarl.cli.plan_opacity import emit
+
+        return emit(args, p, scenario, name, plan_document, _write_rollout)
     if args.json:
         print(json.dumps(plan_document(p, name), indent=2))
     else:
@@ -311,7 +356,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.rollout:
         _write_rollout(args.rollout, p, scenario, name)
     if args.plot:
-        _plot(args.plot, p, scenario, args.compare_with)
+        with budget_scope(budget, restart=False):  # --compare-with: evaluated within budget
+            _plot(args.plot, p, scenario, args.compare_with)
     if args.timeline:
         from secmarl.plots.partition import save_figure
         from secmarl.plots.paths import plan_title
@@ -322,14 +368,16 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _task_automaton(scenario):
-    """Translate ``task.ltl``; any failure is bad input naming the scenario's ``task.ltl``."""
+    """The planner's automaton of ``task.ltl`` (:func:`~secmarl.plan.task_automaton.
+    task_automaton`, as ``plan`` builds it: per-class automata where the monolithic translation
+    exceeds its budget); any failure is bad input naming the scenario's ``task.ltl``."""
     from secmarl.errors import LTLSyntaxError
-    from secmarl.ltl import translate
+    from secmarl.plan.task_automaton import task_automaton
 
     file = None if scenario.path is None else str(scenario.path)
     line = _ltl_line(scenario.path)
     try:
-        return translate(scenario.task.ltl)
+        return task_automaton(scenario.task.ltl)
     except LTLSyntaxError as err:
         if err.file is not None or err.field is not None:
             raise

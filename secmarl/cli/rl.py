@@ -13,6 +13,7 @@ import sys
 from typing import Any
 
 from secmarl.cli._args import nonnegative_float, positive_int
+from secmarl.cli.rl_intruder import check_output_folder
 from secmarl.errors import InputError
 
 __all__ = ["register"]
@@ -159,7 +160,11 @@ def register(subparsers: Any) -> None:
         metavar="N",
         help="steps between learning-curve points (default steps/5, 0: none)",
     )
-    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress lines (the final one-line verdict is still printed)",
+    )
     tr.set_defaults(func=_train)
 
     ev = sub.add_parser(
@@ -178,8 +183,12 @@ def register(subparsers: Any) -> None:
         help="policy to score (repeatable): PATH is a centralized model zip from `secmarl rl "
         "train`; shared:PATH one SB3 model acting for every drone on its own observation "
         "(agent indicator appended if the model expects it); per-agent:drone_1=A.zip,"
-        "drone_2=B.zip one model per drone; module:callable a policy class/factory called with "
-        "the parallel env, or a function act(agent, observation) -> input (docs/rl.md)",
+        "drone_2=B.zip one model per drone; module:callable your own code, checked by type and "
+        "call signature before anything is called: a Python class with "
+        "__call__(observations, infos), built as cls(env); a Python function factory(env) "
+        "returning such a policy; or a Python function act(agent, observation) -> input. "
+        "Built-in functions, the standard library (builtins:eval, os:system) and anything "
+        "else are refused, exit 2 (docs/rl.md)",
     )
     ev.add_argument(
         "--episodes",
@@ -205,9 +214,15 @@ def register(subparsers: Any) -> None:
         "--rollouts",
         default=None,
         metavar="DIR",
-        help="keep every episode's rollout log in DIR/<policy>/",
+        help="keep every episode's rollout log in DIR/<policy>/ (DIR is created, and checked "
+        "to be a writable folder, before any episode runs)",
     )
     ev.add_argument("--json", action="store_true", help='print {"policies": {...}} as JSON')
+    ev.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress lines (the final one-line verdict is still printed)",
+    )
     ev.set_defaults(func=_eval)
 
     cp = sub.add_parser(
@@ -260,7 +275,8 @@ def register(subparsers: Any) -> None:
         default=DEFAULT_SEEDS,
         metavar="N",
         help="training seeds per learner (seed .. seed+N-1); tables give the mean and a 95%% "
-        f"t interval over them, curves a min-max band (default {DEFAULT_SEEDS})",
+        "bootstrap percentile interval over them, curves a min-max band "
+        f"(default {DEFAULT_SEEDS})",
     )
     cp.add_argument(
         "--no-shield",
@@ -274,13 +290,21 @@ def register(subparsers: Any) -> None:
         "(e.g. after an interrupted evaluation) instead of training them again",
     )
     cp.add_argument("--out", default="rl_compare", metavar="DIR", help="default: rl_compare")
-    cp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cp.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress lines (the final one-line verdict is still printed)",
+    )
     cp.set_defaults(func=_compare)
 
 
 def _train(args: argparse.Namespace) -> int:
+    from secmarl.cli.rl_verdict import emit, train_verdict
     from secmarl.rl.factory import EnvConfig
     from secmarl.rl.train import train
+
+    if args.out is not None:
+        check_output_folder(args.out, field="--out")
 
     config = EnvConfig(
         scenario=args.scenario or DEFAULT_SCENARIO,
@@ -306,9 +330,14 @@ def _train(args: argparse.Namespace) -> int:
             out=args.out or "rl_runs/rllib_ppo",
             num_env_runners=args.num_env_runners,
             address=args.address,
+            progress_bar=not args.no_progress,
         )
         print(f"checkpoint: {checkpoint}")
         print(f"record: {checkpoint.parent / 'train.json'}")
+        emit(
+            f"rl train: rllib ppo (shared policy) trained {args.steps} steps (seed {args.seed}); "
+            f"score it with secmarl rl eval --policy {checkpoint}; files in {checkpoint.parent}"
+        )
         return 0
     if args.controller == "options":
         from secmarl.rl.options_train import train_options
@@ -321,10 +350,12 @@ def _train(args: argparse.Namespace) -> int:
             seed=args.seed,
             out=args.out or "rl_runs/options",
             eval_freq=args.eval_freq,
+            progress_bar=not args.no_progress,
         )
         print(f"model: {result.model_path}")
         print(f"record: {result.out / 'train.json'}")
         print(f"  ({result.seconds:.1f} s, {result.record['decisions']} decisions)")
+        emit(train_verdict(result, what=f"{result.record['label']} (option-level masked PPO)"))
         return 0
     out = args.out or f"rl_runs/{args.algo}"
     result = train(
@@ -339,17 +370,21 @@ def _train(args: argparse.Namespace) -> int:
     print(f"model: {result.model_path}")
     print(f"record: {result.out / 'train.json'}")
     print(f"logs: {result.out / 'logs'}  ({result.seconds:.1f} s)")
+    emit(train_verdict(result, what=result.record["label"]))
     return 0
 
 
 def _eval(args: argparse.Namespace) -> int:
+    import time
     from pathlib import Path
 
-    from secmarl.rl.compare_report import format_table
+    from secmarl.cli.rl_verdict import emit, eval_verdict
+    from secmarl.rl.compare_report import TABLE_NOTE, format_table
     from secmarl.rl.compare_scores import evaluate_specs
     from secmarl.rl.evaluate import json_safe
     from secmarl.rl.factory import EnvConfig
     from secmarl.rl.policies import model_spec_kind, spec_model_path
+    from secmarl.rl.progress import episode_progress
 
     specs: list[tuple[str, str]] = []
     for spec in args.policy:
@@ -357,6 +392,9 @@ def _eval(args: argparse.Namespace) -> int:
         if kind in ("reference", "random"):
             name = spec
         elif kind == "callable":
+            from secmarl.rl.shared import resolve_callable
+
+            resolve_callable(spec)  # the type and signature, before any work (nothing called)
             name = spec.partition(":")[2]
         else:
             paths = [spec] if kind == "centralized" else []
@@ -376,6 +414,8 @@ def _eval(args: argparse.Namespace) -> int:
         while name in dict(specs):
             name, k = f"{base}-{k}", k + 1
         specs.append((name, spec))
+    if args.rollouts is not None:
+        check_output_folder(args.rollouts, field="--rollouts")
     scenario = args.scenario
     if scenario is None:  # a model's own scenario, else the case study
         from secmarl.rl.records import read_train_record
@@ -392,6 +432,7 @@ def _eval(args: argparse.Namespace) -> int:
         input_disturbance=args.input_disturbance,
         invalid_move_penalty=args.invalid_move_penalty,
     )
+    started = time.perf_counter()
     policies = evaluate_specs(
         specs,
         config,
@@ -399,7 +440,7 @@ def _eval(args: argparse.Namespace) -> int:
         seed=args.seed,
         security=args.security,
         rollout_dir=args.rollouts,
-        progress=_progress if sys.stderr.isatty() else None,
+        progress=episode_progress([name for name, _ in specs], enabled=not args.no_progress),
     )
     if args.json:
         json.dump(
@@ -411,13 +452,15 @@ def _eval(args: argparse.Namespace) -> int:
         )
         sys.stdout.write("\n")
     else:
-        sys.stdout.write(format_table(policies))
+        sys.stdout.write(format_table(policies) + "\n" + TABLE_NOTE + "\n")
+    verdict = eval_verdict(
+        policies,
+        episodes=args.episodes,
+        seconds=time.perf_counter() - started,
+        rollouts=args.rollouts,
+    )
+    emit(verdict, json_output=args.json)
     return 0
-
-
-def _progress(name: str, done: int, total: int) -> None:
-    end = "\n" if done == total else ""
-    print(f"\r{name}: {done}/{total} episodes", end=end, file=sys.stderr, flush=True)
 
 
 def _model_label(path: str) -> str:
@@ -436,9 +479,14 @@ def _json_default(obj: Any) -> Any:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    import time
+
+    from secmarl.cli.rl_verdict import compare_verdict, emit
     from secmarl.rl.compare import compare
 
+    check_output_folder(args.out, field="--out")
     argv = " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("secmarl") else None
+    started = time.perf_counter()
     result = compare(
         args.scenario or DEFAULT_SCENARIO,
         steps=args.steps,
@@ -459,6 +507,9 @@ def _compare(args: argparse.Namespace) -> int:
         shield=not args.no_shield,
         resume=args.resume,
     )
-    sys.stdout.write(result.markdown.read_text())
-    print(f"\nwritten: {result.markdown}, {result.figure}, {result.json}")
+    sys.stdout.write(result.markdown.read_text() + "\n")
+    verdict = compare_verdict(
+        result, seconds=time.perf_counter() - started, steps=args.steps, seeds=args.seeds
+    )
+    emit(verdict)
     return 0

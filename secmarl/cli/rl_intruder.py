@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 from secmarl.cli._args import positive_int
 
-__all__ = ["register"]
+__all__ = ["register", "check_output_folder"]
 
 
 def register(sub: Any) -> None:
@@ -83,17 +82,51 @@ def register(sub: Any) -> None:
         "--out", default="rl_intruder", metavar="DIR", help="output folder (default rl_intruder)"
     )
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress lines (the final one-line verdict is still printed)",
+    )
     p.set_defaults(func=_run)
 
 
+def check_output_folder(path: str, *, field: str) -> None:
+    """Make sure ``path`` is (or is created as) a writable folder, before the work starts.
+
+    Raises
+    ------
+    OutputError
+        Naming the path and ``field``: an existing non-folder, a folder that cannot be created
+        (``/proc/x``) or is not writable.
+    """
+    import os
+    from pathlib import Path
+
+    from secmarl.errors import OutputError
+
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputError("exists and is not a folder", file=path, field=field)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(
+            f"cannot create the folder ({err.strerror or err})", file=path, field=field
+        ) from None
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise OutputError("the folder is not writable", file=path, field=field)
+
+
 def _run(args: argparse.Namespace) -> int:
+    import time
+
+    from secmarl.cli.rl_verdict import emit, intruder_verdict
     from secmarl.rl.intruder import format_intruder_table, intruder_table
     from secmarl.util.atomic import atomic_path
 
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        print(f"secmarl rl intruder: --out {out}: exists and is not a folder", file=sys.stderr)
-        return 2
+    check_output_folder(args.out, field="--out")  # before any training: exit 2 naming it
+    started = time.perf_counter()
     rows = intruder_table(
         args.scenario,
         args.against,
@@ -104,6 +137,7 @@ def _run(args: argparse.Namespace) -> int:
         guess=args.guess,
         observation_noise=args.observation_noise,
         knows_task=args.knows_task,
+        progress=not args.no_progress,
     )
     table = format_intruder_table(rows)
     out.mkdir(parents=True, exist_ok=True)
@@ -112,4 +146,6 @@ def _run(args: argparse.Namespace) -> int:
     with atomic_path(out / "intruder.md") as tmp:
         tmp.write_text(table + "\n")
     print(json.dumps(rows, indent=2) if args.json else table)
+    verdict = intruder_verdict(rows, seconds=time.perf_counter() - started, out=out)
+    emit(verdict, json_output=args.json)
     return 0

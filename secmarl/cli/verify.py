@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -29,7 +30,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Check rollout logs (secmarl.rollout/1: .jsonl, .jsonl.gz, .npz) for the "
         "scenario's LTL task and Type-A/B security (paper Definitions 5-7).",
     )
-    p.add_argument("rollouts", nargs="+", metavar="ROLLOUT", help="rollout log files")
+    p.add_argument(
+        "rollouts",
+        nargs="+",
+        metavar="ROLLOUT",
+        help="rollout log files (regular files: a FIFO or a device is refused unread)",
+    )
     p.add_argument(
         "--scenario", metavar="FILE", help="scenario file or packaged name (default: the header's)"
     )
@@ -50,9 +56,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=("synchronous", "any-order"),
         default="synchronous",
         help="synchronous (default, Definition 7) or any-order: agents switching between the"
-        " same two samples may have crossed in any order; Type-B on every intermediate state",
+        " same two samples may have crossed in any order; Type-A/B on every such order",
+    )
+    p.add_argument(
+        "--copies",
+        choices=("paper", "task-safe"),
+        default="paper",
+        help="Type-A witnesses: paper (default, Definition 5: any copy) or task-safe: only"
+        " copies that keep the task's invariants G b, as plan --copies task-safe (docs/formats.md)",
     )
     p.add_argument("--json", action="store_true", help="print secmarl.verdict/1 JSON")
+    from secmarl.cli.verify_policy import add_argument
+
+    add_argument(p)  # --policy PLAN.json (issue 21)
     p.add_argument(
         "--plot",
         metavar="FILE",
@@ -63,13 +79,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _one(job: tuple[str, str | None, str | None, str, str]) -> dict[str, Any]:
+def _one(job: tuple[str, str | None, str | None, str, str, str]) -> dict[str, Any]:
     """Verify one log; returns ``{"verdict": dict}`` or ``{"error": dict}`` (picklable)."""
     from secmarl.verify import verify
 
-    path, scenario, security, semantics, crossing = job
+    path, scenario, security, semantics, crossing, copies, *policy = job
     try:
-        v = verify(path, scenario, security=security, semantics=semantics, crossing=crossing)
+        v = verify(
+            path, scenario, security=security, semantics=semantics, crossing=crossing, copies=copies
+        )
+        if policy and policy[0] is not None:  # --policy: the policy-aware intruder's score
+            from secmarl.cli.verify_policy import score_into
+
+            return {"verdict": score_into(v.to_dict(), path, scenario, policy[0])}
         return {"verdict": v.to_dict()}
     except InputError as err:
         return {
@@ -133,6 +155,14 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``secmarl verify``."""
     if args.jobs < 1:
         raise InputError("must be >= 1", field="--jobs")
+    scenario = args.scenario
+    if scenario is not None and os.path.exists(scenario) and not os.path.isfile(scenario):
+        kind = "a folder" if os.path.isdir(scenario) else "not a regular file"  # FIFO, device
+        raise InputError(
+            f"is {kind} (a FIFO, device or socket is never read): give a scenario file",
+            file=scenario,
+            field="--scenario",
+        )
     if args.plot is not None:  # checked before any work: type, folder, not an input
         from secmarl.cli._args import check_image_type
         from secmarl.util.atomic import check_output
@@ -141,7 +171,14 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("draws one rollout: give exactly one ROLLOUT", field="--plot")
         check_output(args.plot, inputs=[*args.rollouts, args.scenario], field="--plot")
         check_image_type(args.plot, field="--plot")
-    jobs = [(p, args.scenario, args.security, args.semantics, args.crossing) for p in args.rollouts]
+    jobs = [
+        (p, args.scenario, args.security, args.semantics, args.crossing, args.copies)
+        for p in args.rollouts
+    ]
+    from secmarl.cli.verify_policy import load, report_lines
+
+    policy = load(args)  # a document without "policy": exit 2 before any log is read
+    jobs = [(*job, policy) for job in jobs]
     if args.jobs > 1 and len(jobs) > 1:
         results = _run_pool(jobs, min(args.jobs, len(jobs)))
     else:
@@ -164,6 +201,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(out, indent=2))
     else:
         print(_table(args.rollouts, objects))
+        for line in report_lines(args.rollouts, objects):
+            print(line)
     if args.plot is not None and code != 2:  # after the verdict, so a drawing error cannot hide it
         _plot(args)
     return code
@@ -179,7 +218,9 @@ def _plot(args: argparse.Namespace) -> None:
 
     ro = read_rollout(args.rollouts[0])
     scenario = resolve_scenario(ro, args.scenario)
-    verdict = verify(ro, scenario, security=args.security, semantics=args.semantics)
+    verdict = verify(
+        ro, scenario, security=args.security, semantics=args.semantics, copies=args.copies
+    )
     save_figure(rollout_figure(ro, scenario, verdict), args.plot)
 
 

@@ -22,6 +22,7 @@ from typing import Protocol
 import numpy as np
 
 from secmarl.geometry.polytope import Polytope, chebyshev_ball
+from secmarl.util.budget import check_time
 
 __all__ = ["Partition", "PartitionIssue", "partition_of", "FACET_TOL"]
 
@@ -125,6 +126,7 @@ class Partition:
         R = self.regions
         boxes = np.array([r.bbox for r in R]) if R else np.zeros((0, self.dim, 2))
         for i in range(len(R)):
+            check_time("abstraction (adjacency)", i, "regions done")  # plan --timeout
             for j in range(i + 1, len(R)):
                 lo = np.maximum(boxes[i, :, 0], boxes[j, :, 0])
                 hi = np.minimum(boxes[i, :, 1], boxes[j, :, 1])

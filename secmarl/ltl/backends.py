@@ -17,11 +17,17 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from secmarl.errors import BackendUnavailableError, InputError, TranslationBudgetError
+from secmarl.errors import (
+    ArgumentTypeError,
+    BackendUnavailableError,
+    InputError,
+    TranslationBudgetError,
+)
 from secmarl.ltl.automaton import BuchiAutomaton
 from secmarl.ltl.formula import Formula, nnf
 from secmarl.ltl.parser import parse
 from secmarl.ltl.translate import DEFAULT_MAX_STATES, ba_from_masks, translate_builtin
+from secmarl.util.budget import state_limit
 
 __all__ = [
     "Backend",
@@ -140,7 +146,9 @@ def get_backend(backend: str | Backend) -> Backend:
             ) from None
     if isinstance(backend, Backend):
         return backend
-    raise TypeError(f"backend must be a name or a Backend, got {type(backend).__name__}")
+    raise ArgumentTypeError(
+        f"backend must be a name or a Backend, got {type(backend).__name__}", field="backend"
+    )
 
 
 def translate(
@@ -170,12 +178,14 @@ def translate(
     """
     f = parse(formula) if isinstance(formula, str) else formula
     if not isinstance(f, Formula):
-        raise TypeError(f"translate() needs a Formula or str, got {type(formula).__name__}")
+        raise ArgumentTypeError(
+            f"translate() needs a Formula or str, got {type(formula).__name__}", field="formula"
+        )
     impl = get_backend(backend)
     if isinstance(impl, BuiltinBackend):
         return impl.translate(f, max_states=max_states)
     aut = impl.translate(f)
-    limit = DEFAULT_MAX_STATES if max_states is None else max_states
+    limit = state_limit(DEFAULT_MAX_STATES if max_states is None else max_states)
     if aut.n_states > limit:
         raise TranslationBudgetError(
             f"the {impl.name} backend's automaton has {aut.n_states} states, more than the "

@@ -535,34 +535,41 @@ def _level(f: Formula) -> int:
 
 
 def _print(f: Formula) -> str:
-    memo: dict[int, str] = {}
-
-    def wrap(child: Formula, need: bool) -> str:
-        s = memo[id(child)]
-        return f"({s})" if need else s
-
-    for g in f.subformulas():  # children first: no recursion
+    # Pieces are written left to right from an explicit stack (no recursion, and linear in the
+    # output: a memo of every subformula's text would copy a chain of n terms n times).
+    out: list[str] = []
+    stack: list[Formula | str] = [f]
+    while stack:
+        g = stack.pop()
+        if isinstance(g, str):
+            out.append(g)
+            continue
         op = g.op
-        if op == "true":
-            out = "true"
-        elif op == "false":
-            out = "false"
+        if op == "true" or op == "false":
+            out.append(op)
         elif op == "ap":
-            out = _print_ap(g.name)
+            out.append(_print_ap(g.name))
         elif op in UNARY:
             (a,) = g.args
-            body = wrap(a, _level(a) < _UNARY_LEVEL)
-            out = ("!" + body) if op == "not" else f"{op} {body}"
+            out.append("!" if op == "not" else f"{op} ")
+            _push(stack, a, _level(a) < _UNARY_LEVEL)
         else:
             lvl = LEVEL[op]
             a, b = g.args
             la, lb = _level(a), _level(b)
             right = op in RIGHT_ASSOC
-            left_s = wrap(a, la < lvl or (la == lvl and right))
-            right_s = wrap(b, lb < lvl or (lb == lvl and not right))
-            out = f"{left_s} {_SYMBOL[op]} {right_s}"
-        memo[id(g)] = out
-    return memo[id(f)]
+            _push(stack, b, lb < lvl or (lb == lvl and not right))  # popped last
+            stack.append(f" {_SYMBOL[op]} ")
+            _push(stack, a, la < lvl or (la == lvl and right))
+    return "".join(out)
+
+
+def _push(stack: list, child: Formula, parens: bool) -> None:
+    """Schedule ``child`` (in parentheses if ``parens``) to be written next."""
+    if parens:
+        stack += [")", child, "("]
+    else:
+        stack.append(child)
 
 
 def rebuild(op: str, args: tuple[Formula, ...]) -> Formula:

@@ -22,7 +22,8 @@ batch has one product, and the automaton has ``n + 1`` states and ``O(n^2)`` edg
 
 Work is bounded by ``max_states`` (and ``TRANSITIONS_PER_STATE`` times as many transitions,
 ``WORK_PER_STATE`` times as many product steps): past it,
-:class:`~secmarl.errors.TranslationBudgetError` names the stage and the size reached.
+:class:`~secmarl.errors.TranslationBudgetError` names the stage and the size reached.  Inside a
+planning run the planner's clock (``--timeout``) is read on the way (:mod:`secmarl.ltl.work`).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from collections import deque
 
 from secmarl.errors import TranslationBudgetError
 from secmarl.ltl.vwaa import VWAA
+from secmarl.ltl.work import CLOCK_EVERY, clock
 
 __all__ = ["build_ba", "BATrans", "Products"]
 
@@ -75,6 +77,7 @@ class Products:
         self.memo: dict[tuple[int, int, int], list[Partial]] = {}
         self.work = 0  # partial products formed so far
         self.max_work = max_work
+        self._next_clock = CLOCK_EVERY  # the planner's clock is read every CLOCK_EVERY steps
 
     def __call__(self, s: int, must: int, forbidden: int) -> list[Partial]:
         key = (s, must, forbidden)
@@ -113,6 +116,9 @@ class Products:
                 size=self.work,
                 limit=self.max_work,
             )
+        if self.work >= self._next_clock:
+            self._next_clock = self.work + CLOCK_EVERY
+            clock("gba products", len(self.memo), "product lists built")
 
 
 def build_ba(
@@ -188,6 +194,8 @@ def build_ba(
     while queue:
         s, level = key = queue.popleft()
         src = index[key]
+        if src & 63 == 0:
+            clock("degeneralize", len(out))
         low = 0 if level == r else level
         must = forbidden = 0
         edges = out[src]

@@ -23,9 +23,31 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable, Sequence
 
-__all__ = ["global_letter", "split_proposition", "is_agent_suffixed"]
+__all__ = [
+    "global_letter",
+    "split_proposition",
+    "is_agent_suffixed",
+    "agent_index_problem",
+    "MAX_AGENT_DIGITS",
+]
 
 _SUFFIX = re.compile(r"^(?P<label>.+)_(?P<k>[0-9]+)$")
+
+MAX_AGENT_DIGITS = 18
+"""Most digits of an agent index ``label_k``: the parser refuses longer suffixes (a 5000-digit
+index would not even convert to an ``int``), and :func:`split_proposition` saturates them."""
+
+
+def agent_index_problem(name: str) -> str | None:
+    """Why the agent suffix of proposition ``name`` is refused (too many digits), or ``None``."""
+    m = _SUFFIX.match(name)
+    if m is None or len(m.group("k")) <= MAX_AGENT_DIGITS:
+        return None
+    short = name if len(name) <= 40 else f"{name[:20]}...{name[-8:]}"
+    return (
+        f"agent index too large: proposition {short!r} ends in a {len(m.group('k'))}-digit "
+        f"index (at most {MAX_AGENT_DIGITS} digits)"
+    )
 
 
 def is_agent_suffixed(name: str) -> bool:
@@ -34,11 +56,16 @@ def is_agent_suffixed(name: str) -> bool:
 
 
 def split_proposition(ap: str) -> tuple[str, int | None]:
-    """Split ``label_k`` into ``(label, k)``; a bare label gives ``(label, None)``."""
+    """Split ``label_k`` into ``(label, k)``; a bare label gives ``(label, None)``.
+
+    An index of more than :data:`MAX_AGENT_DIGITS` digits (which the parser refuses) is
+    saturated to ``10 ** MAX_AGENT_DIGITS``, above any agent.
+    """
     m = _SUFFIX.match(ap)
     if m is None:
         return ap, None
-    return m.group("label"), int(m.group("k"))
+    k = m.group("k")
+    return m.group("label"), (int(k) if len(k) <= MAX_AGENT_DIGITS else 10**MAX_AGENT_DIGITS)
 
 
 def global_letter(

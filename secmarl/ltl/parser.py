@@ -37,7 +37,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from secmarl.errors import LTLSyntaxError
+from secmarl.errors import ArgumentTypeError, LTLSyntaxError
 from secmarl.ltl.formula import (
     FALSE,
     LEVEL,
@@ -47,6 +47,7 @@ from secmarl.ltl.formula import (
     ap,
     rebuild,
 )
+from secmarl.ltl.labels import agent_index_problem
 
 __all__ = ["parse", "tokenize", "Token"]
 
@@ -80,6 +81,9 @@ _PUNCT = (  # longest first
     (")", ")", ")"),
 )
 _WORD_OPS = {"U": "U", "R": "R", "V": "R", "W": "W", "M": "M", "xor": "xor"}
+_PUNCT_AT: dict[str, list[tuple[str, str, str]]] = {}  # by first character, longest first
+for _sym in _PUNCT:
+    _PUNCT_AT.setdefault(_sym[0][0], []).append(_sym)
 
 
 def _ident_char(c: str) -> bool:
@@ -95,7 +99,7 @@ def tokenize(text: str, *, field: str | None = None) -> list[Token]:
         if c.isspace():
             i += 1
             continue
-        for sym, kind, value in _PUNCT:
+        for sym, kind, value in _PUNCT_AT.get(c, ()):
             if text.startswith(sym, i):
                 out.append(Token(kind, value, i))
                 i += len(sym)
@@ -114,6 +118,7 @@ def tokenize(text: str, *, field: str | None = None) -> list[Token]:
                     )
                 if not buf:
                     raise LTLSyntaxError("empty proposition name", text, i, field=field)
+                _check_index("".join(buf), text, i, field)
                 out.append(Token("ap", "".join(buf), i))
                 i = j + 1
             elif c.isdigit():
@@ -145,12 +150,22 @@ def tokenize(text: str, *, field: str | None = None) -> list[Token]:
                     out.append(Token("unop", word[0], i))  # GFa = G F a
                     i += 1
                 else:
+                    _check_index(word, text, i, field)
                     out.append(Token("ap", word, i))
                     i = j
             else:
                 raise LTLSyntaxError(f"unexpected character {c!r}", text, i, field=field)
     out.append(Token("end", "", n))
     return out
+
+
+def _check_index(name: str, text: str, pos: int, field: str | None) -> None:
+    """Refuse an agent suffix ``_k`` too long to be an agent index (position: the digits)."""
+    problem = agent_index_problem(name)
+    if problem is not None:
+        digits = len(name) - len(name.rstrip("0123456789"))
+        at = pos + len(name) - digits + (1 if text[pos] == '"' else 0)
+        raise LTLSyntaxError(problem, text, min(at, len(text)), field=field)
 
 
 def _describe(tok: Token) -> str:
@@ -266,5 +281,7 @@ def parse(text: str, *, field: str | None = None) -> Formula:
     '(a -> b) -> c'
     """
     if not isinstance(text, str):
-        raise TypeError(f"parse() needs a str, got {type(text).__name__}")
+        raise ArgumentTypeError(
+            f"parse() needs a str, got {type(text).__name__}", field=field or "text"
+        )
     return _Parser(text, field).parse()

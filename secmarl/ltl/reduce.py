@@ -21,6 +21,7 @@ from collections import deque
 from functools import lru_cache
 
 from secmarl.ltl.automaton import strongly_connected_components
+from secmarl.ltl.work import clock
 
 __all__ = [
     "blake",
@@ -54,10 +55,13 @@ def _blake(cubes: frozenset[CubeM]) -> tuple[CubeM, ...]:
         return ((0, 0),)
     changed = True
     while changed:
+        clock("guards", len(cur), "cubes")
         changed = False
         items = sorted(cur)
         new = set()
         for i, (p1, n1) in enumerate(items):
+            if i & 63 == 0:
+                clock("guards", len(items), "cubes")
             for p2, n2 in items[i + 1 :]:
                 clash = (p1 & n2) | (n1 & p2)
                 if clash and clash & (clash - 1) == 0:
@@ -112,7 +116,9 @@ def minimal_cover(cubes) -> tuple[CubeM, ...]:
     # drop the most specific redundant primes first
     primes.sort(key=lambda c: (-(c[0].bit_count() + c[1].bit_count()), c))
     keep = list(primes)
-    for c in primes:
+    for k, c in enumerate(primes):
+        if k & 15 == 0:
+            clock("guards", len(primes), "cubes")
         rest = [d for d in keep if d != c]
         if rest and covers(rest, *c):
             keep = rest
@@ -136,6 +142,7 @@ def bisimulation_quotient(trans, initial, label):
     cls = _relabel(list(label))
     count = max(cls, default=-1) + 1
     while True:
+        clock("bisimulation", n)
         sigs = []
         for s in range(n):
             groups: dict[tuple[int, int], list[CubeM]] = {}
@@ -244,7 +251,11 @@ def direct_simulation(trans, accepting: set[int]) -> list[set[int]]:
 
     work = deque((q, r) for q in range(n) for r in sim[q] if r != q)
     queued = set(work)
+    steps = 0
     while work:
+        steps += 1
+        if steps & 255 == 0:
+            clock("simulation", n)
         q, r = pair = work.popleft()
         queued.discard(pair)
         if r not in sim[q] or ok(q, r):

@@ -18,7 +18,11 @@ Pipeline (each step language-preserving):
    simulation step is skipped above 200 states or 2500 transitions, other acceptance orders
    are not tried past 400 states, and the whole translation stops with
    :class:`~secmarl.errors.TranslationBudgetError` past ``max_states`` (default
-   :data:`DEFAULT_MAX_STATES`) Büchi states or 20 times as many transitions.
+   :data:`DEFAULT_MAX_STATES`) Büchi states or 20 times as many transitions, or past
+   ``VWAA_WORK_PER_STATE * max_states`` steps of the VWAA construction or
+   ``WORK_PER_STATE * max_states`` of the GBA products.  Inside a planning run
+   the budget's ``max_states`` lowers ``max_states`` and its clock (``--timeout``) is read in
+   every stage (:mod:`secmarl.ltl.work`).
 
 Guards stay symbolic (cubes of literals over bitmasks); ``2^AP`` is never enumerated.
 """
@@ -36,8 +40,16 @@ from secmarl.ltl.gba import WORK_PER_STATE, Products, build_ba
 from secmarl.ltl.parser import parse
 from secmarl.ltl.reduce import bisimulation_quotient, minimal_cover, simulation_reduce, trim
 from secmarl.ltl.vwaa import build_vwaa
+from secmarl.ltl.work import clock
+from secmarl.util.budget import state_limit
 
-__all__ = ["translate_builtin", "ba_from_masks", "stages", "DEFAULT_MAX_STATES"]
+__all__ = [
+    "translate_builtin",
+    "ba_from_masks",
+    "stages",
+    "DEFAULT_MAX_STATES",
+    "VWAA_WORK_PER_STATE",
+]
 
 
 def ba_from_masks(
@@ -49,6 +61,7 @@ def ba_from_masks(
         return BuchiAutomaton(1, (0,), frozenset(), (), all_aps)
     edges = []
     for s in range(n):
+        clock("guards", n, "states done")
         by_target: dict[int, list[tuple[int, int]]] = {}
         for p, q, t, *_ in trans[s]:
             by_target.setdefault(t, []).append((p, q))
@@ -68,6 +81,9 @@ _FULL_REDUCTIONS = 1  # candidates that get the (costly) simulation step
 _MANY_STATES = 400  # above this many Büchi states, no other acceptance order is tried
 _FEW_SETS = 12  # above this many acceptance sets, initial level 0 only
 DEFAULT_MAX_STATES = 5000  # Büchi states built before the degeneralization gives up
+VWAA_WORK_PER_STATE = 4000
+"""The VWAA construction's step budget (transition products and dominance checks) per state of
+``max_states``: 20 million steps, about 2 s, under the default budget."""
 
 
 def _reduce_ba(trans, initial, accepting, simulation: bool = True):
@@ -75,6 +91,7 @@ def _reduce_ba(trans, initial, accepting, simulation: bool = True):
     trans4, initial, accepting = trim(trans4, initial, accepting)
     size = None
     while True:
+        clock("reduction", len(trans4))
         label = [s in accepting for s in range(len(trans4))]
         trans4, initial, label, _ = bisimulation_quotient(trans4, initial, label)
         accepting = {s for s, a in enumerate(label) if a}
@@ -120,7 +137,12 @@ def translate_builtin(formula: Formula | str, *, max_states: int | None = None) 
         A formula or its text.
     max_states
         State budget of the degeneralized automaton before reduction (default
-        :data:`DEFAULT_MAX_STATES`); beyond it :class:`~secmarl.errors.TranslationBudgetError`.
+        :data:`DEFAULT_MAX_STATES`; lowered to an active planning budget's ``max_states``,
+        :func:`secmarl.util.budget.state_limit`); it also bounds the work of the VWAA and GBA
+        stages (:data:`VWAA_WORK_PER_STATE` and ``WORK_PER_STATE`` steps per state).  Beyond it
+        :class:`~secmarl.errors.TranslationBudgetError` names the stage.  Inside a planning
+        run with a timeout every stage reads the clock and stops with
+        :class:`~secmarl.errors.BudgetExceededError` (``--timeout``) once it has run out.
 
     Examples
     --------
@@ -129,7 +151,8 @@ def translate_builtin(formula: Formula | str, *, max_states: int | None = None) 
     (2, 4, [1])
     """
     f = parse(formula) if isinstance(formula, str) else formula
-    return _translate_cached(f, DEFAULT_MAX_STATES if max_states is None else int(max_states))
+    limit = state_limit(DEFAULT_MAX_STATES if max_states is None else int(max_states))
+    return _translate_cached(f, limit)
 
 
 def stages(f: Formula, max_states: int = DEFAULT_MAX_STATES) -> dict[str, int]:
@@ -152,12 +175,13 @@ def _translate_cached(f: Formula, max_states: int = DEFAULT_MAX_STATES) -> Buchi
 def _pipeline(f: Formula, max_states: int) -> tuple[BuchiAutomaton, dict[str, int]]:
     g = simplify(nnf(f))
     aps = tuple(sorted(f.aps))
-    vwaa = build_vwaa(g, aps)
+    vwaa = build_vwaa(g, aps, VWAA_WORK_PER_STATE * max_states)
     r = vwaa.final.bit_count()
     products = Products(vwaa, WORK_PER_STATE * max_states)
     built = []  # (size, i, order, automaton) of every order at initial level 0
     first_error = None
     for order in _orders(vwaa):
+        clock("degeneralize", sum(len(c[3][0]) for c in built))
         try:
             ba = build_ba(vwaa, order, False, max_states, products)
         except TranslationBudgetError as err:  # another order may fit

@@ -39,6 +39,7 @@ from secmarl.ltl.formula import (
     release,
     until,
 )
+from secmarl.ltl.work import Work
 
 __all__ = ["VWAA", "build_vwaa", "to_core", "prune", "conjoin", "Trans", "MarkedTrans"]
 
@@ -50,11 +51,16 @@ def _bits(x: int) -> int:
     return x.bit_count()
 
 
-def prune(ts: list[Trans]) -> list[Trans]:
-    """Remove duplicates and transitions dominated by another (weaker guard, fewer targets)."""
+def prune(ts: list[Trans], work: Work | None = None) -> list[Trans]:
+    """Remove duplicates and transitions dominated by another (weaker guard, fewer targets).
+
+    ``work`` counts the comparisons (at most ``len(kept)`` per transition) against its budget.
+    """
     uniq = sorted(set(ts), key=lambda t: (_bits(t[0]) + _bits(t[1]) + _bits(t[2]), t))
     kept: list[Trans] = []
     for p, n, e in uniq:
+        if work is not None:
+            work.charge(len(kept) + 1)
         for kp, kn, ke in kept:
             if kp & ~p == 0 and kn & ~n == 0 and ke & ~e == 0:
                 break
@@ -67,25 +73,33 @@ def _dominates(u: Trans, t: Trans) -> bool:
     return u[0] & ~t[0] == 0 and u[1] & ~t[1] == 0 and u[2] & ~t[2] == 0
 
 
-def prune_union(a: list[Trans], b: list[Trans]) -> list[Trans]:
+def prune_union(a: list[Trans], b: list[Trans], work: Work | None = None) -> list[Trans]:
     """``prune(a + b)`` for lists ``a`` and ``b`` that are already pruned (``O(|a| |b|)``)."""
     if not a or not b:
         return list(a or b)
+    if work is not None:
+        work.charge(2 * len(a) * len(b))
     in_a = set(a)
     keep = [t for t in a if not any(u != t and _dominates(u, t) for u in b)]
     keep += [t for t in b if t not in in_a and not any(_dominates(u, t) for u in a)]
     return keep
 
 
-def conjoin(a: list[Trans], b: list[Trans]) -> list[Trans]:
-    """The product ``a (x) b`` (contradictory cubes dropped), pruned."""
+def conjoin(a: list[Trans], b: list[Trans], work: Work | None = None) -> list[Trans]:
+    """The product ``a (x) b`` (contradictory cubes dropped), pruned.
+
+    ``work`` (optional) is charged the ``|a| |b|`` products before they are formed, then the
+    comparisons of the pruning: a product too large for the budget is never built.
+    """
+    if work is not None:
+        work.charge(len(a) * len(b))
     out = []
     for p1, n1, e1 in a:
         for p2, n2, e2 in b:
             p, n = p1 | p2, n1 | n2
             if p & n == 0:
                 out.append((p, n, e1 | e2))
-    return prune(out)
+    return prune(out, work)
 
 
 def to_core(f: Formula) -> Formula:
@@ -145,11 +159,13 @@ def _gf_arg(f: Formula) -> Formula | None:
     return None
 
 
-def prune_marked(ts: list[MarkedTrans]) -> list[MarkedTrans]:
+def prune_marked(ts: list[MarkedTrans], work: Work | None = None) -> list[MarkedTrans]:
     """:func:`prune` for marked transitions: a dominator must carry at least the same mark."""
     uniq = sorted(set(ts), key=lambda t: (_bits(t[0]) + _bits(t[1]) + _bits(t[2]) - t[3], t))
     kept: list[MarkedTrans] = []
     for t in uniq:
+        if work is not None:
+            work.charge(len(kept) + 1)
         p, n, e, m = t
         for kp, kn, ke, km in kept:
             if kp & ~p == 0 and kn & ~n == 0 and ke & ~e == 0 and km >= m:
@@ -179,7 +195,8 @@ def _evaluate(root: Formula, memo: dict, deps, compute):
 
 
 class _Builder:
-    def __init__(self, aps: tuple[str, ...]) -> None:
+    def __init__(self, aps: tuple[str, ...], work: Work | None = None) -> None:
+        self.work = work
         self.bit = {a: 1 << i for i, a in enumerate(aps)}
         self.index: dict[Formula, int] = {}
         self.states: list[Formula] = []
@@ -210,13 +227,16 @@ class _Builder:
             out = []
         elif op == "and":
             a, b = (self.bar_memo[x] for x in f.args)
+            if self.work is not None:
+                self.work.charge(len(a) * len(b))
             out = [x | y for x in a for y in b]
         elif op == "or":
             a, b = (self.bar_memo[x] for x in f.args)
-            return [e for _, _, e in prune_union([(0, 0, e) for e in a], [(0, 0, e) for e in b])]
+            both = prune_union([(0, 0, e) for e in a], [(0, 0, e) for e in b], self.work)
+            return [e for _, _, e in both]
         else:
             out = [self.state(f)]
-        return [e for _, _, e in prune([(0, 0, e) for e in out])]
+        return [e for _, _, e in prune([(0, 0, e) for e in out], self.work)]
 
     def delta(self, f: Formula) -> list[Trans]:
         """Gastin-Oddoux's ``delta(f)`` (unmarked), see the module docstring."""
@@ -232,6 +252,7 @@ class _Builder:
     def _delta(self, f: Formula) -> list[Trans]:
         op = f.op
         d = self.memo
+        w = self.work
         if op == "true":
             out = [(0, 0, 0)]
         elif op == "false":
@@ -241,21 +262,21 @@ class _Builder:
         elif op == "not":
             out = [(0, self.bit[f.args[0].name], 0)]
         elif op == "and":
-            out = conjoin(d[f.args[0]], d[f.args[1]])
+            out = conjoin(d[f.args[0]], d[f.args[1]], w)
         elif op == "or":
-            out = prune_union(d[f.args[0]], d[f.args[1]])
+            out = prune_union(d[f.args[0]], d[f.args[1]], w)
         elif op == "X":
             out = [(0, 0, e) for e in self.bar(f.args[0])]
         elif op == "U":
             a, b = f.args
-            loop = conjoin(d[a], [(0, 0, self.state(f))])
-            out = prune(d[b] + loop)
+            loop = conjoin(d[a], [(0, 0, self.state(f))], w)
+            out = prune(d[b] + loop, w)
         elif op == "R":
             a, b = f.args
             if _gf_arg(f) is not None:  # as a conjunct, G F psi just keeps its state alive
                 out = [(0, 0, self.state(f))]
             else:
-                out = conjoin(d[b], prune(d[a] + [(0, 0, self.state(f))]))
+                out = conjoin(d[b], prune(d[a] + [(0, 0, self.state(f))], w), w)
         else:
             raise ValueError(f"operator {op!r} not in the core fragment")
         return out
@@ -266,21 +287,29 @@ class _Builder:
         psi = _gf_arg(f)
         if psi is not None:
             good = [(p, n, e | me, 1) for p, n, e in self.delta(psi)]
-            return prune_marked(good + [(0, 0, me, 0)])
+            return prune_marked(good + [(0, 0, me, 0)], self.work)
         marked = f.op == "U"
         return [(p, n, e, int(marked and not e & me)) for p, n, e in self.delta(f)]
 
 
-def build_vwaa(f: Formula, aps: tuple[str, ...] | None = None) -> VWAA:
-    """The VWAA of the NNF formula ``f`` (reachable states only)."""
+def build_vwaa(f: Formula, aps: tuple[str, ...] | None = None, max_work: int | None = None) -> VWAA:
+    """The VWAA of the NNF formula ``f`` (reachable states only).
+
+    ``max_work`` bounds the transition products and dominance checks (the transition lists
+    of one state can be exponential in the formula: ``G ((a_1 -> F b_1) & ... )`` has
+    ``3^n``); past it :class:`~secmarl.errors.TranslationBudgetError` (stage ``vwaa``).  The
+    active planning budget's clock is read on the way (:mod:`secmarl.ltl.work`).
+    """
     core = to_core(f)
     if aps is None:
         aps = tuple(sorted(core.aps))
-    b = _Builder(aps)
+    work = Work("vwaa", max_work, "very weak alternating automaton's construction")
+    b = _Builder(aps, work)
     initial = b.bar(core)
     deltas: list[list[MarkedTrans]] = []
     i = 0
     while i < len(b.states):  # states discovered while computing deltas
+        work.size = len(b.states)
         deltas.append(b.state_delta(b.states[i]))
         i += 1
     final = 0

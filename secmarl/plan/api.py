@@ -13,6 +13,7 @@ optimum:
 
 The options travel as one :class:`~secmarl.plan.options.PlanOptions`; the run itself is
 :func:`secmarl.plan.solve.solve`, the diagnosis of a missing plan :mod:`secmarl.plan.diagnosis`.
+``opacity=theta`` returns a randomised secure plan instead (:mod:`secmarl.plan.opacity`).
 
 Examples
 --------
@@ -29,17 +30,22 @@ Examples
 
 from __future__ import annotations
 
+import numbers
 import time
 from collections.abc import Sequence
 from dataclasses import replace
+from types import SimpleNamespace
+from typing import TYPE_CHECKING
 
 from secmarl.abstraction.wts import WTS
-from secmarl.errors import NoPlanError
-from secmarl.plan.diagnosis import diagnose_problem
-from secmarl.plan.inputs import Problem, as_scenario_or_none, resolve
+from secmarl.errors import ArgumentTypeError, InputError
+from secmarl.plan.deterministic import plan_or_raise
+from secmarl.plan.inputs import as_scenario_or_none, resolve
 from secmarl.plan.options import PlanOptions
 from secmarl.plan.result import Plan
-from secmarl.plan.solve import NoLasso, solve
+
+if TYPE_CHECKING:
+    from secmarl.plan.opacity import OpacityPlan
 
 __all__ = ["plan"]
 
@@ -58,7 +64,8 @@ def plan(
     ltl: str | None = None,
     crossing: str = "synchronous",
     kernel: str = "auto",
-) -> Plan:
+    opacity: float | None = None,
+) -> Plan | OpacityPlan:
     """The optimal secure plan of a scenario (Algorithm 1).
 
     Parameters
@@ -92,33 +99,62 @@ def plan(
     crossing : {"synchronous", "any-order"}
         ``synchronous`` (default): Definition 7, all agents switch at one instant.
         ``any-order``: the plan is secure for every order in which the agents of a step cross
-        (Type-B on every intermediate global state; copies that cross with the real agents
-        match every intermediate observation); optimal among such plans.  Fast algorithm,
-        ``objective="lasso"`` only.
+        (every fine run, the agents that have not crossed yet or already have waiting, is
+        Type-A/B secure: :mod:`secmarl.security.crossing`); optimal among such plans.  Fast
+        algorithm, ``objective="lasso"`` only.
     ltl : str, optional
-        The task formula (default: the scenario's ``task.ltl``); needed for ``task-safe``
-        without a scenario.
+        The task formula, replacing the scenario's ``task.ltl`` (the default): the plan is
+        made for this formula, and a missing plan is diagnosed against it.  Checked like
+        ``task.ltl``: a syntax error is an :class:`~secmarl.errors.LTLSyntaxError` and an
+        agent index outside ``1..M`` an :class:`~secmarl.errors.InputError`, both naming
+        ``ltl``; a proposition no region carries is false everywhere (as with
+        ``task.allow_unknown = true``).  With an explicit ``automaton`` the search uses the
+        automaton and ``ltl`` (the same task) gives the invariants of ``copies``; without a
+        scenario it stands in for the automaton.
     kernel : {"auto", "compiled", "python"}
         The fast algorithm's search kernel: ``compiled`` (C++, built by ``pip install``;
         :mod:`secmarl.plan.kernel_compiled`), ``python`` (the reference kernel) or ``auto``
         (default:
         compiled where it is built and supports the case, else Python).  Both return the same
         plan; ``crossing="any-order"`` and ``objective="run"`` search in Python.
+    opacity : float, optional
+        ``theta`` in ``(0, 1)``: instead of the deterministic plan, return the randomised
+        secure plan of :func:`secmarl.plan.opacity.opacity_plan` (issue 21, docs/opacity.md):
+        a mixture of lassos, each secure and satisfying the task as a ``Plan`` is, such that
+        an intruder who knows the mixture never has a posterior above ``theta`` that an agent
+        is in a secret region now, with the least expected cost ``J`` of the class searched.
+        The deterministic plan is computed first (with this call's ``kernel``, ``diagnose``
+        and ``ltl``; a missing one raises as without ``opacity``).  Only with the default
+        ``algorithm``, ``objective``, ``copies`` and ``crossing``; other values of these are
+        an :class:`~secmarl.errors.InputError` naming them.  Default ``None``: the
+        deterministic plan, as before.
 
     Returns
     -------
     Plan
+        Without ``opacity``.
+    OpacityPlan
+        With ``opacity`` (:class:`secmarl.plan.opacity.OpacityPlan`: ``runs`` with exact
+        probabilities, ``max_posterior``, the expected ``cost``; ``mixture_document`` writes
+        it with region names).
 
     Raises
     ------
     NoPlanError
         No secure satisfying lasso exists; ``stage`` names what emptied the search and
-        ``diagnosis`` (with ``diagnose=True``) which requirement fails and why.
+        ``diagnosis`` (with ``diagnose=True``) which requirement fails and why.  With
+        ``opacity``, also when no mixture of the class searched meets ``theta`` (stage
+        ``"opacity"``; the message names the smallest feasible theta).
     InputError
-        Unknown security, algorithm or objective, beta outside [0, 1].
+        Unknown security, algorithm or objective, beta outside [0, 1], a bad ``ltl``,
+        ``opacity`` outside ``(0, 1)`` or with an option it does not support; an
+        :class:`~secmarl.errors.ArgumentTypeError` (also a ``TypeError``) for an argument of
+        the wrong type (``wts``, ``automaton``, ``beta``, ``opacity``, ...), naming it.
     """
     t0 = time.perf_counter()
     scenario = as_scenario_or_none(scenario)
+    if ltl is not None:
+        _check_formula(ltl)
     options = PlanOptions(
         security=security,
         algorithm=algorithm,
@@ -130,37 +166,85 @@ def plan(
         ltl=ltl,
         diagnose=diagnose,
     ).with_defaults(scenario)
-    problem = resolve(scenario, wts, automaton)
-    res = solve(problem, options, t0)
-    if isinstance(res, NoLasso):
-        raise _no_plan(problem, options, res)
-    return res
+    theta = None if opacity is None else _check_opacity(opacity, options)  # before any work
+    problem = resolve(scenario, wts, automaton, ltl)
+    if ltl is not None:
+        _check_propositions(ltl, problem.wts)
+        if scenario is not None and ltl != scenario.task.ltl:
+            # the scenario's own WTSs (cached QPs) with the formula as its task, so that the
+            # diagnosis of a missing plan reads this formula
+            task = replace(scenario.task, ltl=ltl)
+            problem = replace(problem, scenario=replace(scenario, task=task))
+    if theta is None:
+        return plan_or_raise(problem, options, t0)
+    from secmarl.plan.opacity import opacity_plan  # the LP (scipy) loads where it runs
 
-
-def _no_plan(problem: Problem, options: PlanOptions, res: NoLasso) -> NoPlanError:
-    """The error for a missing plan, with the diagnosis by relaxation when asked for."""
-    security = options.security
-    if not options.diagnose:
-        return NoPlanError(f"{res.message} (security {security})", stage=res.stage)
-    automaton = res.automaton
-    if hasattr(automaton, "to_buchi"):
-        automaton = automaton.to_buchi()
-    d = diagnose_problem(replace(problem, automaton=automaton), options)
-    if not d.failing and (options.crossing != "synchronous" or res.copy_masks):
-        d = _option_diagnosis(d, options.crossing, options.copies if res.copy_masks else None)
-    return NoPlanError(
-        f"{d.summary} (security {security}; search: {res.message})", stage=res.stage, diagnosis=d
+    return opacity_plan(
+        problem.scenario,
+        theta,
+        security=options.security,
+        wts=problem.wts,
+        automaton=problem.automaton,
+        beta=options.beta,
+        deterministic=plan_or_raise(problem, options, t0),
     )
 
 
-def _option_diagnosis(d, crossing: str, copies: str | None):
-    """The diagnosis when only a beyond-the-paper option (crossing, copies) has no plan."""
-    options = [f"crossing={crossing!r}"] if crossing != "synchronous" else []
-    options += [f"copies={copies!r}"] if copies is not None else []
-    summary = (
-        f"{' and '.join(options)} makes the task infeasible (a plan exists with security "
-        f"{d.security} under the paper's synchronous crossings and Definition 5's copies)"
-    )
-    details = (*d.details, summary)
-    failing = "crossing" if crossing != "synchronous" else "copies"
-    return replace(d, failing=failing, summary=summary, details=details)
+def _check_formula(ltl: object) -> None:
+    """``ltl`` parses (:class:`~secmarl.errors.LTLSyntaxError` naming the argument)."""
+    from secmarl.ltl import parse
+
+    if not isinstance(ltl, str):
+        raise ArgumentTypeError(
+            f"must be an LTL formula (a str) or None, not {type(ltl).__name__}", field="ltl"
+        )
+    parse(ltl, field="ltl")
+
+
+def _check_propositions(ltl: str, wts: Sequence[WTS]) -> None:
+    """Agent indices of ``ltl`` within ``1..M`` (propositions of absent labels are false)."""
+    from secmarl.scenario import task_problems
+
+    regions = [
+        SimpleNamespace(labels=frozenset().union(*(w.labels[q] for w in wts)))
+        for q in range(wts[0].n_states)
+    ]
+    for problem in task_problems(ltl, regions, len(wts), allow_unknown=True):
+        raise InputError(problem.message, field="ltl")
+
+
+#: The options of :func:`plan` the randomised planner supports, with the one value it supports.
+_OPACITY_OPTIONS = (
+    ("algorithm", "fast"),
+    ("objective", "lasso"),
+    ("copies", "paper"),
+    ("crossing", "synchronous"),
+)
+
+
+def _check_opacity(opacity: object, options: PlanOptions) -> float:
+    """``opacity`` as a float in ``(0, 1)``; the options it cannot be combined with refused."""
+    if isinstance(opacity, bool) or not isinstance(opacity, numbers.Real):
+        raise ArgumentTypeError(
+            f"must be a number in (0, 1) or None, not {type(opacity).__name__}",
+            field="opacity",
+        )
+    if not (0 < opacity < 1):  # also False for NaN
+        raise InputError(
+            f"must be in (0, 1) (the bound on the intruder's posterior), not {opacity!r}",
+            field="opacity",
+        )
+    options.check()
+    refused = [
+        f"{name}={getattr(options, name)!r}"
+        for name, value in _OPACITY_OPTIONS
+        if getattr(options, name) != value
+    ]
+    if refused:
+        raise InputError(
+            f"the randomised planner does not support {', '.join(refused)} (it searches "
+            "mixtures of the fast planner's lassos under Definition 5's copies and synchronous "
+            "crossings, docs/opacity.md); drop them or drop opacity",
+            field="opacity",
+        )
+    return float(opacity)

@@ -116,11 +116,11 @@ def solve_fast(
     millions of live dictionary keys the collector's passes would dominate the run time.
     ``copy_masks`` (per agent, regions a copy may visit) restricts the copies
     (``copies="task-safe"``, :mod:`secmarl.security.credible`); ``crossing="any-order"`` searches
-    the robust steps only (:mod:`secmarl.plan.any_order`).  ``kernel``: ``"python"`` (the
-    reference search of :mod:`secmarl.plan.kernel_python`), else the C++ search of
-    :mod:`secmarl.plan.kernel_compiled` wherever it is built and supports the model
-    (:func:`secmarl.plan.kernel_compiled.unsupported`), Python elsewhere; both
-    give the same plan.  ``bound``: ``"cycle"`` (default: the A* bound carries each agent's
+    the plans secure for every crossing order (:mod:`secmarl.plan.any_order`, its own search).
+    ``kernel``: ``"python"`` (the reference search of :mod:`secmarl.plan.kernel_python`), else
+    the C++ search of :mod:`secmarl.plan.kernel_compiled` wherever it is built and supports the
+    model (:func:`secmarl.plan.kernel_compiled.unsupported`), Python elsewhere; both give the
+    same plan.  ``bound``: ``"cycle"`` (default: the A* bound carries each agent's
     cheapest accepting closed walk as a terminal cost, :mod:`secmarl.plan.bounds`) or ``"plain"``
     (the bound before issue 17: distances to acceptance only, for benchmarks and tests); both
     give the same optimum.
@@ -202,6 +202,8 @@ def _solve(
 
 def _search(model: _Model, init: list[tuple], beta: float, kernel: str) -> _Found:
     """The prefix search with the kernel ``kernel`` (see :func:`solve_fast`)."""
+    if isinstance(model, RobustModel):  # crossing="any-order": its own nodes and searches
+        return model.search(init, beta)
     if kernel != "python" and kernel_compiled.unsupported(model) is None:
         return kernel_compiled.search(model, init, beta)
     return search_python(model, init, beta)

@@ -3,11 +3,14 @@
 :func:`evaluate` restricts the secure product (real lasso, copies if given, the task's automaton)
 to the runs that project onto the given lasso and returns the cost of its cheapest accepting
 lasso (Algorithm 1 on the restricted product), so a hand-written or published plan (the paper's)
-can be scored exactly as the planner scores its own.
+can be scored exactly as the planner scores its own.  An active budget
+(:mod:`secmarl.util.budget`, ``secmarl plan --evaluate --max-states/--timeout``) bounds the
+restricted product's states and the time of its searches.
 """
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import math
 from collections.abc import Sequence
@@ -20,6 +23,7 @@ from secmarl.plan.inputs import as_scenario_or_none, resolve
 from secmarl.plan.options import PlanOptions
 from secmarl.plan.result import Evaluation, PlanStats, make_plan, run_costs
 from secmarl.security.type_b import is_type_b
+from secmarl.util.budget import current as current_budget
 
 __all__ = ["evaluate"]
 
@@ -94,18 +98,18 @@ def evaluate(
     graph, init = _restricted_product(wts, automaton, seq, nxt, type_a, copies)
     acc = [v for v in graph.nodes if v[2] in automaton.accepting]
     best = (math.inf, None, None, math.inf, math.inf)
+    pdist, pparent = _dijkstra(graph, init, "evaluate: prefix search")  # once for all
     for a in acc:
-        try:
-            pc, ppath = nx.multi_source_dijkstra(graph, init, target=a)
-        except nx.NetworkXNoPath:
+        if a not in pdist or a[0] < k:  # a prefix position is on no cycle
             continue
-        dist, paths = nx.single_source_dijkstra(graph, a)
+        pc = pdist[a]
+        dist, parent = _dijkstra(graph, [a], "evaluate: cycle search")
         for pred in graph.predecessors(a):
             if pred in dist:
                 sc = dist[pred] + graph.edges[pred, a]["weight"]
                 j = beta * pc + (1.0 - beta) * sc
                 if j < best[0]:
-                    best = (j, ppath[:-1], paths[pred], pc, sc)
+                    best = (j, _path(pparent, a)[:-1], _path(parent, pred), pc, sc)
     if best[1] is None:
         if not init:
             why = "no initial product state (no initial copy for Type-A, or the first letter)"
@@ -129,10 +133,42 @@ def evaluate(
     return Evaluation(True, cost=j, prefix_cost=pc, suffix_cost=sc, laps=laps, plan=pl)
 
 
+def _dijkstra(graph, sources, stage: str):
+    """Distances and parents from ``sources`` (networkx's multi-source Dijkstra, same order
+    and ties, but ``O(n)`` parents instead of a path per node), under the active budget."""
+    budget = current_budget()
+    adj, dist, seen, parent = graph.adj, {}, {}, {}
+    fringe, tick = [], itertools.count()
+    for v in sources:
+        seen[v], parent[v] = 0, None
+        heapq.heappush(fringe, (0, next(tick), v))
+    while fringe:
+        d, _, v = heapq.heappop(fringe)
+        if v in dist:
+            continue
+        dist[v] = d
+        if budget is not None:
+            budget.check(stage, len(dist))
+        for u, e in adj[v].items():
+            du = d + e["weight"]
+            if u not in dist and (u not in seen or du < seen[u]):
+                seen[u], parent[u] = du, v
+                heapq.heappush(fringe, (du, next(tick), u))
+    return dist, parent
+
+
+def _path(parent, v) -> list:
+    out = [v]
+    while parent[out[-1]] is not None:
+        out.append(parent[out[-1]])
+    return out[::-1]
+
+
 def _restricted_product(wts, automaton, seq, nxt, type_a, copies):
     """Product of the given real lasso (positions), copies and the NBA, as a networkx graph."""
     M = len(wts)
     letter = letter_of(wts, automaton.aps)
+    budget = current_budget()
 
     def copy_options(pos):
         if not type_a:
@@ -150,9 +186,16 @@ def _restricted_product(wts, automaton, seq, nxt, type_a, copies):
                     and not (w.secret[c] and w.secret[q[i]])
                 ]
             )
+        if budget is not None:  # before the product is built
+            budget.check("evaluate: copy states", math.prod(map(len, per_agent)))
         return list(itertools.product(*per_agent))
 
-    options = [copy_options(p) for p in range(len(seq))]
+    options, total = [], 0
+    for p in range(len(seq)):
+        options.append(copy_options(p))
+        total += len(options[-1])
+        if budget is not None:
+            budget.check("evaluate: restricted product", total)
 
     def copy_ok(c, c2) -> bool:
         return c is None or all(wts[i].has_transition(c[i], c2[i]) for i in range(M))
@@ -180,6 +223,8 @@ def _restricted_product(wts, automaton, seq, nxt, type_a, copies):
     stack = list(init)
     graph.add_nodes_from(init)
     while stack:
+        if budget is not None:
+            budget.check("evaluate: restricted product", graph.number_of_nodes())
         pos, c, s = stack.pop()
         p2 = nxt[pos]
         wgt = float(sum(w.weight(a, b) for w, a, b in zip(wts, seq[pos], seq[p2], strict=True)))

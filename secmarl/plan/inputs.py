@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from secmarl.abstraction.wts import WTS
-from secmarl.errors import InputError
-from secmarl.plan.task_automaton import task_automaton
+from secmarl.errors import ArgumentTypeError, InputError
+from secmarl.ltl import BuchiAutomaton
+from secmarl.plan.task_automaton import ProductAutomaton, task_automaton
 
 if TYPE_CHECKING:
     from secmarl.scenario import Scenario
@@ -48,14 +49,35 @@ def as_scenario_or_none(scenario: Scenario | str | os.PathLike | None) -> Scenar
     return as_scenario(scenario)
 
 
-def resolve(scenario: Scenario | None, wts: Sequence[WTS] | None, automaton) -> Problem:
+def resolve(
+    scenario: Scenario | None, wts: Sequence[WTS] | None, automaton, ltl: str | None = None
+) -> Problem:
     """The inputs of a planning run with every default filled in from the scenario.
 
     ``wts`` defaults to :func:`secmarl.abstraction.build_wts` (its QPs are counted),
-    ``automaton`` to the task automaton of ``task.ltl`` (:func:`secmarl.plan.task_automaton.
-    task_automaton`: per-class automata with their product on the fly when the formula splits
-    into conjuncts over disjoint propositions, else one).
+    ``automaton`` to the task automaton of ``ltl`` if given, else of ``task.ltl``
+    (:func:`secmarl.plan.task_automaton.task_automaton`: per-class automata with their product
+    on the fly when the formula splits into conjuncts over disjoint propositions, else one).
+
+    Raises
+    ------
+    ArgumentTypeError
+        ``wts`` is not a sequence of :class:`~secmarl.abstraction.wts.WTS`, ``automaton`` not
+        an automaton (the field names the argument).
+    InputError
+        ``wts`` empty or inconsistent (state counts, one per agent of the scenario), an input
+        missing without a scenario to take it from, a transition weight out of range.
     """
+    if wts is not None:
+        wts = _check_wts(wts, scenario)
+    if automaton is not None:
+        _check_automaton(automaton)
+    if scenario is None and (wts is None or (automaton is None and ltl is None)):
+        missing = "wts" if wts is None else "automaton"
+        raise InputError(
+            "give a scenario, or wts and an automaton (or ltl) to plan without one",
+            field=missing,
+        )
     seconds = {"qp": 0.0, "ltl": 0.0}
     qps = 0
     if wts is None:
@@ -71,10 +93,53 @@ def resolve(scenario: Scenario | None, wts: Sequence[WTS] | None, automaton) -> 
             qps = sum(per_key.values())
     if automaton is None:
         t = time.perf_counter()
-        automaton = task_automaton(scenario.task.ltl)
+        automaton = task_automaton(scenario.task.ltl if ltl is None else ltl)
         seconds["ltl"] = time.perf_counter() - t
     _check_weights(wts)
     return Problem(scenario, tuple(wts), automaton, qps, seconds)
+
+
+def _check_wts(wts, scenario) -> tuple[WTS, ...]:
+    """``wts`` as a tuple after the checks of :func:`resolve`."""
+    if isinstance(wts, str | bytes) or not isinstance(wts, Sequence):
+        raise ArgumentTypeError(
+            f"expected a sequence of WTS (one per agent), got {type(wts).__name__}", field="wts"
+        )
+    wts = tuple(wts)
+    if not wts:
+        raise InputError("needs one WTS per agent, got an empty sequence", field="wts")
+    for k, w in enumerate(wts):
+        if not isinstance(w, WTS):
+            raise ArgumentTypeError(
+                f"wts[{k}] has type {type(w).__name__}, not WTS "
+                "(secmarl.abstraction.build_wts makes them)",
+                field="wts",
+            )
+    sizes = {w.n_states for w in wts}
+    if len(sizes) != 1 or 0 in sizes:
+        raise InputError(
+            "every agent's WTS needs the same, non-empty list of states, got "
+            f"{', '.join(str(w.n_states) for w in wts)} states",
+            field="wts",
+        )
+    if scenario is not None and (
+        len(wts) != len(scenario.agents) or wts[0].n_states != len(scenario.regions)
+    ):
+        raise InputError(
+            f"{len(wts)} WTS with {wts[0].n_states} states do not fit the scenario "
+            f"({len(scenario.agents)} agents, {len(scenario.regions)} regions)",
+            field="wts",
+        )
+    return wts
+
+
+def _check_automaton(automaton) -> None:
+    if not isinstance(automaton, BuchiAutomaton | ProductAutomaton):
+        raise ArgumentTypeError(
+            f"expected a BuchiAutomaton (secmarl.ltl.translate makes one), got "
+            f"{type(automaton).__name__}",
+            field="automaton",
+        )
 
 
 #: Largest transition weight: any sum of up to 1e200 of them stays a finite float.

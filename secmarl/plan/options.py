@@ -19,11 +19,11 @@ secmarl.errors.InputError: security: must be one of none, A, B, AB, not 'C'
 
 from __future__ import annotations
 
-import math
+import numbers
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
-from secmarl.errors import InputError
+from secmarl.errors import ArgumentTypeError, InputError
 from secmarl.security.credible import COPY_MODES
 from secmarl.security.crossing import CROSSINGS
 from secmarl.security.twin import SECURITY_KINDS
@@ -31,16 +31,44 @@ from secmarl.security.twin import SECURITY_KINDS
 if TYPE_CHECKING:
     from secmarl.scenario import Scenario
 
-__all__ = ["PlanOptions", "ALGORITHMS", "OBJECTIVES", "KERNELS"]
+__all__ = ["PlanOptions", "ALGORITHMS", "OBJECTIVES", "KERNELS", "check_beta"]
 
 ALGORITHMS = ("fast", "paper")
 OBJECTIVES = ("lasso", "run")
 KERNELS = ("auto", "compiled", "python")
 
 
+def _short(value: object) -> str:
+    """``repr`` of a value for messages, cut short."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 def _one_of(value: object, allowed: tuple[str, ...], field: str) -> None:
+    if not isinstance(value, str):  # also keeps arrays out of the `in` below
+        raise ArgumentTypeError(
+            f"must be one of {', '.join(allowed)} (a str), not {type(value).__name__} "
+            f"{_short(value)}",
+            field=field,
+        )
     if value not in allowed:
         raise InputError(f"must be one of {', '.join(allowed)}, not {value!r}", field=field)
+
+
+def check_beta(beta: object) -> float:
+    """``beta`` as a float: a real number (not a bool, not a string) in ``[0, 1]``.
+
+    :class:`~secmarl.errors.ArgumentTypeError` for a wrong type, else
+    :class:`~secmarl.errors.InputError` outside ``[0, 1]`` (NaN included); compared before any
+    conversion, so a huge integer is refused rather than overflowing.
+    """
+    if isinstance(beta, bool) or not isinstance(beta, numbers.Real):
+        raise ArgumentTypeError(
+            f"must be a number in [0, 1], not {type(beta).__name__} {_short(beta)}", field="beta"
+        )
+    if not (0 <= beta <= 1):  # also False for NaN
+        raise InputError(f"must be in [0, 1], not {_short(beta)}", field="beta")
+    return float(beta)
 
 
 @dataclass(frozen=True)
@@ -74,7 +102,7 @@ class PlanOptions:
             if scenario is None:
                 raise InputError("give a scenario or an explicit beta", field="beta")
             beta = scenario.task.beta
-        return replace(self, security=security, beta=float(beta))
+        return replace(self, security=security, beta=check_beta(beta))
 
     @property
     def type_a(self) -> bool:
@@ -91,14 +119,23 @@ class PlanOptions:
         _one_of(self.objective, OBJECTIVES, "objective")
         _one_of(self.security, SECURITY_KINDS, "security")
         _one_of(self.algorithm, ALGORITHMS, "algorithm")
-        beta = self.beta
-        if beta is None or not (0.0 <= beta <= 1.0) or math.isnan(beta):
-            raise InputError(f"must be in [0, 1], not {beta}", field="beta")
+        if self.beta is None:
+            raise InputError("must be in [0, 1], not None", field="beta")
+        check_beta(self.beta)
 
     def check(self) -> None:
         """Every check of a planning run (:class:`~secmarl.errors.InputError` naming the field),
         in the order :func:`secmarl.plan.plan` has always applied them."""
         self.check_args()
+        if not isinstance(self.diagnose, bool):
+            raise ArgumentTypeError(
+                f"must be True or False, not {type(self.diagnose).__name__}", field="diagnose"
+            )
+        if self.ltl is not None and not isinstance(self.ltl, str):
+            raise ArgumentTypeError(
+                f"must be an LTL formula (a str) or None, not {type(self.ltl).__name__}",
+                field="ltl",
+            )
         if self.objective == "run" and self.algorithm != "fast":
             raise InputError("objective 'run' needs the fast algorithm", field="algorithm")
         _one_of(self.crossing, CROSSINGS, "crossing")

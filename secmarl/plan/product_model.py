@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from secmarl.abstraction.wts import WTS
 from secmarl.ltl.labels import global_letter, split_proposition
 from secmarl.plan.bounds import Relaxation, cheapest_closed_walk, cycle_shares
+from secmarl.util.budget import check_time
 
 __all__: list[str] = []  # private to secmarl.plan
 
@@ -33,6 +34,46 @@ def _bits(mask: int) -> list[int]:
         mask >>= 1
         k += 1
     return out
+
+
+#: Bytes per entry of the dense distance tables (a list slot and, once finite, a float object).
+_TABLE_ENTRY_BYTES = 32
+
+
+def _check_table_memory(M: int, p: int) -> None:
+    """Refuse up front distance tables (``p x p`` per agent) above the memory budget.
+
+    Without this, a scenario with 10^5 regions fills the machine's memory before any budget
+    (``--timeout``, ``--max-states``) is consulted (issue 26).
+    """
+    from secmarl.errors import BudgetExceededError
+    from secmarl.scenario.limits import MEMORY_BUDGET
+
+    need = M * p * p * _TABLE_ENTRY_BYTES
+    if need > MEMORY_BUDGET:
+        raise BudgetExceededError(
+            f"product (distance tables): {p} regions need {M} x {p}^2 shortest distances "
+            f"(about {need / 1024**3:.3g} GiB), above the memory budget "
+            f"{MEMORY_BUDGET / 1024**3:g} GiB: the fast planner's A* bounds cannot be built "
+            "for this many regions",
+            stage="product (distance tables)",
+        )
+
+
+#: Largest terminal cost of the cycle bound; beyond it sums of bounds could overflow.
+_TERMINAL_LIMIT = 1e300
+
+
+def _terminal_factor(beta: float | None, walks: Sequence[dict[int, float] | None]) -> float | None:
+    """``(1 - beta) / beta``, the cycle bound's factor on the closed walks, or None (the plain
+    bound: the same optimum) when ``beta`` is 0, 1 or unset, or so small (a subnormal
+    ``beta``) that the terminal costs would overflow to ``inf`` and prune every accepting
+    state (issue 26)."""
+    if beta is None or not 0.0 < beta < 1.0:
+        return None
+    k = (1.0 - beta) / beta
+    big = max((v for c in walks if c is not None for v in c.values() if v < _INF), default=0.0)
+    return k if k * big * max(1, len(walks)) <= _TERMINAL_LIMIT else None
 
 
 class _Model:
@@ -56,15 +97,21 @@ class _Model:
         self.cinit = []
         for i, w in enumerate(wts):
             obs, sec = self.obs[i], w.secret
+            # copies of r: the regions observed alike, only the non-secret ones when r is
+            # secret; one mask per observation (linear in p, not p^2; issue 26)
+            same: dict[int, int] = {}
+            public: dict[int, int] = {}
+            for c in range(p):
+                same[obs[c]] = same.get(obs[c], 0) | (1 << c)
+                if not sec[c]:
+                    public[obs[c]] = public.get(obs[c], 0) | (1 << c)
             self.allowed.append(
-                [
-                    sum(1 << c for c in range(p) if obs[c] == obs[r] and not (sec[c] and sec[r]))
-                    for r in range(p)
-                ]
+                [public.get(obs[r], 0) if sec[r] else same[obs[r]] for r in range(p)]
             )
             self.csucc.append([sum(1 << t for t, _ in w.successors(c)) for c in range(p)])
             self.cinit.append(sum(1 << c for c in w.initial))
         # lower bounds: per-agent shortest distances and cheapest closed walk through a region
+        _check_table_memory(M, p)
         self.dist = []
         self.min_cycle = []
         for i in range(M):
@@ -74,6 +121,7 @@ class _Model:
                 for t, w in self.succ[i][r]:
                     d[r][t] = min(d[r][t], w)
             for k in range(p):
+                check_time("product (distance tables)", k, "regions done")  # O(p^3) in all
                 dk = d[k]
                 for a in range(p):
                     dak = d[a][k]
@@ -138,8 +186,8 @@ class _Model:
                 Relaxation(automaton, i, w.labels, self.succ[i]) for i, w in enumerate(wts)
             ]
             self.walks = [rel.closed_walks() for rel in self._relaxation]
-            if beta is not None and 0.0 < beta < 1.0:
-                k = (1.0 - beta) / beta
+            k = _terminal_factor(beta, self.walks)
+            if k is not None:
                 # no closed walk (inf): 0, so that such accepting states are still reached
                 # and a failing search names the right stage ("suffix")
                 terminal = [

@@ -94,7 +94,7 @@ class Plan:
         formula known, or a task outside the supported fragment).  With ``copies="paper"`` the
         planner still breaks ties between copies of the same real run towards credible ones.
     crossing : {"synchronous", "any-order"}
-        ``any-order``: every step is secure for every order of the agents' crossings
+        ``any-order``: the plan is secure for every order of the agents' crossings
         (:mod:`secmarl.plan.any_order`).
     """
 

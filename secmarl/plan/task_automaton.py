@@ -50,14 +50,22 @@ from collections.abc import Sequence
 from secmarl.errors import TranslationBudgetError
 from secmarl.ltl import BuchiAutomaton, Cube, Edge, Formula, Guard, parse, translate
 from secmarl.ltl.formula import conjunction
+from secmarl.util.budget import check_time
+from secmarl.util.budget import current as current_budget
 
 __all__ = ["split_task", "task_automaton", "prune", "ProductAutomaton"]
 
 
 def _flatten(f: Formula) -> list[Formula]:
-    if f.op == "and":
-        return [g for a in f.args for g in _flatten(a)]
-    return [f]
+    """The top-level conjuncts of ``f``, left to right (iterative: any chain length)."""
+    out, stack = [], [f]
+    while stack:
+        g = stack.pop()
+        if g.op == "and":
+            stack += reversed(g.args)
+        else:
+            out.append(g)
+    return out
 
 
 def split_task(formula: Formula | str) -> list[Formula]:
@@ -151,11 +159,15 @@ def prune(aut: BuchiAutomaton) -> BuchiAutomaton:
     acc = aut.accepting
     sim = {(t, u) for t in states for u in states if t not in acc or u in acc}
     changed = True
+    steps = 0
     while changed:
         changed = False
         for t, u in sorted(sim):
             if t == u:
                 continue
+            steps += 1
+            if steps & 1023 == 0:
+                check_time("task automaton (simulation pruning)", aut.n_states)
             for k in range(len(letters)):
                 if any(all((v, w) not in sim for w in succ[u][k]) for v in succ[t][k]):
                     sim.discard((t, u))
@@ -391,7 +403,10 @@ class ProductAutomaton:
         index = {c: k for k, c in enumerate(self.initial)}
         queue = list(self.initial)
         edges: dict[tuple[int, int], list[Cube]] = {}
+        budget = current_budget()
         while queue:
+            if budget is not None:
+                budget.check("task automaton (explicit product)", len(index))
             code = queue.pop()
             comps, k = self.decode(code)
             for combo in itertools.product(*(outs[j][s] for j, s in enumerate(comps))):

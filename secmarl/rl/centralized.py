@@ -163,6 +163,9 @@ class CentralizedEnv(gymnasium.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        from secmarl.envs.checks import check_seed
+
+        seed = check_seed(seed)  # an InputError naming seed, not gymnasium's bare Error
         super().reset(seed=seed)
         if seed is not None:
             self.action_space.seed(seed)

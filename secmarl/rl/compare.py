@@ -6,7 +6,8 @@ budget): plain, with the intruder wrapper's security penalty, and inside the sec
 verifier on the same evaluation seeds, and writes into ``out``:
 
 ``comparison.md``
-    The table (rates with 95% Wilson intervals, means with 95% t intervals) and the budget.
+    The table (rates with 95% Wilson intervals, means with 95% bootstrap percentile intervals,
+    every verdict column naming its semantics) and the budget.
 ``comparison.png``
     Top left: bars of the LTL, Type-A, Type-B and detection rates with their intervals.  Top
     right: accepting automaton visits per episode over training (dashed: the evaluated value of
@@ -43,6 +44,8 @@ from secmarl.rl.compare_figure import plot_comparison
 from secmarl.rl.compare_report import comparison_markdown, format_table
 from secmarl.rl.compare_scores import aggregate_seeds, evaluate_specs
 from secmarl.rl.factory import DEFAULT_INVALID_MOVE_PENALTY, DEFAULT_REWARD, EnvConfig
+from secmarl.rl.progress import episode_progress
+from secmarl.rl.stats import MEAN_METHOD
 from secmarl.util.atomic import atomic_path
 
 __all__ = [
@@ -164,8 +167,12 @@ def compare(
     seeds
         Training seeds per learner (``seed .. seed + seeds - 1``, default 3).  With more than
         one, each learner's runs go to ``<run>/seed-<s>/`` and its table row is the mean over
-        training seeds with a 95% t interval over them (:func:`aggregate_seeds`); with one,
+        training seeds with a 95% bootstrap percentile interval over them
+        (:func:`aggregate_seeds`); with one,
         the run is ``<run>/`` and the intervals are over evaluation episodes.
+    progress_bar
+        Report every training run and every policy's evaluation with an ETA on stderr
+        (:mod:`secmarl.util.progress`; ``[k/n]`` counts the runs and policies).
     shield
         Also train ``ppo+shield`` (``ppo_shield/``): PPO without penalty inside the security
         shield (:mod:`secmarl.rl.shield`), trained and evaluated shielded.
@@ -202,8 +209,10 @@ def compare(
     learners = [("ppo", 0.0, False, "ppo"), ("ppo+sec", security_penalty, False, "ppo_sec")]
     if shield:
         learners.append(("ppo+shield", 0.0, True, "ppo_shield"))
+    n_runs, k_run = len(learners) * len(train_seeds), 0
     for name, penalty, shielded, folder in learners:
         for s in train_seeds:
+            k_run += 1
             where = out_dir / folder if seeds == 1 else out_dir / folder / f"seed-{s}"
             done = _finished_run(where, steps, s, penalty, shielded) if resume else None
             if done is not None:
@@ -223,6 +232,7 @@ def compare(
                 eval_episodes=curve_episodes,
                 hyperparameters=hyperparameters,
                 label=name,
+                progress_label=f"[{k_run}/{n_runs}] train {name} seed {s}",
             )
             runs.setdefault(name, {})[s] = result.out
             train_seconds.setdefault(name, []).append(round(result.seconds, 3))
@@ -238,7 +248,7 @@ def compare(
         episodes=episodes,
         seed=seed,
         rollout_dir=out_dir / "rollouts",
-        progress=lambda name, k, n: say(f"  {name}: episode {k}/{n}") if k == n else None,
+        progress=episode_progress([name for name, _ in specs], enabled=progress_bar),
     )
     policies = {k: scored[k] for k in ("reference", "random")}
     for name, by_seed in runs.items():
@@ -265,6 +275,11 @@ def compare(
         "train_seconds": train_seconds,
         "eval_seconds": round(time.perf_counter() - trained, 3),
         "versions": _versions(),
+        "intervals": {  # how the <key>_ci95 were computed (secmarl.rl.stats)
+            "rates": "95% Wilson",
+            "means": MEAN_METHOD,
+            "seeds": MEAN_METHOD,
+        },
     }
     cmd = command or (
         f"secmarl rl compare --scenario {scenario} --steps {steps} --episodes {episodes} "

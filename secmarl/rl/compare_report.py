@@ -2,7 +2,9 @@
 
 :func:`format_table` renders :func:`secmarl.rl.evaluate.summarize` records (or a learner's
 record over training seeds, :func:`secmarl.rl.compare_scores.aggregate_seeds`) as one Markdown
-row per policy: rates with their 95% Wilson intervals, means with their 95% t intervals.
+row per policy: rates with their 95% Wilson intervals, means with their 95% bootstrap percentile
+intervals (:mod:`secmarl.rl.stats`), every verdict column's header naming its semantics
+(finite log or infinite run; :data:`TABLE_NOTE` explains them).
 :func:`comparison_markdown` is the whole ``comparison.md`` of :func:`secmarl.rl.compare.compare`:
 the command, the budget, what the columns mean, and the table.
 
@@ -19,19 +21,22 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["format_table", "comparison_markdown"]
+__all__ = ["format_table", "comparison_markdown", "TABLE_NOTE"]
 
 _TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
-    # (json key, header, kind)
-    ("task_rate", "task (>=K laps, safe)", "rate"),
-    ("secure_task_rate", "secure task", "rate"),
-    ("laps", "verified laps", "mean"),
-    ("safety_rate", "safety part", "rate"),
-    ("ltl_rate", "LTL", "rate"),
-    ("ltl3_satisfied_rate", "LTL3 sat.", "rate"),
-    ("ltl3_violated_rate", "LTL3 viol.", "rate"),
-    ("type_a_rate", "Type-A", "rate"),
-    ("type_b_rate", "Type-B", "rate"),
+    # (json key, header, kind).  Each verdict column says in its header which semantics it
+    # uses: "finite log" = the logged samples alone (lasso loop dropped: laps of one live
+    # automaton run, LTL3); "infinite run" = the log closed as an infinite run (the lasso the
+    # policy knows, else the stutter convention: the last state repeats forever).
+    ("task_rate", "task (finite log: >=K laps, LTL3 safe)", "rate"),
+    ("secure_task_rate", "secure task (finite log)", "rate"),
+    ("laps", "verified laps (finite log)", "mean"),
+    ("safety_rate", "safety part (finite log, LTL3)", "rate"),
+    ("ltl_rate", "LTL (infinite run: lasso or stutter)", "rate"),
+    ("ltl3_satisfied_rate", "LTL3 sat. (finite log)", "rate"),
+    ("ltl3_violated_rate", "LTL3 viol. (finite log)", "rate"),
+    ("type_a_rate", "Type-A (infinite run)", "rate"),
+    ("type_b_rate", "Type-B (infinite run)", "rate"),
     ("detection_rate", "detected", "rate"),
     ("valid_rate", "valid run", "rate"),
     ("energy", "energy", "mean"),
@@ -40,6 +45,18 @@ _TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("contacts", "contacts", "mean"),
     ("invalid_moves", "inv. moves", "mean"),
     ("accepting_visits", "acc. visits", "mean"),
+)
+
+#: What the table's columns and intervals mean, printed under it by ``secmarl rl eval``.
+TABLE_NOTE = (
+    "Semantics: 'finite log' columns judge the logged samples alone (laps of one live run of "
+    "the task automaton, LTL3); 'infinite run' columns close the log as an infinite run (the "
+    "reference planner's lasso, else the stutter convention), under which a finite log of a "
+    "`G F` task fails unless its last state alone satisfies it, so LTL 0% next to task 100% is "
+    "expected for learned policies.  Intervals (95%): rates Wilson over episodes; means "
+    "bootstrap percentile over episodes (4000 resamples, inside the values' range: never "
+    "negative for counts); rows over training seeds: bootstrap percentile over the seeds.  "
+    "docs/rl.md."
 )
 
 
@@ -116,23 +133,25 @@ def comparison_markdown(
         f"(training {_train_text(budget)}, evaluation {budget.get('eval_seconds', 0):.0f} s); "
         f"versions: {', '.join(f'{k} {v}' for k, v in budget.get('versions', {}).items())}.",
         "",
-        "Task (>=K laps, safe): the verifier's finite-log score (docs/rl.md, K = 2 accepting laps "
-        "of one live run of the task automaton, safety part of the task never violated); "
-        "secure task: and Type-A/B secure on the logged prefix.  "
+        "Task (finite log: >=K laps, LTL3 safe): the verifier's finite-log score (docs/rl.md, "
+        "K = 2 accepting laps of one live run of the task automaton, safety part of the task "
+        "never violated); secure task: and Type-A/B secure on the logged prefix.  "
         + (
             f"PPO rows: mean over {len(budget['training_seeds'])} training seeds with the 95% "
-            "Student-t interval over the seeds (rates clipped to [0, 1]); reference and random "
-            "rows: intervals over evaluation episodes.  "
+            "bootstrap percentile interval over the seeds (inside the seeds' range; a rough "
+            "band with so few seeds, the per-seed values are in comparison.json); reference "
+            "and random rows: intervals over evaluation episodes.  "
             if len(budget.get("training_seeds", [0])) > 1
             else ""
         ),
         "Rates: fraction of episodes with 95% Wilson interval; other columns: mean with 95% "
-        "Student-t interval.  LTL is verified on the infinite run (lasso for the reference "
+        "bootstrap percentile interval over episodes (never outside the values' range, so never "
+        "negative for counts).  LTL is verified on the infinite run (lasso for the reference "
         "planner, stutter convention otherwise); LTL3 is the three-valued verdict of the finite "
         "log alone (a `G F` task is never satisfied by one, violated is what counts); "
-        "Type-A/B are the verifier's; detected is the intruder wrapper's online estimate; "
-        "valid run: the log is a run of the abstraction (runs that are not count as failing LTL "
-        "and both securities).  See docs/rl.md.",
+        "Type-A/B are the verifier's on the infinite run; detected is the intruder wrapper's "
+        "online estimate; valid run: the log is a run of the abstraction (runs that are not "
+        "count as failing LTL and both securities).  See docs/rl.md.",
         "",
         format_table(policies),
     ]

@@ -88,13 +88,16 @@ def aggregate_seeds(per_seed: Mapping[int, Mapping[str, Any]]) -> dict[str, Any]
     """One learner's record over training seeds from its per-seed :func:`summarize` records.
 
     Every rate and mean becomes the mean over training seeds, and ``<key>_ci95`` the 95%
-    Student-t interval over the seeds' values (rates clipped to ``[0, 1]``): the spread a new
-    training run would show, not the evaluation noise.  The pooled interval over all episodes
-    stays available as ``<key>_episodes_ci95`` for rates (Wilson), the per-seed values as
-    ``<key>_seeds``; ``per_seed`` keeps the full records.
+    bootstrap percentile interval over the seeds' values
+    (:func:`~secmarl.rl.stats.bootstrap_interval`): the spread between training runs, not the
+    evaluation noise, and inside the seeds' range, so a rate stays in ``[0, 1]`` and a count is
+    never negative (a Student-t interval over 2-3 seeds is not).  With so few seeds it is a
+    rough band, narrower than the true uncertainty: the per-seed values are kept as
+    ``<key>_seeds``.  The pooled interval over all episodes stays available as
+    ``<key>_episodes_ci95`` for rates (Wilson); ``per_seed`` keeps the full records.
     """
     from secmarl.rl.evaluate import MEAN_FIELDS, RATE_FIELDS
-    from secmarl.rl.stats import mean_interval, rate_interval
+    from secmarl.rl.stats import bootstrap_interval, rate_interval
 
     seeds = sorted(per_seed)
     recs = [per_seed[k] for k in seeds]
@@ -102,10 +105,9 @@ def aggregate_seeds(per_seed: Mapping[int, Mapping[str, Any]]) -> dict[str, Any]
     out: dict[str, Any] = {"episodes": episodes, "training_seeds": seeds}
     for key, kind in [(k, "rate") for k, _ in RATE_FIELDS] + [(k, "mean") for k, _ in MEAN_FIELDS]:
         vals = [float(r[key]) if r.get(key) is not None else math.nan for r in recs]
-        m = mean_interval(vals)
+        m = bootstrap_interval(vals)
         lo, hi = m.low, m.high
         if kind == "rate":
-            lo, hi = max(0.0, lo), min(1.0, hi)
             succ = sum(
                 round(v * int(r["episodes"]))
                 for v, r in zip(vals, recs, strict=True)

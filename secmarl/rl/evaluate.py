@@ -77,7 +77,7 @@ from typing import Any
 import numpy as np
 
 from secmarl.errors import RolloutError
-from secmarl.rl.stats import mean_interval, rate_interval
+from secmarl.rl.stats import bootstrap_interval, rate_interval
 
 __all__ = [
     "EpisodeLog",
@@ -511,7 +511,8 @@ def evaluate_policy(
 
     Rollouts go to ``rollout_dir`` as ``<policy>-<seed>.jsonl`` (a temporary folder that is
     removed afterwards when ``None``), ``<policy>`` being ``name`` or the policy's ``name``.
-    ``lasso`` as in :func:`run_episode`; ``laps`` is the threshold ``K`` of ``task``.
+    ``lasso`` as in :func:`run_episode`; ``laps`` is the threshold ``K`` of ``task``;
+    ``progress(done, episodes)`` is called before the first episode and after each.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -523,6 +524,8 @@ def evaluate_policy(
     folder.mkdir(parents=True, exist_ok=True)
     name = str(name or getattr(policy, "name", "policy")).replace("/", "_")
     scores = []
+    if progress is not None:
+        progress(0, episodes)  # the start: the ETA counts the first episode too
     try:
         for k in range(episodes):
             s = seed + k
@@ -548,7 +551,9 @@ def evaluate_policy(
 
 
 def summarize(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
-    """The JSON record of one policy: rates and means, each with a ``<key>_ci95`` interval."""
+    """The JSON record of one policy: rates and means, each with a ``<key>_ci95`` interval
+    (rates: 95% Wilson; means: 95% bootstrap percentile over the episodes, inside the values'
+    range, so never negative for counts; :mod:`secmarl.rl.stats`)."""
     n = len(scores)
     out: dict[str, Any] = {"episodes": n}
     for key, attr in RATE_FIELDS:
@@ -556,7 +561,7 @@ def summarize(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
         out[key] = r.mean
         out[f"{key}_ci95"] = r.as_list()
     for key, attr in MEAN_FIELDS:
-        m = mean_interval([float(getattr(s, attr)) for s in scores])
+        m = bootstrap_interval([float(getattr(s, attr)) for s in scores])
         out[key] = m.mean
         out[f"{key}_ci95"] = m.as_list()
     out["ltl3"] = {

@@ -130,6 +130,9 @@ class IntruderTrainingEnv(gymnasium.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset the game and the drone policy (seeded from ``seed``)."""
+        from secmarl.envs.checks import check_seed
+
+        seed = check_seed(seed)  # an InputError naming seed, not gymnasium's bare Error
         super().reset(seed=seed)
         obs, infos = self.game.reset(seed=seed, options=options)
         if hasattr(self.policy, "reset"):
@@ -144,7 +147,7 @@ class IntruderTrainingEnv(gymnasium.Env):
         drones = {a: self._obs[a] for a in self.game.drones}
         dinfos = {a: self._infos[a] for a in self.game.drones}
         actions = dict(self.policy(drones, dinfos))
-        actions[self.name] = np.asarray(action, dtype=np.int64)
+        actions[self.name] = action  # checked by the game (no cast: 0.5 is not a guess)
         obs, rewards, terms, truncs, infos = self.game.step(actions)
         self._obs, self._infos = obs, infos
         if self.name in obs:
@@ -231,9 +234,13 @@ def evaluate_intruder(
     seed: int = 1000,
     label: str | None = None,
     against: str = "",
+    progress: Any = None,
 ) -> IntruderScore:
-    """Score ``intruder`` (``"builtin"`` or an SB3 model) over ``episodes`` seeded episodes."""
+    """Score ``intruder`` (``"builtin"`` or an SB3 model) over ``episodes`` seeded episodes;
+    ``progress(done, episodes)`` is called before the first episode and after each."""
     detected, knew, dets, fas, firsts = 0, 0, [], [], []
+    if progress is not None:
+        progress(0, episodes)
     for k in range(episodes):
         obs, info = env.reset(seed=seed + k)
         done, first = False, None
@@ -253,6 +260,8 @@ def evaluate_intruder(
         dets.append(d)
         fas.append(int(sum(info.get("false_alarms", []))))
         firsts.append(first)
+        if progress is not None:
+            progress(k + 1, episodes)
     iv = rate_interval(detected, episodes)
     name = label or (intruder if isinstance(intruder, str) else "learned")
     return IntruderScore(
@@ -268,15 +277,24 @@ def evaluate_intruder(
     )
 
 
-def train_intruder(env: IntruderTrainingEnv, *, steps: int, seed: int = 0) -> Any:
-    """Train a PPO intruder (stable-baselines3, CPU, one torch thread) for ``steps`` samples."""
+def train_intruder(
+    env: IntruderTrainingEnv, *, steps: int, seed: int = 0, progress: Any = None
+) -> Any:
+    """Train a PPO intruder (stable-baselines3, CPU, one torch thread) for ``steps`` samples;
+    ``progress`` (a :class:`~secmarl.util.progress.Progress`) is moved forward per sample."""
     from secmarl.rl._deps import require_sb3
 
     if not (isinstance(steps, int) and steps > 0):
         raise InputError(f"must be a positive integer, got {steps!r}", field="steps")
     sb3 = require_sb3()
     model = sb3.PPO("MlpPolicy", env, seed=seed, n_steps=512, batch_size=128, verbose=0)
-    model.learn(total_timesteps=steps)
+    callback = None
+    if progress is not None:
+        from secmarl.rl.progress import progress_callback, training_total
+
+        progress.update(0, training_total("ppo", steps, {"n_steps": 512}))
+        callback = progress_callback(progress)
+    model.learn(total_timesteps=steps, callback=callback)
     return model
 
 
@@ -288,18 +306,34 @@ def intruder_table(
     episodes: int = 10,
     seed: int = 0,
     learned: bool = True,
+    progress: bool = False,
     **game: Any,
 ) -> list[dict[str, Any]]:
-    """Built-in vs learned intruder, per drone policy (rows of ``secmarl rl intruder``)."""
+    """Built-in vs learned intruder, per drone policy (rows of ``secmarl rl intruder``);
+    ``progress``: report each stage with an ETA on stderr (:mod:`secmarl.util.progress`)."""
+    from secmarl.util.progress import Progress
+
     rows = []
-    for name in against:
+    for k, name in enumerate(against, 1):
         env = IntruderTrainingEnv(scenario, name, **game)
         t0 = time.perf_counter()
-        builtin = evaluate_intruder(env, "builtin", episodes=episodes, against=name)
+        tag = f"[{k}/{len(against)}] against {name}:"
+        with Progress(
+            f"{tag} built-in intruder", episodes, unit="episodes", enabled=progress
+        ) as bar:
+            builtin = evaluate_intruder(
+                env, "builtin", episodes=episodes, against=name, progress=bar
+            )
         row: dict[str, Any] = {"against": name, "builtin": builtin.to_dict()}
         if learned:
-            model = train_intruder(env, steps=steps, seed=seed)
-            score = evaluate_intruder(env, model, episodes=episodes, against=name)
+            with Progress(
+                f"{tag} train PPO intruder", steps, unit="steps", enabled=progress
+            ) as bar:
+                model = train_intruder(env, steps=steps, seed=seed, progress=bar)
+            with Progress(
+                f"{tag} learned intruder", episodes, unit="episodes", enabled=progress
+            ) as bar:
+                score = evaluate_intruder(env, model, episodes=episodes, against=name, progress=bar)
             row["learned"] = {**score.to_dict(), "train_steps": steps, "seed": seed}
         row["wall_s"] = time.perf_counter() - t0
         rows.append(row)

@@ -367,6 +367,9 @@ class OptionEnv(gymnasium.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        from secmarl.envs.checks import check_seed
+
+        seed = check_seed(seed)  # an InputError naming seed, not gymnasium's bare Error
         super().reset(seed=seed)
         self._obs, self._infos = self.env.reset(seed=seed, options=options)
         self.layer.reset()

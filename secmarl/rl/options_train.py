@@ -35,6 +35,7 @@ from typing import Any
 from secmarl.errors import InputError
 from secmarl.rl._deps import require_maskable_ppo, require_torch
 from secmarl.rl.factory import EnvConfig, make_parallel_env, scenario_and_wts
+from secmarl.rl.progress import progress_callback
 from secmarl.rl.records import (
     CURVE_FIELDS,
     CURVE_SEED_OFFSET,
@@ -43,6 +44,7 @@ from secmarl.rl.records import (
     output_folder,
 )
 from secmarl.util.atomic import atomic_path
+from secmarl.util.progress import Progress
 
 __all__ = ["train_options", "OPTION_HYPERPARAMETERS", "require_maskable_ppo"]
 
@@ -95,6 +97,7 @@ def train_options(
     eval_episodes: int = 1,
     hyperparameters: dict[str, Any] | None = None,
     label: str | None = None,
+    progress_bar: bool = True,
 ) -> Any:
     """Train the option-level learner for ``steps`` environment steps (control periods).
 
@@ -118,6 +121,9 @@ def train_options(
         Overrides of :data:`OPTION_HYPERPARAMETERS`.
     label
         Name in tables (default ``options+shield`` or ``options``).
+    progress_bar
+        Report the environment steps flown, with an ETA, on stderr
+        (:mod:`secmarl.util.progress`).
 
     Returns
     -------
@@ -129,7 +135,7 @@ def train_options(
         raise InputError(f"must be >= 1, got {steps}", field="steps")
     MaskablePPO = require_maskable_ppo()  # noqa: N806 (a class)
     torch = require_torch()
-    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.utils import set_random_seed
@@ -174,9 +180,18 @@ def train_options(
                 self.next = option_env.env_steps + curve_freq
             return option_env.env_steps < steps  # the budget, exactly (not a rollout multiple)
 
+    name = label or ("options+shield" if config.shield else "options")
+    bar = Progress(f"train {name}", steps, unit="steps", enabled=progress_bar)
+    ticks = progress_callback(bar, count=lambda: option_env.env_steps)
     started = time.perf_counter()
     # the callback stops collecting at the budget; the last, partial rollout is not trained on
-    model.learn(total_timesteps=decisions + int(params["n_steps"]), callback=Curve())
+    try:
+        model.learn(
+            total_timesteps=decisions + int(params["n_steps"]),
+            callback=CallbackList([Curve(), ticks]),
+        )
+    finally:
+        bar.close()
     seconds = time.perf_counter() - started
     if curve_freq and (not rows or rows[-1]["steps"] < option_env.env_steps):
         rows.append(_curve(model, config, seed, eval_episodes, option_env.env_steps, live))
@@ -192,7 +207,7 @@ def train_options(
 
     record = {
         "format": TRAIN_FORMAT,
-        "label": label or ("options+shield" if config.shield else "options"),
+        "label": name,
         "algo": "maskable_ppo",
         "steps": int(steps),
         "env_steps": env_steps,

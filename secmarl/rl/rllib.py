@@ -72,6 +72,7 @@ def train_rllib(
     num_env_runners: int = 0,
     address: str | None = None,
     hyperparameters: Mapping[str, Any] | None = None,
+    progress_bar: bool = False,
 ) -> Path:
     """Train shared-policy multi-agent PPO until ``steps`` environment steps were sampled.
 
@@ -93,6 +94,9 @@ def train_rllib(
     hyperparameters
         Overrides for ``PPOConfig.training`` (default: batch ``min(4000, steps)``, minibatch
         ``min(128, batch)``, 10 epochs).
+    progress_bar
+        Report the sampled steps after every iteration, with an ETA, on stderr
+        (:mod:`secmarl.util.progress`).
 
     Returns
     -------
@@ -136,10 +140,15 @@ def train_rllib(
         )
         algo = algo_config.build_algo()
         sampled, iterations = 0, 0
-        while sampled < steps or iterations == 0:
-            result = algo.train()
-            iterations += 1
-            sampled = int(result.get("num_env_steps_sampled_lifetime", sampled + batch))
+        from secmarl.util.progress import Progress
+
+        with Progress("train rllib ppo", steps, unit="steps", enabled=progress_bar) as bar:
+            bar.update(0)
+            while sampled < steps or iterations == 0:
+                result = algo.train()
+                iterations += 1
+                sampled = int(result.get("num_env_steps_sampled_lifetime", sampled + batch))
+                bar.update(sampled)
         checkpoint = out_dir / "checkpoint"
         algo.save(str(checkpoint.resolve()))
         algo.stop()

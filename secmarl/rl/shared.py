@@ -29,7 +29,10 @@ drone or one shared model for all (``secmarl rl eval --policy shared:MODEL.zip``
 model's observation is the drone's plus one slot per drone.  :func:`callable_policy` loads
 ``--policy module:callable``: a class (or factory) called with the parallel environment that
 returns a policy (``actions = policy(observations, infos)``, optional ``reset(seed)``), or a
-per-drone function ``act(agent, observation) -> input``.
+per-drone function ``act(agent, observation) -> input``.  :func:`resolve_callable` checks the
+object's type and call signature before anything is called (:data:`CALLABLE_FORMS`): a
+built-in (``builtins:eval``), the standard library (``os:system``) or a signature that fits no
+form is refused with what was found.
 
 The environment's inputs are raw (the scenario's input box, ``[-3, 3]^2`` in the case study);
 a shared model trained by :func:`train_shared` acts in those units.
@@ -39,6 +42,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import sys
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -54,6 +58,8 @@ __all__ = [
     "train_shared",
     "DecentralizedSB3Policy",
     "callable_policy",
+    "resolve_callable",
+    "CALLABLE_FORMS",
     "AgentFunctionPolicy",
 ]
 
@@ -285,16 +291,75 @@ class AgentFunctionPolicy:
         }
 
 
-def callable_policy(spec: str, parallel_env: Any) -> Any:
-    """The policy of ``--policy module:callable`` (see the module docstring).
+#: What ``--policy module:callable`` may name (also in ``secmarl rl eval --help``, docs/rl.md).
+CALLABLE_FORMS = (
+    "a class defined in Python whose instances are policies (__call__(observations, infos)), "
+    "constructed as cls(env); a Python function factory(env) returning such a policy; or a "
+    "Python function act(agent, observation) returning one drone's input. Built-in functions "
+    "and the standard library are refused, as is anything else, before it is called"
+)
+
+
+def _signature(obj: Any) -> inspect.Signature | None:
+    try:
+        return inspect.signature(obj)
+    except (TypeError, ValueError):
+        return None
+
+
+def _binds(sig: inspect.Signature | None, n: int) -> bool:
+    """``sig`` takes exactly ``n`` positional arguments without defaults (and nothing else
+    required)."""
+    if sig is None:
+        return False
+    required = [
+        p
+        for p in sig.parameters.values()
+        if p.default is inspect.Parameter.empty and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+    ]
+    if len(required) != n or any(p.kind is p.KEYWORD_ONLY for p in required):
+        return False
+    try:
+        sig.bind(*range(n))
+    except TypeError:
+        return False
+    return True
+
+
+def _call_method(cls: type) -> Any:
+    """The ``__call__`` a class defines (itself or a base other than ``object``), or ``None``."""
+    for klass in cls.__mro__[:-1]:
+        if "__call__" in vars(klass):
+            return vars(klass)["__call__"]
+    return None
+
+
+def resolve_callable(spec: str) -> tuple[Any, str]:
+    """The object ``--policy module:callable`` names and its form, checked, never called.
+
+    Returns
+    -------
+    (object, form)
+        ``form`` is ``"class"`` (``cls(env)`` is the policy), ``"factory"`` (``f(env)`` returns
+        it) or ``"act"`` (``act(agent, observation) -> input``), see :data:`CALLABLE_FORMS`.
 
     Raises
     ------
     InputError
-        If the module cannot be imported, has no such attribute, or it is not callable.
+        Naming the spec and what was found: the module cannot be imported, has no such
+        attribute, belongs to the standard library, or the object is not one of the forms
+        (a built-in function, a module, a class without ``__call__``, a signature that fits
+        none).
     """
     module, _, attr = spec.partition(":")
     where = {"field": "--policy", "file": spec}
+    top = module.split(".")[0]
+    if top in sys.stdlib_module_names or top == "__main__":
+        raise InputError(
+            f"module {module!r} is part of Python's standard library, which holds no policies "
+            f"(accepted: {CALLABLE_FORMS})",
+            **where,
+        )
     try:
         obj = importlib.import_module(module)
     except ImportError as err:
@@ -303,23 +368,85 @@ def callable_policy(spec: str, parallel_env: Any) -> Any:
         if not hasattr(obj, part):
             raise InputError(f"module {module!r} has no attribute {attr!r}", **where)
         obj = getattr(obj, part)
-    if not callable(obj):
-        raise InputError(f"{spec!r} is not callable", **where)
+    found = _describe(obj)
+    if inspect.isclass(obj):
+        call = _call_method(obj)
+        if call is None:
+            raise InputError(
+                f"{found} has no __call__(observations, infos): its instances are not "
+                f"policies (accepted: {CALLABLE_FORMS})",
+                **where,
+            )
+        if not _binds(_signature(call), 3):
+            raise InputError(
+                f"{found}: its __call__{_signature(call) or '(?)'} does not take "
+                f"(observations, infos) (accepted: {CALLABLE_FORMS})",
+                **where,
+            )
+        if not _binds(_signature(obj), 1):
+            raise InputError(
+                f"{found}: its constructor {_signature(obj) or '(?)'} does not take the "
+                f"parallel environment alone (accepted: {CALLABLE_FORMS})",
+                **where,
+            )
+        return obj, "class"
+    if inspect.isfunction(obj) or (inspect.ismethod(obj) and inspect.isfunction(obj.__func__)):
+        sig = _signature(obj)
+        if _binds(sig, 2):
+            return obj, "act"
+        if _binds(sig, 1):
+            return obj, "factory"
+        raise InputError(
+            f"{found} takes {sig or '(?)'}: neither factory(env) nor act(agent, observation) "
+            f"(accepted: {CALLABLE_FORMS})",
+            **where,
+        )
+    raise InputError(f"{found} is not a policy (accepted: {CALLABLE_FORMS})", **where)
+
+
+def _describe(obj: Any) -> str:
+    """What an object is, in a few words (``builtin_function_or_method eval``)."""
+    name = getattr(obj, "__qualname__", None) or getattr(obj, "__name__", None)
+    kind = "a class" if inspect.isclass(obj) else f"a {type(obj).__name__}"
+    if inspect.isbuiltin(obj):
+        kind = "a built-in function"
+    elif inspect.ismodule(obj):
+        kind = "a module"
+    return f"{kind} {name}" if isinstance(name, str) else kind
+
+
+def callable_policy(spec: str, parallel_env: Any) -> Any:
+    """The policy of ``--policy module:callable`` (see the module docstring).
+
+    The object is checked first (:func:`resolve_callable`: its type and call signature), and
+    only a class or factory that fits is called with ``parallel_env``; what it returns must be a
+    policy, ``policy(observations, infos)``.
+
+    Raises
+    ------
+    InputError
+        If the spec names no policy (:func:`resolve_callable`), the class or factory raises, or
+        it returns something that is not a policy.
+    """
+    obj, form = resolve_callable(spec)
+    attr = spec.partition(":")[2]
+    where = {"field": "--policy", "file": spec}
     agents = tuple(parallel_env.possible_agents)
-    try:
-        params = [
-            p
-            for p in inspect.signature(obj).parameters.values()
-            if p.default is inspect.Parameter.empty
-            and p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
-        ]
-    except (TypeError, ValueError):
-        params = []
-    if len(params) == 2 and not inspect.isclass(obj):  # act(agent, observation)
+    if form == "act":
         return AgentFunctionPolicy(obj, agents, name=attr)
-    policy = obj(parallel_env)
-    if not callable(policy):
-        raise InputError(f"{spec!r}(env) returned no callable policy", **where)
+    try:
+        policy = obj(parallel_env)
+    except Exception as err:  # noqa: BLE001  the user's code: say what it raised
+        raise InputError(
+            f"{attr}(env) raised {type(err).__name__}: {str(err)[:200]}", **where
+        ) from err
+    sig = _signature(policy) if callable(policy) else None
+    if not _binds(sig, 2):
+        raise InputError(
+            f"{attr}(env) returned {_describe(policy)}, not a policy "
+            "(a callable policy(observations, infos))",
+            **where,
+        )
     if not hasattr(policy, "reset"):
         policy.reset = lambda seed=None: None  # type: ignore[attr-defined]
     if not getattr(policy, "name", None):

@@ -42,6 +42,7 @@ from secmarl.errors import InputError
 from secmarl.rl._deps import require_sb3, require_torch
 from secmarl.rl.algos import ALGOS, default_hyperparameters
 from secmarl.rl.factory import EnvConfig, make_centralized_env, make_parallel_env, scenario_and_wts
+from secmarl.rl.progress import progress_callback, training_total
 from secmarl.rl.records import (
     CURVE_FIELDS,
     CURVE_SEED_OFFSET,
@@ -50,6 +51,7 @@ from secmarl.rl.records import (
     output_folder,
 )
 from secmarl.util.atomic import atomic_path
+from secmarl.util.progress import Progress
 
 __all__ = ["TrainResult", "train", "CURVE_FIELDS", "default_hyperparameters"]
 
@@ -139,6 +141,7 @@ def train(
     hyperparameters: Mapping[str, Any] | None = None,
     label: str | None = None,
     verbose: int = 0,
+    progress_label: str | None = None,
 ) -> TrainResult:
     """Train ``algo`` for ``steps`` environment steps in the environment of ``config``.
 
@@ -155,7 +158,10 @@ def train(
     out
         Output folder (created; existing files in it are replaced).
     progress_bar
-        Show SB3's progress bar (needs ``tqdm`` and ``rich``, part of the ``rl`` extra).
+        Report the training progress with an ETA on stderr (a redrawn line on a terminal,
+        plain periodic lines otherwise; :mod:`secmarl.util.progress`, fed by an SB3 callback).
+    progress_label
+        The progress line's label (default ``train <label>``).
     checkpoint_freq
         Steps between checkpoints (default: a quarter of ``steps``).
     eval_freq
@@ -189,8 +195,6 @@ def train(
     from stable_baselines3.common.utils import set_random_seed
 
     out_dir = output_folder(out)
-    if progress_bar and not (importlib.util.find_spec("tqdm") and importlib.util.find_spec("rich")):
-        progress_bar = False
 
     if os.path.isfile(config.scenario):  # train.json must still find it from another folder
         config = config.with_(scenario=os.path.abspath(config.scenario))
@@ -232,8 +236,19 @@ def train(
                 path=out_dir / "learning_curve.csv",
             )
         )
+    name = label or (algo + ("+sec" if config.security_penalty > 0 else ""))
+    bar = Progress(
+        progress_label or f"train {name}",
+        training_total(algo, steps, params),
+        unit="steps",
+        enabled=progress_bar,
+    )
+    callbacks.append(progress_callback(bar))
     started = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=CallbackList(callbacks), progress_bar=progress_bar)
+    try:
+        model.learn(total_timesteps=steps, callback=CallbackList(callbacks))
+    finally:
+        bar.close()
     seconds = time.perf_counter() - started
     model_path = out_dir / "model.zip"
     with atomic_path(model_path, suffix=".zip") as tmp:
@@ -244,7 +259,7 @@ def train(
 
     record = {
         "format": TRAIN_FORMAT,
-        "label": label or (algo + ("+sec" if config.security_penalty > 0 else "")),
+        "label": name,
         "algo": algo,
         "steps": int(steps),
         "seed": int(seed),

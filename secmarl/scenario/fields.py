@@ -24,6 +24,7 @@ demo.toml:4: task.beta: must be a finite number with |value| <= 1e9, got 'x'
 
 from __future__ import annotations
 
+import bisect
 import math
 import re
 from collections.abc import Mapping
@@ -45,6 +46,12 @@ _RESERVED = {"U", "R", "W", "M", "V", "xor"}
 MAX_ABS = 1e9
 _MAX_TEXT = "1e9"
 
+#: Smallest extent of a region or the workspace along any axis.  The geometry's tolerances are
+#: absolute (1e-7 .. 1e-6: facets, adjacency, point location, the QP's checks), so a smaller
+#: region would be judged by tolerances of its own size: adjacencies vanish, the checks pass
+#: vacuously, Qhull fails.  Such a scenario is refused; rescale its units instead.
+MIN_EXTENT = 1e-3
+
 
 def _valid_label(label: str) -> bool:
     """Whether ``label`` reads as one proposition in Spot syntax (and in :mod:`secmarl.ltl`).
@@ -63,51 +70,82 @@ class _Abort(Exception):
 
 
 class _Context:
-    """Collects errors with best-effort line numbers."""
+    """Collects errors with best-effort line numbers.
+
+    The table headers are indexed on the first lookup (a valid file needs none), by name and
+    in line order, so finding a line costs a binary search and a scan of one table: a file of
+    10^5 tables with an error in each is reported in linear time.
+    """
 
     def __init__(self, text: str, source: str | None) -> None:
         self.source = source
-        self.lines = text.splitlines()
+        self.text = text
         self.errors: list[ScenarioError] = []
-        self._headers: list[tuple[int, str]] = []
-        head = re.compile(r"^\s*\[\[?\s*([A-Za-z0-9_.\-\"]+)\s*\]\]?")
-        for k, line in enumerate(self.lines):
-            m = head.match(line)
-            if m:
-                self._headers.append((k, m.group(1).replace('"', "")))
+        self._seen: set[tuple[str, str]] = set()
+        self._lines: list[str] | None = None
+        self._index: tuple[list[int], list[str], dict[str, list[int]]] | None = None
+
+    @property
+    def lines(self) -> list[str]:
+        if self._lines is None:
+            self._lines = self.text.splitlines()
+        return self._lines
+
+    def _headers(self) -> tuple[list[int], list[str], dict[str, list[int]]]:
+        """Header lines in order, their names, and the lines of each name."""
+        if self._index is None:
+            head = re.compile(r"^\s*\[\[?\s*([A-Za-z0-9_.\-\"]+)\s*\]\]?")
+            at: list[int] = []
+            names: list[str] = []
+            by_name: dict[str, list[int]] = {}
+            for k, line in enumerate(self.lines):
+                m = head.match(line)
+                if m:
+                    name = m.group(1).replace('"', "")
+                    at.append(k)
+                    names.append(name)
+                    by_name.setdefault(name, []).append(k)
+            self._index = (at, names, by_name)
+        return self._index
 
     def line_of(self, fld: str) -> int | None:
         tokens = [
             (m.group(1), None if m.group(2) is None else int(m.group(2)))
             for m in re.finditer(r"([A-Za-z0-9_\-]+)(?:\[(\d+)\])?", fld)
         ]
+        at, names, by_name = self._headers()
         start, stop = 0, len(self.lines)
         table = ""
         rest = tokens
         for depth, (name, idx) in enumerate(tokens):
             full = f"{table}.{name}" if table else name
-            hits = [k for k, h in self._headers if h == full and start <= k < stop]
-            if not hits:
+            lines = by_name.get(full, [])
+            lo, hi = bisect.bisect_left(lines, start), bisect.bisect_left(lines, stop)
+            if lo == hi:
                 break
-            pick = hits[idx if idx is not None and idx < len(hits) else 0]
+            pick = lines[lo + idx] if idx is not None and idx < hi - lo else lines[lo]
             start = pick
-            later = [k for k, h in self._headers if k > pick and not h.startswith(full + ".")]
-            stop = min(later) if later else len(self.lines)
+            # the table ends at the next header that is not one of its sub-tables
+            p = bisect.bisect_right(at, pick)
+            while p < len(at) and names[p].startswith(full + "."):
+                p += 1
+            stop = at[p] if p < len(at) else len(self.lines)
             table = full
             rest = tokens[depth + 1 :]
         if not rest:
             return start + 1 if table else None
         key = re.compile(rf"^\s*\"?{re.escape(rest[0][0])}\"?\s*[=.]")
         lo = start + 1 if table else 0
-        hi = stop if table else (self._headers[0][0] if self._headers else len(self.lines))
+        hi = stop if table else (at[0] if at else len(self.lines))
         for k in range(lo, hi):
             if key.match(self.lines[k]):
                 return k + 1
         return start + 1 if table else None
 
     def error(self, fld: str, message: str) -> None:
-        if any(e.field == fld and e.message == message for e in self.errors):
+        if (fld, message) in self._seen:
             return  # e.g. a shared [dynamics] value checked once per agent: report it once
+        self._seen.add((fld, message))
         self.errors.append(
             ScenarioError(message, file=self.source, line=self.line_of(fld), field=fld)
         )
@@ -174,6 +212,11 @@ def _show(v: Any) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+def _g(x: float) -> str:
+    """``x`` in short ``g`` notation, the exponent without ``+`` and zeros (``1e6``, ``2.5e-7``)."""
+    return re.sub(r"e\+?(-?)0*(\d)", r"e\1\2", f"{x:g}")
+
+
 def _number(
     ctx: _Context, v: Any, fld: str, lo: float | None = None, hi: float | None = None
 ) -> float:
@@ -182,16 +225,38 @@ def _number(
         raise ctx.fail(fld, f"must be a finite number with |value| <= {_MAX_TEXT}, got {_show(v)}")
     x = float(v)
     if (lo is not None and x < lo) or (hi is not None and x > hi):
-        raise ctx.fail(fld, f"must lie in [{lo:g}, {hi:g}], got {_show(v)}")
+        if lo is None:
+            rule = f"must be <= {_g(hi)}"
+        elif hi is None:
+            rule = f"must be >= {_g(lo)}"
+        else:
+            rule = f"must lie in [{_g(lo)}, {_g(hi)}]"
+        raise ctx.fail(fld, f"{rule}, got {_show(v)}")
     return x
 
 
-def _string_list(ctx: _Context, v: Any, fld: str) -> tuple[str, ...]:
+def _string_list(ctx: _Context, v: Any, fld: str, *, one: bool = False) -> tuple[str, ...]:
+    """A list of non-empty strings; a lone string only where the format allows it (``one``)."""
     if isinstance(v, str):
+        if not one:
+            raise ctx.fail(
+                fld,
+                f"must be a list of non-empty strings, got a string, {_show(v)} "
+                "(write it as a one-element list)",
+            )
         v = [v]
     if not isinstance(v, list) or not all(isinstance(s, str) and s for s in v):
         raise ctx.fail(fld, f"must be a list of non-empty strings, got {_show(v)}")
     return tuple(v)
+
+
+def _text(ctx: _Context, table: Mapping, fld: str) -> None:
+    """``description``: free text, so any string (also empty), but only a string."""
+    if "description" in table and not isinstance(table["description"], str):
+        ctx.error(
+            f"{fld}.description" if fld else "description",
+            f"must be a string, got {_type_name(table['description'])}",
+        )
 
 
 def _matrix(ctx: _Context, v: Any, fld: str, shape: tuple[int | None, ...]) -> np.ndarray:
@@ -262,18 +327,38 @@ def _polytope(
     try:
         if key == "vertices":
             V = _matrix(ctx, spec[key], sub, (None, dim if dim is not None else None))
+            extent = V.max(axis=0) - V.min(axis=0) if len(V) else V[:0]
+            if len(V) > V.shape[1] and np.all(extent > 0):  # else from_vertices names it
+                _check_extent(ctx, sub, extent)
             return Polytope.from_vertices(V)
         if key == "bounds":
             B = _matrix(ctx, spec[key], sub, (dim if dim is not None else None, 2))
+            if np.all(B[:, 1] > B[:, 0]):  # else from_bounds says "lo < hi"
+                _check_extent(ctx, sub, B[:, 1] - B[:, 0])
             return Polytope.from_bounds(B)
         hs = spec[key]
         if not isinstance(hs, dict) or set(hs) != {"A", "b"}:
             raise ctx.fail(sub, "must be a table {A = [[...], ...], b = [...]}")
         A = _matrix(ctx, hs["A"], f"{sub}.A", (None, dim if dim is not None else None))
         b = _matrix(ctx, hs["b"], f"{sub}.b", (A.shape[0],))
-        return Polytope.from_halfspaces(A, b)
+        poly = Polytope.from_halfspaces(A, b)
+        V = poly.vertices
+        _check_extent(ctx, sub, V.max(axis=0) - V.min(axis=0))
+        return poly
     except (ValueError, RuntimeError) as err:  # RuntimeError: scipy's QhullError
         raise ctx.fail(sub, str(err).splitlines()[0] if str(err) else type(err).__name__) from None
+
+
+def _check_extent(ctx: _Context, fld: str, extent: np.ndarray) -> None:
+    """Refuse a polytope thinner than :data:`MIN_EXTENT` along an axis (absolute tolerances)."""
+    k = int(np.argmin(extent))
+    if not extent[k] >= MIN_EXTENT:
+        raise ctx.fail(
+            fld,
+            f"too small: it extends {_g(float(extent[k]))} along axis {k + 1}, below "
+            f"{_g(MIN_EXTENT)} (the geometry's tolerances are absolute, about 1e-6); "
+            "rescale the units so that every region is at least that wide",
+        )
 
 
 def _get(ctx: _Context, table: Mapping, key: str, fld: str):

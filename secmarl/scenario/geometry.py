@@ -58,7 +58,13 @@ def _geometry_key(spec: Mapping) -> str:
 
 def _check_partition(ctx, data, partition: Partition, regions) -> None:
     raw = data["regions"]
-    for issue in partition.issues():
+    try:
+        issues = partition.issues()
+    except (ValueError, RuntimeError) as err:  # RuntimeError: scipy's QhullError
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        ctx.error("regions", f"the partition cannot be checked (degenerate geometry): {first}")
+        return
+    for issue in issues:
         if issue.kind == "gap":
             hole = _find_gap_point(partition)
             where = (

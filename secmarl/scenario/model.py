@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -183,12 +184,13 @@ class Scenario:
     #: SHA-256 (hex) of the file's bytes as read, ``None`` for text given in memory.
     sha256: str | None = field(default=None, repr=False, compare=False)
 
+    @cached_property
+    def _region_indices(self) -> dict[str, int]:
+        return {r.name: i for i, r in enumerate(self.regions)}
+
     def region_index(self, name: str) -> int:
-        """Index of region ``name`` (``KeyError`` if unknown)."""
-        for i, r in enumerate(self.regions):
-            if r.name == name:
-                return i
-        raise KeyError(name)
+        """Index of region ``name`` (``KeyError`` if unknown); a dict lookup."""
+        return self._region_indices[name]
 
     @property
     def region_names(self) -> tuple[str, ...]:

@@ -17,6 +17,7 @@ from secmarl.ltl.labels import is_agent_suffixed
 from secmarl.scenario.fields import (
     _Abort,
     _Context,
+    _g,
     _get,
     _number,
     _polytope,
@@ -24,6 +25,7 @@ from secmarl.scenario.fields import (
     _string,
     _string_list,
     _table,
+    _text,
     _unknown,
     _valid_label,
 )
@@ -97,6 +99,7 @@ _DYN = {"A", "B", "b", "u_min", "u_max"}
 
 def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     _unknown(ctx, data, "", _TOP)
+    _text(ctx, data, "")
     fmt = data.get("format")
     if fmt != FORMAT:
         ctx.error(
@@ -134,7 +137,7 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     dim = workspace.dim if workspace is not None else None
 
     regions = _parse_regions(ctx, data, geometric, dim)
-    names = [r.name for r in regions] if regions is not None else None
+    names = {r.name for r in regions} if regions is not None else None
     task = _parse_task(ctx, data)
     control = _parse_control(ctx, data)
     transitions = _parse_transitions(ctx, data.get("transitions", []), "transitions", names)
@@ -148,7 +151,7 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     if geometric and agents is not None and not ctx.errors:
         check_dynamics_limits(ctx, data["agents"], agents, control, dim)
     if task is not None and regions is not None and agents is not None:
-        check_task(ctx, task, regions, agents, ctx.line_of("task.ltl"))
+        check_task(ctx, task, regions, agents)
 
     partition = None
     if (
@@ -187,6 +190,7 @@ def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
         fld = f"regions[{i}]"
         try:
             _unknown(ctx, spec, fld, _REGION)
+            _text(ctx, spec, fld)
             name = _string(ctx, _get(ctx, spec, "name", f"{fld}.name"), f"{fld}.name")
             if name in seen:
                 raise ctx.fail(f"{fld}.name", f"duplicate region name {name!r}")
@@ -239,6 +243,7 @@ def _parse_task(ctx, data) -> Task | None:
         )
         if "task" not in data:
             raise ctx.fail("task", "a [task] table with 'ltl' is required")
+        _text(ctx, t, "task")
         ltl = _string(ctx, _get(ctx, t, "ltl", "task.ltl"), "task.ltl")
         security = t.get("security", "none")
         if not isinstance(security, str) or security not in SECURITY_KINDS:
@@ -280,18 +285,20 @@ def _parse_control(ctx, data) -> Control | None:
                 f"must lie in (0, 1) with 1 <= round(crossing * "
                 f"steps) <= steps - 1, got {crossing}",
             )
-        gamma = _number(ctx, v["gamma"], "control.gamma", hi=MAX_GAMMA)
-        if gamma <= 0:
-            raise ctx.fail("control.gamma", f"must be > 0, got {gamma}")
+        gamma = _number(ctx, v["gamma"], "control.gamma")
+        if not 0 < gamma <= MAX_GAMMA:
+            raise ctx.fail("control.gamma", f"must lie in (0, {_g(MAX_GAMMA)}], got {_g(gamma)}")
         if gamma * horizon / steps > 1.0:
             raise ctx.fail(
                 "control.gamma",
                 f"gamma * dt = {gamma * horizon / steps:.3g} must "
                 "be <= 1 for the discrete-time CBF (raise steps or lower gamma)",
             )
-        epsilon = _number(ctx, v["epsilon"], "control.epsilon", hi=MAX_GAMMA)
-        if epsilon < 0:
-            raise ctx.fail("control.epsilon", f"must be >= 0, got {epsilon}")
+        epsilon = _number(ctx, v["epsilon"], "control.epsilon")
+        if not 0 <= epsilon <= MAX_GAMMA:
+            raise ctx.fail(
+                "control.epsilon", f"must lie in [0, {_g(MAX_GAMMA)}], got {_g(epsilon)}"
+            )
         weight = v["weight"]
         if not isinstance(weight, str) or weight not in WEIGHT_KINDS:
             raise ctx.fail("control.weight", f"must be one of {WEIGHT_KINDS}, got {_show(weight)}")
@@ -311,7 +318,7 @@ def _parse_transitions(ctx, raw, fld, names) -> tuple[TransitionSpec, ...] | Non
         try:
             _unknown(ctx, spec, f, {"from", "to", "weight"})
             src = _string(ctx, _get(ctx, spec, "from", f"{f}.from"), f"{f}.from")
-            targets = _string_list(ctx, _get(ctx, spec, "to", f"{f}.to"), f"{f}.to")
+            targets = _string_list(ctx, _get(ctx, spec, "to", f"{f}.to"), f"{f}.to", one=True)
             weight = None
             if "weight" in spec:
                 weight = _number(ctx, spec["weight"], f"{f}.weight")
@@ -340,7 +347,7 @@ def _parse_agents(ctx, data, geometric, dim, regions, shared_transitions) -> tup
     if not isinstance(raw, list) or not raw or not all(isinstance(a, dict) for a in raw):
         ctx.error("agents", "needs at least one [[agents]] table")
         return None
-    names = [r.name for r in regions] if regions is not None else None
+    names = {r.name for r in regions} if regions is not None else None
     dyn: dict = {}
     if geometric:
         try:
@@ -354,6 +361,7 @@ def _parse_agents(ctx, data, geometric, dim, regions, shared_transitions) -> tup
         fld = f"agents[{i}]"
         try:
             _unknown(ctx, spec, fld, _AGENT)
+            _text(ctx, spec, fld)
             name = _string(ctx, _get(ctx, spec, "name", f"{fld}.name"), f"{fld}.name")
             if name in seen:
                 raise ctx.fail(f"{fld}.name", f"duplicate agent name {name!r}")

@@ -125,9 +125,15 @@ def unknown_propositions(ltl: str, regions) -> tuple[str, ...]:
     return tuple(sorted(ap for ap in parse(ltl).aps if split_proposition(ap)[0] not in known))
 
 
-def check_task(ctx, task, regions, agents, text_line: int | None) -> None:
-    """Record the problems of ``task.ltl`` in ``ctx`` (line of the formula line hit)."""
-    for p in task_problems(task.ltl, regions, len(agents), allow_unknown=task.allow_unknown):
+def check_task(ctx, task, regions, agents, text_line: int | None = None) -> None:
+    """Record the problems of ``task.ltl`` in ``ctx`` (line of the formula line hit).
+
+    ``text_line`` is the line of ``task.ltl`` (default: looked up only when there is a problem).
+    """
+    problems = task_problems(task.ltl, regions, len(agents), allow_unknown=task.allow_unknown)
+    if problems and text_line is None:
+        text_line = ctx.line_of("task.ltl")
+    for p in problems:
         _, k = caret(task.ltl, p.offset)
         line = text_line
         if line is not None:

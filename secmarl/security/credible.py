@@ -46,42 +46,52 @@ COPY_MODES = ("paper", "task-safe")
 _SAFE_OPS = frozenset({"true", "false", "ap", "not", "and", "or", "X", "G", "R", "W"})
 
 
+_MAX_CLAUSES = 10_000  # a larger CNF (exponential in nested | of &) is outside the fragment
+
+
 def _conjuncts(f):
+    """The conjuncts of ``f`` (``G`` distributed over ``&``), left to right; iterative."""
     from secmarl.ltl.formula import always
 
-    if f.op == "and":
-        for a in f.args:
-            yield from _conjuncts(a)
-    elif f.op == "G" and f.args[0].op == "and":
-        for a in f.args[0].args:
-            yield from _conjuncts(always(a))
-    else:
-        yield f
+    stack = [f]
+    while stack:
+        g = stack.pop()
+        if g.op == "and":
+            stack += reversed(g.args)
+        elif g.op == "G" and g.args[0].op == "and":
+            stack += [always(a) for a in reversed(g.args[0].args)]
+        else:
+            yield g
 
 
 def _ops(f) -> set[str]:
-    out = {f.op}
-    for a in f.args:
-        out |= _ops(a)
-    return out
+    return {g.op for g in f.subformulas()}  # iterative
 
 
 def _cnf(f) -> list[frozenset[tuple[str, bool]]]:
     """Clauses (sets of ``(ap, positive)`` literals) of a propositional formula in NNF."""
-    if f.op == "true":
-        return []
-    if f.op == "false":
-        return [frozenset()]
-    if f.op == "ap":
-        return [frozenset({(f.name, True)})]
-    if f.op == "not":
-        return [frozenset({(f.args[0].name, False)})]
-    if f.op == "and":
-        return [c for a in f.args for c in _cnf(a)]
-    if f.op == "or":
-        parts = [_cnf(a) for a in f.args]
-        return [frozenset().union(*combo) for combo in itertools.product(*parts)]
-    raise AssertionError(f.op)  # pragma: no cover - nnf leaves no other operator
+    memo: dict[int, list[frozenset[tuple[str, bool]]]] = {}
+    for g in f.subformulas():  # children first: no recursion
+        if g.op == "true":
+            out = []
+        elif g.op == "false":
+            out = [frozenset()]
+        elif g.op == "ap":
+            out = [frozenset({(g.name, True)})]
+        elif g.op == "not":
+            out = [frozenset({(g.args[0].name, False)})]
+        elif g.op in ("and", "or"):
+            a, b = (memo[id(x)] for x in g.args)
+            if (len(a) + len(b) if g.op == "and" else len(a) * len(b)) > _MAX_CLAUSES:
+                raise InputError(
+                    f"invariant {str(f)[:60]!r} has more than {_MAX_CLAUSES} clauses",
+                    field="copies",
+                )
+            out = a + b if g.op == "and" else [x | y for x, y in itertools.product(a, b)]
+        else:  # pragma: no cover - nnf leaves no other operator
+            raise AssertionError(g.op)
+        memo[id(g)] = out
+    return memo[id(f)]
 
 
 def _clauses(text: str, n_agents: int) -> list[tuple[int, frozenset[tuple[str, bool]]]]:

@@ -55,13 +55,13 @@ def final_target(path: str | os.PathLike) -> Path:
         The target exists and is not a regular file.
     """
     p = Path(path)
-    target = Path(os.path.realpath(p)) if p.is_symlink() else p
     try:
+        target = Path(os.path.realpath(p)) if p.is_symlink() else p
         st = target.stat()
     except FileNotFoundError:
         return target
-    except OSError as err:
-        raise OutputError(f"cannot use as an output ({err.strerror})", file=str(path)) from None
+    except (OSError, ValueError) as err:
+        raise OutputError(f"cannot use as an output ({_why(err)})", file=str(path)) from None
     if stat.S_ISDIR(st.st_mode):
         raise OutputError("is a folder, not a file: give a file name", file=str(path))
     if not stat.S_ISREG(st.st_mode):
@@ -70,6 +70,10 @@ def final_target(path: str | os.PathLike) -> Path:
             file=str(path),
         )
     return target
+
+
+def _why(err: BaseException) -> str:
+    return getattr(err, "strerror", None) or str(err)
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -97,7 +101,11 @@ def check_output(
     """
     text = os.fspath(path)
     where = {"file": text, "field": field}
-    if text.endswith(("/", os.sep)) or Path(text).is_dir():
+    try:
+        is_dir = Path(text).is_dir()
+    except (OSError, ValueError) as err:  # too long for the file system, a NUL byte
+        raise OutputError(f"cannot be a file name ({_why(err)})", **where) from None
+    if text.endswith(("/", os.sep)) or is_dir:
         raise OutputError("is a folder, not a file: give a file name", **where)
     try:
         target = final_target(text)

@@ -1,0 +1,126 @@
+"""Randomised secure plans (issue 21): expected cost J against the posterior bound theta.
+
+For ``two_drones`` and ``two_drones_open``: the deterministic plan (posterior 1 where it is
+secret), then :func:`secmarl.plan.opacity.opacity_plan` for theta from 0.99 down to the
+smallest feasible theta of the searched class (:func:`secmarl.plan.opacity.smallest_theta`).
+Prints a markdown table and writes ``benchmarks/opacity.json``; CPU seconds are
+``time.process_time`` of each call (the abstraction's QPs are built once, outside).
+
+    python benchmarks/opacity.py [--laps 1 2 3] [--out benchmarks/opacity.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from secmarl.abstraction import build_wts
+from secmarl.errors import NoPlanError
+from secmarl.plan import plan
+from secmarl.plan.opacity import opacity_plan, smallest_theta
+from secmarl.scenario import load_scenario
+from secmarl.security.posterior import posterior
+
+THETAS = (0.99, 0.9, 0.8, 0.7, 0.6, 0.55, 0.5, 0.45)
+
+
+def run(name: str, laps: tuple[int, ...]) -> list[dict]:
+    scenario = load_scenario(name)
+    wts = build_wts(scenario)
+    rows = []
+    t = time.process_time()
+    det = plan(scenario, wts=wts)
+    peak = posterior(wts, [(1, (det.prefix, det.suffix))], exact=True).max_current
+    rows.append(
+        {
+            "scenario": name,
+            "theta": None,
+            "policy": "deterministic",
+            "J": det.cost,
+            "J_prefix": det.prefix_cost,
+            "J_suffix": det.suffix_cost,
+            "period": len(det.suffix),
+            "max_posterior": float(peak),
+            "runs": 1,
+            "cpu_seconds": time.process_time() - t,
+        }
+    )
+    t = time.process_time()
+    low = smallest_theta(scenario, wts=wts, laps=laps)
+    low_cpu = time.process_time() - t
+    for theta in sorted({*THETAS, low}, reverse=True):
+        if not 0 < theta < 1:
+            continue
+        t = time.process_time()
+        try:
+            op = opacity_plan(scenario, theta, wts=wts, laps=laps)
+        except NoPlanError as err:
+            rows.append(
+                {
+                    "scenario": name,
+                    "theta": theta,
+                    "policy": "none",
+                    "error": str(err),
+                    "cpu_seconds": time.process_time() - t,
+                }
+            )
+            continue
+        rows.append(
+            {
+                "scenario": name,
+                "theta": theta,
+                "policy": "mixture",
+                "J": op.cost,
+                "J_prefix": op.prefix_cost,
+                "J_suffix": op.suffix_cost,
+                "period": op.period,
+                "laps": op.laps,
+                "max_posterior": float(op.max_posterior),
+                "runs": len(op.runs),
+                "cpu_seconds": time.process_time() - t,
+            }
+        )
+    rows.append({"scenario": name, "smallest_theta": low, "cpu_seconds": low_cpu})
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--laps", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--out", default=str(Path(__file__).with_name("opacity.json")))
+    args = ap.parse_args()
+    rows = []
+    for name in ("two_drones", "two_drones_open"):
+        rows += run(name, tuple(args.laps))
+    stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+    print(
+        f"`python benchmarks/opacity.py`, {stamp}, {platform.machine()}, "
+        f"Python {platform.python_version()}, laps {args.laps}\n"
+    )
+    head = "scenario | theta | policy | J | J_prefix | J_suffix | period | max posterior | runs"
+    print(f"| {head} | CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        name, cpu = f"`{r['scenario']}`", f"{r['cpu_seconds']:.2f}"
+        if "smallest_theta" in r:
+            print(
+                f"| {name} | smallest feasible: {r['smallest_theta']:.4g} | | | | | | | | {cpu} |"
+            )
+        elif r["policy"] == "none":
+            print(f"| {name} | {r['theta']:g} | no plan | | | | | | | {cpu} |")
+        else:
+            theta = "–" if r["theta"] is None else f"{r['theta']:g}"
+            cells = [f"{r[k]:.4f}" for k in ("J", "J_prefix", "J_suffix")]
+            cells += [str(r["period"]), f"{r['max_posterior']:.4g}", str(r["runs"])]
+            print(f"| {name} | {theta} | {r['policy']} | {' | '.join(cells)} | {cpu} |")
+    Path(args.out).write_text(
+        json.dumps({"date": stamp, "laps": args.laps, "rows": rows}, indent=2)
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,544 @@
+"""Randomised secure plans against a policy-aware intruder (issue 21, docs/opacity.md).
+
+A deterministic secure plan is read with certainty by an intruder who knows it: the run is
+known, so is every secret visit.  :func:`opacity_plan` returns a *mixture of lassos*
+(:class:`OpacityPlan`): every run satisfies the task and is Type-A/B secure with its own copy
+run, exactly as a :class:`~secmarl.plan.result.Plan`, and for every agent and every observation
+prefix of positive probability the intruder's posterior that the agent is in a secret region
+now is at most ``theta`` (:func:`secmarl.security.posterior.posterior`, checked exactly on the
+result).
+
+**The class searched.**  For an observation lasso ``O`` (prefix of ``m`` steps, cycle of
+``L``) and a number of laps ``c``, ``Pi(O, c)`` is the set of finite mixtures of secure
+satisfying lassos that all show ``O``, enter their cycle at step ``m``, visit an accepting
+automaton state in every lap of ``c L`` steps, and whose distribution over the product states
+(secure state, automaton state) is the same at steps ``m + r`` and ``m + r + l c L`` for every
+``l`` (the policy is periodic with period ``c L``; a run of several laps comes with all its
+rotations, equally weighted).  These mixtures are exactly the unit flows of the layered graph
+of :mod:`secmarl.plan.opacity_lp`, so the optimum over ``Pi(O, c)`` is an LP, solved up to
+floating point.  The lassos tried are ``O_plan`` (the deterministic optimal plan's) and
+``O_pair`` (the cheapest pair of alike runs, :mod:`secmarl.plan.opacity_candidates`, weighted
+``max(theta, 1/2)``), with ``c in laps``; the result is the cheapest mixture of their union and
+``smallest_theta`` the smallest ``theta`` any of them admits (``docs/opacity.md``).
+
+**The cost.**  ``J = sum_j p_j J_j`` with ``J_j = beta J_prefix + (1 - beta) J_suffix`` at the
+mixture's common split: ``J_prefix`` the first ``m`` steps, ``J_suffix`` the cost of one
+period ``c L`` of the policy (the distribution over states repeats with that period; a run
+whose suffix spans several periods counts its suffix cost divided by their number, one shorter
+than the period its cost times their ratio).  For the deterministic plan (one run,
+``O = O_plan``, ``c = 1``) this is ``Plan.cost``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+from scipy.optimize import linprog
+
+from secmarl.abstraction.gwts import GlobalState, global_wts
+from secmarl.abstraction.wts import WTS
+from secmarl.errors import InputError, NoPlanError, PlanFormatError, SolverError
+from secmarl.ltl.lasso import accepts_lasso, evaluate_lasso
+from secmarl.plan.deterministic import plan_or_raise
+from secmarl.plan.inputs import as_scenario_or_none, resolve
+from secmarl.plan.opacity_candidates import PairGraph, observation_lasso, pair_observations
+from secmarl.plan.opacity_lp import (
+    ObservationLasso,
+    SecureModel,
+    build_layers,
+    decompose,
+    solve_flow,
+)
+from secmarl.plan.options import PlanOptions
+from secmarl.plan.result import Plan, PlanStats, lasso_costs
+from secmarl.security.posterior import posterior, posterior_nodes
+from secmarl.security.twin import SECURITY_KINDS, secure_system
+from secmarl.security.type_b import type_b_wts
+
+__all__ = [
+    "MixtureRun",
+    "OpacityPlan",
+    "opacity_plan",
+    "smallest_theta",
+    "mixture_document",
+    "read_mixture",
+    "run_plan",
+    "DEFAULT_LAPS",
+]
+
+#: Numbers of laps ``c`` of the ring tried for every observation lasso.
+DEFAULT_LAPS = (1, 2, 3, 4)
+_MARGIN = 1e-6  # relative: the weights are re-solved with theta (1 - _MARGIN), then checked exactly
+
+
+@dataclass(frozen=True)
+class MixtureRun:
+    """One run of a mixture: probability, real and copy lassos (region indices), its cost."""
+
+    probability: Fraction
+    prefix: tuple[GlobalState, ...]
+    suffix: tuple[GlobalState, ...]
+    copy_prefix: tuple[GlobalState, ...] | None
+    copy_suffix: tuple[GlobalState, ...] | None
+    cost: float
+    prefix_cost: float
+    suffix_cost: float
+
+
+@dataclass(frozen=True)
+class OpacityPlan:
+    """A randomised secure plan: a mixture of lassos with posterior at most ``theta``.
+
+    Attributes
+    ----------
+    runs : tuple of MixtureRun
+        Probabilities (exact fractions) summing to 1.
+    theta : float
+        The bound asked for; ``max_posterior`` is the largest current-state posterior reached.
+    cost, prefix_cost, suffix_cost : float
+        Expected ``J``, ``J_prefix`` and ``J_suffix`` (module docstring).
+    period : int
+        ``c L``, the period of the policy (``J_suffix`` is per ``period`` steps).
+    laps : int
+        ``c``, the laps of the ring the optimum was found with.
+    observations : ObservationLasso
+        ``O``, what the intruder sees under every run.
+    deterministic_cost : float
+        ``Plan.cost`` of the deterministic optimal plan.
+    smallest_theta : float or None
+        The smallest ``theta`` the searched class admits (when computed).
+    security, beta, agents, regions, seconds
+        As in :class:`~secmarl.plan.result.Plan`; ``seconds`` per stage (CPU).
+    """
+
+    runs: tuple[MixtureRun, ...]
+    theta: float
+    max_posterior: Fraction
+    cost: float
+    prefix_cost: float
+    suffix_cost: float
+    period: int
+    laps: int
+    observations: ObservationLasso
+    deterministic_cost: float
+    smallest_theta: float | None
+    security: str
+    beta: float
+    agents: tuple[str, ...]
+    regions: tuple[str, ...]
+    seconds: dict
+
+    @property
+    def mixture(self) -> list[tuple[Fraction, tuple]]:
+        """``[(p_j, (prefix_j, suffix_j)), ...]``, as :mod:`secmarl.security.posterior` reads it."""
+        return [(r.probability, (r.prefix, r.suffix)) for r in self.runs]
+
+
+def mixture_document(op: OpacityPlan) -> list[dict]:
+    """The mixture as JSON-ready records with region *names* (the ``secmarl.plan/1`` style)."""
+
+    def names(seq):
+        return None if seq is None else [[op.regions[i] for i in q] for q in seq]
+
+    return [
+        {
+            "probability": float(r.probability),
+            "probability_exact": f"{r.probability.numerator}/{r.probability.denominator}",
+            "prefix": names(r.prefix),
+            "suffix": names(r.suffix),
+            "copy_prefix": names(r.copy_prefix),
+            "copy_suffix": names(r.copy_suffix),
+            "cost": r.cost,
+            "prefix_cost": r.prefix_cost,
+            "suffix_cost": r.suffix_cost,
+        }
+        for r in op.runs
+    ]
+
+
+def read_mixture(records, wts: Sequence[WTS], *, field: str = "policy") -> list[tuple]:
+    """``[(p, (prefix, suffix)), ...]`` (region indices) from :func:`mixture_document` records."""
+    if not isinstance(records, list) or not records:
+        raise PlanFormatError("must be a non-empty list of runs", field=field)
+    out = []
+    for j, rec in enumerate(records):
+        where = f"{field}[{j}]"
+        if not isinstance(rec, dict):
+            raise PlanFormatError("must be an object", field=where)
+        exact = rec.get("probability_exact")
+        try:
+            p = Fraction(exact) if isinstance(exact, str) else Fraction(rec["probability"])
+        except (KeyError, TypeError, ValueError, ZeroDivisionError):
+            raise PlanFormatError("needs a probability", field=where) from None
+        run = []
+        for key in ("prefix", "suffix"):
+            seq = rec.get(key)
+            if not isinstance(seq, list) or (key == "suffix" and not seq):
+                raise PlanFormatError("must be a list of global states", field=f"{where}.{key}")
+            states = []
+            for q in seq:
+                if not isinstance(q, list) or len(q) != len(wts):
+                    raise PlanFormatError(f"one region per agent ({len(wts)})", field=where)
+                try:
+                    states.append(tuple(w.index(n) for w, n in zip(wts, q, strict=True)))
+                except (KeyError, TypeError):
+                    raise PlanFormatError(f"unknown region in {q!r}", field=where) from None
+            run.append(tuple(states))
+        out.append((p, tuple(run)))
+    if sum(p for p, _ in out) != 1 and abs(float(sum(p for p, _ in out)) - 1.0) > 1e-9:
+        raise PlanFormatError("the probabilities do not sum to 1", field=field)
+    return out
+
+
+def run_plan(op: OpacityPlan, j: int, wts: Sequence[WTS] | None = None) -> Plan:
+    """Run ``j`` of ``op`` as a :class:`~secmarl.plan.result.Plan` (one deterministic lasso).
+
+    What :func:`secmarl.trajectory.plan_trajectory`, the rollout writers and the figures take.
+    ``cost``, ``prefix_cost``, ``suffix_cost`` are the lasso's own (``J_suffix`` one lap of
+    *its* suffix, as for every ``Plan``), from ``wts`` when given, else from the run's
+    policy-period costs; ``stats`` is empty (``algorithm="opacity"``).
+    """
+    r = op.runs[j]
+    if wts is not None:
+        pc, sc = lasso_costs(wts, r.prefix, r.suffix)
+    else:
+        pc, sc = r.prefix_cost, r.suffix_cost * len(r.suffix) / op.period
+    return Plan(
+        prefix=r.prefix,
+        suffix=r.suffix,
+        copy_prefix=r.copy_prefix,
+        copy_suffix=r.copy_suffix,
+        cost=op.beta * pc + (1.0 - op.beta) * sc,
+        prefix_cost=pc,
+        suffix_cost=sc,
+        security=op.security,
+        stats=PlanStats(0, 0, 0, {}, algorithm="opacity"),
+        agents=op.agents,
+        regions=op.regions,
+        beta=op.beta,
+        run_prefix=len(r.prefix),
+        run_period=len(r.suffix),
+    )
+
+
+def _inputs(scenario, security, wts, automaton, beta):
+    sc = as_scenario_or_none(scenario)
+    if sc is None and (wts is None or automaton is None or security is None or beta is None):
+        raise InputError("without a scenario give security, wts, automaton and beta")
+    problem = resolve(sc, wts, automaton)
+    security = sc.task.security if security is None else security
+    if security not in SECURITY_KINDS:
+        raise InputError(f"security must be one of {SECURITY_KINDS}, not {security!r}")
+    beta = sc.task.beta if beta is None else float(beta)
+    if not 0.0 <= beta <= 1.0:
+        raise InputError(f"beta must be in [0, 1], not {beta!r}", field="beta")
+    return sc, problem, security, beta
+
+
+class _Search:
+    """The models, the deterministic plan and the graphs ``G(O, c)``, built once per call."""
+
+    def __init__(self, scenario, security, wts, automaton, beta, laps, deterministic=None) -> None:
+        self.seconds = {}
+        t = time.process_time()
+        self.scenario, problem, self.security, self.beta = _inputs(
+            scenario, security, wts, automaton, beta
+        )
+        self.wts, self.automaton = problem.wts, problem.automaton
+        if deterministic is None:
+            options = PlanOptions(security=self.security, beta=self.beta)
+            deterministic = plan_or_raise(problem, options.with_defaults(self.scenario))
+            self.seconds["plan"] = time.process_time() - t
+        elif not isinstance(deterministic, Plan) or (
+            deterministic.security,
+            deterministic.beta,
+        ) != (self.security, self.beta):
+            raise InputError(
+                f"must be the deterministic Plan of security {self.security} and beta "
+                f"{self.beta:g}",
+                field="deterministic",
+            )
+        else:  # planned by the caller: its own measurement
+            self.seconds["plan"] = float(deterministic.stats.seconds.get("total", 0.0))
+        self.plan = deterministic
+        t = time.process_time()
+        twin = self.security in ("A", "AB")
+        self.model = SecureModel(
+            self.wts, secure_system(self.wts, self.security), self.automaton, twin
+        )
+        g = global_wts(self.wts)
+        real = type_b_wts(g) if self.security in ("B", "AB") else g
+        self.real_model = SecureModel(self.wts, real, self.automaton, False)
+        self.pair_graph = None
+        self.seconds["system"] = time.process_time() - t
+        self.laps = tuple(laps)
+        if not self.laps or any(not isinstance(c, int) or c < 1 for c in self.laps):
+            raise InputError("laps must be positive integers", field="laps")
+        self.graphs: dict = {}
+        self.pairs: dict = {}
+        for k in ("pair", "layers", "lp"):
+            self.seconds[k] = 0.0
+
+    def lassos(self, theta: float) -> list[ObservationLasso]:
+        out = [observation_lasso(self.real_model, self.plan.prefix, self.plan.suffix)]
+        w = max(theta, 0.5)
+        if w not in self.pairs:
+            t = time.process_time()
+            if self.pair_graph is None:
+                self.pair_graph = PairGraph(self.real_model)
+            self.pairs[w] = pair_observations(self.pair_graph, w, self.beta)
+            self.seconds["pair"] += time.process_time() - t
+        if self.pairs[w] is not None and self.pairs[w][0] not in out:
+            out.append(self.pairs[w][0])
+        return out
+
+    def graph(self, o: ObservationLasso, c: int):
+        key = (o, c)
+        if key not in self.graphs:
+            t = time.process_time()
+            self.graphs[key] = build_layers(self.model, o, c)
+            self.seconds["layers"] += time.process_time() - t
+        return self.graphs[key]
+
+    def solve(self, o, c, theta):
+        t = time.process_time()
+        try:
+            return solve_flow(self.graph(o, c), self.beta, theta)
+        finally:
+            self.seconds["lp"] += time.process_time() - t
+
+    def smallest(self, observations=None) -> float:
+        best = 1.0
+        for o in self.lassos(0.5) if observations is None else observations:
+            for c in self.laps:
+                res = self.solve(o, c, None)
+                if res is not None:
+                    best = min(best, res[2])
+        return best
+
+
+def smallest_theta(
+    scenario, *, security=None, wts=None, automaton=None, beta=None, laps=DEFAULT_LAPS
+) -> float:
+    """The smallest ``theta`` the searched class admits (``1.0`` when only posterior 1 is).
+
+    The class is the one :func:`opacity_plan` searches for every ``theta <= 1/2``; the value is
+    the LP's, so :func:`opacity_plan` succeeds for every ``theta`` a little above it.
+    """
+    return _Search(scenario, security, wts, automaton, beta, laps).smallest()
+
+
+def opacity_plan(
+    scenario,
+    theta: float,
+    *,
+    security: str | None = None,
+    wts: Sequence[WTS] | None = None,
+    automaton=None,
+    beta: float | None = None,
+    laps: Sequence[int] = DEFAULT_LAPS,
+    observations: Sequence[ObservationLasso] | None = None,
+    deterministic: Plan | None = None,
+) -> OpacityPlan:
+    """The cheapest randomised secure plan of the searched class with posterior <= ``theta``.
+
+    Parameters
+    ----------
+    scenario : Scenario, path, packaged name or None
+        As for :func:`secmarl.plan.plan` (``None`` with ``security``, ``wts``, ``automaton``
+        and ``beta`` given).
+    theta : float
+        The bound on every current-state posterior, ``0 < theta < 1``.
+    security, wts, automaton, beta
+        As for :func:`secmarl.plan.plan`.
+    laps : sequence of int
+        The ring lengths ``c`` tried, in periods of the observation lasso.
+    observations : sequence of ObservationLasso, optional
+        The observation lassos ``O`` searched; default ``O_plan`` and ``O_pair`` (module
+        docstring).  Given, the class is exactly ``Pi(O, c)`` over these and ``laps``.
+    deterministic : Plan, optional
+        The deterministic optimal plan of the same inputs, if already computed (what
+        :func:`secmarl.plan.plan` passes); default: planned here.
+
+    Returns
+    -------
+    OpacityPlan
+
+    Raises
+    ------
+    NoPlanError
+        No deterministic secure plan exists (the planner's error), or no mixture of the class
+        meets ``theta`` (stage ``"opacity"``; the message gives the smallest feasible theta).
+    InputError
+        ``theta`` outside ``(0, 1)``, bad security, beta or laps.
+    """
+    if isinstance(theta, bool) or not isinstance(theta, (int, float)) or not 0.0 < theta < 1.0:
+        raise InputError(f"theta must be in (0, 1), not {theta!r}", field="theta")
+    theta = float(theta)
+    s = _Search(scenario, security, wts, automaton, beta, laps, deterministic)
+    best = None
+    for o in s.lassos(theta) if observations is None else observations:
+        for c in s.laps:
+            res = s.solve(o, c, theta)
+            if res is not None and (best is None or res[0] < best[0] - 1e-12):
+                best = (res[0], o, c, res[1])
+    if best is None:
+        low = s.smallest(observations)
+        raise NoPlanError(
+            f"no randomised secure plan of the searched class has posterior <= {theta:g}; "
+            f"the smallest feasible theta within it is {low:.6g}",
+            stage="opacity",
+        )
+    _, o, c, flow = best
+    t = time.process_time()
+    g = s.graph(o, c)
+    runs = _runs(s, g, decompose(g, flow))
+    probs = _polish(s.wts, runs, theta, s.beta, c * len(o.cycle))
+    result = _finish(s, runs, probs, theta, o, c)
+    s.seconds["decompose"] = time.process_time() - t
+    return result
+
+
+def _runs(s: _Search, g, lassos) -> list[tuple]:
+    """Node lassos -> distinct ``(prefix, suffix, copy_prefix, copy_suffix)`` of the real run."""
+    model, period = s.model, len(g.lasso.cycle)
+    seen: dict = {}
+    for _, pre_nodes, cyc_nodes in lassos:
+        xs_pre = [g.nodes[k][1] for k in pre_nodes]
+        xs_cyc = [g.nodes[k][1] for k in cyc_nodes]
+        n = len(xs_cyc)
+        d = next(
+            d
+            for d in range(period, n + 1, period)
+            if n % d == 0 and xs_cyc == xs_cyc[d:] + xs_cyc[:d]
+        )
+        xs_cyc = xs_cyc[:d]
+        real = (tuple(model.real(x) for x in xs_pre), tuple(model.real(x) for x in xs_cyc))
+        if real in seen:
+            continue
+        copy = (
+            (tuple(x[1] for x in xs_pre), tuple(x[1] for x in xs_cyc))
+            if model.twin
+            else (None, None)
+        )
+        seen[real] = (*real, *copy)
+    return list(seen.values())
+
+
+def _run_cost(wts, beta, prefix, suffix, period) -> tuple[float, float, float]:
+    pc, sc = lasso_costs(wts, prefix, suffix)
+    sc = sc * period / len(suffix)
+    return beta * pc + (1.0 - beta) * sc, pc, sc
+
+
+def _polish(wts, runs, theta, beta, period) -> list[float]:
+    """The optimal weights over the runs found, on the exact observation-prefix tree."""
+    k = len(runs)
+    costs = np.array([_run_cost(wts, beta, r[0], r[1], period)[0] for r in runs])
+    uniform = [(Fraction(1, k), (r[0], r[1])) for r in runs]
+    nodes, _, _ = posterior_nodes(wts, uniform, exact=True)
+    rows = []
+    for bound in (theta * (1.0 - _MARGIN), theta):
+        rows = []
+        for node in nodes:
+            for i, w in enumerate(wts):
+                row = np.zeros(k)
+                for j in node.runs:
+                    pre, suf = runs[j][0], runs[j][1]
+                    t = node.step
+                    q = pre[t] if t < len(pre) else suf[(t - len(pre)) % len(suf)]
+                    row[j] = float(w.secret[q[i]]) - bound
+                if row.max() > 0:
+                    rows.append(row)
+        res = linprog(
+            costs,
+            A_ub=np.array(rows) if rows else None,
+            b_ub=np.zeros(len(rows)) if rows else None,
+            A_eq=np.ones((1, k)),
+            b_eq=np.array([1.0]),
+            bounds=[(0, None)] * k,
+            method="highs",
+            options={"primal_feasibility_tolerance": 1e-10},
+        )
+        if res.status == 0:
+            break
+    else:
+        raise SolverError("the opacity weights could not be re-solved on the observation tree")
+    return [max(float(p), 0.0) for p in res.x]
+
+
+def _as_fraction(theta: float) -> Fraction:
+    """``theta`` as the decimal the user wrote (``0.6`` is ``3/5``, not the binary float)."""
+    return Fraction(repr(float(theta)))
+
+
+def _exact(wts, runs, floats, theta) -> tuple[list[Fraction], Fraction] | None:
+    """Rational weights near ``floats`` (denominators up to 10^12) meeting ``theta`` exactly."""
+    for den in (10**3, 10**6, 10**9, 10**12):
+        probs = [Fraction(p).limit_denominator(den) for p in floats]
+        total = sum(probs)
+        if total <= 0:
+            continue
+        probs = [p / total for p in probs]
+        mixture = [(p, (r[0], r[1])) for p, r in zip(probs, runs, strict=True) if p > 0]
+        peak = posterior(wts, mixture, exact=True).max_current
+        if (
+            peak <= _as_fraction(theta)
+            and max(abs(float(p) - f) for p, f in zip(probs, floats, strict=False)) < 1e-6
+        ):
+            return probs, peak
+    return None
+
+
+def _satisfies(s: _Search, prefix, cycle) -> bool:
+    """The task on one run: the formula's own semantics when known, else the automaton."""
+    if s.scenario is not None:
+        return evaluate_lasso(s.scenario.task.ltl, prefix, cycle)
+    aut = s.automaton if hasattr(s.automaton, "table") else s.automaton.to_buchi()
+    return accepts_lasso(aut, prefix, cycle)
+
+
+def _finish(s: _Search, runs, probs, theta, o, c) -> OpacityPlan:
+    period = c * len(o.cycle)
+    exact = _exact(s.wts, runs, probs, theta)
+    if exact is None:
+        raise NoPlanError(
+            f"theta {theta:g} is at the numerical boundary of the searched class (no rounding "
+            "of the LP's weights meets it exactly); try a slightly larger theta",
+            stage="opacity",
+        )
+    probs, peak = exact
+    keep = [(p, r) for p, r in zip(probs, runs, strict=True) if p > 0]
+    out = []
+    for p, r in keep:
+        letters = [s.real_model.letter(q) for q in (*r[0], *r[1])]
+        if not _satisfies(s, letters[: len(r[0])], letters[len(r[0]) :]):
+            raise SolverError("internal error: a run of the mixture violates the task")
+        j, pc, sc = _run_cost(s.wts, s.beta, r[0], r[1], period)
+        out.append(MixtureRun(p, r[0], r[1], r[2], r[3], j, pc, sc))
+    exp = [
+        sum(float(r.probability) * getattr(r, a) for r in out)
+        for a in ("cost", "prefix_cost", "suffix_cost")
+    ]
+    return OpacityPlan(
+        runs=tuple(out),
+        theta=theta,
+        max_posterior=peak,
+        cost=exp[0],
+        prefix_cost=exp[1],
+        suffix_cost=exp[2],
+        period=period,
+        laps=c,
+        observations=o,
+        deterministic_cost=s.plan.cost,
+        smallest_theta=None,
+        security=s.security,
+        beta=s.beta,
+        agents=tuple(w.agent for w in s.wts),
+        regions=tuple(s.wts[0].states),
+        seconds=dict(s.seconds),
+    )
