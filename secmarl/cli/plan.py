@@ -15,22 +15,31 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import stat
 import sys
 from pathlib import Path
 
 from secmarl.cli._args import nonnegative_int, positive_float
-from secmarl.errors import InputError, NoPlanError, OutputError, PlanFormatError
+from secmarl.cli.plan_documents import (  # re-exported: the documents' reader lives there
+    MAX_DOCUMENT_BYTES,
+    PLAN_FORMAT,
+    _evaluate_document,
+    _read_document,
+    read_lasso_document,
+)
+from secmarl.errors import InputError, NoPlanError, OutputError
 
-__all__ = ["register", "plan_document", "read_lasso_document", "PLAN_FORMAT", "EVAL_FORMAT"]
+__all__ = [
+    "register",
+    "plan_document",
+    "read_lasso_document",
+    "PLAN_FORMAT",
+    "EVAL_FORMAT",
+    "MAX_DOCUMENT_BYTES",
+]
 
-PLAN_FORMAT = "secmarl.plan/1"
 EVAL_FORMAT = "secmarl.plan-evaluation/1"
 #: Default of ``--max-states``: stops a blown-up search after a few GB instead of being killed.
 DEFAULT_MAX_STATES = 2_000_000
-#: Largest plan document ``--evaluate`` / ``--compare-with`` read (16 MiB, some 800,000 global
-#: states of two agents); larger files, and files that are not regular, are refused unread.
-MAX_DOCUMENT_BYTES = 16 * 2**20
 
 DIAGNOSIS_FORMAT = "secmarl.plan-diagnosis/1"
 
@@ -116,6 +125,15 @@ def register(subparsers) -> None:
         help="evaluate a plan document's lasso instead of planning",
     )
     p.add_argument(
+        "--split",
+        choices=("product", "stated"),
+        default="product",
+        help="with --evaluate: product (default) scores the cheapest product lasso of the run, "
+        "as the planner scores its own plans; stated scores the lasso as the document writes "
+        "it (its prefix, then one lap of its suffix). The run objective's cost (independent of "
+        "the automaton) is always printed beside it",
+    )
+    p.add_argument(
         "--max-states",
         type=nonnegative_int,
         default=DEFAULT_MAX_STATES,
@@ -159,6 +177,9 @@ def plan_document(plan, scenario_name: str) -> dict:
         "objective": plan.objective,
         "run_prefix": plan.run_prefix,
         "run_period": plan.run_period,
+        "run_cost": plan.run_cost,
+        "run_prefix_cost": plan.run_prefix_cost,
+        "run_suffix_cost": plan.run_suffix_cost,
         "copies": plan.copies,
         "credible": plan.credible,
         "crossing": plan.crossing,
@@ -172,98 +193,6 @@ def plan_document(plan, scenario_name: str) -> dict:
             "seconds": {k: float(v) for k, v in s.seconds.items()},
         },
     }
-
-
-def _states(doc: dict, key: str, wts, file: str, required: bool):
-    value = doc.get(key)
-    if value is None:
-        if required:
-            raise PlanFormatError("missing", file=file, field=key)
-        return None
-    if not isinstance(value, list) or (required and key == "suffix" and not value):
-        raise PlanFormatError(
-            "must be a non-empty list of global states"
-            if key == "suffix"
-            else "must be a list of global states",
-            file=file,
-            field=key,
-        )
-    out = []
-    for j, q in enumerate(value):
-        if not isinstance(q, list) or len(q) != len(wts):
-            raise PlanFormatError(
-                f"must list one region per agent ({len(wts)})", file=file, field=f"{key}[{j}]"
-            )
-        row = []
-        for i, name in enumerate(q):
-            if not isinstance(name, str) or name not in wts[i].states:
-                raise PlanFormatError(
-                    f"unknown region {name!r}", file=file, field=f"{key}[{j}][{i}]"
-                )
-            row.append(wts[i].index(name))
-        out.append(tuple(row))
-    return out
-
-
-def _read_document(file: str, field: str | None = None) -> bytes:
-    """The bytes of plan document ``file``: a regular file (a FIFO, device or folder is refused
-    before anything is read) of at most :data:`MAX_DOCUMENT_BYTES` bytes."""
-    try:
-        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO: no wait
-    except OSError as err:
-        raise PlanFormatError(f"cannot read: {err.strerror}", file=file, field=field) from err
-    with os.fdopen(fd, "rb") as fh:
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            raise PlanFormatError(
-                "not a regular file (a FIFO, device or folder); give a plan document",
-                file=file,
-                field=field,
-            )
-        data = fh.read(MAX_DOCUMENT_BYTES + 1)
-    if len(data) > MAX_DOCUMENT_BYTES:
-        raise PlanFormatError(
-            f"larger than {MAX_DOCUMENT_BYTES} bytes, the limit for a plan document",
-            file=file,
-            field=field,
-        )
-    return data
-
-
-def read_lasso_document(path: str | os.PathLike, wts) -> dict:
-    """Read a plan document's lasso: ``{"prefix", "suffix", "copy_prefix", "copy_suffix"}``."""
-    file = os.fspath(path)
-    try:
-        text = _read_document(file).decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise PlanFormatError(
-            f"not UTF-8 text (byte {err.start}: {err.reason})", file=file
-        ) from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise PlanFormatError(f"invalid JSON: {err.msg}", file=file, line=err.lineno) from err
-    except RecursionError:
-        raise PlanFormatError("invalid JSON: nested too deeply", file=file) from None
-    except ValueError as err:  # an integer of more than 4300 digits
-        raise PlanFormatError(f"invalid JSON: {str(err).split(';')[0]}", file=file) from None
-    if not isinstance(doc, dict):
-        raise PlanFormatError("must be a JSON object (a plan document)", file=file)
-    fmt = doc.get("format", PLAN_FORMAT)
-    if fmt != PLAN_FORMAT:
-        raise PlanFormatError(
-            f"unknown format {fmt!r}, expected {PLAN_FORMAT!r}", file=file, field="format"
-        )
-    out = {
-        "prefix": _states(doc, "prefix", wts, file, True),
-        "suffix": _states(doc, "suffix", wts, file, True),
-        "copy_prefix": _states(doc, "copy_prefix", wts, file, False),
-        "copy_suffix": _states(doc, "copy_suffix", wts, file, False),
-    }
-    if (out["copy_prefix"] is None) != (out["copy_suffix"] is None):
-        raise PlanFormatError(
-            "give both copy_prefix and copy_suffix or neither", file=file, field="copy_suffix"
-        )
-    return out
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -294,6 +223,7 @@ def _run(args: argparse.Namespace) -> int:
                 security=args.security,
                 automaton=_task_automaton(scenario),
                 objective=args.objective,
+                split=args.split,
             )
         security = args.security or scenario.task.security
         if args.json:
@@ -306,6 +236,8 @@ def _run(args: argparse.Namespace) -> int:
                 "prefix_cost": ev.prefix_cost if ev.ok else None,
                 "suffix_cost": ev.suffix_cost if ev.ok else None,
                 "laps": ev.laps if ev.ok else None,
+                "split": ev.split,
+                "run_cost": ev.run_cost if ev.ok else None,
                 "reason": ev.reason,
                 "step": ev.step,
             }
@@ -314,7 +246,13 @@ def _run(args: argparse.Namespace) -> int:
             print(
                 f"{args.evaluate}: a run of the secure product (security {security}); "
                 f"cost {ev.cost:.6g} = beta {ev.prefix_cost:.6g} + (1 - beta) "
-                f"{ev.suffix_cost:.6g} ({ev.laps} suffix lap(s) per product cycle)"
+                f"{ev.suffix_cost:.6g} ("
+                + (
+                    "the lasso as stated"
+                    if ev.split == "stated"
+                    else f"{ev.laps} suffix lap(s) per product cycle"
+                )
+                + f"); run objective {ev.run_cost:.6g} (the run at its own split)"
             )
         else:
             where = f" at step {ev.step}" if ev.step is not None else ""
@@ -466,6 +404,12 @@ def _print_plan(p, name: str) -> None:
         f"  cost {p.cost:.6g} = {p.beta:g} * {p.prefix_cost:.6g} + {1 - p.beta:g} * "
         f"{p.suffix_cost:.6g}"
     )
+    if p.objective != "run":
+        print(
+            f"  run objective {p.run_cost:.6g} = {p.beta:g} * {p.run_prefix_cost:.6g} + "
+            f"{1 - p.beta:g} * {p.run_suffix_cost:.6g} (the real run at its own split; "
+            "independent of the automaton)"
+        )
     if p.objective == "run":
         print(
             f"  objective run: the real run's own split has {p.run_prefix} prefix state(s) and"
@@ -520,22 +464,6 @@ def _write_rollout(path: str, p, scenario, name: str) -> None:
         u=tr.u,
         loop=tr.loop,
         metadata=meta,
-    )
-
-
-def _evaluate_document(scenario, path: str, wts, **kwargs):
-    """Read the lasso document ``path`` (``secmarl.plan/1``) and evaluate it on ``scenario``."""
-    from secmarl.plan import evaluate
-
-    lasso = read_lasso_document(path, wts)
-    return evaluate(
-        scenario,
-        lasso["prefix"],
-        lasso["suffix"],
-        copy_prefix=lasso["copy_prefix"],
-        copy_suffix=lasso["copy_suffix"],
-        wts=wts,
-        **kwargs,
     )
 
 

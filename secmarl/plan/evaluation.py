@@ -19,9 +19,10 @@ import networkx as nx
 
 from secmarl.abstraction.gwts import GlobalState, letter_of, observation
 from secmarl.abstraction.wts import WTS
+from secmarl.errors import InputError
 from secmarl.plan.inputs import as_scenario_or_none, resolve
 from secmarl.plan.options import PlanOptions
-from secmarl.plan.result import Evaluation, PlanStats, make_plan, run_costs
+from secmarl.plan.result import Evaluation, PlanStats, lasso_costs, make_plan, run_costs
 from secmarl.security.type_b import is_type_b
 from secmarl.util.budget import current as current_budget
 
@@ -60,6 +61,7 @@ def evaluate(
     automaton=None,
     beta: float | None = None,
     objective: str = "lasso",
+    split: str = "product",
 ) -> Evaluation:
     """Check a lasso is a run of the secure product and give its cost under the plan objective.
 
@@ -68,8 +70,17 @@ def evaluate(
     the cheapest lasso of this restricted product (Algorithm 1 on it), which may go round the
     suffix ``laps > 1`` times when the copy or the automaton needs a longer period.  With
     ``objective="run"`` the cost is instead that of the real run at its own split
-    (:func:`run_split`), whatever product lasso realises it.
+    (:func:`run_split`), whatever product lasso realises it.  ``split="stated"`` scores the
+    lasso exactly as written, ``prefix`` then one lap of ``suffix`` (after the same check that it
+    is a secure accepting run): the cost under the split a published plan states.  Whatever the
+    objective, ``Evaluation.run_cost`` is the run objective's cost.
     """
+    if split not in ("product", "stated"):
+        raise InputError(f"must be 'product' or 'stated', got {split!r}", field="split")
+    if split == "stated" and objective != "lasso":
+        raise InputError(
+            "split='stated' scores the lasso as written: use objective='lasso'", field="split"
+        )
     scenario = as_scenario_or_none(scenario)
     options = PlanOptions(security=security, beta=beta, objective=objective)
     options = options.with_defaults(scenario)
@@ -119,9 +130,13 @@ def evaluate(
         return Evaluation(False, reason=why)
     j, ppath, cpath, pc, sc = best
     laps = sum(1 for v in cpath if v[0] == cpath[0][0])
+    run_pc, run_sc, _, _ = run_costs(wts, prefix, suffix)
     if objective == "run":
-        pc, sc, _, _ = run_costs(wts, prefix, suffix)
+        pc, sc = run_pc, run_sc
         j = beta * pc + (1.0 - beta) * sc
+    elif split == "stated":
+        pc, sc = lasso_costs(wts, prefix, suffix)
+        j, laps = beta * pc + (1.0 - beta) * sc, 1
     pl = make_plan(
         wts,
         [(seq[v[0]], v[1]) for v in ppath],
@@ -130,7 +145,16 @@ def evaluate(
         beta,
         PlanStats(graph.number_of_nodes(), graph.number_of_edges(), 0, {}, "evaluate"),
     )
-    return Evaluation(True, cost=j, prefix_cost=pc, suffix_cost=sc, laps=laps, plan=pl)
+    return Evaluation(
+        True,
+        cost=j,
+        prefix_cost=pc,
+        suffix_cost=sc,
+        laps=laps,
+        plan=pl,
+        run_cost=beta * run_pc + (1.0 - beta) * run_sc,
+        split=split,
+    )
 
 
 def _dijkstra(graph, sources, stage: str):

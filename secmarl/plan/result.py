@@ -96,6 +96,12 @@ class Plan:
     crossing : {"synchronous", "any-order"}
         ``any-order``: the plan is secure for every order of the agents' crossings
         (:mod:`secmarl.plan.any_order`).
+    run_cost, run_prefix_cost, run_suffix_cost : float
+        The same real run scored by the *run objective*, independent of the automaton: at the
+        run's own split (shortest pre-period, shortest period; :func:`run_costs`).  ``cost``
+        depends on where the automaton lets the lasso start its suffix; ``run_cost`` does not,
+        so it is the number to compare across automata and with published plans
+        (docs/planning.md, "Which cost to compare").  ``run_cost <= cost`` always.
     """
 
     prefix: tuple[GlobalState, ...]
@@ -116,6 +122,9 @@ class Plan:
     copies: str = "paper"
     credible: bool | None = None
     crossing: str = "synchronous"
+    run_cost: float = math.nan
+    run_prefix_cost: float = math.nan
+    run_suffix_cost: float = math.nan
 
     def _named(self, seq) -> tuple[tuple[str, ...], ...] | None:
         if seq is None:
@@ -170,7 +179,10 @@ class Evaluation:
     ``ok`` says whether the lasso is a run of the secure product; then ``cost`` and friends are
     those of the cheapest product lasso projecting onto it (``laps`` suffix laps per product
     cycle, ``plan`` the unrolled run with its copy); otherwise ``reason`` says why not and
-    ``step`` (0-based index into ``prefix + suffix``) where, if it is one step.
+    ``step`` (0-based index into ``prefix + suffix``) where, if it is one step.  ``run_cost``:
+    the run objective's cost of the real run (automaton-independent); ``split``: ``product``
+    (the cheapest product lasso, as the planner scores its own plans) or ``stated`` (the lasso
+    as written).
     """
 
     ok: bool
@@ -181,6 +193,8 @@ class Evaluation:
     reason: str = ""
     step: int | None = None
     plan: Plan | None = None
+    run_cost: float = math.inf
+    split: str = "product"
 
 
 def lasso_costs(
@@ -235,8 +249,9 @@ def make_plan(
     type_a = security in ("A", "AB")
     copy_p = tuple(tuple(c) for _, c in prefix) if type_a else None
     copy_s = tuple(tuple(c) for _, c in suffix) if type_a else None
+    run_pc, run_sc, run_k, run_n = run_costs(wts, real_p, real_s)
     if objective == "run":
-        pc, sc, k, n = run_costs(wts, real_p, real_s)
+        pc, sc, k, n = run_pc, run_sc, run_k, run_n
     else:
         pc, sc = lasso_costs(wts, real_p, real_s)
         k, n = len(real_p), len(real_s)
@@ -258,4 +273,7 @@ def make_plan(
         run_period=n,
         copies=copies,
         credible=credible,
+        run_cost=beta * run_pc + (1.0 - beta) * run_sc,
+        run_prefix_cost=run_pc,
+        run_suffix_cost=run_sc,
     )
