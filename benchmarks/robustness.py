@@ -13,7 +13,9 @@ what an intruder sampling every 0.1 s saw) and the ``any-order`` verdict.  Polic
 * ``robust+coord``: :class:`CoordinatedPlannerPolicy` on the robust plan.
 
 Prints a table and the plans' costs (the price in J), writes ``--out`` (JSON) and ``--plot``
-(success against noise level).
+(the fraction of episodes verified ok against the noise level, every curve at its true value;
+``--replot JSON`` redraws the figure from a recorded ``--out`` file, e.g.
+``benchmarks/robustness_two_drones.json`` -> ``docs/img/robustness.png``).
 
 Usage::
 
@@ -125,27 +127,67 @@ def main(argv=None) -> int:
     return 0
 
 
-def _plot(path, results, policies) -> None:
-    from matplotlib.figure import Figure
+_NAMES = {
+    "paper": "default plan, tracking controller",
+    "paper+coord": "default plan, coordinating controller",
+    "robust": "robust plan, tracking controller",
+    "robust+coord": "robust plan, coordinating controller",
+}
+# equal rates must not hide each other: big hollow markers under small filled ones, distinct
+# line styles, all at their true values (no offsets)
+_MARKS = {
+    "paper": {"marker": "o", "ms": 11, "ls": "-", "lw": 2.6, "mfc": "none", "mew": 1.6},
+    "paper+coord": {"marker": "s", "ms": 7, "ls": "--", "lw": 1.6},
+    "robust": {"marker": "D", "ms": 12, "ls": "-", "lw": 3.0, "mfc": "none", "mew": 1.6},
+    "robust+coord": {"marker": "^", "ms": 6, "ls": ":", "lw": 1.8},
+}
 
-    fig = Figure(figsize=(6.0, 3.6))
-    ax = fig.add_subplot(1, 1, 1)
-    xs = [r["input_disturbance"] for r in results["levels"]]
-    for k, name in enumerate(policies):
-        # equal rates would hide each other: shift each policy's curve a little
-        shift = 0.012 * (k - (len(policies) - 1) / 2)
-        ys = [r[name]["ok"] / results["seeds"] + shift for r in results["levels"]]
-        ax.plot(xs, ys, "o-", label=f"{name} (J {results['costs'][name]:.1f})")
-    ax.set_xlabel("input_disturbance (process_noise = input_disturbance / 10)")
-    ax.set_ylabel(f"verifier ok ({results['seeds']} seeds;\ncurves offset by 0.012)")
-    ax.set_ylim(-0.05, 1.05)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(results["scenario"])
-    fig.tight_layout()
+
+def _plot(path, results, policies) -> None:
+    """Write :func:`figure` of ``results`` to ``path`` (PNG)."""
+    fig = figure(results, policies)
     with contextlib.suppress(FileExistsError):
         Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
+
+
+def figure(results, policies=POLICIES):
+    """The success curves: fraction of episodes the verifier accepts, per noise level."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.4, 4.4), layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    xs = [r["input_disturbance"] for r in results["levels"]]
+    colours = {"paper": "#D55E00", "paper+coord": "#E69F00", "robust": "#56B4E9"}
+    colours["robust+coord"] = "#003f73"
+    for name in policies:
+        ys = [r[name]["ok"] / results["seeds"] for r in results["levels"]]
+        cost = results["costs"][name]
+        ax.plot(
+            xs, ys, color=colours[name], label=f"{_NAMES[name]} (J = {cost:.2f})", **_MARKS[name]
+        )
+    ax.set_xlabel("input disturbance (process noise = input disturbance / 10)")
+    ax.set_ylabel("fraction of episodes verified ok")
+    ax.set_ylim(-0.04, 1.04)
+    ax.set_yticks([0, 0.25, 0.5, 0.75, 1.0])
+    ax.grid(alpha=0.3)
+    ax.legend(
+        fontsize=8,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.2),
+        ncols=2,
+        frameon=False,
+        title="robust plan: secure for every crossing order (plan --crossing any-order);\n"
+        "coordinating controller: drones that switch region in one step of the plan\n"
+        "cross only together, in one sample (else the plan's clock holds)",
+        title_fontsize=8,
+    )
+    ax.set_title(
+        f"{results['scenario']}: noisy flights the verifier accepts (LTL task, Type-A and Type-B\n"
+        f"security, synchronous verdict), {results['seeds']} seeds per level and policy",
+        fontsize=9,
+    )
+    return fig
 
 
 if __name__ == "__main__":

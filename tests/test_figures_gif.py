@@ -36,7 +36,8 @@ def test_frame_is_wide_with_a_legend_and_the_status_box_beside_the_map(rendered)
     legend_box = r._side.get_legend().get_window_extent(renderer)
     assert box.x0 > r.ax.get_window_extent(renderer).x1  # outside the map
     assert box.y1 <= legend_box.y0  # under the legend, not over it
-    assert r._text.get_text().startswith("t =   0.0 s")
+    assert r.status.startswith("t =   0.0 s")
+    assert r._clock.get_window_extent(renderer).y1 <= legend_box.y0
     from matplotlib.colors import to_hex
 
     from secmarl.plots import style
@@ -51,9 +52,9 @@ def test_demo_gif_starts_at_t0_and_is_smooth(tmp_path, monkeypatch):
     times = []
     status = Renderer._status
 
-    def spy(env):
+    def spy(env, *args):
         times.append(float(env.t))
-        return status(env)
+        return status(env, *args)
 
     monkeypatch.setattr(Renderer, "_status", staticmethod(spy))
     result = demo.run_demo(

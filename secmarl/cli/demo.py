@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 REPRODUCTION_TOL = 1e-6  # largest flown-vs-planned position error accepted without noise
-GIF_FPS = 15  # episode.gif: the default 150 frames play in 10 s
+GIF_FPS = 10  # episode.gif: 100 ms a frame, exact in GIF's 1/100 s; 131 frames play in 13.1 s
 
 
 class _Progress:
@@ -98,8 +98,15 @@ def _trajectories_png(path: Path, scenario, episode, x_copy, policy, title: str)
 
 
 def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
-    """An animated GIF with one palette for all frames (no flicker, small deltas)."""
+    """An animated GIF with one palette for all frames (no flicker, small deltas).
+
+    GIF frame durations are whole hundredths of a second, so only frame rates whose period is a
+    multiple of 10 ms play as stated (100, 50, 25, 20, 10 fps ...); others are refused.
+    """
     from PIL import Image
+
+    if fps <= 0 or 1000 % fps or (1000 // fps) % 10:
+        raise ValueError(f"a GIF cannot play at exactly {fps} fps (durations in 1/100 s)")
 
     picks = [frames[0], frames[len(frames) // 2], frames[-1]]
     palette = Image.fromarray(np.concatenate(picks, axis=0)).quantize(
@@ -113,7 +120,7 @@ def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
             tmp,
             save_all=True,
             append_images=images[1:],
-            duration=int(1000 / fps),
+            duration=1000 // fps,
             loop=0,
             optimize=False,
         )

@@ -4,7 +4,9 @@
 * :mod:`secmarl.plots.partition` -- the partition (observation fill, secret hatch, obstacle);
 * :mod:`secmarl.plots.paths` -- real and copy trajectories per agent, plan against plan;
 * :mod:`secmarl.plots.timeline` -- the security argument step by step (Defs. 5-6);
-* :mod:`secmarl.plots.rollout` -- a logged rollout with its verdict (``verify --plot``).
+* :mod:`secmarl.plots.rollout` -- a logged rollout with its verdict (``verify --plot``);
+* :mod:`secmarl.plots.labels` -- every figure ends with its ``finish``: the figure grows until
+  nothing is clipped, then movable labels take places where no text overlaps another.
 
 The names below are imported on first use (matplotlib loads only when a figure is drawn).
 A new figure is a new module here that draws with :mod:`secmarl.plots.style`.

@@ -2,13 +2,16 @@
 
 :func:`draw_partition` draws the regions on an ``Axes`` in the style of :mod:`secmarl.plots.style`:
 the intruder's observation symbol as the fill, secret regions hatched, obstacles (label
-``obs``) as a solid inset (the observation fill shows around it), and the initial regions as a
-green start marker -- so all four properties of a region show at once.  With ``agent=i`` the
+``obs``) grey all over as in the paper (its observation written in its label; every
+outline is drawn over every fill, so contacts between regions stay visible, down to a single
+point), and the initial regions as a green start marker -- so all four properties of a region
+show at once.  With ``agent=i`` the
 observations, secrets and initial regions are agent ``i``'s own (Definition 1 as extended in
 Section 3.1: ``H_i``, ``Q_S^i``, ``Q_0^i``); without it, the scenario's defaults and every agent's
 start.  Each region shows its name and its propositions (``L(q)``) away from the centroid, where
 paths start and end.  If WTSs are given, the feasible transitions are drawn as arrows between
-centroids.  Abstract scenarios are drawn as a graph with the regions on a circle.  Only
+centroids and the self-loops as small loops under the centroids, both in the legend.  Abstract
+scenarios are drawn as a graph with the regions on a circle.  Only
 ``matplotlib.figure.Figure`` is used (no pyplot), so no GUI backend is needed.
 
 Examples
@@ -37,6 +40,8 @@ __all__ = [
     "figure_of",
     "save_figure",
     "region_style",
+    "transition_handles",
+    "handler_map",
     "partition_handles",
     "region_positions",
     "observation_of",
@@ -45,7 +50,7 @@ __all__ = [
 ]
 
 OBSTACLE_LABEL = "obs"
-_OBSTACLE_INSET = 0.8  # the obstacle's solid inset: this fraction of the region, about its centroid
+_ARROW_COLOUR = "#333333"
 
 
 def observation_of(scenario: Scenario, agent: int | None = None) -> list[str]:
@@ -145,7 +150,7 @@ def draw_partition(
         Geometric 2-D or abstract scenario (others raise ``ValueError``).
     wts
         If given, feasible transitions (of ``agent``, or of any agent if ``None``) are drawn as
-        arrows between centroids.
+        arrows between centroids, self-loops as small loops under the centroid.
     agent
         Draw agent ``agent``'s observations, secrets and initial regions (default: the
         scenario's, and every agent's start).
@@ -170,8 +175,11 @@ def draw_partition(
     pos = region_positions(scenario)
     radius = 0.14
     halo = [pe.withStroke(linewidth=2.5, foreground="white")]
+    extra_handles: list = []
     for k, r in enumerate(scenario.regions):
-        ax.add_patch(_shape(scenario, k, pos, radius, facecolor=tint[obs[k]], edgecolor="none"))
+        obstacle = OBSTACLE_LABEL in r.labels
+        fill = style.OBSTACLE_COLOUR if obstacle else tint[obs[k]]  # grey all over, as the paper
+        ax.add_patch(_shape(scenario, k, pos, radius, facecolor=fill, edgecolor="none"))
         if secret[k]:
             ax.add_patch(
                 _shape(
@@ -186,24 +194,21 @@ def draw_partition(
                     alpha=0.55,
                 )
             )
-        obstacle = OBSTACLE_LABEL in r.labels
-        if obstacle:
-            inset = _OBSTACLE_INSET * (
-                np.asarray(r.polytope.vertices) - pos[k] if geometric else radius
-            )
-            if geometric:
-                from matplotlib.patches import Polygon
-
-                ax.add_patch(Polygon(pos[k] + inset, closed=True, facecolor=style.OBSTACLE_COLOUR))
-            else:
-                from matplotlib.patches import Circle
-
-                ax.add_patch(Circle(pos[k], inset, facecolor=style.OBSTACLE_COLOUR))
-        ax.add_patch(_shape(scenario, k, pos, radius, fill=False, edgecolor="black", lw=1.0))
+    for k, r in enumerate(scenario.regions):  # outlines over every fill: contacts stay visible
+        ax.add_patch(
+            _shape(scenario, k, pos, radius, fill=False, edgecolor="black", lw=1.0, zorder=1.5)
+        )
         if names:
+            obstacle = OBSTACLE_LABEL in r.labels
             props = sorted(r.labels)
             text = r.name + ("\n" + ", ".join(props) if props else "")
-            where = _label_point(r.polytope) if geometric and not obstacle else pos[k]
+            if obstacle:  # the fill is grey: say what the intruder observes here
+                text += f"\nobservation {obs[k]}"
+            where = pos[k]
+            if geometric and obstacle:  # its longer label about the centre, above its self-loop
+                where = pos[k] + np.array([0.0, 0.05 * float(np.ptp(scenario.workspace.bbox[1]))])
+            elif geometric:
+                where = _label_point(r.polytope)
             if not geometric:
                 where = pos[k] * (1.0 + 1.9 * radius)  # outside the node, away from the centre
             ax.text(
@@ -213,10 +218,10 @@ def draw_partition(
                 va="center",
                 fontsize=style.FONT_SIZE - 1,
                 weight="bold",
-                color="white" if obstacle and geometric else "black",
+                color="black",
                 linespacing=1.0,
                 zorder=6,
-                path_effects=None if obstacle and geometric else halo,
+                path_effects=halo,
             )
     if start:
         chosen = scenario.agents if agent is None else [scenario.agents[agent]]
@@ -239,11 +244,13 @@ def draw_partition(
             zorder=4.5,
         )
     if arrows and wts is not None:
-        pairs = set()
+        pairs, loops = set(), set()
         for i, w in enumerate(wts):
             if agent is None or agent == i:
                 pairs |= {(t.source, t.target) for t in w.transitions if t.source != t.target}
+                loops |= {t.source for t in w.transitions if t.source == t.target}
         extent = float(np.ptp(pos, axis=0).max()) if len(pos) > 1 else 1.0
+        arrow = {"color": _ARROW_COLOUR, "linewidth": 0.6, "alpha": 0.7, "shrinkA": 0, "shrinkB": 0}
         for s, t in sorted(pairs):
             a, b = pos[s], pos[t]
             length = max(float(np.linalg.norm(b - a)), 1e-12)
@@ -256,13 +263,17 @@ def draw_partition(
                     arrowstyle="-|>",
                     mutation_scale=8,
                     connectionstyle="arc3,rad=0.12",
-                    color="#333333",
-                    linewidth=0.6,
-                    alpha=0.7,
-                    shrinkA=0,
-                    shrinkB=0,
+                    **arrow,
                 )
             )
+        for k in sorted(loops):  # a self-loop: a small circle hanging under the centroid
+            r = (0.02 * extent) if geometric else 0.5 * radius
+            c = pos[k] + (np.array([0.0, -1.9 * r]) if geometric else pos[k] * 2.2 * radius)
+            ax.add_patch(
+                FancyArrowPatch(path=_loop_path(c, r), arrowstyle="-|>", mutation_scale=7, **arrow)
+            )
+        if legend:
+            extra_handles = transition_handles(bool(pairs), bool(loops))
     if geometric:
         lo, hi = scenario.workspace.bbox[:, 0], scenario.workspace.bbox[:, 1]
         ax.set_xlim(lo[0], hi[0])
@@ -276,7 +287,8 @@ def draw_partition(
     ax.set_aspect("equal")
     if legend:
         ax.legend(
-            handles=partition_handles(scenario, agent),
+            handles=partition_handles(scenario, agent) + extra_handles,
+            handler_map=handler_map(extra_handles),
             loc="upper left",
             bbox_to_anchor=(1.01, 1.0),
             fontsize=style.FONT_SIZE - 1,
@@ -308,7 +320,14 @@ def partition_handles(scenario: Scenario, agent: int | None = None) -> list:
             )
         )
     if any(OBSTACLE_LABEL in r.labels for r in scenario.regions):
-        handles.append(Patch(facecolor=style.OBSTACLE_COLOUR, label=f"obstacle ({OBSTACLE_LABEL})"))
+        handles.append(
+            Patch(
+                facecolor=style.OBSTACLE_COLOUR,
+                edgecolor="black",
+                lw=0.5,
+                label=f"obstacle ({OBSTACLE_LABEL})",
+            )
+        )
     handles.append(
         Line2D(
             [],
@@ -324,6 +343,52 @@ def partition_handles(scenario: Scenario, agent: int | None = None) -> list:
     return handles
 
 
+def _loop_path(centre: np.ndarray, r: float):
+    """A circle of radius ``r`` about ``centre``, open at its top right (where the arrow ends)."""
+    from matplotlib.path import Path
+
+    ang = np.radians(np.linspace(60.0, 60.0 - 300.0, 40))
+    return Path(centre + r * np.stack([np.cos(ang), np.sin(ang)], axis=1))
+
+
+def transition_handles(moves: bool = True, loops: bool = True) -> list:
+    """Legend handles of the drawn transitions: moves between regions and self-loops."""
+    from matplotlib.legend_handler import HandlerPatch
+    from matplotlib.patches import FancyArrowPatch
+
+    class _Arrow(HandlerPatch):
+        def __init__(self, rad: float) -> None:
+            super().__init__()
+            self.rad = rad
+
+        def create_artists(self, legend, orig, x0, y0, width, height, fontsize, trans):
+            y = y0 + height / 2
+            kw = {"arrowstyle": "-|>", "mutation_scale": 8, "color": _ARROW_COLOUR}
+            kw |= {"linewidth": 0.8, "transform": trans}
+            if self.rad:
+                r = 0.42 * height
+                p = FancyArrowPatch(path=_loop_path(np.array([x0 + width / 2, y]), r), **kw)
+            else:
+                p = FancyArrowPatch((x0, y), (x0 + width, y), shrinkA=0, shrinkB=0, **kw)
+            return [p]
+
+    out = []
+    if moves:
+        h = FancyArrowPatch((0, 0), (1, 0), label="transition (feasibility proven by a QP)")
+        out.append((h, _Arrow(0.0)))
+    if loops:
+        h = FancyArrowPatch((0, 0), (1, 0), label="self-loop: may stay (QP-checked)")
+        out.append((h, _Arrow(-1.6)))
+    for h, handler in out:
+        h.secmarl_handler = handler  # read by handler_map
+    return [h for h, _ in out]
+
+
+def handler_map(handles) -> dict:
+    """The legend ``handler_map`` for ``handles`` (the transition arrows draw as arrows)."""
+    return {h: h.secmarl_handler for h in handles if hasattr(h, "secmarl_handler")}
+
+
 def figure_of(scenario: Scenario, wts: Sequence[WTS] | None = None, **kwargs):
     """A new ``Figure`` with :func:`draw_partition` on one axes."""
     from matplotlib.figure import Figure
@@ -335,6 +400,9 @@ def figure_of(scenario: Scenario, wts: Sequence[WTS] | None = None, **kwargs):
         size = (7.5, 5.5)
     fig = Figure(figsize=size, layout="constrained")
     draw_partition(fig.add_subplot(), scenario, wts, **kwargs)
+    from secmarl.plots.labels import finish
+
+    finish(fig)  # the legend inside the figure, the layout frozen
     return fig
 
 

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from secmarl.plots import style
+from secmarl.plots.labels import finish
 from secmarl.plots.partition import OBSTACLE_LABEL, draw_partition, partition_handles
 from secmarl.scenario import Scenario
 
@@ -147,12 +148,13 @@ def _direction(x: np.ndarray, k: int) -> np.ndarray:
     return d / n if n > 1e-12 else np.array([1.0, 0.0])
 
 
-def _draw_moves(ax, scenario, paths, x, colour, extent, *, times: bool) -> None:
+def _draw_moves(ax, scenario, paths, x, colour, extent, *, times: bool) -> list:
     """Arrowheads at every crossing; one time label per crossing place.
 
     Crossings of the same facet (either direction) closer than ``_MERGE * extent`` share a
-    label with one line per direction, ``"-> q6: 2, 34 s"``, on the side of the first move's
-    left that has more room.
+    label with one line per direction, ``"-> q6: 2, 34 s"``, first put on the side of the first
+    move's left that has more room.  Returns the labels with that preferred side, for
+    :func:`secmarl.plots.labels.finish` to move clear of every other text.
     """
     t = np.asarray(paths.t, dtype=float)
     loop_time = None if paths.loop is None else float(t[paths.loop])
@@ -177,8 +179,9 @@ def _draw_moves(ax, scenario, paths, x, colour, extent, *, times: bool) -> None:
         else:
             groups.append({"pair": pair, "at": p, "dir": d, "times": {c.target: [tc]}})
     if not times:
-        return
+        return []
     lo, hi = scenario.workspace.bbox[:2, 0], scenario.workspace.bbox[:2, 1]
+    labels = []
     for g in groups:
         p, d = g["at"], g["dir"]
         lines = [
@@ -197,7 +200,7 @@ def _draw_moves(ax, scenario, paths, x, colour, extent, *, times: bool) -> None:
             ha, va = ("left" if normal[0] > 0 else "right"), "center"
         else:
             ha, va = "center", ("bottom" if normal[1] > 0 else "top")
-        ax.annotate(
+        ann = ax.annotate(
             "\n".join(lines),
             xy=p,
             xytext=tuple(7 * normal),
@@ -208,8 +211,12 @@ def _draw_moves(ax, scenario, paths, x, colour, extent, *, times: bool) -> None:
             color=colour,
             zorder=7,
             linespacing=1.1,
-            bbox={"boxstyle": "round,pad=0.12", "fc": "white", "ec": "none", "alpha": 0.8},
+            bbox={"boxstyle": "round,pad=0.12", "fc": "white", "ec": "none", "alpha": 0.85},
+            arrowprops={"arrowstyle": "-", "color": colour, "lw": 0.7, "shrinkA": 0, "shrinkB": 2},
         )
+        ann.arrow_patch.set_visible(False)  # a leader line only if the label moves away
+        labels.append((ann, tuple(normal)))
+    return labels
 
 
 def _waits(scenario, t, x, min_wait: float) -> list[tuple[int, int]]:
@@ -228,16 +235,31 @@ def _waits(scenario, t, x, min_wait: float) -> list[tuple[int, int]]:
     return out
 
 
+_COPY_IN_OBSTACLE = (
+    "copy in the obstacle: allowed\n(Def. 5 asks the copy only for\nequal observations;"
+    " G !obs\nbinds the real run)"
+)
+_COPY_IN_SECRET = (
+    "copy in a secret region: allowed\n(Def. 5 keeps the copy out of\nthe secrets only while"
+    " the\nreal agent is in one)"
+)
+
+
 def draw_agent_paths(ax, scenario: Scenario, agent: int, paths: PathSet, *, legend: bool = True):
     """One agent's panel: partition, real and copy path, moves, waits, lap start, obstacles.
 
     Returns
     -------
     dict
-        ``{"copy_in_obstacle": bool, "real_in_obstacle": bool, "handles": list}``: what the
-        panel had to mark, and its legend handles.
+        ``{"copy_in_obstacle": bool, "real_in_obstacle": bool, "copy_in_secret": bool,
+        "handles": list, "labels": list, "markers": list}``: what the panel had to mark, its
+        legend handles, its switching-time labels (``(annotation, preferred direction)``) and
+        its marker lines (for :func:`secmarl.plots.labels.finish` to keep the labels off).
     """
     from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    from secmarl.plots.partition import secret_of
 
     draw_partition(ax, scenario, agent=agent, arrows=False, legend=False, title="")
     lo, hi = scenario.workspace.bbox[:2, 0], scenario.workspace.bbox[:2, 1]
@@ -248,24 +270,34 @@ def draw_agent_paths(ax, scenario: Scenario, agent: int, paths: PathSet, *, lege
     cx = None if paths.copy_x is None else np.asarray(paths.copy_x, dtype=float)[:, agent, :2]
     step = scenario.control.horizon if scenario.control is not None else 1.0
     obstacle = [OBSTACLE_LABEL in r.labels for r in scenario.regions]
+    secret = secret_of(scenario, agent)
     handles = []
     name = scenario.agents[agent].name
-    flags = {"copy_in_obstacle": False, "real_in_obstacle": False}
+    flags = {"copy_in_obstacle": False, "real_in_obstacle": False, "copy_in_secret": False}
+    labels: list = []
+    markers: list = []
     for who, xs, col, line, fill in (
-        ("real", x, colour, style.REAL_LINE, colour),
+        ("real", x, colour, style.REAL_LINE, style.light(colour)),
         ("copy", cx, ccolour, style.COPY_LINE, "none"),
     ):
         if xs is None:
             continue
-        ax.plot(xs[:, 0], xs[:, 1], color=col, zorder=3 if who == "real" else 3.5, **line)
-        handles.append(Line2D([], [], color=col, label=f"{name} {who}", **line))
-        _draw_moves(ax, scenario, paths, xs, col, extent, times=who == "real")
+        copy = who == "copy"
+        effects = style.copy_effects() if copy else None
+        # the copy on top of the real path: narrow dashes along the middle of the wide line
+        ax.plot(
+            xs[:, 0], xs[:, 1], color=col, zorder=3.5 if copy else 3, path_effects=effects, **line
+        )
+        handles.append(
+            Line2D([], [], color=col, label=f"{name} {who}", path_effects=effects, **line)
+        )
+        labels += _draw_moves(ax, scenario, paths, xs, col, extent, times=not copy)
         waits = _waits(scenario, t, xs, 1.5 * step)
         if waits:
             k = [w[0] for w in waits]
-            mk = {"marker": "o", "ms": 15 if who == "copy" else 12, "mec": col, "mew": 1.8}
-            z = 4.4 if who == "copy" else 4.3
-            ax.plot(xs[k, 0], xs[k, 1], ls="none", mfc=fill, zorder=z, **mk)
+            mk = {"marker": "o", "ms": 15 if copy else 12, "mec": col, "mew": 1.8}
+            z = 4.4 if copy else 4.3
+            markers += ax.plot(xs[k, 0], xs[k, 1], ls="none", mfc=fill, zorder=z, **mk)
             handles.append(
                 Line2D([], [], ls="none", mfc=fill, label=f"{who} waits (self-loop)", **mk)
             )
@@ -274,22 +306,28 @@ def draw_agent_paths(ax, scenario: Scenario, agent: int, paths: PathSet, *, lege
         if inside.any():
             flags[f"{who}_in_obstacle"] = True
             enter = np.nonzero(inside & ~np.concatenate([[False], inside[:-1]]))[0]
-            mk = {"marker": "X", "ms": 10, "mfc": "white" if who == "copy" else "#e31a1c"}
-            ax.plot(xs[enter, 0], xs[enter, 1], ls="none", mec=col, zorder=4.7, **mk)
-            text = (
-                "copy in the obstacle: allowed\n(Def. 5 asks the copy only for equal\n"
-                "observations; G !obs binds the real run)"
-                if who == "copy"
-                else "real run in the obstacle"
-            )
+            mk = {"marker": "X", "ms": 10, "mfc": "white" if copy else "#e31a1c"}
+            markers += ax.plot(xs[enter, 0], xs[enter, 1], ls="none", mec=col, zorder=4.7, **mk)
+            text = _COPY_IN_OBSTACLE if copy else "real run in the obstacle"
             handles.append(Line2D([], [], ls="none", mec=col, label=text, **mk))
-    ax.plot(*x[0], ls="none", marker="^", ms=8, mfc=colour, mec="white", zorder=4.8)
-    handles.append(
-        Line2D([], [], ls="none", marker="^", ms=8, mfc=colour, mec="white", label="start (t = 0)")
-    )
+        if copy and any(r >= 0 and secret[r] for r in region):
+            flags["copy_in_secret"] = True
+            handles.append(
+                Patch(
+                    facecolor="white",
+                    hatch=style.SECRET_HATCH,
+                    edgecolor=col,
+                    linestyle=style.COPY_LINE["linestyle"],
+                    lw=1.2,
+                    label=_COPY_IN_SECRET,
+                )
+            )
+    start = {"marker": "^", "ms": 9, "mfc": colour, "mec": "black", "mew": 1.0}
+    markers += ax.plot(*x[0], ls="none", zorder=4.8, **start)
+    handles.append(Line2D([], [], ls="none", label="start (t = 0)", **start))
     if paths.loop is not None and 0 < paths.loop < len(x):
         mk = {"marker": "D", "ms": 7, "mfc": "white", "mec": colour, "mew": 1.8}
-        ax.plot(*x[paths.loop], ls="none", zorder=4.9, **mk)
+        markers += ax.plot(*x[paths.loop], ls="none", zorder=4.9, **mk)
         handles.append(Line2D([], [], ls="none", label="suffix lap starts (repeats forever)", **mk))
     handles.append(
         Line2D(
@@ -304,6 +342,8 @@ def draw_agent_paths(ax, scenario: Scenario, agent: int, paths: PathSet, *, lege
         )
     )
     flags["handles"] = handles + partition_handles(scenario, agent)
+    flags["labels"] = labels
+    flags["markers"] = markers
     if legend:
         ax.legend(
             handles=flags["handles"],
@@ -335,9 +375,12 @@ def trajectories_figure(scenario: Scenario, paths: PathSet, *, title: str | None
     _check(scenario)
     M = paths.x.shape[1]
     fig = Figure(figsize=(10.0, M * (_panel_size(scenario, 6.4) + 0.7) + 0.4), layout="constrained")
+    labels, markers = [], []
     for i in range(M):
         ax = fig.add_subplot(M, 1, i + 1)
-        draw_agent_paths(ax, scenario, i, paths)
+        drawn = draw_agent_paths(ax, scenario, i, paths)
+        labels += drawn["labels"]
+        markers += drawn["markers"]
         kind = "real and copy" if paths.copy_x is not None else "real"
         note = lap_note(paths)
         ax.set_title(
@@ -346,6 +389,7 @@ def trajectories_figure(scenario: Scenario, paths: PathSet, *, title: str | None
         )
     if title:
         fig.suptitle(title, fontsize=style.FONT_SIZE + 2)
+    finish(fig, labels, markers)
     return fig
 
 
@@ -360,11 +404,14 @@ def comparison_figure(scenario: Scenario, columns: Sequence[PathSet], *, title: 
         figsize=(C * width + 2.8, M * (_panel_size(scenario, width) + 0.8) + 0.5),
         layout="constrained",
     )
+    labels, markers = [], []
     for i in range(M):
         union: dict[str, object] = {}  # the row's legend: every mark of any column, once
         for j, paths in enumerate(columns):
             ax = fig.add_subplot(M, C, i * C + j + 1)
             drawn = draw_agent_paths(ax, scenario, i, paths, legend=False)
+            labels += drawn["labels"]
+            markers += drawn["markers"]
             for h in drawn["handles"]:
                 union.setdefault(h.get_label(), h)
             ax.set_title(
@@ -383,6 +430,7 @@ def comparison_figure(scenario: Scenario, columns: Sequence[PathSet], *, title: 
         )
     if title:
         fig.suptitle(title, fontsize=style.FONT_SIZE + 2)
+    finish(fig, labels, markers)
     return fig
 
 

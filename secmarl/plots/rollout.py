@@ -38,6 +38,7 @@ import numpy as np
 
 from secmarl.errors import InputError
 from secmarl.plots import style
+from secmarl.plots.labels import finish
 from secmarl.plots.paths import PathSet, draw_agent_paths
 
 __all__ = ["Failure", "failures", "rollout_figure", "ltl_dead_step"]
@@ -130,6 +131,7 @@ def rollout_figure(rollout, scenario, verdict, *, title: str | None = None):
     fails = failures(scenario, verdict)
     step_time, loop, n = _step_times(scenario, ro)
     M = ro.x.shape[1]
+    labels, markers = [], []
     w, h = np.ptp(scenario.workspace.bbox, axis=1)[:2]
     fig = Figure(figsize=(10.0, M * (6.4 * h / w + 0.7) + 0.6), layout="constrained")
     period = float(ro.t[-1] - ro.t[ro.loop] + ro.dt) if ro.loop is not None else None
@@ -137,6 +139,8 @@ def rollout_figure(rollout, scenario, verdict, *, title: str | None = None):
     for i in range(M):
         ax = fig.add_subplot(M, 1, i + 1)
         drawn = draw_agent_paths(ax, scenario, i, paths, legend=False)
+        labels += drawn["labels"]
+        markers += drawn["markers"]
         extra = []
         for f in fails:
             if f.agent not in (None, i) or f.step is None:
@@ -171,6 +175,7 @@ def rollout_figure(rollout, scenario, verdict, *, title: str | None = None):
         leg.set_zorder(10)
         ax.set_title(f"({chr(97 + i)}) {scenario.agents[i].name}", fontsize=style.FONT_SIZE + 1)
     fig.suptitle(title or _title(ro, verdict, fails), fontsize=style.FONT_SIZE + 1)
+    finish(fig, labels, markers)  # nothing clipped, no text over text
     return fig
 
 

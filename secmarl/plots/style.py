@@ -5,12 +5,14 @@ Every picture secmarl draws (``scenario show --plot``, ``plan --plot``, the demo
 and marks from here, so a reader learns them once:
 
 * **regions**: the intruder's observation symbol is the *fill* (pale tints, one per symbol);
-  a secret region is *hatched* in red; an obstacle (label ``obs``) is a *solid* dark inset
-  (the observation fill stays visible around it); an agent's initial region carries a green
-  *start marker*;
+  a secret region is *hatched* in red; an obstacle (label ``obs``) is *grey* all over, as in
+  the paper (its observation is written in its label), so every contact between regions, down
+  to a single point, stays visible; an agent's initial region carries a green *start marker*;
 * **agents**: one strong colour per agent (Okabe-Ito colour-blind-safe palette), never used for
-  regions; the *real* agent is a solid line / filled marker, its *copy* (Type-A witness,
-  Definition 5) a dashed line / hollow marker in a darker shade of the same colour.
+  regions; the *real* agent is a wide solid line / filled marker, its *copy* (Type-A witness,
+  Definition 5) a narrow dashed line with a white outline, drawn on top, and a hollow marker, in a
+  darker shade of the same colour: where both paths coincide, the dashes run along the middle of
+  the real path and both stay visible.
 
 Examples
 --------
@@ -33,6 +35,9 @@ __all__ = [
     "INITIAL_COLOUR",
     "REAL_LINE",
     "COPY_LINE",
+    "COPY_OUTLINE",
+    "copy_effects",
+    "light",
     "FONT_SIZE",
     "agent_colour",
     "copy_colour",
@@ -47,12 +52,13 @@ OBSERVATION_TINTS = ("#d9e6f2", "#fbe9c7", "#dcefd9", "#eadcf0", "#f2dede", "#e4
 
 SECRET_COLOUR = "#c0392b"
 SECRET_HATCH = "xx"
-OBSTACLE_COLOUR = "#4d4d4d"
+OBSTACLE_COLOUR = "#a3a3a3"
 INITIAL_COLOUR = "#1a9641"
 FONT_SIZE = 9
 
-REAL_LINE = {"linestyle": "-", "linewidth": 2.0}
-COPY_LINE = {"linestyle": (0, (4, 2)), "linewidth": 1.6}
+REAL_LINE = {"linestyle": "-", "linewidth": 3.2}
+COPY_LINE = {"linestyle": (0, (3.5, 2.0)), "linewidth": 1.3}
+COPY_OUTLINE = 2.6  # the copy line's white outline (line width), drawn under its dashes
 
 
 def agent_colour(i: int) -> str:
@@ -71,3 +77,18 @@ def copy_colour(i: int) -> tuple[float, float, float]:
 def observation_colours(symbols: Iterable[str]) -> dict[str, str]:
     """A fill per observation symbol (in sorted order, so every figure agrees)."""
     return {s: OBSERVATION_TINTS[k % len(OBSERVATION_TINTS)] for k, s in enumerate(sorted(symbols))}
+
+
+def copy_effects() -> list:
+    """Path effects of a copy line: a white outline under the dashes (visible on the real path)."""
+    import matplotlib.patheffects as pe
+
+    return [pe.Stroke(linewidth=COPY_OUTLINE, foreground="white", capstyle="butt"), pe.Normal()]
+
+
+def light(colour, amount: float = 0.6) -> tuple[float, float, float]:
+    """``colour`` mixed with ``amount`` of white (the fill of a real agent's wait circle)."""
+    from matplotlib.colors import to_rgb
+
+    r, g, b = to_rgb(colour)
+    return (r + amount * (1 - r), g + amount * (1 - g), b + amount * (1 - b))
