@@ -52,6 +52,9 @@ def test_compare_writes_table_figure_and_json(tmp_path, capsys):
         assert f"| {name} | 2 |" in md
         assert len(list((out / "rollouts" / name).glob(f"{name}-*.jsonl"))) == 2
     assert md in printed
+    verdict = printed.rstrip("\n").splitlines()[-1]  # the one-line verdict ends the output
+    assert verdict.startswith("rl compare: 3 learners x 1 seed(s) x 128 steps, 5 policies")
+    assert "task rate: reference 100%, random 0%" in verdict and str(out) in verdict
     png = (out / "comparison.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert data["policies"]["ppo+shield"]["type_b_rate"] == 1.0  # secure by construction

@@ -21,6 +21,7 @@ Examples
 from .api import SECURITY_KINDS, SEMANTICS, resolve_scenario, verify
 from .discretize import DiscretePath, apply_semantics, discretize
 from .finite import DEFAULT_LAPS, FiniteScores, finite_scores, laps_of
+from .policy import PolicyScore, read_policy_document, score_rollout
 from .rollout import FORMAT, Rollout, read_rollout
 from .security import type_a, type_a_agent, type_b
 from .verdict import VERDICT_FORMAT, LTLResult, TypeAResult, TypeBResult, Verdict
@@ -51,4 +52,7 @@ __all__ = [
     "finite_scores",
     "laps_of",
     "DEFAULT_LAPS",
+    "PolicyScore",
+    "score_rollout",
+    "read_policy_document",
 ]

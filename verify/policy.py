@@ -31,7 +31,7 @@ Examples
 >>> doc = {"policy": [{"probability": 1, "prefix": [["D", "E"]], "suffix": [["E", "B"]]}]}
 >>> s = score_rollout(p, None, doc)
 >>> s.consistent, s.max_posterior_exact, s.agent
-(True, '1/1', 'agent1')
+(True, '1/1', 'agent2')
 """
 
 from __future__ import annotations

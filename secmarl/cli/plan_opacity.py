@@ -4,8 +4,8 @@ The part of ``secmarl plan`` that writes an :class:`~secmarl.plan.opacity.Opacit
 ``secmarl.plan/1`` document with its two extra fields, ``policy`` (the mixture, one record per
 run with region names, :func:`~secmarl.plan.opacity.mixture_document`) and ``opacity`` (the
 bound), or the human-readable summary.  The top-level ``prefix``, ``suffix``, ``copy_prefix``
-and ``copy_suffix`` are the policy's first run (``policy[0]``, the most probable), so a reader
-of one lasso gets a secure satisfying run of the policy; the top-level ``cost``,
+and ``copy_suffix`` are the policy's first run (``policy[0]``), so a reader of one lasso
+gets a secure satisfying run of the policy; the top-level ``cost``,
 ``prefix_cost`` and ``suffix_cost`` are the policy's expected ``J`` (what it minimises,
 docs/opacity.md), each run's own costs are in its record.  ``docs/formats.md`` documents the
 fields.  No policy of the class meeting ``THETA`` is a ``NoPlanError`` (exit 1) whose message

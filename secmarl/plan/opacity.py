@@ -31,6 +31,7 @@ than the period its cost times their ratio).  For the deterministic plan (one ru
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -54,7 +55,7 @@ from secmarl.plan.opacity_lp import (
     solve_flow,
 )
 from secmarl.plan.options import PlanOptions
-from secmarl.plan.result import Plan, PlanStats, lasso_costs
+from secmarl.plan.result import Plan, PlanStats, lasso_costs, run_costs
 from secmarl.security.posterior import posterior, posterior_nodes
 from secmarl.security.twin import SECURITY_KINDS, secure_system
 from secmarl.security.type_b import type_b_wts
@@ -200,11 +201,15 @@ def run_plan(op: OpacityPlan, j: int, wts: Sequence[WTS] | None = None) -> Plan:
     What :func:`secmarl.trajectory.plan_trajectory`, the rollout writers and the figures take.
     ``cost``, ``prefix_cost``, ``suffix_cost`` are the lasso's own (``J_suffix`` one lap of
     *its* suffix, as for every ``Plan``), from ``wts`` when given, else from the run's
-    policy-period costs; ``stats`` is empty (``algorithm="opacity"``).
+    policy-period costs; ``run_cost`` and the run's own split need ``wts`` (else NaN and the
+    lasso's split); ``stats`` is empty (``algorithm="opacity"``).
     """
     r = op.runs[j]
+    run_pc = run_sc = math.nan
+    run_k, run_n = len(r.prefix), len(r.suffix)
     if wts is not None:
         pc, sc = lasso_costs(wts, r.prefix, r.suffix)
+        run_pc, run_sc, run_k, run_n = run_costs(wts, r.prefix, r.suffix)
     else:
         pc, sc = r.prefix_cost, r.suffix_cost * len(r.suffix) / op.period
     return Plan(
@@ -220,8 +225,11 @@ def run_plan(op: OpacityPlan, j: int, wts: Sequence[WTS] | None = None) -> Plan:
         agents=op.agents,
         regions=op.regions,
         beta=op.beta,
-        run_prefix=len(r.prefix),
-        run_period=len(r.suffix),
+        run_prefix=run_k,
+        run_period=run_n,
+        run_cost=op.beta * run_pc + (1.0 - op.beta) * run_sc,
+        run_prefix_cost=run_pc,
+        run_suffix_cost=run_sc,
     )
 
 
