@@ -439,15 +439,33 @@ def _check_ltl(sc, wts, path: DiscretePath) -> LTLResult:
             aut = _automaton(formula)
             cx = counterexample(formula, aut, [a & aut.aps for a in letters], None)
         return LTLResult(verdict, formula, "ltl3", cx)
+    satisfied = _satisfied_by_semantics(formula, path, wts)
+    if satisfied:  # no automaton needed: the translation can cost more than planning did
+        return LTLResult("satisfied", formula, "lasso")
     aut = _automaton(formula)
     letters = _letters(path, wts, frozenset(aut.aps))
     ids: dict[frozenset[str], int] = {}
     n, k = fold_lasso(np.array([ids.setdefault(a, len(ids)) for a in letters]), path.loop)
     ok = accepts_lasso(_after(aut, letters[:k]), [], letters[k:n])
-    if ok:
+    if ok:  # the two semantics disagree: never expected (tests cross-check them); trust both
         return LTLResult("satisfied", formula, "automaton")
     cx = counterexample(formula, aut, letters, path.loop)
     return LTLResult("violated", formula, "automaton", cx)
+
+
+def _satisfied_by_semantics(formula: str, path: DiscretePath, wts) -> bool | None:
+    """Whether the lasso satisfies ``formula`` by the direct LTL semantics on its folded word
+    (:func:`secmarl.ltl.evaluate_lasso`: linear in word x formula, no translation); ``None``
+    when the formula is too deep for it (the automaton then decides)."""
+    from secmarl.ltl import evaluate_lasso
+
+    letters = _letters(path, wts, None)
+    ids: dict[frozenset[str], int] = {}
+    n, k = fold_lasso(np.array([ids.setdefault(a, len(ids)) for a in letters]), path.loop)
+    try:
+        return evaluate_lasso(formula, letters[:k], letters[k:n])
+    except RecursionError:
+        return None
 
 
 def _copy_masks(sc, wts, copies: str) -> list[int] | None:

@@ -34,7 +34,10 @@ class LTLResult:
     formula : str
         The task formula that was checked.
     method : str
-        ``"automaton"`` (product of the Büchi automaton with the lasso) or ``"ltl3"``.
+        ``"lasso"`` (a satisfied lasso, decided by the direct LTL semantics on its folded word,
+        without translating the formula), ``"automaton"`` (product of the Büchi automaton with
+        the lasso: every violated lasso, whose counterexample names Büchi states) or
+        ``"ltl3"`` (finite semantics).
     counterexample : dict or None
         When not satisfied: why (:func:`secmarl.verify.counterexample.counterexample`: the
         Büchi states along the path, the first step after which no continuation can satisfy
