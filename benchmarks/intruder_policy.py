@@ -15,10 +15,14 @@ run per episode from the episode's seed.  Side by side, over ``--episodes`` seed
   ``--steps`` budget (default 20000, the budget of ``benchmarks/intruder.py``; ``--steps 0``
   skips it): hits, false alarms per episode, precision, and its CPU seconds.
 
+``--observe-switches``: the randomised plans are planned with ``observe_switches=True`` (the
+bound then covers the step flag too, docs/opacity.md), so the step-flag column is <= theta.
+
 Prints a Markdown table with the command, date and machine for docs/security-game.md; CPU
 seconds are ``time.process_time()`` of the process (all threads).
 
 Run:  python benchmarks/intruder_policy.py [--episodes 20] [--theta 0.5 0.75] [--steps 20000]
+      [--observe-switches]
 """
 
 from __future__ import annotations
@@ -96,6 +100,11 @@ def main() -> None:
     ap.add_argument("--theta", type=float, nargs="+", default=[0.5, 0.75])
     ap.add_argument("--steps", type=int, nargs="+", default=[20_000])
     ap.add_argument("--seed", type=int, default=0, help="PPO training seed")
+    ap.add_argument(
+        "--observe-switches",
+        action="store_true",
+        help="plan the randomised plans against the step-flag-aware intruder",
+    )
     args = ap.parse_args()
     steps = [s for s in args.steps if s > 0]
     sc = load_scenario("two_drones")
@@ -103,7 +112,8 @@ def main() -> None:
     print(
         f"`python benchmarks/intruder_policy.py --episodes {args.episodes} --theta "
         f"{' '.join(f'{t:g}' for t in args.theta)} --steps {' '.join(map(str, args.steps))} "
-        f"--seed {args.seed}`, {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, "
+        f"--seed {args.seed}{' --observe-switches' if args.observe_switches else ''}`, "
+        f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, "
         f"{platform.machine()}, {os.cpu_count()} cores (shared), Python "
         f"{sys.version.split()[0]}\n"
     )
@@ -124,7 +134,7 @@ def main() -> None:
             policy = plan(sc, wts=wts)
             drones = SecurePlannerPolicy(sc, wts=wts, plan=policy)
         else:
-            policy = plan(sc, wts=wts, opacity=theta)
+            policy = plan(sc, wts=wts, opacity=theta, observe_switches=args.observe_switches)
             drones = SecurePlannerPolicy(sc, wts=wts, policy=policy)
         bayes = bayes_episodes(sc, wts, drones, policy, args.episodes)
         flag = bayes_episodes(sc, wts, drones, policy, args.episodes, switches=True)
@@ -147,6 +157,8 @@ def main() -> None:
                 f" {p['hits']:.1f} / {p['false_alarms']:.1f} | "
                 f"{_precision(p['hits'], p['false_alarms'])} | {p['cpu_s']:.0f} |"
             )
+        if theta is not None:
+            row = row.replace(f"| {label} |", f"| {label} (J = {policy.cost:.4f}) |", 1)
         print(row + f" {cpu:.0f} |", flush=True)
 
 

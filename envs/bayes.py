@@ -21,7 +21,8 @@ that maximises the expected score of the guess: ``posterior * detection_reward >
 it knows the policy, hence the timing of its steps).  With ``switches=True`` it also conditions
 on the game's discrete-step flag (some drone switched region at this sample), which the
 intruder agent observes too; a switch between two regions of the same symbol is then visible,
-which Definitions 5-7 and the bound of docs/opacity.md do not hide.
+which Definitions 5-7 and the default bound of docs/opacity.md do not hide (plans made with
+``observe_switches=True`` do).
 
 **Why its posterior is the bounded one.**  Every move of the abstraction crosses its facet at
 the same sample of the step (``control.crossing``), and self-loops stay; so the symbols of the
@@ -29,7 +30,10 @@ samples of plan step ``s`` are those of ``q(s)`` before that sample and of ``q(s
 on, for every run alike.  The symbols seen up to sample ``k`` are therefore a function of the
 step observations ``o(0..s)`` (or ``o(0..s+1)``), and the posterior at sample ``k`` is the
 step posterior of :mod:`secmarl.security.posterior` at that step: at most ``theta`` for a
-theta-opaque policy.  With ``switches=True`` no such bound holds.
+theta-opaque policy.  With ``switches=True`` the flags seen are the step flags
+``[q(s+1) != q(s)]`` (the crossing sample of every move of a step is the same), so the bound
+holds against a plan made with ``observe_switches=True``
+(``secmarl.security.posterior.posterior(..., switches=True)``), and not against the others.
 
 Examples
 --------

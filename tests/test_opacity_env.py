@@ -33,6 +33,8 @@ def case():
     wts = build_wts(sc)
     # laps=(1,): the optimum of the default class here too (docs/opacity.md), in 1.4 s each
     ops = {theta: opacity_plan(sc, theta, wts=wts, laps=(1,)) for theta in (0.5, 0.75)}
+    for theta in (0.5, 0.75):  # against the intruder who also sees the step flag
+        ops["flag", theta] = opacity_plan(sc, theta, wts=wts, laps=(1,), observe_switches=True)
     return sc, wts, ops
 
 
@@ -59,8 +61,11 @@ def _fly(sc, wts, drones, seed, **game):
     return views, np.array(regions), infos[DRONES[0]]["intruder_game"]
 
 
-def _brute_force(sc, wts, op, symbols_seen):
-    """Exact posterior per sample and drone, from the runs' planned trajectories alone."""
+def _brute_force(sc, wts, op, symbols_seen, flags_seen=None):
+    """Exact posterior per sample and drone, from the runs' planned trajectories alone.
+
+    ``flags_seen[k]``: the step flag of sample ``k`` (some drone's region changed since sample
+    ``k - 1``), also conditioned on when given."""
     partition = partition_of(sc)
     n = len(symbols_seen)
     runs = []
@@ -81,6 +86,12 @@ def _brute_force(sc, wts, op, symbols_seen):
             for j in alive
             if [w.observations[q] for w, q in zip(wts, runs[j][1][k], strict=True)] == seen
         ]
+        if flags_seen is not None and k > 0:
+            alive = [
+                j
+                for j in alive
+                if bool((runs[j][1][k] != runs[j][1][k - 1]).any()) == flags_seen[k]
+            ]
         if not alive:
             out.append(None)
             continue
@@ -144,6 +155,34 @@ def test_the_step_flag_is_outside_the_bound(case):
     _, _, last = _fly(sc, wts, policy, 0, policy=op, bayes_switches=True)
     assert max(last["bayes_max_posterior"]) == 1.0
     assert sum(last["detections"]) > 0 and sum(last["false_alarms"]) == 0
+
+
+@pytest.mark.parametrize("theta", [0.5, 0.75])
+def test_step_flag_aware_plans_bound_the_flag_aware_intruder(case, theta):
+    """``observe_switches=True``: the Bayes intruder with the step flag stays <= theta, and its
+    posterior is the brute force's over the symbols *and* the flags seen, sample by sample."""
+    sc, wts, ops = case
+    op = ops["flag", theta]
+    assert op.observe_switches and op.max_posterior <= Fraction(repr(theta))
+    policy = SecurePlannerPolicy(sc, wts=wts, policy=op)
+    peak = Fraction(0)
+    for j in range(len(op.runs)):
+        views, regions, last = _fly(
+            sc, wts, policy, _seed_for(policy, j), policy=op, bayes_switches=True
+        )
+        seen = [v["symbols_seen"] for v in views]
+        flags = [False] + [
+            bool((a != b).any()) for a, b in zip(regions[1:], regions[:-1], strict=True)
+        ]
+        brute = _brute_force(sc, wts, op, seen, flags)
+        for view, exact in zip(views, brute, strict=True):
+            assert exact is not None
+            assert view["bayes_posterior"] == pytest.approx([float(p) for p in exact], abs=1e-12)
+            assert max(exact) <= Fraction(repr(theta))
+            peak = max(peak, *exact)
+        assert max(last["bayes_max_posterior"]) <= theta
+        assert last["bayes_off_policy_at"] is None
+    assert peak == Fraction(repr(theta))
 
 
 def test_reference_policy_draws_runs_with_their_probabilities(case):

@@ -290,6 +290,50 @@ def test_optimal_over_the_class(seed):
         assert op.cost == pytest.approx(res.fun, abs=1e-6)
 
 
+def _brute_posterior_flags(wts, mixture, horizon):
+    """As ``_brute_posterior``, the observation of step ``s >= 1`` with the step flag
+    "some agent's state at ``s`` differs from ``s - 1``'s"."""
+    best = Fraction(0)
+    for t in range(horizon):
+        groups = {}
+        for p, run in mixture:
+            key = tuple(
+                (_obs(wts, _at(run, s)), s > 0 and _at(run, s) != _at(run, s - 1))
+                for s in range(t + 1)
+            )
+            groups.setdefault(key, []).append((p, run))
+        for members in groups.values():
+            mass = sum(p for p, _ in members)
+            for i, w in enumerate(wts):
+                sec = sum(p for p, run in members if w.secret[_at(run, t)[i]])
+                best = max(best, sec / mass)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(12))
+@pytest.mark.parametrize("theta", [0.5, 0.75])
+def test_random_systems_with_the_step_flag(seed, theta):
+    wts, formula, security = _system(seed)
+    aut = translate(formula)
+    kw = {"security": security, "wts": wts, "automaton": aut, "beta": 0.5, "laps": (1, 2)}
+    try:
+        op = opacity_plan(None, theta, observe_switches=True, **kw)
+    except NoPlanError as err:
+        assert "theta" in str(err) or err.stage != "opacity"
+        return
+    assert op.observe_switches
+    _check(wts, formula, security, op, theta)
+    t0 = max(len(r.prefix) for r in op.runs) + 1
+    horizon = t0 + 2 * math.lcm(*(len(r.suffix) for r in op.runs)) + 3
+    assert _brute_posterior_flags(wts, op.mixture, horizon) <= Fraction(repr(theta))
+    for r in op.runs:  # every run switches at the steps of the plan's flag lasso
+        o = op.observations
+        assert all(
+            o.flag(t) == (_at((r.prefix, r.suffix), t) != _at((r.prefix, r.suffix), t - 1))
+            for t in range(1, horizon)
+        )
+
+
 def test_two_drones():
     from secmarl.abstraction import build_wts
     from secmarl.scenario import load_scenario

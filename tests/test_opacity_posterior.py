@@ -139,6 +139,73 @@ def test_posterior_matches_brute_force(seed):
     assert abs(floats.max_current - float(rep.max_current)) < 1e-12
 
 
+def _brute_flags(wts, mixture, horizon):
+    """The current posteriors per (symbols, step flag) prefix, by enumeration; the flag of
+    step ``s >= 1`` is "some agent's state at ``s`` differs from ``s - 1``'s"."""
+
+    def at(j, s):
+        pre, suf = mixture[j][1]
+        return pre[s] if s < len(pre) else suf[(s - len(pre)) % len(suf)]
+
+    out = {}
+    for t in range(horizon):
+        groups: dict[tuple, list[int]] = {}
+        for j in range(len(mixture)):
+            key = tuple(
+                (observations_of(wts, [at(j, s)])[0], s > 0 and at(j, s) != at(j, s - 1))
+                for s in range(t + 1)
+            )
+            groups.setdefault(key, []).append(j)
+        for key, members in groups.items():
+            mass = sum(mixture[j][0] for j in members)
+            out[key] = tuple(
+                sum(mixture[j][0] for j in members if w.secret[at(j, t)[i]]) / mass
+                for i, w in enumerate(wts)
+            )
+    return out
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_posterior_with_the_step_flag_matches_brute_force(seed):
+    rng = random.Random(100 + seed)
+    wts = _random_wts(rng, rng.randint(1, 3))
+    mixture = _random_mixture(rng, wts, rng.randint(1, 5))
+    nodes, horizon, period = posterior_nodes(wts, mixture, exact=True, switches=True)
+    assert horizon == max(len(r[0]) for _, r in mixture) + 1 + 2 * period - 1
+    brute = _brute_flags(wts, mixture, horizon + 2 * period + 3)
+    keys = {}
+    for k, node in enumerate(nodes):
+        prefix, j = [], k
+        while j is not None:
+            prefix.append((nodes[j].observation, bool(nodes[j].switched)))
+            j = nodes[j].parent
+        keys[tuple(reversed(prefix))] = node.current
+    assert keys == {key: v for key, v in brute.items() if len(key) <= horizon}
+    assert set(brute.values()) <= set(keys.values())  # nothing new beyond the horizon
+    rep = posterior(wts, mixture, exact=True, switches=True)
+    plain = posterior(wts, mixture, exact=True)
+    for i in range(len(wts)):
+        assert rep.current[i].value == max(v[i] for v in brute.values())
+        assert rep.current[i].value >= plain.current[i].value  # more evidence, never less
+
+
+def test_the_flag_tells_a_move_from_a_self_loop():
+    w = WTS(
+        agent="a",
+        states=("A", "B", "C", "D"),
+        initial=(0,),
+        transitions=(),
+        labels=(frozenset(),) * 4,
+        observations=("x", "y", "y", "y"),
+        secret=(False, True, False, False),
+    )
+    # A B B (stays in the secret) against A C D (moves between two regions of symbol y)
+    half = Fraction(1, 2)
+    mixture = [(half, ((), ((0,), (1,), (1,)))), (half, ((), ((0,), (2,), (3,))))]
+    assert posterior([w], mixture, exact=True).max_current == Fraction(1, 2)
+    assert posterior([w], mixture, exact=True, switches=True).max_current == 1
+
+
 def test_deterministic_plan_is_read_off():
     """A deterministic policy is read with certainty wherever it is in a secret."""
     from secmarl.abstraction import build_wts

@@ -277,6 +277,7 @@ def _run(args: argparse.Namespace) -> int:
                 crossing=args.crossing,
                 kernel=args.kernel,
                 opacity=getattr(args, "opacity", None),
+                observe_switches=bool(getattr(args, "observe_switches", False)),
             )
     except NoPlanError as err:
         if args.explain and err.diagnosis is not None:

@@ -50,6 +50,13 @@ def add_argument(p: argparse.ArgumentParser) -> None:
         "knows it never has a posterior above THETA (0 < THETA < 1) that a drone is in a secret "
         "region now (docs/opacity.md); the document gains the fields policy and opacity",
     )
+    p.add_argument(
+        "--observe-switches",
+        action="store_true",
+        help="with --opacity: the bounded intruder also sees the security game's step flag "
+        "(some drone switched region at this step), so every run also switches at the same "
+        "steps (docs/opacity.md)",
+    )
 
 
 def check_args(args: argparse.Namespace) -> None:
@@ -82,11 +89,15 @@ def opacity_document(op, wts, scenario_name: str, plan_document) -> dict[str, An
         "period": op.period,
         "laps": op.laps,
         "deterministic_cost": op.deterministic_cost,
+        "observe_switches": op.observe_switches,
         "observations": {
             "prefix": [list(o) for o in op.observations.prefix],
             "cycle": [list(o) for o in op.observations.cycle],
         },
     }
+    if op.observe_switches:  # the step flags every run shows too (docs/opacity.md)
+        doc["opacity"]["observations"]["flags_prefix"] = list(op.observations.flags_prefix)
+        doc["opacity"]["observations"]["flags_cycle"] = list(op.observations.flags_cycle)
     return doc
 
 

@@ -65,6 +65,7 @@ def plan(
     crossing: str = "synchronous",
     kernel: str = "auto",
     opacity: float | None = None,
+    observe_switches: bool = False,
 ) -> Plan | OpacityPlan:
     """The optimal secure plan of a scenario (Algorithm 1).
 
@@ -128,6 +129,10 @@ def plan(
         ``algorithm``, ``objective``, ``copies`` and ``crossing``; other values of these are
         an :class:`~secmarl.errors.InputError` naming them.  Default ``None``: the
         deterministic plan, as before.
+    observe_switches : bool
+        With ``opacity``: the bounded intruder also sees the security game's step flag (some
+        agent switched region at this step), so the runs also switch at the same steps
+        (``opacity_plan(..., observe_switches=True)``).  Default ``False``.
 
     Returns
     -------
@@ -167,6 +172,8 @@ def plan(
         diagnose=diagnose,
     ).with_defaults(scenario)
     theta = None if opacity is None else _check_opacity(opacity, options)  # before any work
+    if not isinstance(observe_switches, bool) or (observe_switches and theta is None):
+        raise InputError("a bool, and True only with opacity", field="observe_switches")
     problem = resolve(scenario, wts, automaton, ltl)
     if ltl is not None:
         _check_propositions(ltl, problem.wts)
@@ -187,6 +194,7 @@ def plan(
         automaton=problem.automaton,
         beta=options.beta,
         deterministic=plan_or_raise(problem, options, t0),
+        observe_switches=observe_switches,
     )
 
 

@@ -112,6 +112,9 @@ class OpacityPlan:
         ``Plan.cost`` of the deterministic optimal plan.
     smallest_theta : float or None
         The smallest ``theta`` the searched class admits (when computed).
+    observe_switches : bool
+        The intruder bounded also sees the step flag (``opacity_plan(..., observe_switches=
+        True)``): every run shows the same symbols *and* switches region at the same steps.
     security, beta, agents, regions, seconds
         As in :class:`~secmarl.plan.result.Plan`; ``seconds`` per stage (CPU).
     """
@@ -132,6 +135,7 @@ class OpacityPlan:
     agents: tuple[str, ...]
     regions: tuple[str, ...]
     seconds: dict
+    observe_switches: bool = False
 
     @property
     def mixture(self) -> list[tuple[Fraction, tuple]]:
@@ -250,8 +254,11 @@ def _inputs(scenario, security, wts, automaton, beta):
 class _Search:
     """The models, the deterministic plan and the graphs ``G(O, c)``, built once per call."""
 
-    def __init__(self, scenario, security, wts, automaton, beta, laps, deterministic=None) -> None:
+    def __init__(
+        self, scenario, security, wts, automaton, beta, laps, deterministic=None, switches=False
+    ) -> None:
         self.seconds = {}
+        self.switches = bool(switches)
         t = time.process_time()
         self.scenario, problem, self.security, self.beta = _inputs(
             scenario, security, wts, automaton, beta
@@ -292,12 +299,14 @@ class _Search:
             self.seconds[k] = 0.0
 
     def lassos(self, theta: float) -> list[ObservationLasso]:
-        out = [observation_lasso(self.real_model, self.plan.prefix, self.plan.suffix)]
+        out = [
+            observation_lasso(self.real_model, self.plan.prefix, self.plan.suffix, self.switches)
+        ]
         w = max(theta, 0.5)
         if w not in self.pairs:
             t = time.process_time()
             if self.pair_graph is None:
-                self.pair_graph = PairGraph(self.real_model)
+                self.pair_graph = PairGraph(self.real_model, self.switches)
             self.pairs[w] = pair_observations(self.pair_graph, w, self.beta)
             self.seconds["pair"] += time.process_time() - t
         if self.pairs[w] is not None and self.pairs[w][0] not in out:
@@ -330,14 +339,23 @@ class _Search:
 
 
 def smallest_theta(
-    scenario, *, security=None, wts=None, automaton=None, beta=None, laps=DEFAULT_LAPS
+    scenario,
+    *,
+    security=None,
+    wts=None,
+    automaton=None,
+    beta=None,
+    laps=DEFAULT_LAPS,
+    observe_switches: bool = False,
 ) -> float:
     """The smallest ``theta`` the searched class admits (``1.0`` when only posterior 1 is).
 
-    The class is the one :func:`opacity_plan` searches for every ``theta <= 1/2``; the value is
-    the LP's, so :func:`opacity_plan` succeeds for every ``theta`` a little above it.
+    The class is the one :func:`opacity_plan` searches for every ``theta <= 1/2`` (with the
+    same ``observe_switches``); the value is the LP's, so :func:`opacity_plan` succeeds for
+    every ``theta`` a little above it.
     """
-    return _Search(scenario, security, wts, automaton, beta, laps).smallest()
+    s = _Search(scenario, security, wts, automaton, beta, laps, switches=observe_switches)
+    return s.smallest()
 
 
 def opacity_plan(
@@ -351,6 +369,7 @@ def opacity_plan(
     laps: Sequence[int] = DEFAULT_LAPS,
     observations: Sequence[ObservationLasso] | None = None,
     deterministic: Plan | None = None,
+    observe_switches: bool = False,
 ) -> OpacityPlan:
     """The cheapest randomised secure plan of the searched class with posterior <= ``theta``.
 
@@ -371,6 +390,12 @@ def opacity_plan(
     deterministic : Plan, optional
         The deterministic optimal plan of the same inputs, if already computed (what
         :func:`secmarl.plan.plan` passes); default: planned here.
+    observe_switches : bool
+        The intruder also sees the step flag of the security game (some agent switched region
+        at this step): every run of the mixture must then switch at the same steps too, and
+        the exact check is against that intruder (``posterior(..., switches=True)``).  Default
+        ``False``: the observation of Definitions 5-7, ``H_g`` per step (docs/opacity.md).
+        Given ``observations`` must then carry flags (``observation_lasso(..., switches=True)``).
 
     Returns
     -------
@@ -387,7 +412,12 @@ def opacity_plan(
     if isinstance(theta, bool) or not isinstance(theta, (int, float)) or not 0.0 < theta < 1.0:
         raise InputError(f"theta must be in (0, 1), not {theta!r}", field="theta")
     theta = float(theta)
-    s = _Search(scenario, security, wts, automaton, beta, laps, deterministic)
+    s = _Search(scenario, security, wts, automaton, beta, laps, deterministic, observe_switches)
+    if observations is not None and any(o.switches != s.switches for o in observations):
+        raise InputError(
+            "the observation lassos must carry step flags exactly when observe_switches is set",
+            field="observations",
+        )
     best = None
     for o in s.lassos(theta) if observations is None else observations:
         for c in s.laps:
@@ -405,7 +435,7 @@ def opacity_plan(
     t = time.process_time()
     g = s.graph(o, c)
     runs = _runs(s, g, decompose(g, flow))
-    probs = _polish(s.wts, runs, theta, s.beta, c * len(o.cycle))
+    probs = _polish(s.wts, runs, theta, s.beta, c * len(o.cycle), s.switches)
     result = _finish(s, runs, probs, theta, o, c)
     s.seconds["decompose"] = time.process_time() - t
     return result
@@ -443,12 +473,12 @@ def _run_cost(wts, beta, prefix, suffix, period) -> tuple[float, float, float]:
     return beta * pc + (1.0 - beta) * sc, pc, sc
 
 
-def _polish(wts, runs, theta, beta, period) -> list[float]:
+def _polish(wts, runs, theta, beta, period, switches=False) -> list[float]:
     """The optimal weights over the runs found, on the exact observation-prefix tree."""
     k = len(runs)
     costs = np.array([_run_cost(wts, beta, r[0], r[1], period)[0] for r in runs])
     uniform = [(Fraction(1, k), (r[0], r[1])) for r in runs]
-    nodes, _, _ = posterior_nodes(wts, uniform, exact=True)
+    nodes, _, _ = posterior_nodes(wts, uniform, exact=True, switches=switches)
     rows = []
     for bound in (theta * (1.0 - _MARGIN), theta):
         rows = []
@@ -484,7 +514,7 @@ def _as_fraction(theta: float) -> Fraction:
     return Fraction(repr(float(theta)))
 
 
-def _exact(wts, runs, floats, theta) -> tuple[list[Fraction], Fraction] | None:
+def _exact(wts, runs, floats, theta, switches=False) -> tuple[list[Fraction], Fraction] | None:
     """Rational weights near ``floats`` (denominators up to 10^12) meeting ``theta`` exactly."""
     for den in (10**3, 10**6, 10**9, 10**12):
         probs = [Fraction(p).limit_denominator(den) for p in floats]
@@ -493,7 +523,7 @@ def _exact(wts, runs, floats, theta) -> tuple[list[Fraction], Fraction] | None:
             continue
         probs = [p / total for p in probs]
         mixture = [(p, (r[0], r[1])) for p, r in zip(probs, runs, strict=True) if p > 0]
-        peak = posterior(wts, mixture, exact=True).max_current
+        peak = posterior(wts, mixture, exact=True, switches=switches).max_current
         if (
             peak <= _as_fraction(theta)
             and max(abs(float(p) - f) for p, f in zip(probs, floats, strict=False)) < 1e-6
@@ -512,7 +542,7 @@ def _satisfies(s: _Search, prefix, cycle) -> bool:
 
 def _finish(s: _Search, runs, probs, theta, o, c) -> OpacityPlan:
     period = c * len(o.cycle)
-    exact = _exact(s.wts, runs, probs, theta)
+    exact = _exact(s.wts, runs, probs, theta, s.switches)
     if exact is None:
         raise NoPlanError(
             f"theta {theta:g} is at the numerical boundary of the searched class (no rounding "
@@ -549,4 +579,5 @@ def _finish(s: _Search, runs, probs, theta, o, c) -> OpacityPlan:
         agents=tuple(w.agent for w in s.wts),
         regions=tuple(s.wts[0].states),
         seconds=dict(s.seconds),
+        observe_switches=s.switches,
     )

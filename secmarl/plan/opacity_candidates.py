@@ -6,7 +6,8 @@ natural candidate is the observation sequence of the cheapest *pair* of runs tha
 :func:`pair_observations` searches the synchronous product of two copies of the real system's
 product with the automaton, restricted to pairs of states with equal global observations in
 which no agent is secret in both, with edge weight ``theta w_1 + (1 - theta) w_2`` and a
-generalized Büchi condition (both runs accepting, degeneralized with one bit).  For
+generalized Büchi condition (both runs accepting, degeneralized with one bit); with
+``switches=True`` both runs also switch region at the same steps (the game's step flag).  For
 ``theta >= 1/2`` the mixture ``{run 1: theta, run 2: 1 - theta}`` of such a pair has posterior
 at most ``theta`` (only one of the runs is secret at a time, per agent), and each run is the
 other's Type-A copy (same observations, never secret together); its observation sequence is
@@ -36,10 +37,26 @@ def minimal_cycle(cycle: tuple) -> tuple:
     return tuple(cycle)
 
 
-def observation_lasso(model: SecureModel, prefix, suffix) -> ObservationLasso:
-    """The observation lasso of a lasso of real states (cycle reduced to its minimal period)."""
+def observation_lasso(
+    model: SecureModel, prefix, suffix, switches: bool = False
+) -> ObservationLasso:
+    """The observation lasso of a lasso of real states (cycle reduced to its minimal period).
+
+    ``switches=True``: with the step flags (:class:`~secmarl.plan.opacity_lp.ObservationLasso`).
+    """
+    prefix, suffix = tuple(prefix), tuple(suffix)
+    if not switches:
+        return ObservationLasso(
+            tuple(model.obs(q) for q in prefix), minimal_cycle(tuple(model.obs(q) for q in suffix))
+        )
+    path = prefix + suffix[:1]
+    flags_prefix = tuple(path[t] != path[t - 1] for t in range(1, len(path)))
+    pairs = minimal_cycle(tuple((model.obs(q), q != suffix[r - 1]) for r, q in enumerate(suffix)))
     return ObservationLasso(
-        tuple(model.obs(q) for q in prefix), minimal_cycle(tuple(model.obs(q) for q in suffix))
+        tuple(model.obs(q) for q in prefix),
+        tuple(o for o, _ in pairs),
+        flags_prefix,
+        tuple(f for _, f in pairs),
     )
 
 
@@ -51,8 +68,9 @@ class PairGraph:
     1: for run 2).  ``succ(u)`` lists ``(v, w_1, w_2)``.
     """
 
-    def __init__(self, model: SecureModel) -> None:
+    def __init__(self, model: SecureModel, switches: bool = False) -> None:
         self.model = model
+        self.switches = switches
         self.acc = model.automaton.accepting
         self.keys: list[tuple] = []
         self.index: dict[tuple, int] = {}
@@ -110,8 +128,11 @@ class PairGraph:
         for o, outs in self.comp(c1).items():
             for d2, w2, m2 in b2.get(o, ()):
                 for d1, w1, m1 in outs:
-                    if not m1 & m2:
-                        out.append((self.node((d1, d2, k)), w1, w2))
+                    if m1 & m2:
+                        continue
+                    if self.switches and (d1[0] != c1[0]) != (d2[0] != c2[0]):
+                        continue  # the step flag tells them apart
+                    out.append((self.node((d1, d2, k)), w1, w2))
         self._succ[u] = out
         return out
 
@@ -185,4 +206,5 @@ def pair_observations(
     keys = graph.keys
     run1 = (tuple(keys[x][0][0] for x in prefix), tuple(keys[x][0][0] for x in cycle))
     run2 = (tuple(keys[x][1][0] for x in prefix), tuple(keys[x][1][0] for x in cycle))
-    return observation_lasso(graph.model, *run1), run1, run2, float(total[r])
+    o = observation_lasso(graph.model, *run1, switches=graph.switches)
+    return o, run1, run2, float(total[r])

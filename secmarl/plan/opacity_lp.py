@@ -53,15 +53,36 @@ Obs = tuple[str, ...]
 
 @dataclass(frozen=True)
 class ObservationLasso:
-    """``prefix cycle^omega`` of global observations; ``cycle`` is of minimal period."""
+    """``prefix cycle^omega`` of global observations; ``cycle`` is of minimal period.
+
+    With step flags (``flags_cycle`` not ``None``; the security game's discrete-step flag,
+    ``docs/opacity.md``): ``flags_prefix[t - 1]`` is the flag of step ``t = 1 .. m`` (the move
+    into ``O(t)``; the last one enters the cycle), ``flags_cycle[r]`` that of the move into
+    cycle position ``r`` (``r = 0``: the wrap from the cycle's end).  The cycle is then of
+    minimal period as pairs (symbols, flag).
+    """
 
     prefix: tuple[Obs, ...]
     cycle: tuple[Obs, ...]
+    flags_prefix: tuple[bool, ...] | None = None
+    flags_cycle: tuple[bool, ...] | None = None
 
     def at(self, t: int) -> Obs:
         """``O(t)``."""
         m = len(self.prefix)
         return self.prefix[t] if t < m else self.cycle[(t - m) % len(self.cycle)]
+
+    @property
+    def switches(self) -> bool:
+        """Whether the lasso carries step flags."""
+        return self.flags_cycle is not None
+
+    def flag(self, t: int) -> bool | None:
+        """The step flag of ``t >= 1`` (some agent switched region), ``None`` without flags."""
+        if self.flags_cycle is None:
+            return None
+        m = len(self.prefix)
+        return self.flags_prefix[t - 1] if t <= m else self.flags_cycle[(t - m) % len(self.cycle)]
 
 
 class SecureModel:
@@ -171,8 +192,12 @@ def build_layers(
                 continue  # the lap saw no accepting state: no wrap
             new_layer = layer + 1 if layer + 1 < m + ring else m
             want = lasso.at(new_layer)
+            # the step flag of the move: prefix steps 1 .. m, then one ring lap's (any lap)
+            flag = lasso.flag(layer + 1 if layer < m else m + ring + (layer + 1 - m) % ring)
             for y, t, w in model.successors(x, s):
                 if model.obs(y) != want:
+                    continue
+                if flag is not None and (model.real(y) != model.real(x)) != flag:
                     continue
                 if new_layer < m:
                     b = 0

@@ -12,7 +12,9 @@ For every agent ``i`` and every observation prefix ``o(0..t)`` of positive proba
 * the *visit* posterior ``P(q_i(s) in Q_S^i for some s <= t | o(0..t))``,
 * the *Type-B* reading ``P(q_i(t) in Q_S^i and no other agent shows H_i(q_i(t)) | o(0..t))``,
 
-exactly (``exact=True``: :class:`fractions.Fraction`; else floats).
+exactly (``exact=True``: :class:`fractions.Fraction`; else floats).  With ``switches=True``
+the observation of step ``t >= 1`` also holds the security game's step flag
+``q(t) != q(t - 1)`` (some agent switched region; docs/opacity.md, "The step flag").
 
 **All prefixes, finitely.**  Let ``T0 = max_j |prefix_j|`` and ``P = lcm_j |suffix_j|``.  From
 ``T0`` on, every run's state, hence its observation and secret indicators, is periodic with
@@ -92,6 +94,9 @@ class PosteriorNode:
         ``P(o(0..t))``.
     current, visit, type_b : tuple
         Per agent, the three posteriors (see the module docstring).
+    switched : bool or None
+        With ``switches=True``: the step flag of ``o(t)`` (some agent switched region between
+        ``t - 1`` and ``t``; ``None`` at step 0).  ``None`` without it.
     """
 
     step: int
@@ -102,6 +107,7 @@ class PosteriorNode:
     current: tuple[Real, ...]
     visit: tuple[Real, ...]
     type_b: tuple[Real, ...]
+    switched: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -209,10 +215,20 @@ def _type_b_exposed(wts: Sequence[WTS], q: GlobalState, i: int) -> bool:
     return not any(wts[k].observations[q[k]] == sym for k in range(len(q)) if k != i)
 
 
+def _switched(run: Lasso, t: int) -> bool | None:
+    """The step flag at ``t``: some agent's region at ``t`` differs from ``t - 1``'s."""
+    return None if t == 0 else _state(run, t) != _state(run, t - 1)
+
+
 def posterior_nodes(
-    wts: Sequence[WTS], mixture, *, exact: bool = False
+    wts: Sequence[WTS], mixture, *, exact: bool = False, switches: bool = False
 ) -> tuple[tuple[PosteriorNode, ...], int, int]:
     """Every node of the observation-prefix tree up to ``T0 + 2P - 2`` (module docstring).
+
+    ``switches=True``: the observation of step ``t >= 1`` also holds the step flag
+    ``q(t) != q(t - 1)`` (the security game's discrete-step flag: *some* agent switched
+    region).  The pair ``(q(t - 1), q(t))`` is periodic from ``T0 + 1`` on, so the tree is
+    enumerated up to ``T0 + 2P - 1`` (``T0`` read as ``T0 + 1``).
 
     Returns
     -------
@@ -223,7 +239,7 @@ def posterior_nodes(
     """
     wts = tuple(wts)
     probs, runs = _check_mixture(wts, mixture, exact)
-    t0 = max(len(p) for p, _ in runs)
+    t0 = max(len(p) for p, _ in runs) + int(bool(switches))
     period = math.lcm(*(len(s) for _, s in runs))
     horizon = t0 + 2 * period - 1
     if horizon > MAX_HORIZON:
@@ -245,10 +261,11 @@ def posterior_nodes(
                 visited[j][i] = visited[j][i] or wts[i].secret[states[j][i]]
         new_groups: list[tuple[int | None, list[int]]] = []
         for parent, members in groups:
-            split: dict[tuple[str, ...], list[int]] = {}
+            split: dict[tuple, list[int]] = {}
             for j in members:
-                split.setdefault(observations_of(wts, [states[j]])[0], []).append(j)
-            for obs, sub in split.items():
+                flag = _switched(runs[j], t) if switches else None
+                split.setdefault((observations_of(wts, [states[j]])[0], flag), []).append(j)
+            for (obs, flag), sub in split.items():
                 mass = sum((probs[j] for j in sub), zero)
                 cur, vis, tb = [], [], []
                 for i in range(m):
@@ -267,6 +284,7 @@ def posterior_nodes(
                         current=tuple(c / mass for c in cur),
                         visit=tuple(v / mass for v in vis),
                         type_b=tuple(b / mass for b in tb),
+                        switched=flag,
                     )
                 )
                 new_groups.append((len(nodes) - 1, sub))
@@ -282,7 +300,9 @@ def _prefix_of(nodes: Sequence[PosteriorNode], k: int) -> tuple[tuple[str, ...],
     return tuple(reversed(out))
 
 
-def posterior(wts: Sequence[WTS], mixture, *, exact: bool = False) -> PosteriorReport:
+def posterior(
+    wts: Sequence[WTS], mixture, *, exact: bool = False, switches: bool = False
+) -> PosteriorReport:
     """The largest posteriors of a mixture of lassos, per agent, over all observation prefixes.
 
     Parameters
@@ -293,6 +313,9 @@ def posterior(wts: Sequence[WTS], mixture, *, exact: bool = False) -> PosteriorR
         The policy; the probabilities sum to 1 and the lassos are over global states.
     exact : bool
         Compute with :class:`fractions.Fraction` (floats converted exactly).
+    switches : bool
+        The intruder also sees the step flag (:func:`posterior_nodes`); ``observations`` of
+        the peaks stay the symbols.
 
     Returns
     -------
@@ -304,7 +327,7 @@ def posterior(wts: Sequence[WTS], mixture, *, exact: bool = False) -> PosteriorR
         A malformed mixture (no run, probabilities not summing to 1, unknown states).
     """
     wts = tuple(wts)
-    nodes, horizon, period = posterior_nodes(wts, mixture, exact=exact)
+    nodes, horizon, period = posterior_nodes(wts, mixture, exact=exact, switches=switches)
     runs = [run for _, run in mixture]
     peaks: dict[str, list[PosteriorPeak]] = {k: [] for k in KINDS}
     for i, w in enumerate(wts):
