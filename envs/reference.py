@@ -82,6 +82,10 @@ class SecurePlannerPolicy:
         docstring).
     policy : OpacityPlan, optional
         The same with a precomputed randomised plan (of these WTSs).
+    observe_switches : bool
+        With ``opacity``: make the randomised plan against the security game's step flag too
+        (``plan(..., observe_switches=True)``, docs/opacity.md); the default plan bounds the
+        posterior over the symbols only.
     seed : int, optional
         Seeds the policy's own generator (draws by :meth:`reset` without a seed).
 
@@ -113,6 +117,7 @@ class SecurePlannerPolicy:
         opacity: float | None = None,
         policy: Any = None,
         seed: int | None = None,
+        observe_switches: bool = False,
     ) -> None:
         from secmarl.abstraction import build_wts
         from secmarl.envs.world import load_geometric_scenario
@@ -124,7 +129,9 @@ class SecurePlannerPolicy:
             else scenario
         )
         self.wts = tuple(wts) if wts is not None else build_wts(sc)
-        self.policy = self._randomised(sc, security, algorithm, plan, trajectory, opacity, policy)
+        self.policy = self._randomised(
+            sc, security, algorithm, plan, trajectory, opacity, policy, observe_switches
+        )
         self.run_index: int | None = None
         self.run_probability = None
         self._runs: dict[int, tuple] = {}  # run -> (plan, trajectory, regions)
@@ -214,10 +221,16 @@ class SecurePlannerPolicy:
             self._draw(seed)
 
     # ------------------------------------------------------------------ the plan flown
-    def _randomised(self, sc, security, algorithm, plan, trajectory, opacity, policy):
+    def _randomised(
+        self, sc, security, algorithm, plan, trajectory, opacity, policy, observe_switches
+    ):
         """The randomised plan asked for (``opacity`` or ``policy``), or ``None``."""
         from secmarl.errors import InputError
 
+        if observe_switches and opacity is None:
+            raise InputError(
+                "needs opacity=theta (it shapes the randomised plan)", field="observe_switches"
+            )
         if opacity is None and policy is None:
             return None
         if opacity is not None and policy is not None:
@@ -231,7 +244,12 @@ class SecurePlannerPolicy:
             from secmarl.plan import plan as make_plan
 
             return make_plan(
-                sc, security=security, algorithm=algorithm, wts=self.wts, opacity=opacity
+                sc,
+                security=security,
+                algorithm=algorithm,
+                wts=self.wts,
+                opacity=opacity,
+                observe_switches=observe_switches,
             )
         from secmarl.plan.opacity import OpacityPlan
 

@@ -246,3 +246,12 @@ def test_bad_policy_arguments(case):
         secure_drones_v0.parallel_env(
             scenario=sc, intruder="bayes", wts=wts, policy=[(0.5, ((), ((0, 0),)))]
         )
+
+
+def test_reference_policy_passes_observe_switches_through():
+    p = SecurePlannerPolicy("two_drones", opacity=0.5, observe_switches=True, seed=0)
+    assert p.policy.observe_switches and float(p.policy.max_posterior) <= 0.5
+    assert not SecurePlannerPolicy("two_drones", opacity=0.5, seed=0).policy.observe_switches
+    with pytest.raises(InputError) as info:
+        SecurePlannerPolicy("two_drones", observe_switches=True)
+    assert info.value.field == "observe_switches"

@@ -265,3 +265,35 @@ def test_score_rollout_library(documents):
     a, b = score_rollout(rollout, None, doc), score_rollout(rollout, None, path)
     assert a.to_dict() | {"plan": None} == b.to_dict() | {"plan": None}
     assert a.ok and a.max_posterior == 0.5 and a.runs == 2
+
+
+def test_verify_policy_scores_the_step_flag_when_the_policy_covers_it(tmp_path, capsys):
+    """A flag-aware policy is scored as the flag-aware intruder sees the log; the same log
+    against the symbols-only policy, read with the flag, exposes drone_1 (posterior 1)."""
+    import contextlib
+    import io
+
+    docs = {}
+    for key, extra in (("flags", ["--observe-switches"]), ("symbols", [])):
+        buf = io.StringIO()
+        rollout = tmp_path / f"{key}.jsonl"
+        argv = ["plan", "two_drones", "--json", "--rollout", str(rollout), "--opacity", "0.5"]
+        with contextlib.redirect_stdout(buf):
+            assert main([*argv, *extra]) == 0
+        path = tmp_path / f"{key}.json"
+        path.write_text(buf.getvalue())
+        docs[key] = (path, json.loads(buf.getvalue()), rollout)
+    path, doc, rollout = docs["flags"]
+    assert doc["opacity"]["observe_switches"] is True
+    assert main(["verify", str(rollout), "--policy", str(path), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)["policy"]
+    assert s["switches"] and s["ok"] and s["consistent"] and s["max_posterior"] <= 0.5
+    path, doc, rollout = docs["symbols"]
+    assert main(["verify", str(rollout), "--policy", str(path), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)["policy"]
+    assert not s["switches"] and s["max_posterior"] == 0.5
+    flagged = tmp_path / "symbols-read-with-flags.json"
+    flagged.write_text(json.dumps({**doc, "opacity": {**doc["opacity"], "observe_switches": True}}))
+    assert main(["verify", str(rollout), "--policy", str(flagged), "--json"]) == 1
+    s = json.loads(capsys.readouterr().out)["policy"]
+    assert s["switches"] and s["consistent"] and s["max_posterior"] == 1.0 and not s["ok"]

@@ -93,6 +93,10 @@ class PolicyScore:
         Per agent, the posterior of "has visited a secret" after the last step scored.
     plan : str or None
         The plan document's file.
+    switches : bool
+        The intruder scored also saw the security game's step flag (the document's
+        ``opacity.observe_switches``): runs that switch regions at other steps than the log
+        are out of its posterior.
     """
 
     ok: bool
@@ -113,6 +117,7 @@ class PolicyScore:
     visit: tuple[float, ...]
     agents: tuple[str, ...]
     plan: str | None = None
+    switches: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """The ``policy`` field of a ``secmarl.verdict/1`` object (``docs/formats.md``)."""
@@ -135,6 +140,7 @@ class PolicyScore:
             "agents": list(self.agents),
             "posteriors": [list(p) for p in self.posteriors],
             "visit": list(self.visit),
+            "switches": self.switches,
         }
 
 
@@ -225,6 +231,13 @@ def _record_states(path: DiscretePath, n_records: int) -> np.ndarray:
     return np.asarray(path.states)[:keep][idx]
 
 
+def _observes_switches(doc: dict) -> bool:
+    """Whether the plan document's policy was made against the step flag as well
+    (``opacity.observe_switches``, written by ``secmarl plan --opacity T --observe-switches``)."""
+    opacity = doc.get("opacity")
+    return isinstance(opacity, dict) and opacity.get("observe_switches") is True
+
+
 def score_rollout(
     rollout: str | os.PathLike | Rollout,
     scenario: Any = None,
@@ -312,8 +325,12 @@ def score_rollout(
         return k if k < T or loop is None else loop + (k - loop) % (T - loop)
 
     records = [record(s) for s in range(n_steps)]
-    observed = observations_of(wts, [tuple(int(x) for x in states[k]) for k in records])
-    score = score_observations(wts, mixture, observed, exact=True)
+    seq = [tuple(int(x) for x in states[k]) for k in records]
+    observed = observations_of(wts, seq)
+    switched = None
+    if _observes_switches(doc):  # the policy bounds the flag-aware intruder: score as it sees
+        switched = [False] + [a != b for a, b in zip(seq[1:], seq, strict=False)]
+    score = score_observations(wts, mixture, observed, exact=True, switched=switched)
     peak = Fraction(score.peak)
     step = score.peak_step
     left = score.inconsistent_at
@@ -339,4 +356,5 @@ def score_rollout(
         visit=tuple(float(v) for v in score.visit),
         agents=tuple(names),
         plan=file,
+        switches=switched is not None,
     )

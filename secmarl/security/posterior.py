@@ -369,7 +369,12 @@ def posterior(
 
 
 def score_observations(
-    wts: Sequence[WTS], mixture, observed: Sequence[Sequence[str]], *, exact: bool = False
+    wts: Sequence[WTS],
+    mixture,
+    observed: Sequence[Sequence[str]],
+    *,
+    exact: bool = False,
+    switched: Sequence[bool] | None = None,
 ) -> ObservedScore:
     """Score one observed sequence (e.g. a logged rollout's) against the policy.
 
@@ -380,6 +385,10 @@ def score_observations(
     observed : sequence of tuple of str
         ``o(0), o(1), ...``: the global observation at each step (one symbol per agent);
         :func:`observations_of` turns a discrete path into it.
+    switched : sequence of bool, optional
+        The step flags seen with it (``switched[t]``: some agent's region at ``t`` differs from
+        ``t - 1``'s; ``switched[0]`` is ignored), for an intruder who also sees the security
+        game's step flag (``posterior(..., switches=True)``); ``None``: symbols only.
 
     Returns
     -------
@@ -403,6 +412,10 @@ def score_observations(
             raise InputError(f"step {t}: {len(o)} symbols for {m} agents", field="observed")
         states = {j: _state(runs[j], t) for j in alive}
         alive = [j for j in alive if observations_of(wts, [states[j]])[0] == o]
+        if switched is not None and t > 0:
+            if t >= len(switched):
+                raise InputError(f"has no flag for step {t}", field="switched")
+            alive = [j for j in alive if _switched(runs[j], t) == bool(switched[t])]
         if not alive:
             inconsistent = t
             break
