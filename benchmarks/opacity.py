@@ -6,7 +6,8 @@ smallest feasible theta of the searched class (:func:`secmarl.plan.opacity.small
 Prints a markdown table and writes ``benchmarks/opacity.json``; CPU seconds are
 ``time.process_time`` of each call (the abstraction's QPs are built once, outside).
 
-    python benchmarks/opacity.py [--laps 1 2 3] [--out benchmarks/opacity.json]
+    python benchmarks/opacity.py [--laps 1 2 3] [--out benchmarks/opacity.json] [--plot F.png]
+    python benchmarks/opacity.py --replot benchmarks/opacity.json --plot docs/img/opacity_price.png
 """
 
 from __future__ import annotations
@@ -92,7 +93,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--laps", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--out", default=str(Path(__file__).with_name("opacity.json")))
+    ap.add_argument("--plot", default=None, help="also draw J against theta (the price of opacity)")
+    ap.add_argument("--replot", default=None, metavar="JSON", help="only draw a recorded run")
     args = ap.parse_args()
+    if args.replot:
+        doc = json.loads(Path(args.replot).read_text())
+        _plot(doc["rows"], doc["date"], args.plot or "opacity_price.png")
+        return
     rows = []
     for name in ("two_drones", "two_drones_open"):
         rows += run(name, tuple(args.laps))
@@ -120,6 +127,54 @@ def main() -> None:
     Path(args.out).write_text(
         json.dumps({"date": stamp, "laps": args.laps, "rows": rows}, indent=2)
     )
+    if args.plot:
+        _plot(rows, stamp, args.plot)
+
+
+def _plot(rows: list[dict], stamp: str, path: str) -> None:
+    """J of the cheapest policy in the class against theta, per scenario, with the deterministic
+    plan's J (posterior 1) and the smallest feasible theta marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.2), layout="constrained")
+    for name, colour in (("two_drones", "#1f77b4"), ("two_drones_open", "#d95f02")):
+        mine = [r for r in rows if r["scenario"] == name]
+        mix = sorted((r["theta"], r["J"]) for r in mine if r.get("policy") == "mixture")
+        det = next(r["J"] for r in mine if r.get("policy") == "deterministic")
+        low = next((r["smallest_theta"] for r in mine if "smallest_theta" in r), None)
+        ax.plot(
+            [t for t, _ in mix],
+            [j for _, j in mix],
+            "o-",
+            color=colour,
+            label=f"{name}: randomised plan",
+        )
+        ax.plot(
+            [1.0],
+            [det],
+            "s",
+            color=colour,
+            markersize=8,
+            label=f"{name}: deterministic plan (posterior 1), J = {det:.2f}",
+        )
+        if low is not None:
+            ax.axvline(low, color=colour, linestyle=":", linewidth=1)
+    ax.set_xlabel("theta: bound on the policy-aware intruder's posterior")
+    ax.set_ylabel("expected cost J")
+    ax.set_xlim(0.45, 1.02)
+    ax.invert_xaxis()
+    ax.set_title(
+        "The price of opacity (symbols observed per step; dotted: smallest feasible theta)\n"
+        f"benchmarks/opacity.py, {stamp}",
+        fontsize=10,
+    )
+    ax.legend(fontsize=8, loc="center right")
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
