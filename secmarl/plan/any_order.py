@@ -31,7 +31,7 @@ import heapq
 import itertools
 import math
 
-from secmarl.plan.kernel_python import _Found
+from secmarl.plan.kernel_python import _Found, prefix_astar
 from secmarl.plan.product_model import _bits, _Model
 from secmarl.security.crossing import (
     apply,
@@ -171,70 +171,31 @@ class RobustModel(_Model):
         :func:`secmarl.plan.kernel_python.search_python` (``init``: :meth:`initial_nodes`)."""
         starts = sorted({(s, code, c, tuple((m,) for m in c)) for _, s, code, c in init})
 
-        def hd(v: tuple) -> float:
-            return self.to_accepting((0, v[0], v[1]))
-
-        dist: dict[tuple, float] = dict.fromkeys(starts, 0.0)
-        parent: dict[tuple, tuple | None] = dict.fromkeys(starts)
-        tick = itertools.count()
-        heap = [(hd(v), next(tick), 0.0, v) for v in starts]
-        heap = [e for e in heap if e[0] < _INF]
-        heapq.heapify(heap)
-        done: set[tuple] = set()
-        best, best_a, best_cycle = _INF, None, None
-        lb = self.stop_lb if self.stop_lb < _INF else 0.0
-        accepting_seen = searches = 0
-        settled: dict[tuple, list[tuple]] = {}
         guard = current_budget()
-        while heap:
-            f, _, d, u = heapq.heappop(heap)
-            if guard is not None:
-                guard.check("prefix search", len(dist))
-            if u in done or d > dist[u]:
-                continue
-            if beta * f + (1.0 - beta) * lb >= best:
-                break
-            done.add(u)
-            if self.type_a:
-                others = settled.setdefault(u[:2], [])
-                if any(_dominates(o, u) for o in others):
-                    continue
-                others.append(u)
-            if u[0] in self.accepting:
-                accepting_seen += 1
-                budget = _INF if beta >= 1.0 or best == _INF else (best - beta * d) / (1.0 - beta)
-                if self.cycle_lower(u[0], self.real_of(u[1])) < budget:
-                    searches += 1
-                    found = self._cycle(u, budget, guard)
-                    if found is not None:
-                        j = beta * d + (1.0 - beta) * found[0]
-                        if j < best:
-                            best, best_a, best_cycle = j, u, found
-            for v, w in self.prefix_successors(u, guard, len(dist)):
-                nd = d + w
-                if nd < dist.get(v, _INF):
-                    h = hd(v)
-                    if h == _INF:
-                        continue
-                    dist[v] = nd
-                    parent[v] = u
-                    heapq.heappush(heap, (nd + h, next(tick), nd, v))
-        counts = dict(nodes=len(dist), states=len(dist), edges=self.edges, cycle_searches=searches)
-        if best_a is None:
-            return _Found(_INF, 0.0, [], 0.0, [], None, accepting_seen=accepting_seen, **counts)
-        chain = [best_a]
-        while parent[chain[-1]] is not None:
-            chain.append(parent[chain[-1]])
-        chain.reverse()
-        c_cost, cycle_codes, copy = best_cycle
+        res = prefix_astar(
+            starts,
+            beta,
+            self.stop_lb,
+            hd=lambda v: self.to_accepting((0, v[0], v[1])),
+            successors=lambda u, n: self.prefix_successors(u, guard, n),
+            accepting=lambda u: u[0] in self.accepting,
+            cycle_lower=lambda u: self.cycle_lower(u[0], self.real_of(u[1])),
+            cycle=lambda u, budget: self._cycle(u, budget, guard),
+            dominance=(lambda u: u[:2], lambda u: u, _dominates) if self.type_a else None,
+        )
+        n = len(res.dist)
+        counts = dict(nodes=n, states=n, edges=self.edges, cycle_searches=res.searches)
+        if res.best_a is None:
+            return _Found(_INF, 0.0, [], 0.0, [], None, accepting_seen=res.accepting_seen, **counts)
+        c_cost, cycle_codes, copy = res.best_cycle
         return _Found(
-            cost=best,
-            prefix_cost=dist[best_a],
-            prefix_codes=[v[1] for v in chain],
+            cost=res.best,
+            prefix_cost=res.dist[res.best_a],
+            prefix_codes=[v[1] for v in res.chain()],
             suffix_cost=c_cost,
             cycle_codes=cycle_codes,
             copy=copy,
-            accepting_seen=accepting_seen,
+            accepting_seen=res.accepting_seen,
             **counts,
         )
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 from secmarl.plan.product_model import _bits, _Model
@@ -122,13 +123,49 @@ class _Found:
     kernel: str = "python"
 
 
-def search_python(model: _Model, init: list[tuple], beta: float) -> _Found:
-    """The reference kernel: multi-source A* on the prefix, one :func:`_cycle` per accepting
-    settled node (the module docstring)."""
-    # A* on the prefix with the consistent bound h = to_accepting: nodes are settled with exact
-    # prefix costs, ordered by g + h; a node can still lead to a lasso with
-    # J >= beta (g + h) + (1 - beta) lb, which gives the stopping rule.
-    hd = model.to_accepting
+@dataclass
+class _Prefix:
+    """What :func:`prefix_astar` found: the best lasso's accepting node and cycle, the prefix
+    costs and parents of every node reached, and the counters."""
+
+    best: float
+    best_a: tuple | None
+    best_cycle: tuple | None
+    dist: dict
+    parent: dict
+    accepting_seen: int
+    searches: int
+
+    def chain(self) -> list[tuple]:
+        """The prefix from an initial node to ``best_a``."""
+        out = [self.best_a]
+        while self.parent[out[-1]] is not None:
+            out.append(self.parent[out[-1]])
+        return out[::-1]
+
+
+def prefix_astar(
+    init,
+    beta: float,
+    stop_lb: float,
+    *,
+    hd: Callable[[tuple], float],
+    successors: Callable[[tuple, int], Iterable[tuple[tuple, float]]],
+    accepting: Callable[[tuple], bool],
+    cycle_lower: Callable[[tuple], float],
+    cycle: Callable[[tuple, float], tuple | None],
+    dominance: tuple[Callable, Callable, Callable] | None = None,
+) -> _Prefix:
+    """Multi-source A* on the prefix with one cycle search per settled accepting node (shared
+    by this kernel and :mod:`secmarl.plan.any_order`).
+
+    A* with the consistent bound ``hd`` (cost to an accepting node): nodes are settled with
+    exact prefix costs, ordered by ``g + h``; a node can still lead to a lasso with
+    ``J >= beta (g + h) + (1 - beta) lb``, which gives the stopping rule.  ``dominance`` =
+    ``(key, stored, covers)``: a node is skipped when a node settled earlier under the same
+    ``key(u)`` (so no dearer) ``covers(stored_value, u)``, i.e. reaches whatever ``u`` reaches.
+    ``cycle(u, budget)`` returns ``(cost, ...)`` of the cheapest cycle under ``budget``.
+    """
     dist: dict[tuple, float] = dict.fromkeys(init, 0.0)
     parent: dict[tuple, tuple | None] = dict.fromkeys(init)
     tick = itertools.count()
@@ -137,9 +174,9 @@ def search_python(model: _Model, init: list[tuple], beta: float) -> _Found:
     heapq.heapify(heap)
     done: set[tuple] = set()
     best, best_a, best_cycle = _INF, None, None
-    lb = model.stop_lb if model.stop_lb < _INF else 0.0
+    lb = stop_lb if stop_lb < _INF else 0.0
     accepting_seen = searches = 0
-    settled: dict[tuple, list[tuple]] = {}
+    settled: dict[tuple, list] = {}
     guard = current_budget()
     while heap:
         f, _, d, u = heapq.heappop(heap)
@@ -150,28 +187,23 @@ def search_python(model: _Model, init: list[tuple], beta: float) -> _Found:
         if beta * f + (1.0 - beta) * lb >= best:
             break
         done.add(u)
-        if model.type_a:
-            # dominance: a node settled earlier (so no dearer: same key, same bound h) whose
-            # copy sets contain ours reaches every twin state we reach, at no higher cost
-            key = u[:3]
-            sets = settled.setdefault(key, [])
-            if any(all(c & ~o == 0 for c, o in zip(u[3], other, strict=True)) for other in sets):
+        if dominance is not None:
+            key, stored, covers = dominance
+            others = settled.setdefault(key(u), [])
+            if any(covers(o, u) for o in others):
                 continue
-            sets.append(u[3])
-        if u[0] == 0 and u[1] in model.accepting:
+            others.append(stored(u))
+        if accepting(u):
             accepting_seen += 1
             budget = _INF if beta >= 1.0 or best == _INF else (best - beta * d) / (1.0 - beta)
-            real = model.real_of(u[2])
-            if model.cycle_lower(u[1], real) >= budget:
-                found = None  # no cycle through u can be cheap enough
-            else:
+            if cycle_lower(u) < budget:  # else no cycle through u can be cheap enough
                 searches += 1
-                found = _cycle(model, u, budget)
-            if found is not None:
-                j = beta * d + (1.0 - beta) * found[0]
-                if j < best:
-                    best, best_a, best_cycle = j, u, found
-        for v, w in model.successors(u, False):
+                found = cycle(u, budget)
+                if found is not None:
+                    j = beta * d + (1.0 - beta) * found[0]
+                    if j < best:
+                        best, best_a, best_cycle = j, u, found
+        for v, w in successors(u, len(dist)):
             nd = d + w
             if nd < dist.get(v, _INF):
                 h = hd(v)
@@ -180,15 +212,41 @@ def search_python(model: _Model, init: list[tuple], beta: float) -> _Found:
                 dist[v] = nd
                 parent[v] = u
                 heapq.heappush(heap, (nd + h, next(tick), nd, v))
+    return _Prefix(best, best_a, best_cycle, dist, parent, accepting_seen, searches)
+
+
+def search_python(model: _Model, init: list[tuple], beta: float) -> _Found:
+    """The reference kernel: multi-source A* on the prefix, one :func:`_cycle` per accepting
+    settled node (the module docstring)."""
+    # dominance: a node settled earlier (so no dearer: same key, same bound h) whose copy sets
+    # contain ours reaches every twin state we reach, at no higher cost
+    res = prefix_astar(
+        init,
+        beta,
+        model.stop_lb,
+        hd=model.to_accepting,
+        successors=lambda u, _n: model.successors(u, False),
+        accepting=lambda u: u[0] == 0 and u[1] in model.accepting,
+        cycle_lower=lambda u: model.cycle_lower(u[1], model.real_of(u[2])),
+        cycle=lambda u, budget: _cycle(model, u, budget),
+        dominance=(
+            (
+                lambda u: u[:3],
+                lambda u: u[3],
+                lambda other, u: all(c & ~o == 0 for c, o in zip(u[3], other, strict=True)),
+            )
+            if model.type_a
+            else None
+        ),
+    )
+    best, best_a, best_cycle = res.best, res.best_a, res.best_cycle
+    dist, accepting_seen, searches = res.dist, res.accepting_seen, res.searches
     states = sum(1 for n in dist if n[0] == 0)
     if best_a is None:
         return _Found(
             _INF, 0.0, [], 0.0, [], None, len(dist), states, model.edges, searches, accepting_seen
         )
-    chain = [best_a]
-    while parent[chain[-1]] is not None:
-        chain.append(parent[chain[-1]])
-    chain.reverse()
+    chain = res.chain()
     c_cost, cycle_nodes, copy_a = best_cycle
     return _Found(
         cost=best,
