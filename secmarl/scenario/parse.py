@@ -179,6 +179,18 @@ def _parse(data: dict, ctx: _Context, path: Path | None) -> Scenario | None:
     )
 
 
+def _named_entry(ctx, spec, fld: str, allowed, seen: set[str], what: str) -> str:
+    """The checks every ``[[regions]]`` / ``[[agents]]`` table starts with: known keys, a
+    string ``description``, a unique string ``name`` (returned, and added to ``seen``)."""
+    _unknown(ctx, spec, fld, allowed)
+    _text(ctx, spec, fld)
+    name = _string(ctx, _get(ctx, spec, "name", f"{fld}.name"), f"{fld}.name")
+    if name in seen:
+        raise ctx.fail(f"{fld}.name", f"duplicate {what} name {name!r}")
+    seen.add(name)
+    return name
+
+
 def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
     raw = data.get("regions")
     if not isinstance(raw, list) or not raw or not all(isinstance(r, dict) for r in raw):
@@ -189,12 +201,7 @@ def _parse_regions(ctx, data, geometric, dim) -> tuple[Region, ...] | None:
     for i, spec in enumerate(raw):
         fld = f"regions[{i}]"
         try:
-            _unknown(ctx, spec, fld, _REGION)
-            _text(ctx, spec, fld)
-            name = _string(ctx, _get(ctx, spec, "name", f"{fld}.name"), f"{fld}.name")
-            if name in seen:
-                raise ctx.fail(f"{fld}.name", f"duplicate region name {name!r}")
-            seen.add(name)
+            name = _named_entry(ctx, spec, fld, _REGION, seen, "region")
             labels = _string_list(ctx, spec.get("labels", []), f"{fld}.labels")
             for lab in labels:
                 if is_agent_suffixed(lab):
@@ -360,12 +367,7 @@ def _parse_agents(ctx, data, geometric, dim, regions, shared_transitions) -> tup
     for i, spec in enumerate(raw):
         fld = f"agents[{i}]"
         try:
-            _unknown(ctx, spec, fld, _AGENT)
-            _text(ctx, spec, fld)
-            name = _string(ctx, _get(ctx, spec, "name", f"{fld}.name"), f"{fld}.name")
-            if name in seen:
-                raise ctx.fail(f"{fld}.name", f"duplicate agent name {name!r}")
-            seen.add(name)
+            name = _named_entry(ctx, spec, fld, _AGENT, seen, "agent")
             initial = _string_list(
                 ctx, _get(ctx, spec, "initial", f"{fld}.initial"), f"{fld}.initial"
             )
