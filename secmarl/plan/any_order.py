@@ -27,11 +27,10 @@ steps of a node, whose number is the product of the agents' branchings.
 
 from __future__ import annotations
 
-import heapq
 import itertools
 import math
 
-from secmarl.plan.kernel_python import _Found, prefix_astar
+from secmarl.plan.kernel_python import _copy_of, _Found, cycle_astar, prefix_astar
 from secmarl.plan.product_model import _bits, _Model
 from secmarl.security.crossing import (
     apply,
@@ -249,49 +248,17 @@ class RobustModel(_Model):
                 return sum(self.dist[i][(code // stride[i]) % p][target[i]] for i in range(M))
             return sum(tables[0][i][s][(code // stride[i]) % p] for i in range(M))
 
-        dist: dict[tuple, float] = {}
-        parent: dict[tuple, tuple] = {}
-        heap: list = []
-        tick = itertools.count()
-        for v, w in self.cycle_successors(start, dead, guard):
-            f = w + h(v)
-            if f < budget and w < dist.get(v, _INF):
-                dist[v] = w
-                parent[v] = start
-                heapq.heappush(heap, (f, next(tick), w, v))
-        while heap:
-            f, _, d, u = heapq.heappop(heap)
-            if guard is not None:
-                guard.check("suffix search", len(dist))
-            if f >= budget:
-                return None
-            if d > dist[u]:
-                continue
-            if closes(u):
-                chain = [u]
-                v = parent[u]
-                while True:  # u may equal start
-                    chain.append(v)
-                    if v == start:
-                        break
-                    v = parent[v]
-                chain.reverse()
-                copy = None
-                if self.type_a:
-                    copy = tuple(
-                        next(c for k, c in enumerate(st) if rows[k] >> c & 1)
-                        for rows, st in zip(u[2], starts, strict=True)
-                    )
-                return d, [v[1] for v in chain[:-1]], copy
-            for v, w in self.cycle_successors(u, dead, guard, len(dist)):
-                nd = d + w
-                if nd < dist.get(v, _INF):
-                    f2 = nd + h(v)
-                    if f2 < budget:
-                        dist[v] = nd
-                        parent[v] = u
-                        heapq.heappush(heap, (f2, next(tick), nd, v))
-        return None
+        found = cycle_astar(
+            start,
+            budget,
+            h,
+            lambda u, n: self.cycle_successors(u, dead, guard, n),
+            closes,
+        )
+        if found is None:
+            return None
+        d, u, chain = found
+        return d, [v[1] for v in chain[:-1]], _copy_of(self.type_a, u[2], starts)
 
 
 def _dominates(o: tuple, u: tuple) -> bool:

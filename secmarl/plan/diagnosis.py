@@ -48,7 +48,7 @@ import networkx as nx
 from secmarl.abstraction.gwts import letter_of, observation
 from secmarl.abstraction.wts import WTS
 from secmarl.ltl.labels import split_proposition
-from secmarl.plan.diagnosis_task import task_reading
+from secmarl.plan.diagnosis_task import _language_empty, task_reading
 from secmarl.plan.inputs import Problem, as_scenario_or_none, resolve
 from secmarl.plan.options import PlanOptions
 from secmarl.plan.result import Plan
@@ -277,18 +277,7 @@ def _nba_findings(graph, automaton, complete: bool, what: str, missing_too=True)
 
 def _nba_empty(automaton) -> bool:
     """Whether the automaton accepts no word at all (the formula is unsatisfiable)."""
-    g = nx.DiGraph()
-    g.add_nodes_from(range(automaton.n_states))
-    g.add_edges_from((e.source, e.target) for e in automaton.edges if e.guard.cubes)
-    live = set()
-    for c in nx.strongly_connected_components(g):
-        v = next(iter(c))
-        if c & set(automaton.accepting) and (len(c) > 1 or g.has_edge(v, v)):
-            live |= c
-    reach = set(automaton.initial)
-    for s0 in automaton.initial:
-        reach |= nx.descendants(g, s0)
-    return not (reach & live)
+    return _language_empty(automaton, lambda e: bool(e.guard.cubes))
 
 
 def _task_details(wts, automaton) -> tuple[str, ...]:

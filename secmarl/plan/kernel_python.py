@@ -59,11 +59,44 @@ def _cycle(model: _Model, a: tuple, budget: float):
             out += (tables[1] if i < lvl else tables[0])[i][s][(code // stride[i]) % p]
         return out
 
+    found = cycle_astar(
+        start,
+        budget,
+        h,
+        lambda u, _n: model.successors(u, True),
+        lambda u: _closes(model, u, a, starts),
+    )
+    if found is None:
+        return None
+    d, u, chain = found
+    return d, [n for n in chain[:-1] if n[0] == 0], _copy_of(model.type_a, u[3], starts)
+
+
+def _copy_of(type_a: bool, rows_per_agent, starts) -> tuple[int, ...] | None:
+    """The copy a closing cycle node lists: per agent, the first start copy its relation keeps."""
+    if not type_a:
+        return None
+    return tuple(
+        next(c for k, c in enumerate(st) if (rows[k] >> c) & 1)
+        for rows, st in zip(rows_per_agent, starts, strict=True)
+    )
+
+
+def cycle_astar(
+    start: tuple,
+    budget: float,
+    h: Callable[[tuple], float],
+    successors: Callable[[tuple, int], Iterable[tuple[tuple, float]]],
+    closes: Callable[[tuple], bool],
+) -> tuple[float, tuple, list[tuple]] | None:
+    """A* from ``start`` (not itself a goal: a cycle has at least one step) to the first node
+    with ``closes``, cut at ``budget``; ``(cost, node, chain start ... node)`` or ``None``
+    (shared by this kernel and :mod:`secmarl.plan.any_order`)."""
     dist: dict[tuple, float] = {}
     parent: dict[tuple, tuple] = {}
     heap: list = []
     tick = itertools.count()
-    for v, w in model.successors(start, True):
+    for v, w in successors(start, 0):
         f = w + h(v)
         if f < budget and w < dist.get(v, _INF):
             dist[v] = w
@@ -78,7 +111,7 @@ def _cycle(model: _Model, a: tuple, budget: float):
             return None
         if d > dist[u]:
             continue  # stale entry
-        if _closes(model, u, a, starts):
+        if closes(u):
             chain = [u]
             v = parent[u]
             while True:  # u may equal start (the copy came back to the identity relation)
@@ -86,15 +119,8 @@ def _cycle(model: _Model, a: tuple, budget: float):
                 if v == start:
                     break
                 v = parent[v]
-            chain.reverse()  # start ... u
-            copy = None
-            if model.type_a:
-                copy = tuple(
-                    next(c for k, c in enumerate(st) if (rows[k] >> c) & 1)
-                    for rows, st in zip(u[3], starts, strict=True)
-                )
-            return d, [n for n in chain[:-1] if n[0] == 0], copy
-        for v, w in model.successors(u, True):
+            return d, u, chain[::-1]
+        for v, w in successors(u, len(dist)):
             nd = d + w
             if nd < dist.get(v, _INF):
                 f2 = nd + h(v)
