@@ -199,3 +199,21 @@ def test_a_worker_that_dies_costs_only_its_own_log(tmp_path, capsys, monkeypatch
     assert [o["rollout"] for o in objects] == files
     assert [o["ok"] for o in objects] == [True, False, True, True]
     assert "BrokenProcessPool" in objects[1]["error"]["message"]
+
+
+def test_out_of_memory_is_named_not_reported_as_a_bug(tmp_path, capsys, monkeypatch):
+    import secmarl.verify as sv
+
+    good = _good(tmp_path / "good.jsonl")
+
+    def exhausted(path, *a, **k):
+        raise MemoryError
+
+    monkeypatch.setattr(sv, "verify", exhausted)
+    code = main(["verify", str(good), "--json"])
+    out, err = capsys.readouterr()
+    assert code == 2 and "Traceback" not in err
+    entry = json.loads(out)  # one log: one object, not a list
+    message = entry["error"]["message"]
+    assert entry["error"]["type"] == "MemoryError"
+    assert "out of memory" in message and "please report" not in message

@@ -121,3 +121,20 @@ def test_spot_backend_agrees_with_semantics() -> None:
             truth = evaluate_lasso(f, pre, cyc)
             assert accepts_lasso(aut, pre, cyc) == truth
             assert accepts_lasso(neg, pre, cyc) != truth
+
+
+def test_translate_and_check_stop_at_the_timeout(capsys, monkeypatch) -> None:
+    """``--timeout`` stops a long translation with exit 2, naming the stage; short ones finish."""
+    import time
+
+    clock = iter(range(0, 10_000_000, 100))  # each reading of the clock: 100 s later
+    monkeypatch.setattr(time, "monotonic", lambda: float(next(clock)))
+    big = " & ".join(f"G F (a{k} & F (b{k} & F c{k}))" for k in range(3))
+    assert main(["ltl", "translate", big, "--timeout", "50"]) == 2
+    err = capsys.readouterr().err
+    assert "--timeout" in err and "translation (" in err and "Traceback" not in err
+    assert main(["ltl", "check", big, "--word", "cycle{a0}", "--timeout", "50"]) == 2
+    assert "translation (" in capsys.readouterr().err
+    monkeypatch.undo()
+    assert main(["ltl", "translate", "G F a", "--timeout", "60"]) == 0
+    assert main(["ltl", "check", "G F a", "--word", "cycle{a}", "--timeout", "60"]) == 0

@@ -84,3 +84,59 @@ def test_case_study_robust_rollout_verifies_under_any_order(tmp_path, capsys):
             assert v.type_b.verdict == "insecure" and v.type_b.intermediate is not None
         assert verify(out).ok  # synchronous verdict: both plans are secure
     capsys.readouterr()
+
+
+def _subset_oracle(wts, states, loop) -> bool:
+    """Type-B of every ``q[S]``, all subsets ``S`` of the moving agents enumerated."""
+    import itertools
+
+    seq = [tuple(int(v) for v in row) for row in states]
+    steps = list(zip(seq, seq[1:], strict=False))
+    if loop is not None:
+        steps.append((seq[-1], seq[loop]))
+    if not type_b_ok(wts, seq):
+        return False
+    for q, q2 in steps:
+        moving = [i for i in range(len(q)) if q[i] != q2[i]]
+        for k in range(len(moving) + 1):
+            for sub in itertools.combinations(moving, k):
+                mid = tuple(q2[i] if i in sub else q[i] for i in range(len(q)))
+                if not type_b_ok(wts, [mid]):
+                    return False
+    return True
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_any_order_type_b_with_many_agents_matches_subset_enumeration(seed):
+    """Up to 9 agents moving at once (2^9 intermediate states per step in the oracle)."""
+    rng = random.Random(1000 + seed)
+    agents = rng.randint(5, 9)
+    wts = random_wts(rng, agents, rng.randint(2, 4))
+    n = rng.randint(2, 4)
+    states = np.array([[rng.randrange(wts[0].n_states) for _ in range(agents)] for _ in range(n)])
+    loop = rng.choice([None, rng.randrange(n)])
+    out = type_b_any_order(states, loop, wts)
+    assert out.secure == _subset_oracle(wts, states, loop)
+    if not out.secure and out.intermediate is not None:
+        assert not type_b_ok(wts, [out.intermediate])
+        pairs = [(states[j - 1], states[j]) for j in range(1, n) if j == out.step]
+        if loop == out.step:
+            pairs.append((states[-1], states[loop]))
+        assert any(
+            all(m in (int(x), int(y)) for m, x, y in zip(out.intermediate, a, b, strict=True))
+            for a, b in pairs
+        )
+
+
+def test_many_agent_cases_exercise_intermediate_failures():
+    hits = 0
+    for seed in range(60):
+        rng = random.Random(1000 + seed)
+        agents = rng.randint(5, 9)
+        wts = random_wts(rng, agents, rng.randint(2, 4))
+        n = rng.randint(2, 4)
+        states = np.array(
+            [[rng.randrange(wts[0].n_states) for _ in range(agents)] for _ in range(n)]
+        )
+        hits += type_b_any_order(states, rng.choice([None, 0]), wts).intermediate is not None
+    assert hits >= 5, hits

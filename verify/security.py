@@ -453,37 +453,57 @@ def type_b_any_order(states: np.ndarray, loop: int | None, wts: Sequence[WTS]) -
     (:func:`type_b`) and so is every such intermediate state, for every step (and the closing
     step of a lasso).  ``step`` of a failure is the step the transition leads to,
     ``intermediate`` the failing state.
-    """
-    import itertools
 
+    Notes
+    -----
+    The ``2^|D|`` intermediate states are not enumerated.  Agent ``i`` is exposed in some
+    ``q[S]`` showing its state ``s`` (``q_i``, or ``q2_i`` when ``i`` moves) iff ``s`` is secret,
+    no agent outside ``D`` shows ``H_i(s)``, and every other agent of ``D`` has at least one of
+    its two states with another symbol: each agent of ``D`` picks its side independently.  The
+    two ends ``S = {}`` and ``S = D`` are the path's own states, secure by :func:`type_b`, so an
+    exposing choice is a proper intermediate state.  That is ``O(M^2)`` per step.
+    """
     base = type_b(states, wts)
     if not base.secure:
         return base
-    N, M = states.shape
-    obs = [[hash(o) for o in w.observations] for w in wts]
-
-    def fails(q) -> int | None:
-        for i, w in enumerate(wts):
-            if w.secret[q[i]] and all(obs[k][q[k]] != obs[i][q[i]] for k in range(M) if k != i):
-                return i
-        return None
-
+    N, _ = states.shape
     pairs = [(j - 1, j) for j in range(1, N)]
     if loop is not None:
         pairs.append((N - 1, loop))
     seen: set[tuple] = set()
     for a, b in pairs:
         q, q2 = tuple(int(v) for v in states[a]), tuple(int(v) for v in states[b])
-        moving = [i for i in range(M) if q[i] != q2[i]]
-        if len(moving) < 2 or (q, q2) in seen:
+        if (q, q2) in seen:
             continue
         seen.add((q, q2))
-        for k in range(1, len(moving)):
-            for sub in itertools.combinations(moving, k):
-                mid = list(q)
-                for i in sub:
-                    mid[i] = q2[i]
-                agent = fails(mid)
-                if agent is not None:
-                    return TypeBOutcome(False, agent=agent, step=b, intermediate=tuple(mid))
+        exposed = _exposed_intermediate(q, q2, wts)
+        if exposed is not None:
+            agent, mid = exposed
+            return TypeBOutcome(False, agent=agent, step=b, intermediate=mid)
     return TypeBOutcome(True)
+
+
+def _exposed_intermediate(q: tuple, q2: tuple, wts: Sequence[WTS]) -> tuple[int, tuple] | None:
+    """The lowest agent exposed in an intermediate state of ``q -> q2``, and that state."""
+    M = len(q)
+    moving = [q[i] != q2[i] for i in range(M)]
+    if sum(moving) < 2:
+        return None
+    for i, w in enumerate(wts):
+        for s in (q[i], q2[i]) if moving[i] else (q[i],):
+            if not w.secret[s]:
+                continue
+            symbol = w.observations[s]
+            mid = list(q)
+            mid[i] = s
+            for k in range(M):
+                if k == i:
+                    continue
+                side = (q[k], q2[k]) if moving[k] else (q[k],)
+                other = [t for t in side if wts[k].observations[t] != symbol]
+                if not other:
+                    break
+                mid[k] = other[0]
+            else:
+                return i, tuple(mid)
+    return None

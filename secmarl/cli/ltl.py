@@ -1,8 +1,9 @@
 """``secmarl ltl``: translate LTL formulas to Büchi automata and check lasso words.
 
-``secmarl ltl translate FORMULA [--backend builtin|spot] [--max-states N] [--dot | --json]``
-prints the automaton (states, edges with guards, accepting states), or exits 2 naming the stage
-and size reached when the automaton would exceed the state budget; ``secmarl ltl check FORMULA
+``secmarl ltl translate FORMULA [--backend builtin|spot] [--max-states N] [--timeout SECONDS]
+[--dot | --json]`` prints the automaton (states, edges with guards, accepting states), or exits 2
+naming the stage and size reached when the automaton would exceed the state budget or the time
+limit; ``secmarl ltl check FORMULA
 --word W [--method automaton|direct]`` prints ``satisfied`` (exit 0) or ``violated`` (exit 1)
 for the lasso word ``W`` in Spot's syntax (``'a; b; cycle{c}'``).  Bad formulas or words exit
 with code 2.
@@ -13,7 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from secmarl.cli._args import positive_int
+from secmarl.cli._args import positive_float, positive_int
 from secmarl.ltl import accepts_lasso, evaluate_lasso, parse, parse_word, translate
 from secmarl.ltl.backends import BACKENDS
 from secmarl.ltl.gba import TRANSITIONS_PER_STATE
@@ -54,6 +55,7 @@ def register(subparsers) -> None:
         f"past {TRANSITIONS_PER_STATE}*N transitions): beyond it, exit 2 with the stage and "
         "size reached",
     )
+    _add_timeout(t)
     fmt = t.add_mutually_exclusive_group()
     fmt.add_argument("--dot", action="store_true", help="Graphviz output")
     fmt.add_argument("--json", action="store_true", help="JSON output")
@@ -84,12 +86,25 @@ def register(subparsers) -> None:
         default="builtin",
         help="translator: builtin (default) or spot (needs Spot's Python bindings)",
     )
+    _add_timeout(c)
     c.set_defaults(func=_check)
+
+
+def _add_timeout(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--timeout",
+        type=positive_float,
+        default=None,
+        metavar="SECONDS",
+        help="stop with exit 2 once the translation has run SECONDS seconds (default: no "
+        "limit; the built-in translator reads the clock between its steps)",
+    )
 
 
 def _translate(args: argparse.Namespace) -> int:
     formula = parse(args.formula, field="FORMULA")
-    aut = translate(formula, backend=args.backend, max_states=args.max_states)
+    with _time_limit(args.timeout):
+        aut = translate(formula, backend=args.backend, max_states=args.max_states)
     if args.dot:
         print(aut.to_dot(), end="")
     elif args.json:
@@ -107,6 +122,15 @@ def _check(args: argparse.Namespace) -> int:
     if args.method == "direct":
         ok = evaluate_lasso(formula, prefix, cycle)
     else:
-        ok = accepts_lasso(translate(formula, backend=args.backend), prefix, cycle)
+        with _time_limit(args.timeout):
+            aut = translate(formula, backend=args.backend)
+        ok = accepts_lasso(aut, prefix, cycle)
     print("satisfied" if ok else "violated")
     return 0 if ok else 1
+
+
+def _time_limit(timeout: float | None):
+    """The translation's clock (``--timeout``): a budget scope with no state limit of its own."""
+    from secmarl.util.budget import Budget, budget_scope
+
+    return budget_scope(Budget(timeout=timeout))

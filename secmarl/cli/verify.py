@@ -111,10 +111,20 @@ def _unexpected(path: str, err: BaseException) -> dict[str, Any]:
     """The error entry of a log whose verification failed in an unexpected way."""
     kind = type(err).__name__
     text = str(err).splitlines()[0][:200] if str(err) else ""
+    if isinstance(err, MemoryError):  # not a bug: the work outgrew the machine
+        message = (
+            f"{path}: out of memory while verifying (the scenario's abstraction, the "
+            "discretised log or the automaton product outgrew this machine); verify it on a "
+            "machine with more memory, or with a coarser scenario or a shorter log"
+        )
+    else:
+        message = (
+            f"{path}: unexpected error while verifying ({kind}: {text}); "
+            "please report it with this log"
+        )
     return {
         "error": {
-            "message": f"{path}: unexpected error while verifying ({kind}: {text}); "
-            "please report it with this log",
+            "message": message,
             "file": path,
             "line": None,
             "field": None,
