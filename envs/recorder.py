@@ -13,6 +13,11 @@ One record per sample ``t_k = k dt``: the states ``x_k`` and the input ``u_k`` h
 the last applied one (the header's ``last_input`` says so).  ``loop`` (a lasso) comes from the
 policy when it knows that it repeats itself (:meth:`SecurePlannerPolicy.lasso_loop`).
 
+When the environment reports the cost channel (``infos[agent]["cost"]``,
+:mod:`secmarl.envs.cost`), the episode keeps it too (:attr:`Episode.costs`,
+:attr:`Episode.cost_parts`) and the header gains ``cost`` (per agent, the episode's sum) and
+``cost_parts`` (per part, per agent); the records themselves are unchanged.
+
 The header's ``scenario`` is the packaged name for packaged scenarios and the absolute file path
 otherwise.
 
@@ -76,6 +81,10 @@ class Episode:
         The last ``infos``.
     path : str or None
         Where it was written.
+    costs : ndarray, shape (T - 1, M), or None
+        ``infos[agent]["cost"]`` of every step (``None`` without the cost channel).
+    cost_parts : dict of str to ndarray of shape (T - 1, M), or None
+        ``infos[agent]["cost_parts"]`` of every step, per part.
     """
 
     t: np.ndarray
@@ -87,6 +96,8 @@ class Episode:
     truncated: bool
     infos: dict = field(repr=False)
     path: str | None = None
+    costs: np.ndarray | None = field(default=None, repr=False)
+    cost_parts: dict | None = field(default=None, repr=False)
 
 
 class RolloutRecorder(BaseParallelWrapper):
@@ -107,6 +118,8 @@ class RolloutRecorder(BaseParallelWrapper):
         self._x: list[np.ndarray] = []
         self._u: list[np.ndarray] = []
         self._r: list[np.ndarray] = []
+        self._c: list[np.ndarray] = []
+        self._parts: list[dict[str, np.ndarray]] = []
         self.terminated = False
         self.truncated = False
         self.last_infos: dict = {}
@@ -114,6 +127,7 @@ class RolloutRecorder(BaseParallelWrapper):
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         observations, infos = self.env.reset(seed=seed, options=options)
         self._t, self._x, self._u, self._r = [], [], [], []
+        self._c, self._parts = [], []
         self.terminated = self.truncated = False
         self._append(infos)
         return observations, infos
@@ -123,6 +137,15 @@ class RolloutRecorder(BaseParallelWrapper):
         if infos:
             self._u.append(np.stack([np.asarray(infos[a]["u"], dtype=float) for a in self._agents]))
             self._r.append(np.array([float(rewards.get(a, 0.0)) for a in self._agents]))
+            if all("cost" in infos[a] for a in self._agents):
+                self._c.append(np.array([float(infos[a]["cost"]) for a in self._agents]))
+                parts = infos[self._agents[0]]["cost_parts"]
+                self._parts.append(
+                    {
+                        p: np.array([float(infos[a]["cost_parts"][p]) for a in self._agents])
+                        for p in parts
+                    }
+                )
             self._append(infos)
             self.terminated = any(bool(v) for v in terms.values())
             self.truncated = any(bool(v) for v in truncs.values())
@@ -145,6 +168,10 @@ class RolloutRecorder(BaseParallelWrapper):
         else:
             u = np.zeros((1, len(self._agents), m))
         r = np.stack(self._r) if self._r else np.zeros((0, len(self._agents)))
+        costs = parts = None
+        if self._c and len(self._c) == len(self._r):
+            costs = np.stack(self._c)
+            parts = {p: np.stack([step[p] for step in self._parts]) for p in self._parts[0]}
         return Episode(
             np.asarray(self._t),
             x,
@@ -155,6 +182,8 @@ class RolloutRecorder(BaseParallelWrapper):
             self.truncated,
             self.last_infos,
             path,
+            costs,
+            parts,
         )
 
     def write(
@@ -178,6 +207,14 @@ class RolloutRecorder(BaseParallelWrapper):
                 "truncated": ep.truncated,
             }
         )
+        if ep.costs is not None:
+            meta["cost"] = ep.costs.sum(axis=0).tolist()
+            meta["cost_parts"] = {p: v.sum(axis=0).tolist() for p, v in ep.cost_parts.items()}
+        task_id = getattr(base, "task_id", None)
+        if task_id is not None:
+            meta["task"] = task_id
+            meta["task_split"] = getattr(base, "task_split", None)
+            meta["task_layout"] = getattr(base, "task_layout", None)
         meta.update(metadata or {})
         write_rollout(
             path,

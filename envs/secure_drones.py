@@ -140,7 +140,12 @@ obstacle; `max_cycles` is the truncation).
 `render_copies` (copy trajectories to draw, shape `(T, M, n)`, e.g. the reference plan's),
 `wts` (the agents' WTSs, for `reward="abstraction"` and the move check),
 `invalid_move_penalty` (>= 0, default 0), `terminate_on_invalid_move` (default False),
-`agent_names` (`"pettingzoo"`, default, or `"scenario"`, see Agent names).
+`agent_names` (`"pettingzoo"`, default, or `"scenario"`, see Agent names),
+`random_start` (default False: a drone starts at the centroid of its initial region; True: at a
+uniform point of the region scaled by 0.8 about its centroid, drawn from `np_random`),
+`sensor_noise` (default 0: Gaussian standard deviation added, per agent and entry, to the state
+slices `[0, M n)` of the observations and clipped to the box; the region, label and automaton
+slices, `state()` and `infos` stay exact).
 `reset(seed=..., options={"initial": {agent: region}, "x": {agent: state}})` chooses where drones
 start (default: the centroid of an initial region drawn from `np_random`).  `seed` is `None` or
 an integer >= 0 (a bool, a float or a string is an `InputError`); `options` is `None` or a dict
@@ -237,6 +242,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         invalid_move_penalty: float = 0.0,
         terminate_on_invalid_move: bool = False,
         agent_names: str = "pettingzoo",
+        random_start: bool = False,
+        sensor_noise: float = 0.0,
     ) -> None:
         super().__init__()
         from secmarl.geometry import partition_of
@@ -272,6 +279,8 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.acceptance_bonus = float(acceptance_bonus)
         self.invalid_move_penalty = check_penalty(invalid_move_penalty, "invalid_move_penalty")
         self.terminate_on_invalid_move = bool(terminate_on_invalid_move)
+        self.random_start = bool(random_start)
+        self.sensor_noise = check_penalty(sensor_noise, "sensor_noise")
         self.render_copies = None if render_copies is None else np.asarray(render_copies)
 
         self._inputs = box = InputBox(world.u_min, world.u_max, self.normalize_actions)
@@ -351,7 +360,11 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
             self.np_random, _ = gymnasium.utils.seeding.np_random(seed)
         # checked before anything changes: a refused reset leaves the episode as it was
         x = self.world.initial_states(
-            self.scenario.agents, self.possible_agents, options, self.np_random
+            self.scenario.agents,
+            self.possible_agents,
+            options,
+            self.np_random,
+            random_start=self.random_start,
         )
         self.agents = list(self.possible_agents)
         self.x = x
@@ -462,7 +475,16 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         return letter
 
     def _observations(self) -> dict[str, np.ndarray]:
-        return self._observer.observe(self.x, self.regions, self.nba, self.leaders)
+        obs = self._observer.observe(self.x, self.regions, self.nba, self.leaders)
+        if self.sensor_noise > 0:  # the states' slices, each agent its own draw, in the box
+            k = self.n_agents * self.n
+            noise = self.np_random.normal(0.0, self.sensor_noise, (self.n_agents, k))
+            for i, agent in enumerate(self.possible_agents):
+                space = self._observation_spaces[agent]
+                v = obs[agent]
+                v[:k] += noise[i]
+                np.clip(v[:k], space.low[:k], space.high[:k], out=v[:k])
+        return obs
 
     def state(self) -> np.ndarray:
         """Global state: all positions (agent order) and the automaton vector, float32."""

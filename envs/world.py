@@ -35,7 +35,9 @@ from secmarl.errors import InputError
 
 __all__ = [
     "OBSTACLE_LABEL",
+    "START_SHRINK",
     "DroneWorld",
+    "uniform_point",
     "load_geometric_scenario",
     "scenario_state",
     "scenario_from_state",
@@ -273,6 +275,8 @@ class DroneWorld:
         ids: Sequence[str],
         options: Any,
         rng: np.random.Generator,
+        *,
+        random_start: bool = False,
     ) -> np.ndarray:
         """The drones' states at the start of an episode.
 
@@ -287,12 +291,18 @@ class DroneWorld:
             ``"initial"`` to a region's name; other keys are ignored (PettingZoo's API tests
             pass one).
         rng : numpy.random.Generator
-            Draws the initial region of an agent given neither (one of its ``initial``).
+            Draws the initial region of an agent given neither (one of its ``initial``), and
+            with ``random_start`` the point in it.
+        random_start : bool
+            Start an agent without a given state at a uniform point of its initial region
+            shrunk by :data:`START_SHRINK` about its centroid (:func:`uniform_point`), not at
+            the centroid.
 
         Returns
         -------
         numpy.ndarray
-            Shape ``(M, n)``: the given state, else the centroid of the initial region.
+            Shape ``(M, n)``: the given state, else the centroid of the initial region (or a
+            uniform point of it, ``random_start``).
 
         Raises
         ------
@@ -328,8 +338,44 @@ class DroneWorld:
                     )
             else:
                 name = agent.initial[int(rng.integers(len(agent.initial)))]
-            x[i] = self.centroids[self.region_names.index(name)]
+            q = self.region_names.index(name)
+            if random_start:
+                x[i] = uniform_point(self.partition.regions[q], self.centroids[q], rng)
+            else:
+                x[i] = self.centroids[q]
         return x
+
+
+#: ``random_start`` draws a uniform point of the region scaled by this factor about its
+#: centroid, so a drone never starts on a facet (where drift alone would switch its region).
+START_SHRINK = 0.8
+
+
+def uniform_point(
+    polytope: Any, centroid: np.ndarray, rng: np.random.Generator, shrink: float = START_SHRINK
+) -> np.ndarray:
+    """A uniform point of the convex ``polytope`` scaled by ``shrink`` about ``centroid``.
+
+    Rejection sampling in the polytope's bounding box (``A y <= b``), then
+    ``x = c + shrink (y - c)``; the scaled polytope lies inside the original one because it
+    is convex and contains ``c``.
+
+    Examples
+    --------
+    >>> from secmarl.geometry.polytope import Polytope
+    >>> square = Polytope(np.array([[1.0, 0], [-1, 0], [0, 1], [0, -1]]), np.ones(4))
+    >>> x = uniform_point(square, np.zeros(2), np.random.default_rng(0))
+    >>> bool(np.all(np.abs(x) <= 0.8))
+    True
+    """
+    verts = np.asarray(polytope.vertices, dtype=float)
+    low, high = verts.min(axis=0), verts.max(axis=0)
+    A, b = np.asarray(polytope.A, dtype=float), np.asarray(polytope.b, dtype=float)
+    for _ in range(10_000):
+        y = rng.uniform(low, high)
+        if np.all(A @ y <= b):
+            return centroid + shrink * (y - centroid)
+    return np.array(centroid, dtype=float)  # a degenerate (zero-volume) region
 
 
 #: The keys ``reset(options=...)`` accepts.

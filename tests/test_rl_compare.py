@@ -140,3 +140,17 @@ def test_aggregate_seeds_intervals_are_over_seeds():
     assert 0.0 <= lo <= rec["energy"] <= hi <= 0.5
     assert rec["task_rate_episodes_ci95"][0] > 0.0  # pooled Wilson over 4 episodes is narrower
     assert rec["episodes"] == 4 and rec["laps"] == 1.0
+
+
+def test_compare_on_a_registered_task_runs_in_that_task(tmp_path, capsys):
+    """``rl compare --task ID`` trains and scores in the task's environment and records it."""
+    out = tmp_path / "cmp"
+    argv = ["rl", "compare", "--task", "SecureDrones-L0-v0", "--steps", "128", "--episodes", "1"]
+    argv += ["--max-cycles", "40", "--out", str(out), "--curve-points", "1"]
+    argv += ["--curve-episodes", "1", "--seeds", "1", "--no-progress"]
+    assert main(argv) == 0
+    capsys.readouterr()
+    budget = json.loads((out / "comparison.json").read_text())["budget"]
+    assert budget["task"] == "SecureDrones-L0-v0"
+    assert budget["scenario"] == "secure_drones_l0" and budget["max_cycles"] == 40
+    assert budget["process_noise"] == 0.01  # the task's documented default, not compare's 0

@@ -19,6 +19,7 @@ from secmarl.errors import InputError
 __all__ = ["register"]
 
 DEFAULT_SCENARIO = "two_drones"
+DEFAULT_MAX_CYCLES = 480
 
 
 def register(subparsers: Any) -> None:
@@ -46,32 +47,63 @@ def register(subparsers: Any) -> None:
             help="scenario file or packaged name (default: two_drones, the case study; for "
             "`eval` of a model, the scenario it was trained on)",
         )
+        p.add_argument(
+            "--task",
+            default=None,
+            metavar="ID",
+            help="a registered task, e.g. SecureDrones-L1-v0 (secmarl.envs.tasks(): "
+            "SecureDrones-L0-v0 .. SecureDrones-L3-v0): its scenario, random starts, noise and "
+            "episode length as defaults (docs/env.md, Tasks), and the cost channel; instead of "
+            "--scenario (for `eval` of a model, default: the task it was trained on)",
+        )
+        p.add_argument(
+            "--split",
+            choices=("train", "test"),
+            default=None,
+            help="with --task: fly in a generated layout of this split instead of the task's "
+            "packaged one (test layouts are never train layouts)",
+        )
+        p.add_argument(
+            "--layout",
+            type=int,
+            default=None,
+            metavar="K",
+            help="with --split: which layout of the split (default 0)",
+        )
         p.add_argument("--seed", type=int, default=0, metavar="S", help="seed (default 0)")
         p.add_argument(
             "--max-cycles",
             type=positive_int,
-            default=480,
+            default=None,
             metavar="N",
-            help="episode length in control periods (default 480)",
+            help=f"episode length in control periods (default {DEFAULT_MAX_CYCLES}, or the task's)",
         )
         p.add_argument(
             "--process-noise",
             type=nonnegative_float,
-            default=0.0,
+            default=None,
             metavar="SIGMA",
-            help="std of the environment's state noise per period (default 0)",
+            help="std of the environment's state noise per period (default 0, or the task's)",
         )
         p.add_argument(
             "--input-disturbance",
             type=nonnegative_float,
-            default=0.0,
+            default=None,
             metavar="SIGMA",
-            help="std of the environment's input disturbance (default 0)",
+            help="std of the environment's input disturbance (default 0, or the task's)",
+        )
+        p.add_argument(
+            "--sensor-noise",
+            type=nonnegative_float,
+            default=None,
+            metavar="SIGMA",
+            help="std of the observation noise on the states in the drones' observations "
+            "(default 0, or the task's)",
         )
         p.add_argument(
             "--reward",
             choices=REWARDS,
-            default=DEFAULT_REWARD,
+            default=None,
             help="environment reward: abstraction (potential-based shaping with the distance in "
             "the abstraction x automaton product), progress (automaton distance) or acceptance "
             f"(default {DEFAULT_REWARD}; `eval` of a model uses the model's own)",
@@ -300,21 +332,13 @@ def register(subparsers: Any) -> None:
 
 def _train(args: argparse.Namespace) -> int:
     from secmarl.cli.rl_verdict import emit, train_verdict
-    from secmarl.rl.factory import EnvConfig
     from secmarl.rl.train import train
 
     if args.out is not None:
         check_output_folder(args.out, field="--out")
 
-    config = EnvConfig(
-        scenario=args.scenario or DEFAULT_SCENARIO,
-        max_cycles=args.max_cycles,
-        reward=args.reward,
-        security_penalty=args.security_penalty,
-        process_noise=args.process_noise,
-        input_disturbance=args.input_disturbance,
-        invalid_move_penalty=args.invalid_move_penalty,
-        shield=args.shield,
+    config = _env_config(
+        args, args.scenario, args.task, args.split, args.layout, shield=args.shield
     )
     if args.engine == "rllib":
         from secmarl.rl.rllib import train_rllib
@@ -382,7 +406,6 @@ def _eval(args: argparse.Namespace) -> int:
     from secmarl.rl.compare_report import TABLE_NOTE, format_table
     from secmarl.rl.compare_scores import evaluate_specs
     from secmarl.rl.evaluate import json_safe
-    from secmarl.rl.factory import EnvConfig
     from secmarl.rl.policies import model_spec_kind, spec_model_path
     from secmarl.rl.progress import episode_progress
 
@@ -416,22 +439,19 @@ def _eval(args: argparse.Namespace) -> int:
         specs.append((name, spec))
     if args.rollouts is not None:
         check_output_folder(args.rollouts, field="--rollouts")
-    scenario = args.scenario
-    if scenario is None:  # a model's own scenario, else the case study
+    scenario, task, split, layout = args.scenario, args.task, args.split, args.layout
+    if scenario is None and task is None:  # a model's own scenario (task), else the case study
         from secmarl.rl.records import read_train_record
 
         models = [p for p in (spec_model_path(spec) for _, spec in specs) if p is not None]
         record = (read_train_record(models[0]) or {}) if models else {}
-        scenario = record.get("env", {}).get("scenario") or DEFAULT_SCENARIO
-    config = EnvConfig(
-        scenario=scenario,
-        max_cycles=args.max_cycles,
-        reward=args.reward,
-        security_penalty=args.security_penalty,
-        process_noise=args.process_noise,
-        input_disturbance=args.input_disturbance,
-        invalid_move_penalty=args.invalid_move_penalty,
-    )
+        trained = record.get("env", {})
+        scenario, task = trained.get("scenario"), trained.get("task")
+        if task is not None and split is None:
+            split, layout = trained.get("split"), trained.get("layout")
+        elif task is not None:  # the model's task, flown in the layout asked for
+            scenario = None
+    config = _env_config(args, scenario, task, split, layout)
     started = time.perf_counter()
     policies = evaluate_specs(
         specs,
@@ -463,6 +483,51 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _env_config(
+    args: argparse.Namespace,
+    scenario: str | None,
+    task: str | None,
+    split: str | None = None,
+    layout: int | None = None,
+    **extra: Any,
+) -> Any:
+    """The :class:`~secmarl.rl.factory.EnvConfig` of the common options.
+
+    With a task, unset options take the task's defaults (``task_config``); without one the
+    command's defaults (480 periods, no noise, the RL reward).
+    """
+    if task is None and (split is not None or layout is not None):
+        raise InputError("a layout is one of a task's: give --task", field="--split")
+    from secmarl.rl.factory import DEFAULT_REWARD, EnvConfig, task_config
+
+    given = {
+        "max_cycles": args.max_cycles,
+        "reward": args.reward,
+        "process_noise": args.process_noise,
+        "input_disturbance": args.input_disturbance,
+        "sensor_noise": args.sensor_noise,
+        "security_penalty": args.security_penalty,
+        "invalid_move_penalty": args.invalid_move_penalty,
+        **extra,
+    }
+    if task is not None:
+        try:
+            return task_config(task, split=split, layout=layout, scenario=scenario, **given)
+        except InputError as err:
+            field = {"scenario": "--scenario", "split": "--split", "layout": "--layout"}
+            field = field.get(err.field, "--task")
+            raise InputError(err.message, field=field) from None
+    defaults = {
+        "max_cycles": DEFAULT_MAX_CYCLES,
+        "reward": DEFAULT_REWARD,
+        "process_noise": 0.0,
+        "input_disturbance": 0.0,
+        "sensor_noise": 0.0,
+    }
+    values = {k: defaults[k] if v is None and k in defaults else v for k, v in given.items()}
+    return EnvConfig(scenario=scenario or DEFAULT_SCENARIO, **values)
+
+
 def _model_label(path: str) -> str:
     from secmarl.rl.records import read_train_record
 
@@ -484,20 +549,23 @@ def _compare(args: argparse.Namespace) -> int:
     from secmarl.cli.rl_verdict import compare_verdict, emit
     from secmarl.rl.compare import compare
 
+    config = _env_config(args, args.scenario, args.task, args.split, args.layout)
+    task = {} if args.task is None else {"env_config": config}  # the task's whole environment
     check_output_folder(args.out, field="--out")
     argv = " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("secmarl") else None
     started = time.perf_counter()
     result = compare(
-        args.scenario or DEFAULT_SCENARIO,
+        config.scenario,
         steps=args.steps,
         episodes=args.episodes,
         seed=args.seed,
         security_penalty=args.security_penalty,
-        max_cycles=args.max_cycles,
-        process_noise=args.process_noise,
-        input_disturbance=args.input_disturbance,
-        reward=args.reward,
+        max_cycles=config.max_cycles,
+        process_noise=config.process_noise,
+        input_disturbance=config.input_disturbance,
+        reward=config.reward,
         invalid_move_penalty=args.invalid_move_penalty,
+        **task,
         out=args.out,
         curve_points=args.curve_points,
         curve_episodes=args.curve_episodes,

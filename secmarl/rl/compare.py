@@ -114,6 +114,14 @@ def _atomic_text(path: Path, text: str) -> None:
         tmp.write_text(text)
 
 
+def _task_fields(config: EnvConfig) -> dict[str, Any]:
+    """The registered task of the comparison's environment, when it is one (``budget``)."""
+    task = getattr(config, "task", None)
+    if task is None:
+        return {}
+    return {"task": task, "split": config.split, "layout": config.layout}
+
+
 def compare(
     scenario: str = "two_drones",
     *,
@@ -136,6 +144,7 @@ def compare(
     seeds: int = DEFAULT_SEEDS,
     shield: bool = True,
     resume: bool = False,
+    env_config: EnvConfig | None = None,
 ) -> ComparisonResult:
     """Train PPO without and with the security penalty and compare with reference and random.
 
@@ -176,6 +185,10 @@ def compare(
     shield
         Also train ``ppo+shield`` (``ppo_shield/``): PPO without penalty inside the security
         shield (:mod:`secmarl.rl.shield`), trained and evaluated shielded.
+    env_config
+        The environment as a whole, e.g. a registered task's
+        (:func:`secmarl.rl.factory.task_config`): it replaces ``scenario``, ``max_cycles``,
+        ``process_noise``, ``input_disturbance``, ``reward`` and ``invalid_move_penalty``.
     resume
         Reuse a finished run already in ``out`` (its ``train.json`` has the same steps, seed,
         security penalty and shield) instead of training it again, e.g. after an interrupted
@@ -195,7 +208,7 @@ def compare(
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    config = EnvConfig(
+    config = env_config or EnvConfig(
         scenario=scenario,
         max_cycles=max_cycles,
         process_noise=process_noise,
@@ -203,6 +216,9 @@ def compare(
         reward=reward,
         invalid_move_penalty=invalid_move_penalty,
     )
+    scenario, max_cycles, reward = config.scenario, config.max_cycles, config.reward
+    process_noise, input_disturbance = config.process_noise, config.input_disturbance
+    invalid_move_penalty = config.invalid_move_penalty
     train_seeds = [seed + k for k in range(seeds)]
     runs: dict[str, dict[int, Path]] = {}
     train_seconds: dict[str, list[float]] = {}
@@ -269,6 +285,7 @@ def compare(
         "input_disturbance": input_disturbance,
         "reward": reward,
         "invalid_move_penalty": invalid_move_penalty,
+        **_task_fields(config),
         "seconds": seconds,
         "threads": int(require_torch().get_num_threads()),
         "training_seeds": train_seeds,

@@ -4,11 +4,17 @@ A trained model is only meaningful in the environment it was trained in (the obs
 depends on the scenario, on whether the intruder's belief is observed, ...), so the config is
 saved beside every model (``train.json``) and evaluation rebuilds exactly that environment.
 
+A config made for a registered task (:func:`task_config`, ``secmarl rl ... --task ID``) records
+the task id beside the scenario and the task's options (random starts, observation noise), and
+its environment carries the cost channel (:mod:`secmarl.envs.cost`) too.
+
 Examples
 --------
 >>> cfg = EnvConfig(scenario="two_drones", max_cycles=400)
 >>> EnvConfig.from_dict(cfg.to_dict()) == cfg
 True
+>>> task_config("SecureDrones-L1-v0").scenario
+'secure_drones_l1'
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from secmarl.errors import InputError
 
 __all__ = [
     "EnvConfig",
+    "task_config",
     "make_parallel_env",
     "make_centralized_env",
     "scenario_and_wts",
@@ -70,6 +77,18 @@ class EnvConfig:
     shield : bool
         Wrap the environment in :class:`secmarl.rl.shield.SecurityShield` (every input is
         filtered so that the run stays in the secure product; training and evaluation).
+    task : str or None
+        The registered task (``secmarl.envs.tasks()``) this config flies, ``None`` for a bare
+        scenario.  With a task, ``scenario`` is the task's packaged scenario and the
+        environment also reports the cost channel (``infos[agent]["cost"]``).
+    split, layout : str or None, int or None
+        With a task: a generated layout (``make(task, split=..., layout=...)``); ``scenario``
+        is then its file (``secmarl.envs.tasks.layout_path``), written again if missing.
+    random_start : bool
+        The environment's ``random_start`` (initial region and position drawn at each reset;
+        the tasks' default).
+    sensor_noise : float
+        The environment's observation noise (``sensor_noise``).
     """
 
     scenario: str = "two_drones"
@@ -81,6 +100,11 @@ class EnvConfig:
     input_disturbance: float = 0.0
     invalid_move_penalty: float = DEFAULT_INVALID_MOVE_PENALTY
     shield: bool = False
+    task: str | None = None
+    split: str | None = None
+    layout: int | None = None
+    random_start: bool = False
+    sensor_noise: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able dict."""
@@ -98,6 +122,65 @@ class EnvConfig:
     def with_(self, **changes: Any) -> EnvConfig:
         """A copy with some fields changed."""
         return replace(self, **changes)
+
+
+def task_config(
+    task_id: str, *, split: str | None = None, layout: int | None = None, **changes: Any
+) -> EnvConfig:
+    """The :class:`EnvConfig` of a registered task: its scenario, id and default options.
+
+    Without ``split`` the task's packaged scenario; with ``split="train" | "test"`` (and
+    ``layout``, default 0) the generated layout's file (``secmarl.envs.tasks.layout_path``).
+
+    ``max_cycles``, ``process_noise``, ``input_disturbance``, ``sensor_noise``,
+    ``random_start`` and ``reward`` come from the task's ``TaskSpec.options()``; ``changes``
+    (fields of :class:`EnvConfig`, ``None`` values ignored) override them.
+
+    Raises
+    ------
+    InputError
+        Unknown task (naming ``task``), split or layout, a generated layout whose file cannot
+        be written, or a change of ``scenario`` (a task fixes it).
+    """
+    from secmarl.envs.tasks import layout_path, spec, task_scenario
+
+    task = spec(task_id)
+    opts = task.options()
+    scenario = task.scenario
+    task_scenario(task.id, split, layout)  # checks split and layout
+    if split is not None:
+        layout = 0 if layout is None else layout
+        path = layout_path(task.id, split, layout)
+        if path is None:
+            raise InputError(
+                f"cannot write the layout file in {layout_path.__module__}.layout_dir()",
+                field="layout",
+            )
+        scenario = str(path)
+    changes = {k: v for k, v in changes.items() if v is not None}
+    if "scenario" in changes and changes["scenario"] != scenario:
+        raise InputError(
+            f"{task.id} flies in {scenario!r}; give a task or a scenario, not both",
+            field="scenario",
+        )
+    base = {
+        "scenario": scenario,
+        "task": task.id,
+        "split": split,
+        "layout": layout,
+        **{
+            k: opts[k]
+            for k in (
+                "max_cycles",
+                "process_noise",
+                "input_disturbance",
+                "sensor_noise",
+                "random_start",
+                "reward",
+            )
+        },
+    }
+    return EnvConfig(**{**base, **changes})
 
 
 def make_parallel_env(config: EnvConfig, *, render_mode: str | None = None) -> Any:
@@ -119,9 +202,13 @@ def make_parallel_env(config: EnvConfig, *, render_mode: str | None = None) -> A
         raise InputError(
             f"must be >= 0, got {config.invalid_move_penalty}", field="invalid_move_penalty"
         )
+    if not config.sensor_noise >= 0:
+        raise InputError(f"must be >= 0, got {config.sensor_noise}", field="sensor_noise")
     from secmarl.envs import secure_drones_v0
     from secmarl.envs.intruder import IntruderObservationWrapper
 
+    if config.task is not None:  # a known task in its own scenario; a layout file rewritten
+        task_config(config.task, split=config.split, layout=config.layout, scenario=config.scenario)
     scenario, wts = scenario_and_wts(config.scenario)
     env = secure_drones_v0.parallel_env(
         scenario=scenario,
@@ -133,13 +220,21 @@ def make_parallel_env(config: EnvConfig, *, render_mode: str | None = None) -> A
         render_mode=render_mode,
         wts=wts,
         invalid_move_penalty=config.invalid_move_penalty,
+        random_start=config.random_start,
+        sensor_noise=config.sensor_noise,
     )
+    if config.task is not None:
+        env.task_id, env.task_split, env.task_layout = config.task, config.split, config.layout
     wrapped = IntruderObservationWrapper(
         env,
         security_penalty=config.security_penalty,
         in_observation=config.intruder_in_observation,
         wts=wts,
     )
+    if config.task is not None:
+        from secmarl.envs.cost import CostWrapper
+
+        wrapped = CostWrapper(wrapped)
     if config.shield:
         from secmarl.rl.shield import SecurityShield
 

@@ -6,6 +6,12 @@ which band each agent is in), a few secret cells (never initial, never the last 
 of a band, so Type-A copies exist), ``goal`` cells and the task ``G F goal_1 & ... & G F goal_M``
 (plus ``G !obs`` if obstacles are requested).  :func:`grid_scenario` loads it.
 
+:func:`task_grid_text` is the general form the task levels of :mod:`secmarl.envs.tasks` draw
+their layouts from: any task formula over named labels, one cell per label, per-agent secrets
+(the cells of some labels), obstacle cells and a shared set of initial cells, all placed by one
+seeded permutation of the cells.  :func:`layout_key` names a layout by its content (the text
+without comments and name), so that two seeds giving the same placement are recognised.
+
 Examples
 --------
 >>> sc = grid_scenario(3, 4, 2, seed=1)
@@ -19,7 +25,14 @@ import numpy as np
 
 from secmarl.scenario import Scenario, loads_scenario
 
-__all__ = ["grid_scenario_text", "grid_scenario", "cell_name"]
+__all__ = [
+    "grid_scenario_text",
+    "grid_scenario",
+    "cell_name",
+    "task_grid_text",
+    "task_grid_scenario",
+    "layout_key",
+]
 
 PAPER_A = [[0.1, -0.15], [-0.1, 0.2]]
 PAPER_B = [[1.0, 0.0], [0.0, 1.0]]
@@ -158,3 +171,180 @@ def grid_scenario(rows: int, cols: int, agents: int, **kwargs) -> Scenario:
     """:func:`grid_scenario_text` loaded as a :class:`~secmarl.scenario.Scenario`."""
     text = grid_scenario_text(rows, cols, agents, **kwargs)
     return loads_scenario(text, source=f"<grid {rows}x{cols}, {agents} agents>")
+
+
+def task_grid_text(
+    rows: int,
+    cols: int,
+    agents: int,
+    *,
+    ltl: str,
+    labels: tuple[str, ...],
+    secrets: tuple[tuple[str, ...], ...] = (),
+    n_obstacles: int = 0,
+    n_initial: int = 1,
+    bands: int | None = None,
+    seed: int = 0,
+    security: str = "AB",
+    cell: float = 2.0,
+    horizon: float = 4.0,
+    steps: int = 40,
+    name: str | None = None,
+) -> str:
+    """TOML text of a ``rows x cols`` grid layout for the task ``ltl``.
+
+    One seeded permutation of the cells places, in this order: ``n_initial`` initial cells
+    (the initial set ``Q_0`` of every agent), one cell per entry of ``labels`` (its only
+    label), then ``n_obstacles`` cells labelled ``obs``.  Observations are horizontal row bands
+    as in :func:`grid_scenario_text`; no region is secret for every agent: agent ``k``'s secret
+    regions are the cells of the labels ``secrets[k - 1]`` (``[[agents]] secret``).
+
+    Parameters
+    ----------
+    rows, cols, agents
+        Grid size and number of agents.
+    ltl
+        The task formula (propositions ``label_k``).
+    labels
+        Distinct label names, one cell each.
+    secrets
+        Per agent, the labels whose cells are its secret regions (empty: no secrets).
+    n_obstacles, n_initial
+        Numbers of obstacle and initial cells.
+    bands
+        Number of observation bands (default ``min(rows, 3)``).
+    seed
+        Seed of the placement.
+    security, cell, horizon, steps, name
+        ``[task] security``, the cell side, ``[control]`` values and the scenario's name.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        If the cells do not suffice, a label repeats, ``secrets`` has the wrong length or names
+        an unknown label.
+
+    Examples
+    --------
+    >>> text = task_grid_text(2, 3, 1, ltl="F goal_1 & G !obs", labels=("goal",),
+    ...                       n_obstacles=1, seed=3)
+    >>> sc = loads_scenario(text)
+    >>> sorted(lab for r in sc.regions for lab in r.labels)
+    ['goal', 'obs']
+    """
+    labels = tuple(labels)
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"labels must be distinct, got {labels}")
+    if secrets and len(secrets) != agents:
+        raise ValueError(f"secrets needs one entry per agent ({agents}), got {len(secrets)}")
+    for own in secrets:
+        unknown = sorted(set(own) - set(labels))
+        if unknown:
+            raise ValueError(f"secret labels {unknown} are not in labels {labels}")
+    if rows < 1 or cols < 1 or agents < 1 or n_initial < 1:
+        raise ValueError("need rows, cols, agents, n_initial >= 1")
+    if n_initial + len(labels) + n_obstacles > rows * cols:
+        raise ValueError(f"{rows} x {cols} cells cannot hold the initial, label and obstacle cells")
+    bands = min(rows, 3) if bands is None else bands
+    if not 1 <= bands <= rows:
+        raise ValueError("need 1 <= bands <= rows")
+    band_of = [r * bands // rows for r in range(rows)]
+    rng = np.random.default_rng(seed)
+    cells = [(r, c) for r in range(rows) for c in range(cols)]
+    order = [cells[i] for i in rng.permutation(len(cells))]
+    initial = order[:n_initial]
+    label_cell = dict(zip(labels, order[n_initial : n_initial + len(labels)], strict=True))
+    start = n_initial + len(labels)
+    obstacles = set(order[start : start + n_obstacles])
+    cell_labels = {rc: [lab] for lab, rc in label_cell.items()}
+    for rc in obstacles:
+        cell_labels[rc] = ["obs"]
+    lines = [
+        f"# generated by secmarl.scenario.generate.task_grid_text({rows}, {cols}, {agents}, "
+        f"seed={seed})",
+        'format = "secmarl.scenario/1"',
+        f'name = "{name or f"task_grid_{rows}x{cols}_{agents}agents"}"',
+        'kind = "geometric"',
+        "",
+        "[workspace]",
+        f"bounds = [[0.0, {_fmt(cols * cell)}], [0.0, {_fmt(rows * cell)}]]",
+    ]
+    for r, c in cells:
+        x0, x1, y0, y1 = c * cell, (c + 1) * cell, r * cell, (r + 1) * cell
+        lines += [
+            "",
+            "[[regions]]",
+            f'name = "{cell_name(r, c)}"',
+            f"bounds = [[{_fmt(x0)}, {_fmt(x1)}], [{_fmt(y0)}, {_fmt(y1)}]]",
+            "labels = [" + ", ".join(f'"{lab}"' for lab in cell_labels.get((r, c), [])) + "]",
+            f'observation = "y{band_of[r] + 1}"',
+        ]
+    lines += [
+        "",
+        "[dynamics]",
+        f"A = {PAPER_A}",
+        f"B = {PAPER_B}",
+        f"b = {PAPER_b}",
+        "u_min = [-3.0, -3.0]",
+        "u_max = [3.0, 3.0]",
+    ]
+    q0 = ", ".join(f'"{cell_name(*rc)}"' for rc in sorted(initial))
+    for k in range(agents):
+        own = sorted(cell_name(*label_cell[lab]) for lab in (secrets[k] if secrets else ()))
+        lines += [
+            "",
+            "[[agents]]",
+            f'name = "drone_{k + 1}"',
+            f"initial = [{q0}]",
+            "secret = [" + ", ".join(f'"{q}"' for q in own) + "]",
+        ]
+    lines += [
+        "",
+        "[task]",
+        f'ltl = "{ltl}"',
+        f'security = "{security}"',
+        "beta = 0.5",
+        "",
+        "[control]",
+        f"horizon = {_fmt(horizon)}",
+        f"steps = {int(steps)}",
+        "crossing = 0.5",
+        "gamma = 1.0",
+        "epsilon = 0.01",
+        'weight = "energy"',
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def task_grid_scenario(rows: int, cols: int, agents: int, **kwargs) -> Scenario:
+    """:func:`task_grid_text` loaded as a :class:`~secmarl.scenario.Scenario`."""
+    text = task_grid_text(rows, cols, agents, **kwargs)
+    return loads_scenario(text, source=f"<task grid {rows}x{cols}, {agents} agents>")
+
+
+def layout_key(text: str) -> str:
+    """SHA-256 (hex) of a scenario text without its comment lines and its ``name`` line.
+
+    Two texts that differ only in how they were named or generated (the seed in the header
+    comment) have the same key: the key identifies the layout itself.
+
+    Examples
+    --------
+    >>> a = task_grid_text(2, 2, 1, ltl="F goal_1", labels=("goal",), seed=0, name="a")
+    >>> b = task_grid_text(2, 2, 1, ltl="F goal_1", labels=("goal",), seed=0, name="b")
+    >>> layout_key(a) == layout_key(b)
+    True
+    """
+    import hashlib
+
+    kept = [
+        line
+        for line in text.splitlines()
+        if not line.lstrip().startswith("#") and not line.startswith("name =")
+    ]
+    return hashlib.sha256("\n".join(kept).encode()).hexdigest()
