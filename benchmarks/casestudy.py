@@ -13,6 +13,11 @@ this prints, as Markdown for docs/planning.md:
   make, and the other way round;
 * the optimum without the conjunct ``G !obs`` and whether it enters the obstacle q5.
 
+The header gives the CPU seconds of the whole report (``time.process_time``) and the peak
+resident memory; the run ends with a one-line verdict (the optimum never dearer than the
+paper's plan under any weighting, as it must be).  Progress (one line per layout when stderr
+is not a terminal) goes to stderr; ``--no-progress`` silences it.
+
 Usage::
 
     python benchmarks/casestudy.py            # Markdown on stdout
@@ -28,7 +33,12 @@ import json
 import os
 import platform
 import sys
+import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _bench import add_progress_flag, peak_mb, progress, verdict  # noqa: E402
 
 LAYOUTS = ("two_drones", "two_drones_open")
 PAPER_PLAN = Path(__file__).resolve().parents[1] / "tests" / "data" / "paper_plan.json"
@@ -201,18 +211,29 @@ def _markdown(reports, header) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--json", action="store_true", help="print JSON instead of Markdown")
+    add_progress_flag(parser)
     args = parser.parse_args(argv)
     paper = json.loads(PAPER_PLAN.read_text())
-    reports = [layout_report(name, paper) for name in LAYOUTS]
+    bar = progress("casestudy.py", len(LAYOUTS), args, unit="layouts")
+    reports = []
+    for name in LAYOUTS:
+        reports.append(layout_report(name, paper))
+        bar.advance()
+    bar.close()
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     py = sys.version.split()[0]
     machine = f"{platform.machine()}, {os.cpu_count()} cores shared, loaded; Python {py}"
-    header = f"`python benchmarks/casestudy.py`, {now}, {machine}"
+    cost = f"{time.process_time():.1f} CPU s, peak {peak_mb():.0f} MB"
+    header = f"`python benchmarks/casestudy.py`, {now}, {machine}; {cost}"
     if args.json:
         print(json.dumps({"command": header, "layouts": reports}, indent=1))
     else:
         print(_markdown(reports, header))
-    return 0
+    worst = max(row["optimum"] - row["paper"] for r in reports for row in r["weights"].values())
+    ok = worst <= 1e-6
+    detail = f"optimum - paper's plan at most {worst:+.4f} over layouts and weightings"
+    verdict(ok, detail, file=sys.stderr if args.json else None)
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

@@ -5,8 +5,12 @@ installed MPE2 has is used (its name is printed in the table).
 
 Both environments run side by side in one process, at the same agent count (2 and 6), with
 uniformly random actions drawn in advance (continuous actions for MPE), interleaved runs and the
-median over ``--repeat`` runs.  Reported: steps per second, agent-steps per second, and the ratio
-secmarl / MPE per agent-step (target: >= 1, i.e. not slower than MPE).
+median over ``--repeat`` runs, timed in CPU seconds of this process (``time.process_time``: the
+rates do not move with the machine's load).  Reported: steps per CPU second, agent-steps per
+CPU second, and the ratio secmarl / MPE per agent-step (target: >= 1, i.e. not slower than
+MPE); the run ends with the peak resident memory and a one-line verdict on the target.
+Progress (one line per run when stderr is not a terminal) goes to stderr; ``--no-progress``
+silences it.
 
 secmarl scenarios: the case study ``two_drones`` for 2 drones, a 3 x 6 grid from
 :func:`secmarl.scenario.generate.grid_scenario` for 6 drones.  Variants: the bare environment, with
@@ -25,8 +29,13 @@ import argparse
 import statistics
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _bench import add_progress_flag, header, peak_mb, progress, verdict  # noqa: E402
 
 
 def _actions(env, steps: int, seed: int) -> list[dict[str, np.ndarray]]:
@@ -43,13 +52,14 @@ def _actions(env, steps: int, seed: int) -> list[dict[str, np.ndarray]]:
 
 
 def _run(env, actions: list[dict[str, np.ndarray]], seed: int) -> float:
+    """CPU seconds of ``len(actions)`` steps."""
     env.reset(seed=seed)
-    t = time.perf_counter()
+    t = time.process_time()
     for act in actions:
         if not env.agents:
             env.reset()
         env.step(act)
-    return time.perf_counter() - t
+    return time.process_time() - t
 
 
 def _secmarl_env(scenario, variant: str, wts=None):
@@ -80,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--repeat", type=int, default=3)
+    add_progress_flag(parser)
     args = parser.parse_args(argv)
     spread = _simple_spread()
     if spread is None:
@@ -92,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
 
     scenarios = {2: load_scenario("two_drones"), 6: grid_scenario(3, 6, 6, seed=0)}
     rows = []
+    bar = progress("env.py", len(scenarios) * args.repeat, args, unit="rounds")
     for n, sc in scenarios.items():
         wts = build_wts(sc)
         mpe = spread.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
@@ -104,16 +116,26 @@ def main(argv: list[str] | None = None) -> int:
             times["mpe"].append(_run(mpe, mpe_actions, r))
             for v, env in envs.items():
                 times[v].append(_run(env, acts, r))
+            bar.advance()
         mpe_rate = args.steps * n / statistics.median(times["mpe"])
         for name in ("mpe", *envs):
             t = statistics.median(times[name])
             rate = args.steps / t
             label = f"mpe2 {spread_name}" if name == "mpe" else f"secure_drones_v0 ({name})"
             rows.append((n, label, rate, rate * n, rate * n / mpe_rate))
-    print(f"{'agents':>6}  {'environment':<32} {'steps/s':>10} {'agent-steps/s':>14} {'vs MPE':>7}")
+    bar.close()
+    print(header("benchmarks/env.py", argv, "CPU seconds (time.process_time), this process"))
+    print(
+        f"{'agents':>6}  {'environment':<32} {'steps/CPU s':>12} {'agent-steps/CPU s':>18} "
+        f"{'vs MPE':>7}"
+    )
     for n, label, rate, arate, ratio in rows:
-        print(f"{n:>6}  {label:<32} {rate:>10.0f} {arate:>14.0f} {ratio:>6.2f}x")
-    return 0
+        print(f"{n:>6}  {label:<32} {rate:>12.0f} {arate:>18.0f} {ratio:>6.2f}x")
+    print(f"peak memory {peak_mb():.0f} MB (this process)")
+    worst = min(r[4] for r in rows if not r[1].startswith("mpe2"))
+    met = worst >= 1.0
+    verdict(met, f"slowest secmarl variant {worst:.2f}x MPE per agent-step; target >= 1")
+    return 0 if met else 1
 
 
 if __name__ == "__main__":

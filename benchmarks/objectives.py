@@ -18,6 +18,10 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _bench import add_progress_flag, header, peak_mb, progress, verdict  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -30,9 +34,9 @@ def _row(name: str) -> list[str]:
     wts = build_wts(sc)
     out = []
     for objective in ("lasso", "run"):
-        t = time.perf_counter()
+        t = time.process_time()
         p = plan(sc, wts=wts, objective=objective)
-        dt = time.perf_counter() - t
+        dt = time.process_time() - t
         k, n = run_split(p.prefix, p.suffix)
         out.append((p, dt, k, n))
     (pl, tl, kl, nl), (pr, tr, kr, nr) = out
@@ -58,6 +62,7 @@ def _row(name: str) -> list[str]:
         rob_cell = f"{rob.cost:.2f}"
     except Exception as err:  # noqa: BLE001
         rob_cell = type(err).__name__
+    _row.consistent &= pr.cost <= ev.cost + 1e-6  # the run optimum beats any plan as a run
     return [
         name,
         f"{pl.cost:.2f} ({pl.prefix_cost:.2f} / {pl.suffix_cost:.2f})",
@@ -68,6 +73,9 @@ def _row(name: str) -> list[str]:
         f"{safe_cell} ({pl.credible})",
         rob_cell,
     ]
+
+
+_row.consistent = True
 
 
 def _paper_plan() -> list[str] | None:
@@ -97,6 +105,7 @@ def _paper_plan() -> list[str] | None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenarios", nargs="*", help="packaged names or TOML files")
+    add_progress_flag(ap)
     args = ap.parse_args(argv)
     from secmarl.scenario import packaged_scenarios
 
@@ -107,11 +116,16 @@ def main(argv=None) -> int:
         "lasso plan as a run",
         "run J (J_prefix / J_suffix)",
         "own split k+n (lasso / run)",
-        "seconds (lasso / run)",
+        "CPU s (lasso / run)",
         "task-safe J (default copy credible)",
         "any-order J",
     ]
-    rows = [_row(n) for n in names]
+    bar = progress("objectives.py", len(names), args, unit="scenarios")
+    rows = []
+    for n in names:
+        rows.append(_row(n))
+        bar.advance()
+    bar.close()
     extra = _paper_plan()
     if extra is not None:
         rows.append(extra)
@@ -119,7 +133,12 @@ def main(argv=None) -> int:
     print("|" + "---|" * len(head))
     for r in rows:
         print("| " + " | ".join(r) + " |")
-    return 0
+    print()
+    print(header("benchmarks/objectives.py", argv, "CPU seconds (time.process_time)"))
+    print(f"peak memory {peak_mb():.0f} MB (this process)")
+    ok = _row.consistent
+    verdict(ok, "run optimum <= every lasso plan scored as a run" + ("" if ok else ": VIOLATED"))
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

@@ -1,12 +1,16 @@
 """Benchmark: Algorithm 1 as written (``paper``) against the fast planner, side by side.
 
-Every case is planned by both algorithms in the same run: ``fast`` in this process, ``paper``
-in a child process with a timeout (it cannot finish on the larger grids).  Each planner gets a
-freshly loaded scenario, so the per-agent QPs of the abstraction are solved inside the timed
-call (``qp`` column); ``paper`` additionally solves one centralized QP per transition of the
-secure graph.  Printed per case: seconds (total and qp / product / search), product states
-explored, the optimal cost of each (they must agree), and the ratios paper / fast for the total
-and for the search alone (total minus QP time).
+Every case is planned by both algorithms in the same run, each in a child process limited in
+memory (``--memory`` GB, ``RLIMIT_AS``) and CPU time (``--timeout`` CPU seconds,
+``RLIMIT_CPU``; the wall-clock guard is ten times it).  Each planner gets a freshly loaded
+scenario, so the per-agent QPs of the abstraction are solved inside the timed call; ``paper``
+additionally solves one centralized QP per transition of the secure graph.  Printed per case:
+CPU seconds of the planner call (``time.process_time`` in the child) and their QP share (the
+planner's stage times are wall seconds: their share of the call's wall time applied to its CPU
+time), the child's peak resident memory, product states explored, whether the optimal costs
+agree, and the ratios paper / fast of the CPU time all-in and without the QP share.  Progress
+goes to stderr (one line per case when it is not a terminal; ``--no-progress`` silences it),
+and the run ends with a one-line verdict.
 
 Usage::
 
@@ -17,9 +21,13 @@ Usage::
 
 A grid case is ``grid:AxRxC`` (``A`` agents on an ``R x C`` grid, :mod:`secmarl.scenario.generate`,
 task ``G F goal_k`` for every agent) or ``grid:AxRxC:TASK`` with ``TASK`` one of ``gf`` (the
-same), ``seq2`` (``G F (goal_k & F home_k)``) and ``seq3`` (``G F (goal_k & F (mid_k & F
+same), ``seq2`` (``G F (goal_k & F home_k)``), ``seq3`` (``G F (goal_k & F (mid_k & F
 home_k))``; ``A`` non-secret unlabelled cells, the last ones in the generator's order, get the
-label ``mid``).
+label ``mid``), ``seq4`` (``G F (goal_k & F (mid_k & F (far_k & F home_k)))``; the ``A`` free
+cells before those get ``far``) and ``swap`` (agents ``2i-1`` and ``2i`` alternate: ``G F
+(goal_i & home_j) & G F (home_i & goal_j)`` with ``j = i + 1``; an odd last agent ``G F
+goal_k``).  A third part ``:sN`` sets the number of secret regions (``n_secret=N`` of
+:func:`secmarl.scenario.generate.grid_scenario_text`), e.g. ``grid:8x4x8:gf:s12``.
 
 ``--baseline monolithic`` runs the fast planner twice, each in a child process with the memory
 limit: with the per-agent product automaton (:mod:`secmarl.plan.task_automaton`,
@@ -46,13 +54,13 @@ from __future__ import annotations
 
 import argparse
 import math
-import multiprocessing as mp
-import os
-import signal
 import sys
 import time
+from pathlib import Path
 
-_OOM = 3  # exit code of a baseline child that ran out of memory
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _bench import add_progress_flag, header, progress, run_limited, verdict  # noqa: E402
 
 DEFAULT_CASES = (
     "two_drones",
@@ -71,6 +79,8 @@ TASKS = {
     "gf": "G F goal_{k}",
     "seq2": "G F (goal_{k} & F home_{k})",
     "seq3": "G F (goal_{k} & F (mid_{k} & F home_{k}))",
+    "seq4": "G F (goal_{k} & F (mid_{k} & F (far_{k} & F home_{k})))",
+    "swap": "G F (goal_{i} & home_{j}) & G F (home_{i} & goal_{j})",
 }
 
 
@@ -79,7 +89,7 @@ def _with_task(text: str, agents: int, task: str) -> str:
     import re
 
     blocks = text.split("\n\n")
-    if task == "seq3":
+    if task in ("seq3", "seq4"):
         free = [
             i
             for i, b in enumerate(blocks)
@@ -87,7 +97,17 @@ def _with_task(text: str, agents: int, task: str) -> str:
         ]
         for i in free[-agents:]:
             blocks[i] = blocks[i].replace("labels = []", 'labels = ["mid"]')
-    ltl = " & ".join(TASKS[task].format(k=k + 1) for k in range(agents))
+        if task == "seq4":
+            for i in free[-2 * agents : -agents]:
+                blocks[i] = blocks[i].replace("labels = []", 'labels = ["far"]')
+    if task == "swap":  # agents 2i-1 and 2i swap goal and home; an odd last one: G F goal
+        parts = [
+            TASKS["swap"].format(i=k, j=k + 1) if k + 1 <= agents else f"G F goal_{k}"
+            for k in range(1, agents + 1, 2)
+        ]
+        ltl = " & ".join(parts)
+    else:
+        ltl = " & ".join(TASKS[task].format(k=k + 1) for k in range(agents))
     return re.sub(r'(?m)^ltl = ".*"$', f'ltl = "{ltl}"', "\n\n".join(blocks))
 
 
@@ -97,10 +117,14 @@ def _scenario(case: str):
         from secmarl.scenario.generate import grid_scenario, grid_scenario_text
 
         spec, _, task = case[5:].partition(":")
+        task, _, secrets = task.partition(":")
         agents, rows, cols = (int(v) for v in spec.split("x"))
+        kw = {"seed": 0}
+        if secrets:  # ":sN": N secret regions (grid_scenario_text's n_secret)
+            kw["n_secret"] = int(secrets.removeprefix("s"))
         if task in ("", "gf"):
-            return grid_scenario(rows, cols, agents, seed=0)
-        text = _with_task(grid_scenario_text(rows, cols, agents, seed=0), agents, task)
+            return grid_scenario(rows, cols, agents, **kw)
+        text = _with_task(grid_scenario_text(rows, cols, agents, **kw), agents, task)
         return loads_scenario(text, source=case)
     from secmarl.scenario import load_scenario
 
@@ -132,6 +156,7 @@ def _run(case: str, algorithm: str, security: str | None) -> dict:
 
             wts = build_wts(sc)
             t = time.perf_counter()
+            cpu = time.process_time()
             p = plan(
                 None,
                 algorithm="paper",
@@ -143,7 +168,12 @@ def _run(case: str, algorithm: str, security: str | None) -> dict:
         else:
             p = plan(sc, algorithm=algorithm, security=security)
     except NoPlanError as err:
-        return {"ok": False, "why": f"no plan ({err.stage})", "total": time.perf_counter() - t}
+        return {
+            "ok": False,
+            "why": f"no plan ({err.stage})",
+            "total": time.perf_counter() - t,
+            "cpu": time.process_time() - cpu,
+        }
     s = p.stats
     return {
         "ok": True,
@@ -234,23 +264,11 @@ def _automaton(sc):
     return task_automaton(sc.task.ltl)
 
 
-def _child(queue, case, algorithm, security, memory_gb, cpu_limit=None):
-    import resource
-
-    limit = int(memory_gb * 2**30)
-    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))  # protect the machine
-    if cpu_limit is not None:  # CPU seconds, not wall: the machine is shared
-        cpu = int(math.ceil(cpu_limit))
-        resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 5))
-    try:
-        if algorithm in KERNEL_CONFIGS:
-            result = _run_config(case, algorithm, security)
-        else:
-            result = _run(case, algorithm, security)
-    except MemoryError:
-        os._exit(_OOM)  # nothing can be allocated any more, not even the message
-    result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    queue.put(result)
+def _measure(case: str, algorithm: str, security: str | None) -> dict:
+    """One run in the limited child (:func:`_bench.run_limited`)."""
+    if algorithm in KERNEL_CONFIGS:
+        return _run_config(case, algorithm, security)
+    return _run(case, algorithm, security)
 
 
 def _run_with_timeout(
@@ -261,72 +279,46 @@ def _run_with_timeout(
     memory_gb: float = 4.0,
     cpu_limit: float | None = None,
 ) -> dict:
-    """Run in a child process; ``cpu_limit`` (CPU seconds) ends it with SIGXCPU."""
-    ctx = mp.get_context("spawn")
-    queue = ctx.Queue()
-    proc = ctx.Process(target=_child, args=(queue, case, algorithm, security, memory_gb, cpu_limit))
-    t = time.perf_counter()
-    proc.start()
-    proc.join(timeout)
-    if proc.is_alive():
-        proc.terminate()
-        proc.join()
-        return {
-            "ok": False,
-            "why": f"timeout > {timeout:.0f} s",
-            "total": math.inf,
-            "timeout": timeout,
-        }
-    if proc.exitcode == _OOM:
-        return {"ok": False, "why": f"out of memory (> {memory_gb:g} GB)", "total": math.inf}
-    if cpu_limit is not None and proc.exitcode == -signal.SIGXCPU:
-        return {"ok": False, "why": f"CPU > {cpu_limit:g} s", "total": math.inf}
-    if queue.empty():
-        return {
-            "ok": False,
-            "why": f"crashed (exit {proc.exitcode})",
-            "total": time.perf_counter() - t,
-        }
-    return queue.get()
+    """Run in a child process limited to ``memory_gb`` and ``cpu_limit`` CPU seconds (default:
+    ``timeout``); over a limit: ``{"ok": False, "why": ...}``."""
+    limit = timeout if cpu_limit is None else cpu_limit
+    return run_limited(_measure, case, algorithm, security, cpu_limit=limit, memory_gb=memory_gb)
 
 
-def _fmt_row(case: str, f: dict, p: dict | None) -> str:
+def _qp_cpu(r: dict) -> float:
+    """The QP share of a run's CPU time (the planner's stage times are wall seconds: their
+    share of the run's wall time, applied to its CPU time)."""
+    return r["cpu"] * min(1.0, r["qp"] / max(r["total"], 1e-9))
+
+
+def _fmt_row(case: str, f: dict, p: dict | None, limit: float) -> str:
     def secs(r):
         if not r.get("ok"):
             return f"{r.get('why', '-'):>34}"
-        return f"{r['total']:8.2f} {r['qp']:7.2f} {r['product']:7.2f} {r['search']:8.2f}"
+        return f"{r['cpu']:8.2f} {_qp_cpu(r):7.2f} {r.get('peak_mb', 0):7.0f} {r['states']:9}"
 
     size = f"{f.get('agents', '?')}x{f.get('regions', '?')}"
-    cols = [f"{case:<14}", f"{size:>6}", secs(f), f"{f.get('states', 0):>9}"]
+    cols = [f"{case:<16}", f"{size:>6}", secs(f)]
     if p is not None:
-        cols += [secs(p), f"{p.get('states', 0) if p.get('ok') else '-':>9}"]
+        cols += [secs(p)]
         if p.get("ok") and f.get("ok"):
-            ratio = p["total"] / f["total"]
-            r_search = (p["total"] - p["qp"]) / max(f["total"] - f["qp"], 1e-9)
+            ratio = p["cpu"] / max(f["cpu"], 1e-9)
+            r_search = (p["cpu"] - _qp_cpu(p)) / max(f["cpu"] - _qp_cpu(f), 1e-9)
             same = "yes" if math.isclose(p["cost"], f["cost"], rel_tol=1e-7) else "NO"
             cols += [f"{ratio:8.1f}", f"{r_search:8.1f}", f"{same:>5}"]
-        elif f.get("ok") and "timeout" in p:
-            cols += [f"{'>' + format(p['timeout'] / f['total'], '.0f'):>8}"]
+        elif f.get("ok") and str(p.get("why", "")).startswith("CPU >"):
+            cols += [f"{'>' + format(limit / max(f['cpu'], 1e-9), '.0f'):>8}"]
     return " ".join(cols)
 
 
-def _machine() -> str:
-    import platform
-
-    return (
-        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores shared "
-        f"(loaded), Python {platform.python_version()}"
-    )
+def _limits(args) -> str:
+    return f"limits {args.memory:g} GB, {args.timeout:g} CPU s"
 
 
 def _compare_automata(args) -> int:
     """Per-agent product automaton vs one monolithic automaton, each in a child process."""
-    print(f"`python benchmarks/plan.py {' '.join(sys.argv[1:])}`  ")
-    print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {_machine()}; CPU seconds")
-    print(
-        "and peak resident memory of a child process per run (limits "
-        f"{args.memory:g} GB, {args.timeout:g} CPU s).\n"
-    )
+    print(header("benchmarks/plan.py", None, "CPU seconds"))
+    print(f"and peak resident memory of a child process per run ({_limits(args)}).\n")
     print(
         "| case | agents x regions | per-agent product: CPU s | peak MB | states | J "
         "| monolithic: CPU s | peak MB | states | J | CPU ratio |"
@@ -339,11 +331,15 @@ def _compare_automata(args) -> int:
             return [r.get("why", "-"), "", "", ""]
         return [f"{r['cpu']:.2f}", f"{r['peak_mb']:.0f}", f"{r['states']:,}", f"{r['cost']:.4f}"]
 
+    bar = progress("plan.py monolithic", 2 * len(args.cases), args, unit="runs")
+    finished = 0
     for case in args.cases:
         new, old = (
-            _run_with_timeout(case, a, args.security, 10 * args.timeout, args.memory, args.timeout)
+            _run_with_timeout(case, a, args.security, args.timeout, args.memory)
             for a in ("fast-split", "fast-mono")
         )
+        bar.advance(2)
+        finished += new.get("ok", False) + old.get("ok", False)
         sc = _scenario(case)
         size = f"{len(sc.agents)} x {len(sc.regions)}"
         ratio = ""
@@ -353,16 +349,17 @@ def _compare_automata(args) -> int:
             ratio = "> " + format(args.timeout / max(new["cpu"], 1e-9), ".1f") + "x"
         print("| " + " | ".join([case, size, *cols(new), *cols(old), ratio]) + " |")
         sys.stdout.flush()
+    bar.close()
+    verdict(None, f"{finished} of {2 * len(args.cases)} runs finished within the limits")
     return 0
 
 
 def _compare_kernels(args) -> int:
     """The compiled kernel against the Python kernel and the planner before issue 17."""
-    print(f"`python benchmarks/plan.py {' '.join(sys.argv[1:])}`  ")
-    print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {_machine()}; CPU seconds")
+    print(header("benchmarks/plan.py", None, "CPU seconds"))
     print(
         "(QPs and LTL translation included) and peak resident memory of a child process per run"
-        f" (limits {args.memory:g} GB, {args.timeout:g} CPU s).\n"
+        f" ({_limits(args)}).\n"
     )
     names = args.configs
     head = ["case", "agents x regions"]
@@ -373,22 +370,26 @@ def _compare_kernels(args) -> int:
     print("| " + " | ".join(head) + " |")
     print("|---|---|" + "---:|" * (3 * len(names) + 1 + len(others)))
     sys.stdout.flush()
+    bar = progress("plan.py kernels", len(names) * len(args.cases), args, unit="runs")
+    differ = []
+    finished = 0
     for case in args.cases:
-        runs = {
-            n: _run_with_timeout(
-                case, n, args.security, 10 * args.timeout, args.memory, args.timeout
-            )
-            for n in names
-        }
+        runs = {}
+        for n in names:
+            runs[n] = _run_with_timeout(case, n, args.security, args.timeout, args.memory)
+            bar.advance()
         sc = _scenario(case)
         row = [case, f"{len(sc.agents)} x {len(sc.regions)}"]
         for n in names:
             r = runs[n]
             if r.get("ok"):
+                finished += 1
                 row += [f"{r['cpu']:.2f}", f"{r['peak_mb']:.0f}", f"{r['states']:,}"]
             else:
                 row += [r.get("why", "-"), "", ""]
         costs = {round(r["cost"], 6) for r in runs.values() if r.get("ok")}
+        if len(costs) > 1:
+            differ.append(case)
         row.append(
             " / ".join(f"{c:.4f}" for c in sorted(costs)) + ("" if len(costs) < 2 else " (differ)")
         )
@@ -403,6 +404,14 @@ def _compare_kernels(args) -> int:
                 row.append("")
         print("| " + " | ".join(row) + " |")
         sys.stdout.flush()
+    bar.close()
+    total = len(names) * len(args.cases)
+    detail = f"{finished} of {total} runs finished within the limits"
+    if differ:
+        detail += "; optimal costs DIFFER on " + ", ".join(differ)
+    else:
+        detail += "; equal optimal costs wherever two runs finished"
+    verdict(None if not differ else False, detail)
     return 0
 
 
@@ -410,7 +419,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", nargs="*", default=list(DEFAULT_CASES))
     ap.add_argument("--security", default=None, help="override the scenarios' security")
-    ap.add_argument("--timeout", type=float, default=600.0, help="baseline timeout (s)")
+    ap.add_argument(
+        "--timeout", type=float, default=600.0, help="CPU-second limit of every child run"
+    )
     ap.add_argument(
         "--baseline",
         choices=("paper", "paper-noqp", "monolithic", "kernels", "none"),
@@ -423,7 +434,7 @@ def main(argv=None) -> int:
         "and peak memory in child processes; none: fast only",
     )
     ap.add_argument("--fast-only", action="store_true", help="same as --baseline none")
-    ap.add_argument("--memory", type=float, default=4.0, help="baseline memory limit (GB)")
+    ap.add_argument("--memory", type=float, default=4.0, help="memory limit per child (GB)")
     ap.add_argument(
         "--configs",
         nargs="+",
@@ -432,33 +443,49 @@ def main(argv=None) -> int:
         help="configurations of --baseline kernels (default: compiled python legacy); CPU "
         "ratios are against the first",
     )
+    add_progress_flag(ap)
     args = ap.parse_args(argv)
     baseline = "none" if args.fast_only else args.baseline
     if baseline == "monolithic":
         return _compare_automata(args)
     if baseline == "kernels":
         return _compare_kernels(args)
-    print(f"# python benchmarks/plan.py {' '.join(sys.argv[1:])}")
-    print(f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {_machine()}; wall seconds")
-    head = (
-        f"{'case':<14} {'AxR':>6} {'fast: total':>11} {'qp':>7} {'product':>7} {'search':>8}"
-        f" {'states':>9}"
+    print("# " + header("benchmarks/plan.py", argv, "CPU seconds").replace("\n", "\n# "))
+    print(
+        f"# each run in a child process ({_limits(args)}); qp = the QP share of its CPU time;"
+        " MB = its peak resident memory"
     )
+    head = f"{'case':<16} {'AxR':>6} {'fast: CPU':>8} {'qp':>7} {'MB':>7} {'states':>9}"
     if baseline != "none":
         head += (
-            f" {baseline + ': total':>12} {'qp':>6} {'product':>7} {'search':>8} {'states':>9}"
+            f" {baseline + ': CPU':>8} {'qp':>7} {'MB':>7} {'states':>9}"
             f" {'all-in':>8} {'search':>8} {'same':>5}"
         )
     print(head)
     sys.stdout.flush()
+    bar = progress("plan.py", len(args.cases), args)
+    same = fast_ok = True
+    ratios = []
     for case in args.cases:
-        f = _run(case, "fast", args.security)
+        f = _run_with_timeout(case, "fast", args.security, args.timeout, args.memory)
         p = None
         if baseline != "none":
             p = _run_with_timeout(case, baseline, args.security, args.timeout, args.memory)
-        print(_fmt_row(case, f, p))
+        bar.advance()
+        print(_fmt_row(case, f, p, args.timeout))
         sys.stdout.flush()
-    return 0
+        fast_ok &= bool(f.get("ok"))
+        if p is not None and p.get("ok") and f.get("ok"):
+            same &= math.isclose(p["cost"], f["cost"], rel_tol=1e-7)
+            ratios.append(p["cpu"] / max(f["cpu"], 1e-9))
+    bar.close()
+    detail = "every fast run finished" if fast_ok else "some fast run did NOT finish"
+    if baseline != "none":
+        detail += "; equal optima" if same else "; optima DIFFER"
+        if ratios:
+            detail += f"; {baseline} / fast CPU {min(ratios):.0f}x to {max(ratios):.0f}x"
+    verdict(fast_ok and same, detail)
+    return 0 if fast_ok and same else 1
 
 
 if __name__ == "__main__":

@@ -24,6 +24,10 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _bench import add_progress_flag, verdict  # noqa: E402
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -66,6 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         metavar="C",
         help="options learners: entropy coefficient (default that of OPTION_HYPERPARAMETERS)",
     )
+    add_progress_flag(ap)
     args = ap.parse_args(argv)
 
     from secmarl.rl.compare import _versions, evaluate_specs
@@ -89,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
             steps=args.steps,
             seed=args.seed,
             out=out / args.learner.replace("+", "_"),
-            progress_bar=False,
+            progress_bar=not args.no_progress,
             eval_freq=max(1, args.steps // args.curve_points),
             eval_episodes=3,
             label=args.learner,
@@ -124,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         "evaluated_shielded": bool(run_cfg.shield if args.checkpoint is None else eval_cfg.shield),
         "train_seconds": round(train_seconds, 1),
         "seconds": round(train_seconds + seconds, 1),
+        "cpu_seconds": round(time.process_time(), 1),
         "targets": {
             "task_rate>=0.8": rec["task_rate"] >= 0.8,
             "type_a_rate>=0.8": rec["type_a_rate"] >= 0.8,
@@ -140,7 +146,15 @@ def main(argv: list[str] | None = None) -> int:
         name = name.replace(".json", "-unshielded.json")
     (out / name).write_text(json.dumps(json_safe(result), indent=2) + "\n")
     print(json.dumps(json_safe(result), indent=2))
+    _verdict(result["targets"])
     return 0
+
+
+def _verdict(targets: dict[str, bool]) -> None:
+    missed = [k for k, v in targets.items() if not v]
+    verdict(
+        not missed, "all of " + ", ".join(targets) if not missed else "missed " + ", ".join(missed)
+    )
 
 
 _SUMMARY = (
@@ -177,6 +191,7 @@ def _options(args: argparse.Namespace, argv, run_cfg, out: Path, started: float)
         eval_freq=max(1, args.steps // args.curve_points),
         hyperparameters=None if args.ent_coef is None else {"ent_coef": args.ent_coef},
         label=args.learner,
+        progress_bar=not args.no_progress,
     )
     trained = time.perf_counter() - started
     scenario, wts = scenario_and_wts(run_cfg.scenario)
@@ -220,6 +235,7 @@ def _options(args: argparse.Namespace, argv, run_cfg, out: Path, started: float)
             "hyperparameters": run.record["hyperparameters"],
             "train_seconds": round(run.seconds, 1),
             "seconds": round(seconds, 1),
+            "cpu_seconds": round(time.process_time(), 1),
             "targets": {
                 "task_rate>=0.8": rec["task_rate"] >= 0.8,
                 "type_a_rate>=0.8": rec["type_a_rate"] >= 0.8,
@@ -232,6 +248,7 @@ def _options(args: argparse.Namespace, argv, run_cfg, out: Path, started: float)
         name = "target.json" if shielded or not run_cfg.shield else "target-unshielded.json"
         (out / name).write_text(json.dumps(json_safe(result), indent=2) + "\n")
         print(json.dumps(json_safe(result), indent=2))
+        _verdict(result["targets"])
     return 0
 
 

@@ -12,7 +12,9 @@ what an intruder sampling every 0.1 s saw) and the ``any-order`` verdict.  Polic
   crossings coordinated);
 * ``robust+coord``: :class:`CoordinatedPlannerPolicy` on the robust plan.
 
-Prints a table and the plans' costs (the price in J), writes ``--out`` (JSON) and ``--plot``
+Prints a table and the plans' costs (the price in J), progress on stderr (one line per episode
+when it is not a terminal; ``--no-progress`` silences it), the CPU seconds per policy and level
+(in ``--out``), the peak memory and a one-line verdict; writes ``--out`` (JSON) and ``--plot``
 (the fraction of episodes verified ok against the noise level, every curve at its true value;
 ``--replot JSON`` redraws the figure from a recorded ``--out`` file, e.g.
 ``benchmarks/robustness_two_drones.json`` -> ``docs/img/robustness.png``).
@@ -31,6 +33,10 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _bench import add_progress_flag, header, peak_mb, progress, verdict  # noqa: E402
 
 LEVELS = ((0.0, 0.0), (0.02, 0.2), (0.035, 0.35), (0.05, 0.5))
 POLICIES = ("paper", "paper+coord", "robust", "robust+coord")
@@ -78,6 +84,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", help="write the results as JSON")
     ap.add_argument("--plot", help="write the success curve (PNG)")
     ap.add_argument("--replot", metavar="JSON", help="only redraw --plot from a --out file")
+    add_progress_flag(ap)
     args = ap.parse_args(argv)
     if args.replot:
         results = json.loads(Path(args.replot).read_text(encoding="utf-8"))
@@ -102,8 +109,10 @@ def main(argv=None) -> int:
     print(f"{args.scenario}: J paper {plans['paper'].cost:.2f}, robust {plans['robust'].cost:.2f}")
     print("| process_noise | input_disturbance | " + " | ".join(args.policies) + " |")
     print("|---|---|" + "---|" * len(args.policies))
+    levels = LEVELS[: args.levels]
+    bar = progress("robustness.py", len(levels) * len(args.policies) * args.seeds, args, "episodes")
     with tempfile.TemporaryDirectory() as tmp:
-        for noise in LEVELS[: args.levels]:
+        for noise in levels:
             row = {"process_noise": noise[0], "input_disturbance": noise[1]}
             cells = []
             for name in args.policies:
@@ -111,19 +120,29 @@ def main(argv=None) -> int:
                 cls = CoordinatedPlannerPolicy if coord else SecurePlannerPolicy
                 policy = cls(sc, plan=plans[name], wts=wts)
                 ok = ok_any = 0
-                t = time.perf_counter()
+                t = time.process_time()
                 for seed in range(args.seeds):
                     a, b = _episode(sc, policy, coord, noise, seed, Path(tmp) / "r.jsonl")
                     ok += a
                     ok_any += b
-                row[name] = {"ok": ok, "ok_any_order": ok_any, "seconds": time.perf_counter() - t}
+                    bar.advance()
+                cpu = time.process_time() - t
+                row[name] = {"ok": ok, "ok_any_order": ok_any, "cpu_seconds": cpu}
                 cells.append(f"{ok}/{args.seeds} ({ok_any})")
             results["levels"].append(row)
             print(f"| {noise[0]} | {noise[1]} | " + " | ".join(cells) + " |", flush=True)
+    bar.close()
+    results["command"] = header("benchmarks/robustness.py", argv, "CPU seconds")
+    results["peak_mb"] = peak_mb()
+    print(f"\n{results['command']}; peak memory {results['peak_mb']:.0f} MB")
     if args.out:
         Path(args.out).write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
     if args.plot:
         _plot(args.plot, results, args.policies)
+    total = len(levels) * args.seeds
+    best = max(args.policies, key=lambda n: sum(r[n]["ok"] for r in results["levels"]))
+    n_ok = sum(r[best]["ok"] for r in results["levels"])
+    verdict(None, f"most episodes verified ok: {best}, {n_ok} of {total}")
     return 0
 
 

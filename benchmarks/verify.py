@@ -1,19 +1,24 @@
 """Throughput of the rollout verifier on long continuous logs (JSON Lines and npz).
 
 For each size (10^5 .. 10^6 samples) and agent count (2 .. 6), a lasso rollout is assembled from
-the case study's QP segments (the paper's plan, its suffix repeated until the log is long enough;
-agents beyond two replay drone 1 / drone 2), written in both formats, and verified end to end
-(read + Definition 7 + LTL + Type-A/B).  Reported: seconds of the whole `verify` call and of its
-parts, side by side for the two formats, and for JSON Lines the time ``json.loads`` alone takes
-on the same records (the parsing floor the reader cannot beat).
+the case study's QP segments (the paper's plan, its suffix repeated until the log is long
+enough; agents beyond two replay drone 1 / drone 2), written in both formats, and verified end
+to end (read + Definition 7 + LTL + Type-A/B). Reported: CPU seconds (``time.process_time``,
+best of ``--repeat``) of the whole `verify` call and of its parts, side by side for the two
+formats, and for JSON Lines the time ``json.loads`` alone takes on the same records (the parsing
+floor the reader cannot beat).
 
 With ``--compare`` the same log is also discretized and verified with the previous point
 location (kept below only for this comparison: windows of 32 samples tested against the regions
 of their first samples by matrix products, ``Partition.locate`` for the rest and for the facet
 rule), interleaved with the current one in the same run; the verdicts must be identical.
 
+The run ends with this process's peak resident memory and a one-line verdict (every log
+verified ``ok``; with ``--compare`` the verdicts identical); progress (one line per log when
+stderr is not a terminal) goes to stderr, ``--no-progress`` silences it.
+
 Run:  python benchmarks/verify.py [--sizes 100000 1000000] [--agents 2 6] [--repeat 1]
-      [--formats jsonl npz] [--compare]
+      [--formats jsonl npz] [--compare] [--no-progress]
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import contextlib
 import dataclasses
 import importlib
 import json
+import sys
 import tempfile
 import time
 from functools import partial
@@ -30,10 +36,14 @@ from pathlib import Path
 
 import numpy as np
 
-from secmarl.abstraction import build_wts
-from secmarl.geometry import FACET_TOL
-from secmarl.scenario import load_scenario
-from secmarl.verify import discretize, read_rollout, verify, write_rollout
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _bench import add_progress_flag, header, peak_mb, progress, verdict  # noqa: E402
+
+from secmarl.abstraction import build_wts  # noqa: E402
+from secmarl.geometry import FACET_TOL  # noqa: E402
+from secmarl.scenario import load_scenario  # noqa: E402
+from secmarl.verify import discretize, read_rollout, verify, write_rollout  # noqa: E402
 
 _disc = importlib.import_module("secmarl.verify.discretize")
 
@@ -125,26 +135,34 @@ def previous_point_location():
 
 
 def timed(f, repeat: int):
+    """Best CPU seconds of ``repeat`` calls of ``f`` and its last result."""
     best, out = float("inf"), None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = f()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best, out
 
 
-def main() -> None:
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100_000, 1_000_000])
     ap.add_argument("--agents", type=int, nargs="+", default=[2, 6])
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--formats", nargs="+", default=["jsonl", "npz"], choices=["jsonl", "npz"])
     ap.add_argument("--compare", action="store_true", help="also time the previous point location")
+    add_progress_flag(ap)
     args = ap.parse_args()
+    print(header("benchmarks/verify.py", None, "CPU seconds (time.process_time), best of --repeat"))
+    bar = progress(
+        "verify.py", len(args.agents) * len(args.sizes) * len(args.formats), args, "logs"
+    )
+    all_ok = True
     old_cols = f" {'old disc':>8} {'old ver.':>8} {'old smp/s':>10}" if args.compare else ""
     print(
         f"{'samples':>9} {'M':>2} {'format':>6} {'MB':>6} {'write s':>8} {'read s':>7} "
         f"{'disc s':>7} {'verify s':>8} {'json s':>8} {'samples/s':>10}{old_cols}  verdict"
+        "  (CPU s)"
     )
     with tempfile.TemporaryDirectory() as d:
         for M in args.agents:
@@ -198,8 +216,17 @@ def main() -> None:
                         f"{'ok' if v.ok else 'FAIL'} ({len(v.path)} steps)",
                         flush=True,
                     )
+                    all_ok &= bool(v.ok)
+                    bar.advance()
                     p.unlink()
+    bar.close()
+    print(f"peak memory {peak_mb():.0f} MB (this process)")
+    detail = "every log verified ok" if all_ok else "some log did NOT verify"
+    if args.compare:
+        detail += "; the previous point location gave identical verdicts"
+    verdict(all_ok, detail)
+    return 0 if all_ok else 1
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

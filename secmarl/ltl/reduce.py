@@ -11,6 +11,9 @@
 * :func:`simulation_reduce` - direct simulation (Somenzi-Bloem, Etessami-Holzmann): merge
   simulation-equivalent states, and drop a transition to ``t1`` when the same source has, for
   the same letters, a transition to a state strictly simulating ``t1`` ("little brothers").
+  The relation (:func:`direct_simulation`) and the little-brother test work on guards as
+  bitsets over the letters (:mod:`secmarl.ltl.alphabet`) up to twelve propositions, and on
+  symbolic covers beyond; both give the same relation.
 
 Cubes are ``(pos, neg)`` integer masks over proposition indices.
 """
@@ -20,6 +23,7 @@ from __future__ import annotations
 from collections import deque
 from functools import lru_cache
 
+from secmarl.ltl.alphabet import Alphabet, alphabet
 from secmarl.ltl.automaton import strongly_connected_components
 from secmarl.ltl.work import clock
 
@@ -227,9 +231,135 @@ def direct_simulation(trans, accepting: set[int]) -> list[set[int]]:
 
     Greatest fixpoint: ``r`` simulates ``q`` iff ``q`` accepting implies ``r`` accepting, and
     every edge ``q -c-> t`` is matched, for every letter of ``c``, by edges of ``r`` into states
-    simulating ``t`` (checked symbolically with :func:`covers`).  Pairs are re-examined only
-    when a successor pair they depend on was removed.
+    simulating ``t``. Guards are bitsets over the letters (:mod:`secmarl.ltl.alphabet`), so
+    matching an edge is one ``&`` against the union of ``r``'s guards into ``sim[t]``, and that
+    union is cached per ``(r, sim[t] & succ(r))``: states with equal simulator sets share it.
+    The relation starts from the pairs that pass the one-step tests (acceptance, the letters
+    each state reads, the letters leading to accepting states), checked once per group of states
+    with equal tests; a removed pair re-queues only the pairs of predecessors whose answer can
+    use it, and each state's edges are tried in the order that last refuted a pair. ``O(n m)``
+    bitset operations for ``n`` states and ``m`` transitions, instead of a symbolic
+    :func:`covers` per pair and edge (``O(m^2)``). Past
+    :data:`~secmarl.ltl.alphabet.MAX_LETTER_VARS` propositions the symbolic fixpoint
+    :func:`_direct_simulation_reference` is used.
     """
+    return _simulation(trans, accepting)[0]
+
+
+def _simulation(trans, accepting: set[int]) -> tuple[list[set[int]], Alphabet | None]:
+    ab = alphabet(c[:2] for ts in trans for c in ts)
+    if ab is None:
+        return _direct_simulation_reference(trans, accepting), None
+    sim = _simulation_bits(trans, accepting, ab)
+    return [set(_members(bits)) for bits in sim], ab
+
+
+def _members(bits: int):
+    while bits:
+        low = bits & -bits
+        yield low.bit_length() - 1
+        bits ^= low
+
+
+def _simulation_bits(trans, accepting: set[int], ab: Alphabet) -> list[int]:
+    """:func:`direct_simulation` on letter bitsets; ``sim[q]`` as a bitset over states."""
+    n = len(trans)
+    succ: list[list[tuple[int, int]]] = []
+    pred = [0] * n  # bitset of the predecessors of each state
+    pred_of: list[list[int]] = [[] for _ in range(n)]
+    for s in range(n):
+        g: dict[int, int] = {}
+        for p, m, t, *_ in trans[s]:
+            g[t] = g.get(t, 0) | ab.cube(p, m)
+        edges = [(t, bits) for t, bits in g.items() if bits]
+        succ.append(edges)
+        for t, _ in edges:
+            if not pred[t] >> s & 1:
+                pred[t] |= 1 << s
+                pred_of[t].append(s)
+    acc_bits = 0
+    for s in accepting:
+        acc_bits |= 1 << s
+    # one-step tests, once per group of states with the same (acceptance, letters read,
+    # letters into accepting states): r passes for q iff each of q's sets is within r's
+    groups: dict[tuple[bool, int, int], int] = {}
+    for s in range(n):
+        dom = acc_dom = 0
+        for t, bits in succ[s]:
+            dom |= bits
+            if acc_bits >> t & 1:
+                acc_dom |= bits
+        key = (s in accepting, dom, acc_dom)
+        groups[key] = groups.get(key, 0) | 1 << s
+    sim = [0] * n
+    for (qa, qd, qx), qs in groups.items():
+        allowed = 0
+        for (ra, rd, rx), rs in groups.items():
+            if (ra or not qa) and qd & ~rd == 0 and qx & ~rx == 0:
+                allowed |= rs
+        for q in _members(qs):
+            sim[q] = allowed
+    succ_bits = [0] * n
+    for s in range(n):
+        for t, _ in succ[s]:
+            succ_bits[s] |= 1 << t
+    cache: dict[tuple[int, int], int] = {}
+    cache_limit = max(1024, (64 << 20) // (ab.size // 8 + 100))  # about 64 MB of letter sets
+
+    def answer(r: int, sim_t: int) -> int:  # r's letters into states simulating t
+        key = (r, sim_t & succ_bits[r])
+        got = cache.get(key)
+        if got is None:
+            got = 0
+            for u, bits in succ[r]:
+                if sim_t >> u & 1:
+                    got |= bits
+            cache[key] = got
+        return got
+
+    def ok(q: int, r: int) -> bool:
+        edges = succ[q]
+        for i, (t, bits) in enumerate(edges):
+            if bits & ~answer(r, sim[t]):
+                if i:  # move the failing edge to the front: other r tend to fail on it too
+                    edges.insert(0, edges.pop(i))
+                return False
+        return True
+
+    # dirty[q]: the simulators of q to (re)check; a state is queued while it has some
+    dirty = [sim[q] & ~(1 << q) for q in range(n)]
+    queue = deque(q for q in range(n) if dirty[q])
+    queued = [bool(d) for d in dirty]
+    steps = 0
+    while queue:
+        q = queue.popleft()
+        queued[q] = False
+        check, dirty[q] = dirty[q] & sim[q], 0
+        lost = 0
+        for r in _members(check):
+            steps += 1
+            if steps & 1023 == 0:
+                clock("simulation", n)
+                if len(cache) > cache_limit:
+                    cache.clear()
+            if not ok(q, r):
+                sim[q] &= ~(1 << r)
+                lost |= pred[r]
+        if not lost:
+            continue
+        for q2 in pred_of[q]:  # (q2, r2) may have answered q2 -> q by r2 -> r
+            add = sim[q2] & lost & ~(1 << q2)
+            if add:
+                dirty[q2] |= add
+                if not queued[q2]:
+                    queued[q2] = True
+                    queue.append(q2)
+    return sim
+
+
+def _direct_simulation_reference(trans, accepting: set[int]) -> list[set[int]]:
+    """The symbolic fixpoint of :func:`direct_simulation` (one :func:`covers` per pair and
+    edge): the fallback past MAX_LETTER_VARS propositions, and the tests' reference."""
     n = len(trans)
     guards = [list(_guards(trans[s]).items()) for s in range(n)]
     preds: list[set[int]] = [set() for _ in range(n)]
@@ -279,7 +409,7 @@ def simulation_reduce(
     n = len(trans)
     if n == 0 or n > max_states or sum(len(ts) for ts in trans) > max_transitions:  # budget
         return trans, initial, accepting
-    sim = direct_simulation(trans, accepting)
+    sim, ab = _simulation(trans, accepting)
     # 1. quotient by simulation equivalence
     cls = list(range(n))
     for q in range(n):
@@ -310,7 +440,13 @@ def simulation_reduce(
         new_g: dict[int, list[CubeM]] = {}
         for t1, cubes in g.items():
             bigger = [c for t2, cs in g.items() if strictly(t1, t2) for c in cs]
-            keep = [c for c in cubes if not (bigger and covers(bigger, *c))]
+            if not bigger:
+                keep = cubes
+            elif ab is None:
+                keep = [c for c in cubes if not covers(bigger, *c)]
+            else:
+                big = ab.guard(bigger)
+                keep = [c for c in cubes if ab.cube(*c) & ~big]
             if keep:
                 new_g[t1] = keep
         out.append([(p, q, t) for t, cs in new_g.items() for p, q in cs])
