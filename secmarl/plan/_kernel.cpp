@@ -6,17 +6,21 @@
 //   then, with Type-A, the copy part: in the prefix search the agents' copy masks, packed
 //   64 / p to a word; in a cycle search the agents' interned copy relations, two 32-bit ids
 //   to a word.
-// Nodes live in flat arrays indexed by a node id (keys, distance, parent), found through an
-// open-addressing table of ids; the heap is a binary heap of (f, tick, id) with the Python
-// kernel's tie-break (f, then insertion order), so both kernels settle nodes in the same order.
-// Letters, automaton successors, acceptance and the per-state cycle bound come from Python
-// callbacks, each called once per distinct argument and cached here.
+// The node store keeps keys packed bit by bit (kernel/codec.hpp; the cycle search's in
+// cycle.hpp) in block arrays, found through an open-addressing table of (fingerprint, id)
+// slots; distance, parent, ... are block arrays indexed by the id (kernel/store.hpp).  The heap
+// is a binary heap of (f, tick, id) with the Python kernel's tie-break (f, then insertion
+// order), so both kernels settle nodes in the same order.  The task automaton is compiled to
+// cubes over proposition bit sets (kernel/automaton.hpp); only other automata, the bound
+// tables of the cycle searches (once per agent and target) and, for per-agent automata, the
+// cycle bound (once per node) are called back in Python.
 //
 // Entry point: search(spec: dict) -> tuple | None (see kernel_compiled._spec for the fields).
 //
-// Layout: kernel/py.hpp (Python glue), kernel/store.hpp (node table and heap), kernel/model.hpp
-// (the tables of the product model), kernel/cycle.hpp (the cycle search); this file holds the
-// prefix search, loading the spec, and the module's entry point.
+// Layout: kernel/py.hpp (Python glue), kernel/store.hpp (node table, block arrays and heap),
+// kernel/automaton.hpp (the compiled task automaton), kernel/model.hpp (the tables of the
+// product model), kernel/codec.hpp (packed prefix keys), kernel/cycle.hpp (the cycle search);
+// this file holds the prefix search, loading the spec, and the module's entry point.
 
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -28,6 +32,8 @@
 #include <limits>
 #include <vector>
 
+#include "kernel/automaton.hpp"
+#include "kernel/codec.hpp"
 #include "kernel/cycle.hpp"
 #include "kernel/model.hpp"
 #include "kernel/py.hpp"
@@ -37,13 +43,25 @@ namespace {
 
 PyObject* solve(Kernel& K, PyObject* init) {
   const int W = 2 + (K.type_a ? K.mask_words : 0);
-  Table nodes(W);
-  std::vector<double> dist;
-  std::vector<uint32_t> parent, last;
-  std::vector<uint8_t> done;
-  Table dom(2);  // (head, code) -> first settled node of that key
-  std::vector<uint32_t> dom_first, dom_next;
+  Codec C;
+  C.init(K);
+  Table nodes;  // packed keys (codec.hpp)
+  nodes.reset_bytes(C.bytes);
+  Blocks<double> dist;
+  Blocks<uint32_t> parent, last, dom_next;
+  Blocks<uint8_t> done;
+  Table dom;  // (level, state, code) -> first settled node of that key
+  dom.reset_bytes(C.head_bytes);
+  std::vector<uint32_t> dom_first;
   Heap heap;
+  uint64_t packed[KMAX], hk[KMAX];
+  auto add_node = [&](double d, uint32_t par) {
+    dist.push_back(d);
+    parent.push_back(par);
+    last.push_back(0);
+    done.push_back(0);
+    if (K.type_a) dom_next.push_back(NONE);
+  };
   PyObject* seq = PySequence_Fast(init, "init must be a sequence");
   if (!seq) throw PyFail();
   Ref seq_ref(seq);
@@ -56,17 +74,22 @@ PyObject* solve(Kernel& K, PyObject* init) {
     if (K.type_a) {
       std::vector<uint64_t> masks;
       flatten(PyTuple_GetItem(t, 2), masks, as_u64);
-      for (int i = 0; i < K.M; ++i) set_mask(K, key, i, masks[i]);
+      for (int i = 0; i < K.M; ++i) {
+        if (masks[i] & ~K.allowed[(size_t)i * K.p + K.region((long long)key[1], i)]) {
+          PyErr_SetString(PyExc_ValueError, "kernel: an initial copy outside the allowed ones");
+          throw PyFail();
+        }
+        set_mask(K, key, i, masks[i]);
+      }
     }
+    int rs0[64];
+    for (int i = 0; i < K.M; ++i) rs0[i] = K.region((long long)key[1], i);
+    C.encode(key, rs0, packed);
     size_t slot = 0;
-    uint32_t id = nodes.find(key, &slot);
+    uint32_t id = nodes.find(packed, &slot);
     if (id == NONE) {
-      id = nodes.insert(key, slot);
-      dist.push_back(0.0);
-      parent.push_back(NONE);
-      last.push_back(0);
-      done.push_back(0);
-      dom_next.push_back(NONE);
+      id = nodes.insert(packed, slot);
+      add_node(0.0, NONE);
     }
     double f = K.to_accepting(0, state_of(key), (long long)key[1]);
     if (f < INF) heap.push(f, id, last);
@@ -80,6 +103,8 @@ PyObject* solve(Kernel& K, PyObject* init) {
   CycleSearch cyc(K);
   std::vector<uint64_t> out;
   std::vector<double> wts;
+  std::vector<uint8_t> regs;
+  std::vector<uint64_t> packs, hashes;
   auto copy_fn = [&K](int i, const uint64_t* u, int r2, uint64_t* buf) {
     uint64_t x = K.post(i, get_mask(K, u, i), r2);
     if (!x) return false;
@@ -95,19 +120,23 @@ PyObject* solve(Kernel& K, PyObject* init) {
     if (beta * e.f + (1.0 - beta) * lb >= best) break;
     done[e.id] = 1;
     uint64_t u[KMAX];
-    std::memcpy(u, nodes.key(e.id), sizeof(uint64_t) * W);
+    int rs[64];
+    nodes.key_words(e.id, packed);
+    C.decode(packed, u, rs);
     if (K.type_a) {
+      C.head_of(packed, hk);
       size_t slot = 0;
-      uint32_t d = dom.find(u, &slot);
+      uint32_t d = dom.find(hk, &slot);
       bool dominated = false;
       if (d == NONE) {
-        dom.insert(u, slot);
+        dom.insert(hk, slot);
         dom_first.push_back(e.id);
-      } else {
+      } else {  // packed keys of one head compare bitwise like the copy masks (codec.hpp)
+        const uint8_t* pu = nodes.raw(e.id);
         for (uint32_t o = dom_first[d]; o != NONE && !dominated; o = dom_next[o]) {
-          const uint64_t* ok = nodes.key(o);
+          const uint8_t* po = nodes.raw(o);
           dominated = true;
-          for (int w = 2; w < W && dominated; ++w) dominated = (u[w] & ~ok[w]) == 0;
+          for (int b = 0; b < C.bytes && dominated; ++b) dominated = (pu[b] & ~po[b]) == 0;
         }
         if (dominated) continue;
         dom_next[e.id] = dom_first[d];
@@ -133,22 +162,30 @@ PyObject* solve(Kernel& K, PyObject* init) {
         }
       }
     }
-    successors(K, u, W, copy_fn, out, wts);
-    for (size_t j = 0; j < wts.size(); ++j) {
+    successors(K, u, W, rs, copy_fn, out, wts, regs);
+    const int mover = level_of(u), r_u = rs[mover];
+    const size_t n_out = wts.size(), PW = (size_t)C.words;
+    packs.resize(n_out * PW);
+    hashes.resize(n_out);
+    for (size_t j = 0; j < n_out; ++j) {  // pack and hash all, fetching their slots meanwhile
+      rs[mover] = regs[j];
+      C.encode(&out[j * W], rs, &packs[j * PW]);
+      hashes[j] = nodes.hash(&packs[j * PW]);
+      nodes.prefetch(hashes[j]);
+    }
+    for (size_t j = 0; j < n_out; ++j) {
       const uint64_t* v = &out[j * W];
+      const uint64_t* pk = &packs[j * PW];
       double nd = g + wts[j];
+      rs[mover] = regs[j];
       size_t slot = 0;
-      uint32_t id = nodes.find(v, &slot);
+      uint32_t id = nodes.find_h(pk, hashes[j], &slot);
       if (nd < (id == NONE ? INF : dist[id])) {
-        double hv = K.to_accepting(level_of(v), state_of(v), (long long)v[1]);
+        double hv = K.to_accepting(level_of(v), state_of(v), rs);
         if (hv == INF) continue;
         if (id == NONE) {
-          id = nodes.insert(v, slot);
-          dist.push_back(nd);
-          parent.push_back(e.id);
-          last.push_back(0);
-          done.push_back(0);
-          dom_next.push_back(NONE);
+          id = nodes.insert_h(pk, hashes[j], slot);
+          add_node(nd, e.id);
         } else {
           dist[id] = nd;
           parent[id] = e.id;
@@ -156,10 +193,14 @@ PyObject* solve(Kernel& K, PyObject* init) {
         heap.push(nd + hv, id, last);
       }
     }
+    rs[mover] = r_u;
   }
   if (best_a != NONE) best_g = dist[best_a];
   long long states = 0;
-  for (size_t id = 0; id < nodes.size(); ++id) states += level_of(nodes.key((uint32_t)id)) == 0;
+  for (size_t id = 0; id < nodes.size(); ++id) {
+    nodes.key_words((uint32_t)id, packed);
+    states += Codec::level(packed, C.lbits) == 0;
+  }
   // result: (best, prefix_cost, prefix level-0 (s, code) list, suffix_cost, cycle codes, copy,
   //          nodes, states, edges, searches, accepting_seen)
   PyObject* pre = Py_None;
@@ -170,14 +211,19 @@ PyObject* solve(Kernel& K, PyObject* init) {
   Py_INCREF(Py_None);
   if (best_a != NONE) {
     std::vector<uint32_t> chain;
-    for (uint32_t v = best_a; v != NONE; v = parent[v])
-      if (level_of(nodes.key(v)) == 0) chain.push_back(v);
+    for (uint32_t v = best_a; v != NONE; v = parent[v]) {
+      nodes.key_words(v, packed);
+      if (Codec::level(packed, C.lbits) == 0) chain.push_back(v);
+    }
     std::reverse(chain.begin(), chain.end());
     Py_DECREF(pre);
     pre = PyList_New((Py_ssize_t)chain.size());
     if (!pre) throw PyFail();
     for (size_t j = 0; j < chain.size(); ++j) {
-      const uint64_t* k = nodes.key(chain[j]);
+      uint64_t k[KMAX];
+      int rk[64];
+      nodes.key_words(chain[j], packed);
+      C.decode(packed, k, rk);
       PyList_SET_ITEM(pre, j, Py_BuildValue("(KK)", (unsigned long long)state_of(k),
                                             (unsigned long long)k[1]));
     }
@@ -192,9 +238,18 @@ PyObject* solve(Kernel& K, PyObject* init) {
         PyTuple_SET_ITEM(cp, j, PyLong_FromLong(best_copy[j]));
     }
   }
-  return Py_BuildValue("(ddNdNNnLKLL)", best, best_g, pre, best_cost, cyc_codes, cp,
+  // the kernel's own memory at its peak (capacities; containers never shrink), in bytes
+  size_t per_node = dist.bytes() + parent.bytes() + last.bytes() + done.bytes() + dom_next.bytes();
+  size_t dominance = dom.bytes() + dom_first.capacity() * sizeof(uint32_t);
+  PyObject* mem = Py_BuildValue(
+      "{s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:i,s:i}", "node_table", (Py_ssize_t)nodes.bytes(), "node_arrays",
+      (Py_ssize_t)per_node, "heap", (Py_ssize_t)heap.bytes(), "dominance", (Py_ssize_t)dominance,
+      "cycle_search", (Py_ssize_t)cyc.max_bytes(), "caches", (Py_ssize_t)K.cache_bytes(), "nodes",
+      (Py_ssize_t)nodes.size(), "key_bytes", C.bytes, "relation_id_bits", cyc.rb);
+  if (!mem) throw PyFail();
+  return Py_BuildValue("(ddNdNNnLKLLN)", best, best_g, pre, best_cost, cyc_codes, cp,
                        (Py_ssize_t)nodes.size(), states, (unsigned long long)K.edges, searches,
-                       accepting_seen);
+                       accepting_seen, mem);
 }
 
 void load(Kernel& K, PyObject* spec) {
@@ -251,8 +306,41 @@ void load(Kernel& K, PyObject* spec) {
   K.letter_cb = item(spec, "letter");
   K.delta_cb = item(spec, "delta");
   K.accepting_cb = item(spec, "accepting");
-  K.cycle_lower_cb = item(spec, "cycle_lower");
-  K.cycle_tables_cb = item(spec, "cycle_tables");
+  PyObject* a = item(spec, "automaton");  // None: the callbacks above
+  if (a != Py_None) {
+    load_automaton(K.aut, a);
+    K.compiled = true;
+    K.aw = K.aut.parts[0].aw;
+    K.class_stride = (int)as_ll(item(spec, "n_classes"));
+    flatten(item(spec, "ap_bits"), K.ap_bits, as_u64);
+    if (K.ap_bits.size() != (size_t)K.M * K.class_stride * K.aw) {
+      PyErr_SetString(PyExc_ValueError, "kernel: ap_bits of the wrong size");
+      throw PyFail();
+    }
+  }
+  PyObject* cl = item(spec, "cycle_lower");  // a callable, or (min_cycle, walks or None)
+  if (PyTuple_Check(cl)) {
+    K.own_cycle_lower = true;
+    flatten(PyTuple_GetItem(cl, 0), K.min_cycle, as_double);
+    PyObject* w = PyTuple_GetItem(cl, 1);
+    K.have_walks = w != Py_None;
+    if (K.have_walks) flatten(w, K.walks, as_double);
+    if (K.min_cycle.size() != (size_t)K.M * K.p ||
+        (K.have_walks && K.walks.size() != (size_t)K.M * as_ll(item(spec, "n_states")) * K.p)) {
+      PyErr_SetString(PyExc_ValueError, "kernel: cycle_lower tables of the wrong size");
+      throw PyFail();
+    }
+  } else {
+    K.cycle_lower_cb = cl;
+  }
+  K.first_relation_bits = (int)as_ll(item(spec, "relation_id_bits"));
+  if (K.first_relation_bits != 1 && K.first_relation_bits != 2 && K.first_relation_bits != 4 &&
+      K.first_relation_bits != 8 && K.first_relation_bits != 16 && K.first_relation_bits != 32) {
+    PyErr_SetString(PyExc_ValueError, "kernel: relation_id_bits must be 1, 2, 4, 8, 16 or 32");
+    throw PyFail();
+  }
+  PyObject* ct = item(spec, "cycle_table");
+  K.cycle_table_cb = ct == Py_None ? nullptr : ct;
   K.n_states = as_ll(item(spec, "n_states"));
   PyObject* g = item(spec, "guard");
   K.guard = g == Py_None ? nullptr : g;
@@ -291,7 +379,7 @@ PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
 }  // namespace
 
 // Bump with every change of search()'s spec or result (secmarl/plan/kernel_compiled.py checks it).
-constexpr int ABI = 2;
+constexpr int ABI = 3;
 
 PyMODINIT_FUNC PyInit__kernel(void) {
   PyObject* m = PyModule_Create(&module);

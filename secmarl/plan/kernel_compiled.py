@@ -4,14 +4,22 @@
 :func:`secmarl.plan.kernel_python.search_python`, the reference kernel, node for node: the same
 nodes,
 bounds, pruning rules and tie-break (``f``, then insertion order), so both return the same plan
-and the same counters.  What differs is the representation: a node is packed into a few machine
-words (level and automaton state, the real state's code, the agents' copy masks, ``64 // p`` to a
-word; in a cycle search the copy relations are interned per agent and packed as 32-bit ids), and
-distances, parents and the settled/dominance lists are flat arrays indexed by a node id found
-through an open-addressing table; all cycle searches share one table and one heap, cleared
-between searches.  The model's tables (moves, copy masks, observations, label classes, the A*
-bounds) are handed over once; letters, automaton successors, acceptance and the per-state cycle
-bound stay in Python and are called once per distinct argument.
+and the same counters.  What differs is the representation: the search works on a node packed
+into a few machine words (level and automaton state, the real state's code, the agents' copy
+masks, ``64 // p`` to a word; in a cycle search the copy relations interned per agent as
+32-bit ids), and stores it packed bit by bit (the masks as sub-masks of the copies the agent's
+region admits, the relation ids in 8 bits, widened when a search needs more) in block arrays
+behind an open-addressing table whose slots hold a 32-bit fingerprint beside the node id;
+distances, parents and the settled/dominance lists are block arrays indexed by that id
+(issue 25: ``kernel/store.hpp``, ``kernel/codec.hpp``; :data:`last_memory` reports the bytes).
+The model's tables (moves, copy masks, observations, label classes, the A* bounds) are
+handed over once, and so is the task automaton: a :class:`~secmarl.ltl.BuchiAutomaton` or a
+:class:`~secmarl.plan.task_automaton.ProductAutomaton` of them is compiled to cubes over bit
+sets of propositions (:func:`_automaton_spec`, ``kernel/automaton.hpp``), so letters,
+successors and acceptance are evaluated in C++; other automata are called back in Python once
+per distinct argument.  The cycle searches' bound tables are fetched once per agent and target
+(:meth:`~secmarl.plan.product_model._Model.cycle_table`), and the cycle bound of a monolithic
+automaton is evaluated from its tables.
 
 The kernel is built by ``pip install`` from ``secmarl/plan/_kernel.cpp`` (``setup.py``).  Without a
 C++ compiler the install skips it and the planner falls back to the Python kernel;
@@ -23,11 +31,14 @@ from __future__ import annotations
 import math
 import warnings
 
+from secmarl.ltl import BuchiAutomaton
+from secmarl.ltl.labels import global_letter
 from secmarl.plan.kernel_python import _Found
 from secmarl.plan.product_model import _Model
+from secmarl.plan.task_automaton import ProductAutomaton
 from secmarl.util.budget import current as current_budget
 
-_ABI = 2  # the interface of secmarl/plan/_kernel.cpp this module speaks (its ABI constant)
+_ABI = 3  # the interface of secmarl/plan/_kernel.cpp this module speaks (its ABI constant)
 
 try:
     from secmarl.plan import _kernel
@@ -50,6 +61,17 @@ AVAILABLE: bool = _kernel is not None
 """Whether the compiled kernel was built with this installation."""
 
 _WORDS = 80  # node key words the kernel's buffers hold
+
+_RELATION_ID_BITS = 8  # the cycle searches' first width of a copy relation's id (tests: 1)
+_DENSE_WALKS = 4_000_000  # most closed-walk values handed over densely (else: called back)
+
+last_memory: dict[str, int] | None = None
+"""The last search's own memory in bytes at its peak, by structure (``node_table``: packed keys
+and hash slots; ``node_arrays``: distance, parent, tick, settled flag, dominance link;
+``heap``; ``dominance``; ``cycle_search``: its largest search; ``caches``), with ``nodes``,
+``key_bytes`` (the packed key's size) and ``relation_id_bits`` (the cycle searches' width of a
+copy relation's id, widened from 8 as needed): a diagnostic for benchmarks and tests
+(docs/performance.md), None before any search."""
 
 
 def unsupported(model: _Model) -> str | None:
@@ -87,12 +109,80 @@ def _bound_tables(model: _Model) -> tuple:
     return (False, [1], [aut.n_states], [(model.V, model.U)])
 
 
+def _words(bits: int, aw: int) -> list[int]:
+    return [(bits >> (64 * w)) & 0xFFFFFFFFFFFFFFFF for w in range(aw)]
+
+
+def _nba_tables(aut: BuchiAutomaton, index: dict[str, int], aw: int) -> tuple:
+    """One Büchi automaton as the kernel's tables (``kernel/automaton.hpp``): per state its
+    out-edges (non-false guards, in ``out_edges`` order), per edge its target and cubes, per
+    cube the bit sets of its positive and negative propositions."""
+    out_off, target, cube_off, pos, neg = [0], [], [0], [], []
+    for s in range(aut.n_states):
+        for guard, t in aut.out_edges(s):
+            target.append(t)
+            for c in guard.cubes:
+                pos += _words(sum(1 << index[a] for a in c.pos), aw)
+                neg += _words(sum(1 << index[a] for a in c.neg), aw)
+            cube_off.append(len(pos) // aw)
+        out_off.append(len(target))
+    acc = [int(s in aut.accepting) for s in range(aut.n_states)]
+    return (aut.n_states, acc, out_off, target, cube_off, pos, neg)
+
+
+def _automaton_spec(model: _Model) -> tuple[tuple, int, list] | None:
+    """The task automaton compiled for the kernel: ``((product, radix, aw, parts), n_classes,
+    ap_bits)``, or None when it is neither a :class:`~secmarl.ltl.BuchiAutomaton` nor a
+    :class:`~secmarl.plan.task_automaton.ProductAutomaton` of them (the kernel then calls
+    ``model.delta`` and the acceptance test back).  ``ap_bits[i][c]``: the propositions
+    agent ``i`` makes true in label class ``c`` (:func:`~secmarl.ltl.labels.global_letter`
+    of that agent alone), so a letter is the union of the agents' bit sets."""
+    aut = model.aut
+    if type(aut) is BuchiAutomaton:
+        product, radix, parts = False, [1], [aut]
+    elif type(aut) is ProductAutomaton and all(type(a) is BuchiAutomaton for a in aut.parts):
+        product, radix, parts = True, list(aut.radix), list(aut.parts)
+    else:
+        return None
+    names = sorted(model.aps)
+    index = {a: k for k, a in enumerate(names)}
+    aw = max(1, math.ceil(len(names) / 64))
+    n_classes = max(len(c) for c in model.class_labels)
+    ap_bits = []
+    for i, classes in enumerate(model.class_labels):
+        row = []
+        for c in range(n_classes):
+            if c < len(classes):
+                true = global_letter([frozenset()] * i + [classes[c]], model.aps)
+                row.append(_words(sum(1 << index[a] for a in true), aw))
+            else:
+                row.append([0] * aw)
+        ap_bits.append(row)
+    tables = [_nba_tables(a, index, aw) for a in parts]
+    return (product, radix, aw, tables), n_classes, ap_bits
+
+
+def _cycle_lower_spec(model: _Model):
+    """``model.cycle_lower`` for the kernel: its tables ``(min_cycle, walks or None)`` when the
+    kernel can evaluate it (a monolithic automaton, at most :data:`_DENSE_WALKS` values:
+    ``walks[i][s * p + r]`` dense, inf off the accepting states), else the method itself
+    (called once per distinct node)."""
+    size = model.aut.n_states * model.p
+    if model._cycle_bound is not None or size * model.M > _DENSE_WALKS:
+        return lambda s, code: model.cycle_lower(s, model.real_of(code))
+    walks = None
+    if all(c is not None for c in model.walks):
+        walks = [[c.get(x, math.inf) for x in range(size)] for c in model.walks]
+    return (model.min_cycle, walks)
+
+
 def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
     radix, r = [], 1
     for classes in reversed(model.class_labels):
         radix.append(r)
         r *= len(classes)
     guard = current_budget()
+    compiled = _automaton_spec(model)
     return {
         "M": model.M,
         "p": model.p,
@@ -114,8 +204,12 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
         "letter": model.letter_id,
         "delta": model.delta,
         "accepting": lambda s: s in model.accepting,
-        "cycle_lower": lambda s, code: model.cycle_lower(s, model.real_of(code)),
-        "cycle_tables": lambda s, code: model.cycle_tables(s, model.real_of(code)),
+        "automaton": None if compiled is None else compiled[0],
+        "n_classes": 0 if compiled is None else compiled[1],
+        "ap_bits": [] if compiled is None else compiled[2],
+        "cycle_lower": _cycle_lower_spec(model),
+        "cycle_table": model.cycle_table if model.has_cycle_tables else None,
+        "relation_id_bits": _RELATION_ID_BITS,
         "n_states": model.aut.n_states,
         "guard": guard,
         "max_states": None if guard is None else guard.max_states,
@@ -124,9 +218,11 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
 
 def search(model: _Model, init: list[tuple], beta: float) -> _Found:
     """The fast planner's search in the compiled kernel (``init``: level-0 nodes)."""
-    (best, g, prefix, c_cost, cycle, copy, nodes, states, edges, searches, seen) = _kernel.search(
-        _spec(model, init, beta)
+    global last_memory
+    (best, g, prefix, c_cost, cycle, copy, nodes, states, edges, searches, seen, memory) = (
+        _kernel.search(_spec(model, init, beta))
     )
+    last_memory = memory
     model.edges = edges
     if prefix is None:
         return _Found(

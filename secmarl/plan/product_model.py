@@ -287,18 +287,28 @@ class _Model:
         """
         if self._bound is not None:
             return None
-        p = self.p
         Ds, Us = [], []
         for i, r_a in enumerate(real):
-            key = (i, s, r_a)
-            hit = self._cycle_tables.get(key)
-            if hit is None:
-                rel = self._relaxation[i]
-                D, U = rel.tables(rel.to_targets([s * p + r_a], [0.0]))
-                hit = self._cycle_tables[key] = (D, U)
-            Ds.append(hit[0])
-            Us.append(hit[1])
+            D, U = self.cycle_table(i, s, r_a)
+            Ds.append(D)
+            Us.append(U)
         return Ds, Us
+
+    @property
+    def has_cycle_tables(self) -> bool:
+        """Whether :meth:`cycle_tables` has tables (a monolithic automaton)."""
+        return self._bound is None
+
+    def cycle_table(self, i: int, s: int, r_a: int) -> tuple[list, list]:
+        """Agent ``i``'s pair ``(D[i], U[i])`` of :meth:`cycle_tables` back to ``(s, r_a)``
+        (cached; monolithic automata only)."""
+        key = (i, s, r_a)
+        hit = self._cycle_tables.get(key)
+        if hit is None:
+            rel = self._relaxation[i]
+            D, U = rel.tables(rel.to_targets([s * self.p + r_a], [0.0]))
+            hit = self._cycle_tables[key] = (D, U)
+        return hit
 
     # -- copies -----------------------------------------------------------------------------
     def post(self, i: int, mask: int, r: int) -> int:

@@ -10,13 +10,21 @@
 #include <limits>
 #include <vector>
 
+#include "codec.hpp"
 #include "model.hpp"
 
 namespace {
 
+// A cycle search's nodes are stored packed like the prefix search's (codec.hpp): level,
+// automaton state, code, then per agent its copy relation's id in rb bits.  rb starts at 8 (the
+// spec's relation_id_bits) and
+// a search whose relations outgrow it runs again with 16, then 32 (the same search: only the
+// edge counter is rolled back), and later searches keep the wider ids.
 struct CycleSearch {
   Kernel& K;
   int W;
+  int lbits = 0, sbits = 0, cbits = 0, rb = 8;
+  bool overflow = false;
   Table nodes;
   std::vector<double> dist;
   std::vector<uint32_t> parent, last;
@@ -27,28 +35,81 @@ struct CycleSearch {
   std::vector<std::vector<int>> starts;
   std::vector<uint64_t> out;
   std::vector<double> wts;
+  std::vector<uint8_t> regs;
 
   explicit CycleSearch(Kernel& k)
-      : K(k), W(2 + (k.type_a ? (k.M + 1) / 2 : 0)), nodes(W), rels(k.M), rpost_tab(k.M),
-        rpost_val(k.M), starts(k.M) {}
+      : K(k), W(2 + (k.type_a ? (k.M + 1) / 2 : 0)), rels(k.M), rpost_tab(k.M), rpost_val(k.M),
+        starts(k.M) {
+    Codec c;
+    c.init(k);
+    rb = k.first_relation_bits;
+    lbits = c.lbits;
+    sbits = c.sbits;
+    cbits = c.cbits;
+    nodes.reset_bytes(key_bytes());
+  }
+
+  // a search that stored more nodes than this gives its memory back (the next large search
+  // would reuse it, but the prefix search grows meanwhile: the peak is their sum)
+  static constexpr size_t RELEASE = (size_t)1 << 16;
+  size_t peak_bytes = 0;
+  void release() {
+    peak_bytes = std::max(peak_bytes, bytes());
+    nodes.release();
+    heap.release();
+    std::vector<double>().swap(dist);
+    std::vector<uint32_t>().swap(parent);
+    std::vector<uint32_t>().swap(last);
+  }
+
+  int key_bytes() const {
+    return std::max(1, (lbits + sbits + cbits + (K.type_a ? K.M * rb : 0) + 7) / 8);
+  }
+  void pack(const uint64_t* wide, uint64_t* out) const {
+    for (int w = 0; w < nodes.width(); ++w) out[w] = 0;
+    int pos = 0;
+    put_bits(out, pos, (uint64_t)level_of(wide), lbits);
+    put_bits(out, pos, state_of(wide), sbits);
+    put_bits(out, pos, wide[1], cbits);
+    if (K.type_a)
+      for (int i = 0; i < K.M; ++i) put_bits(out, pos, get_rel(wide, i), rb);
+  }
+  void unpack(uint32_t id, uint64_t* wide) const {
+    uint64_t packed[KMAX];
+    nodes.key_words(id, packed);
+    int pos = 0;
+    uint64_t lvl = get_bits(packed, pos, lbits);
+    uint64_t s = get_bits(packed, pos, sbits);
+    std::memset(wide, 0, sizeof(uint64_t) * W);
+    wide[0] = head((int)lvl, s);
+    wide[1] = get_bits(packed, pos, cbits);
+    if (K.type_a)
+      for (int i = 0; i < K.M; ++i) set_rel(wide, i, (uint32_t)get_bits(packed, pos, rb));
+  }
+
+  size_t max_bytes() const { return std::max(peak_bytes, bytes()); }  // at any time
+  size_t bytes() const {
+    size_t out = nodes.bytes() + heap.bytes() + (out_cap() + dist.capacity()) * 8 +
+                 (parent.capacity() + last.capacity()) * 4;
+    for (int i = 0; i < K.M; ++i) out += rels[i].bytes() + rpost_tab[i].bytes() + rpost_val[i].capacity() * 4;
+    return out;
+  }
+  size_t out_cap() const { return out.capacity() + wts.capacity(); }
 
   bool tables = false;
-  std::vector<double> tD, tU;  // per-target bound tables (Kernel::cycle_tables)
+  std::vector<const double*> tD, tU;  // per agent: bound tables back to the target
 
-  double h(const uint64_t* v, const int* target) const {
-    long long code = (long long)v[1];
+  // the bound at node v, whose code has the regions rs
+  double h(const uint64_t* v, const int* rs, const int* target) const {
     double out = 0.0;
     if (!tables) {
       for (int i = 0; i < K.M; ++i)
-        out += K.dist[((size_t)i * K.p + K.region(code, i)) * K.p + target[i]];
+        out += K.dist[((size_t)i * K.p + rs[i]) * K.p + target[i]];
       return out;
     }
     int lvl = level_of(v);
-    size_t s = (size_t)state_of(v), n = (size_t)K.n_states, p = (size_t)K.p;
-    for (int i = 0; i < K.M; ++i) {
-      size_t at = ((size_t)i * n + s) * p + K.region(code, i);
-      out += i < lvl ? tU[at] : tD[at];
-    }
+    size_t at = (size_t)state_of(v) * (size_t)K.p;
+    for (int i = 0; i < K.M; ++i) out += (i < lvl ? tU[i] : tD[i])[at + rs[i]];
     return out;
   }
 
@@ -88,6 +149,20 @@ struct CycleSearch {
   // below budget: fills cost, the cycle's level-0 codes and the copy it closes on.
   bool run(const uint64_t* a, double budget, double* cost, std::vector<long long>* codes,
            std::vector<int>* copy) {
+    const uint64_t edges0 = K.edges;
+    while (true) {
+      overflow = false;
+      bool found = attempt(a, budget, cost, codes, copy);
+      if (nodes.size() > RELEASE) release();
+      if (!overflow) return found;
+      K.edges = edges0;
+      rb *= 2;
+      nodes.reset_bytes(key_bytes());
+    }
+  }
+
+  bool attempt(const uint64_t* a, double budget, double* cost, std::vector<long long>* codes,
+               std::vector<int>* copy) {
     nodes.clear();
     dist.clear();
     parent.clear();
@@ -118,26 +193,39 @@ struct CycleSearch {
     int target[64];
     long long tcode = (long long)a[1];
     for (int i = 0; i < K.M; ++i) target[i] = K.region(tcode, i);
-    tables = K.cycle_tables(state_of(a), tcode, tD, tU);
-    auto move_copy = [this](int i, const uint64_t* u, int r2, uint64_t* buf) {
+    tD.resize(K.M);
+    tU.resize(K.M);
+    tables = true;
+    for (int i = 0; i < K.M && tables; ++i)
+      tables = K.cycle_table(i, state_of(a), target[i], &tD[i], &tU[i]);
+    const uint32_t id_limit = rb >= 32 ? NONE : (1u << rb);
+    auto move_copy = [this, id_limit](int i, const uint64_t* u, int r2, uint64_t* buf) {
       uint32_t y = rpost(i, get_rel(u, i), r2);
       if (y == NONE) return false;
+      if (y >= id_limit) overflow = true;
       set_rel(buf, i, y);
       return true;
     };
-    successors(K, start, W, move_copy, out, wts);
+    int rs[64];
+    for (int i = 0; i < K.M; ++i) rs[i] = target[i];
+    successors(K, start, W, rs, move_copy, out, wts, regs);
+    if (overflow) return false;
+    uint64_t packed[KMAX];
     {
       std::vector<uint64_t> first(out);
       std::vector<double> fw(wts);
       for (size_t e = 0; e < fw.size(); ++e) {
         const uint64_t* v = &first[e * W];
         double w = fw[e];
-        double f = w + h(v, target);
+        rs[level_of(start)] = regs[e];
+        double f = w + h(v, rs, target);
+        rs[level_of(start)] = target[level_of(start)];
+        pack(v, packed);
         size_t slot = 0;
-        uint32_t id = nodes.find(v, &slot);
+        uint32_t id = nodes.find(packed, &slot);
         if (f < budget && w < (id == NONE ? INF : dist[id])) {
           if (id == NONE) {
-            id = nodes.insert(v, slot);
+            id = nodes.insert(packed, slot);
             dist.push_back(w);
             parent.push_back(START);
             last.push_back(0);
@@ -155,19 +243,24 @@ struct CycleSearch {
       if (e.f >= budget) return false;
       if (e.tick != last[e.id]) continue;  // stale: the node was pushed again, cheaper
       const double g = dist[e.id];
-      const uint64_t* u = nodes.key(e.id);
+      uint64_t u[KMAX], wv[KMAX];
+      unpack(e.id, u);
       if (closes(u, start)) {
         std::vector<uint32_t> chain{e.id};
         uint32_t v = parent[e.id];
-        while (v != START && std::memcmp(nodes.key(v), start, sizeof(uint64_t) * W) != 0) {
+        while (v != START) {
+          unpack(v, wv);
+          if (std::memcmp(wv, start, sizeof(uint64_t) * W) == 0) break;
           chain.push_back(v);
           v = parent[v];
         }
         // chain: u ... (back to after start); the cycle's level-0 nodes are start + chain[1:]
         codes->clear();
         codes->push_back(tcode);
-        for (size_t j = chain.size(); j-- > 1;)
-          if (level_of(nodes.key(chain[j])) == 0) codes->push_back((long long)nodes.key(chain[j])[1]);
+        for (size_t j = chain.size(); j-- > 1;) {
+          unpack(chain[j], wv);
+          if (level_of(wv) == 0) codes->push_back((long long)wv[1]);
+        }
         copy->clear();
         if (K.type_a) {
           for (int i = 0; i < K.M; ++i) {
@@ -182,19 +275,22 @@ struct CycleSearch {
         *cost = g;
         return true;
       }
-      uint64_t ukey[KMAX];
-      std::memcpy(ukey, u, sizeof(uint64_t) * W);  // the table may move while inserting
-      successors(K, ukey, W, move_copy, out, wts);
+      for (int i = 0; i < K.M; ++i) rs[i] = K.region((long long)u[1], i);
+      successors(K, u, W, rs, move_copy, out, wts, regs);
+      if (overflow) return false;
+      const int mover = level_of(u);
       for (size_t j = 0; j < wts.size(); ++j) {
         const uint64_t* v = &out[j * W];
         double nd = g + wts[j];
+        pack(v, packed);
         size_t slot = 0;
-        uint32_t id = nodes.find(v, &slot);
+        uint32_t id = nodes.find(packed, &slot);
         if (nd < (id == NONE ? INF : dist[id])) {
-          double f2 = nd + h(v, target);
+          rs[mover] = regs[j];
+          double f2 = nd + h(v, rs, target);
           if (f2 < budget) {
             if (id == NONE) {
-              id = nodes.insert(v, slot);
+              id = nodes.insert(packed, slot);
               dist.push_back(nd);
               parent.push_back(e.id);
               last.push_back(0);

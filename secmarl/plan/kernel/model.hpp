@@ -10,6 +10,7 @@
 #include <limits>
 #include <vector>
 
+#include "automaton.hpp"
 #include "py.hpp"
 #include "store.hpp"
 
@@ -34,22 +35,35 @@ struct Kernel {
   Bound bound;
   double beta = 1.0, stop_lb = 0.0;
   PyObject *letter_cb = nullptr, *delta_cb = nullptr, *accepting_cb = nullptr;
-  PyObject *cycle_lower_cb = nullptr, *cycle_tables_cb = nullptr, *guard = nullptr;
+  PyObject *cycle_lower_cb = nullptr, *cycle_table_cb = nullptr, *guard = nullptr;
   long long n_states = 0;  // automaton states (rows of the cycle tables)
   long long max_states = -1;
+  int first_relation_bits = 8;  // the cycle searches' first width of a relation id
   uint64_t edges = 0;
   long long guard_calls = 0;
 
-  // caches of the callbacks
-  Table full_tab{1};
-  std::vector<int32_t> full_val;  // letter id of a code (-1: Type-B fails)
-  Table letter_tab{1};
+  // the automaton: compiled (automaton.hpp) or, for other automata, Python callbacks
+  bool compiled = false;
+  Automaton aut;
+  int aw = 1;                     // words of a letter's proposition bits
+  std::vector<uint64_t> ap_bits;  // [(agent * n_classes_max + class) * aw]: its propositions
+  int class_stride = 0;           // n_classes_max
+  Table letter_tab{1};            // label-class key -> letter id
   std::vector<int32_t> letter_val;
+  std::vector<uint64_t> letter_bits;  // [letter id * aw] (compiled)
   Table delta_tab{2};
   std::vector<std::pair<uint32_t, uint32_t>> delta_val;  // (offset, count) into delta_states
-  std::vector<uint64_t> delta_states;
+  std::vector<uint64_t> delta_states, succ_buf;
   Table acc_tab{1};
   std::vector<uint8_t> acc_val;
+  // the cycle searches' bounds: min_cycle [agent][region], walks [agent][state * p + region]
+  // (compiled cycle_lower of a monolithic automaton), else a Python callback cached per node
+  bool own_cycle_lower = false, have_walks = false;
+  std::vector<double> min_cycle, walks;
+  Table lower_tab{2};
+  std::vector<double> lower_val;
+  Table ctab_tab{2};  // (state, agent * p + region) -> its (D, U) rows
+  std::vector<std::vector<double>> ctab_rows;
 
   // packing of the prefix search's copy masks
   int per_word = 1, mask_words = 0, rel_words = 0;
@@ -76,9 +90,7 @@ struct Kernel {
     return img & allowed[(size_t)i * p + r];
   }
 
-  bool type_b_ok(long long code) const {
-    int rs[64];
-    for (int i = 0; i < M; ++i) rs[i] = region(code, i);
+  bool type_b_ok(const int* rs) const {
     for (int i = 0; i < M; ++i) {
       if (!secret[(size_t)i * p + rs[i]]) continue;
       long long o = obs[(size_t)i * p + rs[i]];
@@ -90,36 +102,36 @@ struct Kernel {
     return true;
   }
 
-  int32_t full_info(long long code) {
-    uint64_t key = (uint64_t)code;
-    size_t slot = 0;
-    uint32_t id = full_tab.find(&key, &slot);
-    if (id != NONE) return full_val[id];
+  // letter id of the real state with regions rs, or -1 if it violates Type-B
+  int32_t letter(const int* rs) {
+    if (type_b && !type_b_ok(rs)) return -1;
+    uint64_t lkey = 0;
+    for (int i = 0; i < M; ++i) lkey += (uint64_t)lclass[(size_t)i * p + rs[i]] * cradix[i];
+    size_t ls;
+    uint32_t lidx = letter_tab.find(&lkey, &ls);
+    if (lidx != NONE) return letter_val[lidx];
     int32_t lid;
-    if (type_b && !type_b_ok(code)) {
-      lid = -1;
-    } else {
-      uint64_t lkey = 0;
-      for (int i = 0; i < M; ++i) lkey += (uint64_t)lclass[(size_t)i * p + region(code, i)] * cradix[i];
-      size_t ls;
-      uint32_t lidx = letter_tab.find(&lkey, &ls);
-      if (lidx != NONE) {
-        lid = letter_val[lidx];
-      } else {
-        Ref classes(PyTuple_New(M));
-        for (int i = 0; i < M; ++i) {
-          PyObject* v = PyLong_FromLongLong(lclass[(size_t)i * p + region(code, i)]);
-          if (!v) throw PyFail();
-          PyTuple_SET_ITEM(classes.o, i, v);
-        }
-        Ref res(PyObject_CallOneArg(letter_cb, classes.o));
-        lid = (int32_t)as_ll(res.o);
-        letter_tab.insert(&lkey, ls);
-        letter_val.push_back(lid);
+    if (compiled) {
+      lid = (int32_t)letter_val.size();
+      size_t at = letter_bits.size();
+      letter_bits.resize(at + aw, 0);
+      for (int i = 0; i < M; ++i) {
+        const uint64_t* b =
+            &ap_bits[((size_t)i * class_stride + lclass[(size_t)i * p + rs[i]]) * aw];
+        for (int w = 0; w < aw; ++w) letter_bits[at + w] |= b[w];
       }
+    } else {
+      Ref classes(PyTuple_New(M));
+      for (int i = 0; i < M; ++i) {
+        PyObject* v = PyLong_FromLongLong(lclass[(size_t)i * p + rs[i]]);
+        if (!v) throw PyFail();
+        PyTuple_SET_ITEM(classes.o, i, v);
+      }
+      Ref res(PyObject_CallOneArg(letter_cb, classes.o));
+      lid = (int32_t)as_ll(res.o);
     }
-    full_tab.insert(&key, slot);
-    full_val.push_back(lid);
+    letter_tab.insert(&lkey, ls);
+    letter_val.push_back(lid);
     return lid;
   }
 
@@ -128,17 +140,22 @@ struct Kernel {
     size_t slot = 0;
     uint32_t id = delta_tab.find(key, &slot);
     if (id != NONE) return delta_val[id];
-    Ref res(PyObject_CallFunction(delta_cb, "Ki", (unsigned long long)s, (int)lid));
-    std::vector<uint64_t> out;
-    flatten(res.o, out, as_u64);
-    std::pair<uint32_t, uint32_t> v((uint32_t)delta_states.size(), (uint32_t)out.size());
-    delta_states.insert(delta_states.end(), out.begin(), out.end());
+    if (compiled) {
+      aut.successors(s, &letter_bits[(size_t)lid * aw], succ_buf);
+    } else {
+      Ref res(PyObject_CallFunction(delta_cb, "Ki", (unsigned long long)s, (int)lid));
+      succ_buf.clear();
+      flatten(res.o, succ_buf, as_u64);
+    }
+    std::pair<uint32_t, uint32_t> v((uint32_t)delta_states.size(), (uint32_t)succ_buf.size());
+    delta_states.insert(delta_states.end(), succ_buf.begin(), succ_buf.end());
     delta_tab.insert(key, slot);
     delta_val.push_back(v);
     return v;
   }
 
   bool accepting(uint64_t s) {
+    if (compiled) return aut.accepting(s);
     size_t slot = 0;
     uint32_t id = acc_tab.find(&s, &slot);
     if (id != NONE) return acc_val[id];
@@ -151,13 +168,19 @@ struct Kernel {
   }
 
   double to_accepting(int lvl, uint64_t s, long long code) const {
+    int rs[64];
+    for (int i = 0; i < M; ++i) rs[i] = region(code, i);
+    return to_accepting(lvl, s, rs);
+  }
+  // the same from the regions rs of the node's code
+  double to_accepting(int lvl, uint64_t s, const int* rs) const {
     if (!bound.product) {
       const std::vector<double>& Vt = bound.V[0];
       const std::vector<double>& Ut = bound.U[0];
       size_t n = (size_t)bound.nst[0];
       double out = 0.0;
       for (int i = 0; i < M; ++i) {
-        size_t at = ((size_t)i * n + s) * p + region(code, i);
+        size_t at = ((size_t)i * n + s) * p + rs[i];
         out += i < lvl ? Ut[at] : Vt[at];
       }
       return out;
@@ -173,7 +196,7 @@ struct Kernel {
     for (int j = 0; j < n; ++j) comps[j] = (long long)((rest / bound.radix[j]) % bound.nst[j]);
     double total = 0.0;
     for (int i = 0; i < M; ++i) {
-      int r = region(code, i);
+      int r = rs[i];
       double best = 0.0;
       for (int j = (int)k; j < n; ++j) {
         size_t at = ((size_t)i * bound.nst[j] + comps[j]) * p + r;
@@ -186,25 +209,60 @@ struct Kernel {
     return total;
   }
 
-  // the cycle search's bound tables back to (s, code): false if there are none
-  bool cycle_tables(uint64_t s, long long code, std::vector<double>& D, std::vector<double>& U) {
-    Ref res(PyObject_CallFunction(cycle_tables_cb, "KL", (unsigned long long)s, code));
-    if (res.o == Py_None) return false;
-    D.clear();
-    U.clear();
-    flatten(PyTuple_GetItem(res.o, 0), D, as_double);
-    flatten(PyTuple_GetItem(res.o, 1), U, as_double);
-    size_t want = (size_t)M * (size_t)n_states * (size_t)p;
-    if (D.size() != want || U.size() != want) {
-      PyErr_SetString(PyExc_ValueError, "kernel: cycle tables of the wrong size");
-      throw PyFail();
+  size_t cache_bytes() const {
+    size_t out = letter_tab.bytes() + delta_tab.bytes() + acc_tab.bytes() + lower_tab.bytes() +
+                 ctab_tab.bytes() + (letter_bits.capacity() + delta_states.capacity()) * 8 +
+                 (letter_val.capacity() + acc_val.capacity()) * 4 + lower_val.capacity() * 8 +
+                 delta_val.capacity() * 8;
+    for (const auto& r : ctab_rows) out += r.capacity() * sizeof(double);
+    return out;
+  }
+
+  // agent i's cycle-search bound tables back to (s, region r): (D, U) rows of n_states * p
+  // values each, fetched once per (i, s, r); false if there are none (per-agent automata)
+  bool cycle_table(int i, uint64_t s, int r, const double** D, const double** U) {
+    if (cycle_table_cb == nullptr) return false;
+    uint64_t key[2] = {s, (uint64_t)i * (uint64_t)p + (uint64_t)r};
+    size_t slot = 0;
+    uint32_t id = ctab_tab.find(key, &slot);
+    if (id == NONE) {
+      Ref res(PyObject_CallFunction(cycle_table_cb, "iKi", i, (unsigned long long)s, r));
+      std::vector<double> rows;
+      flatten(PyTuple_GetItem(res.o, 0), rows, as_double);
+      flatten(PyTuple_GetItem(res.o, 1), rows, as_double);
+      if (rows.size() != 2 * (size_t)n_states * (size_t)p) {
+        PyErr_SetString(PyExc_ValueError, "kernel: cycle tables of the wrong size");
+        throw PyFail();
+      }
+      id = ctab_tab.insert(key, slot);
+      ctab_rows.push_back(std::move(rows));  // its buffer never moves: pointers stay valid
     }
+    *D = ctab_rows[id].data();
+    *U = *D + (size_t)n_states * (size_t)p;
     return true;
   }
 
+  // lower bound on the cost of a cycle through the accepting level-0 node (s, code)
+  // (_Model.cycle_lower)
   double cycle_lower(uint64_t s, long long code) {
+    if (own_cycle_lower) {
+      double out = 0.0, w = 0.0;
+      for (int i = 0; i < M; ++i) {
+        int r = region(code, i);
+        out += min_cycle[(size_t)i * p + r];
+        if (have_walks) w += walks[((size_t)i * n_states + s) * p + r];
+      }
+      return have_walks && w > out ? w : out;
+    }
+    uint64_t key[2] = {s, (uint64_t)code};
+    size_t slot = 0;
+    uint32_t id = lower_tab.find(key, &slot);
+    if (id != NONE) return lower_val[id];
     Ref res(PyObject_CallFunction(cycle_lower_cb, "KL", (unsigned long long)s, code));
-    return as_double(res.o);
+    double v = as_double(res.o);
+    lower_tab.insert(key, slot);
+    lower_val.push_back(v);
+    return v;
   }
 };
 
@@ -232,17 +290,20 @@ inline void set_rel(uint64_t* k, int i, uint32_t r) {
 }
 
 // Successors: the micro-move graph (_Model.successors).  `copy(i, key, r2, out)` moves agent
-// i's copy part into out (false: no copy survives).
+// i's copy part into out (false: no copy survives).  rs: the regions of u (unchanged on
+// return); regs[j]: the region the moving agent enters in successor j.
 template <class Copy>
-void successors(Kernel& K, const uint64_t* u, int W, Copy copy, std::vector<uint64_t>& out,
-                std::vector<double>& wts) {
+void successors(Kernel& K, const uint64_t* u, int W, int* rs, Copy copy,
+                std::vector<uint64_t>& out, std::vector<double>& wts,
+                std::vector<uint8_t>& regs) {
   out.clear();
   wts.clear();
+  regs.clear();
   int lvl = level_of(u);
   uint64_t s = state_of(u);
   long long code = (long long)u[1];
   long long stride = K.stride[lvl];
-  int r = K.region(code, lvl);
+  int r = rs[lvl];
   bool last = lvl == K.M - 1;
   uint64_t buf[KMAX];
   for (const auto& [r2, w] : K.succ[lvl][r]) {
@@ -254,15 +315,19 @@ void successors(Kernel& K, const uint64_t* u, int W, Copy copy, std::vector<uint
       buf[0] = head(lvl + 1, s);
       out.insert(out.end(), buf, buf + W);
       wts.push_back(w);
+      regs.push_back((uint8_t)r2);
       continue;
     }
-    int32_t lid = K.full_info(code2);
+    rs[lvl] = r2;
+    int32_t lid = K.letter(rs);
+    rs[lvl] = r;
     if (lid < 0) continue;
     auto [off, cnt] = K.delta(s, lid);
     for (uint32_t j = 0; j < cnt; ++j) {
       buf[0] = head(0, K.delta_states[off + j]);
       out.insert(out.end(), buf, buf + W);
       wts.push_back(w);
+      regs.push_back((uint8_t)r2);
     }
   }
   K.edges += wts.size();
