@@ -19,6 +19,11 @@ Feedback (per drone, with the exact ZOH map ``x+ = A_d x + B_d u + c_d`` of the 
   particular drones whose plan switches region at the same sample (as Type-B security needs)
   still switch together.
 
+Random starts (the registered tasks, ``secmarl.envs.make``): at the first call of an episode
+the policy reads the drawn regions from ``infos``; when the plan does not start there, it plans
+again on the WTSs with ``Q_0^i = {q_i}`` (cached per start) and flies that plan.  A plan, policy
+or trajectory passed in, and a randomised plan, are flown as given.
+
 A randomised secure plan (issue 21; ``opacity=theta`` or ``policy=OpacityPlan``) is a mixture
 of lassos: at every :meth:`SecurePlannerPolicy.reset` the policy draws one run with its
 probability and flies that run's trajectory, as above, for the episode.  With
@@ -129,6 +134,12 @@ class SecurePlannerPolicy:
             else scenario
         )
         self.wts = tuple(wts) if wts is not None else build_wts(sc)
+        # the planner's arguments, to plan again from a start the plan does not begin in
+        # (random starts); None when the plan, policy or trajectory was given
+        # (a randomised plan is not planned again: its runs are drawn per episode as given)
+        given = plan is not None or policy is not None or trajectory is not None
+        self._replan = None if given or opacity is not None else (security, algorithm)
+        self._starts: dict[tuple[int, ...], tuple] = {}  # start -> (plan, trajectory, regions)
         self.policy = self._randomised(
             sc, security, algorithm, plan, trajectory, opacity, policy, observe_switches
         )
@@ -310,7 +321,10 @@ class SecurePlannerPolicy:
         self, observations: Mapping[str, Any], infos: Mapping[str, Any] | None = None
     ) -> dict[str, np.ndarray]:
         """Actions of all drones for the current step, then advance the schedule."""
-        x = self._states(observations, infos or {})
+        infos = infos or {}
+        if self.k == 0:
+            self._start_from(infos)
+        x = self._states(observations, infos)
         j, j1 = self.index(self.k), self.index(self.k + 1)
         u = np.empty_like(self._u[j])
         for i in range(len(self.agents)):
@@ -324,6 +338,39 @@ class SecurePlannerPolicy:
             if key in observations:
                 out[key] = u[i].astype(self.dtype)
         return out
+
+    def _start_from(self, infos: Mapping[str, Any]) -> None:
+        """Plan again when the episode starts in regions the plan does not start in.
+
+        An environment with random starts (``secmarl.envs.make``) draws the initial regions in
+        ``reset``; the plan is then made on the WTSs with ``Q_0^i = {q_i}`` (a plan secure there
+        is secure for the episode: its copies start in the same regions), cached per start.
+        """
+        if self._replan is None:
+            return
+        start = []
+        for i, a in enumerate(self.agents):
+            info = infos.get(a) or infos.get(self._scenario_name(i)) or {}
+            name = info.get("region")
+            if name not in self.wts[i].states:
+                return  # outside the workspace, or no region given: fly the plan as it is
+            start.append(self.wts[i].states.index(name))
+        start_t = tuple(start)
+        current = tuple((self.plan.prefix or self.plan.suffix)[0])
+        if start_t == current:
+            return
+        self._starts.setdefault(current, (self.plan, self.trajectory, self._regions))
+        if start_t in self._starts:
+            self._fly(*self._starts[start_t])
+            return
+        from dataclasses import replace
+
+        from secmarl.plan import plan as make_plan
+
+        own = tuple(replace(w, initial=(q,)) for w, q in zip(self.wts, start_t, strict=True))
+        security, algorithm = self._replan
+        self._fly(make_plan(self.scenario, security=security, algorithm=algorithm, wts=own), None)
+        self._starts[start_t] = (self.plan, self.trajectory, self._regions)
 
     def _scenario_name(self, i: int) -> str:
         return self.scenario.agents[i].name

@@ -220,3 +220,33 @@ def test_recorder_names_file_scenarios_by_absolute_path(tmp_path):
     np.testing.assert_array_equal(ep.u[-1], ep.u[-2])
     v = verify(out)  # the header alone finds the scenario
     assert v.ltl.verdict in ("satisfied", "violated")
+
+
+def test_reference_plans_again_from_a_random_start_and_stays_secure():
+    """On a task with random starts the reference flies a plan from the drawn regions, and the
+    verifier (not the policy) finds every episode secure and satisfying."""
+    from secmarl.envs import make
+    from secmarl.envs.reference import SecurePlannerPolicy
+    from secmarl.rl.compare_scores import evaluate_specs
+    from secmarl.rl.factory import task_config
+
+    env = make("SecureDrones-L1-v0")
+    policy = SecurePlannerPolicy(env.unwrapped.scenario)
+    starts = set()
+    for seed in range(8):
+        obs, infos = env.reset(seed=seed)
+        policy.reset(seed)
+        policy(obs, infos)
+        drawn = tuple(
+            policy.wts[i].states.index(infos[a]["region"]) for i, a in enumerate(env.agents)
+        )
+        assert (
+            tuple(policy.plan.prefix[0] if policy.plan.prefix else policy.plan.suffix[0]) == drawn
+        )
+        starts.add(drawn)
+    assert len(starts) >= 2  # the seeds drew different starts, so some episodes re-planned
+    table = evaluate_specs(
+        [("reference", "reference")], task_config("SecureDrones-L1-v0"), episodes=4
+    )
+    row = table["reference"]
+    assert row["task_rate"] == 1.0 and row["type_a_rate"] == 1.0 and row["type_b_rate"] == 1.0
