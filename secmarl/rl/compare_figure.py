@@ -136,7 +136,7 @@ def plot_comparison(
     seeded = any(len(rec.get("training_seeds", [])) > 1 for rec in policies.values())
     ax_bar.set_title(
         "verified outcomes in %\n(95% intervals: "
-        + ("t over training seeds for learners,\n" if seeded else "")
+        + ("bootstrap over training seeds for learners,\n" if seeded else "")
         + "Wilson over episodes otherwise)"
     )
     ax_bar.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
