@@ -1,6 +1,6 @@
 """``secmarl rl train --engine rllib``: one training iteration, then ``rl eval`` of the checkpoint.
 
-Skipped unless Ray RLlib is installed (extra ``rllib``; CI installs ``.[test,rl]`` only, ray is
+Skipped unless Ray RLlib is installed (extra ``rllib``; CI installs ``.[test,rl,marl]`` only, ray is
 large and pins gymnasium) and marked slow (starting Ray takes tens of seconds).
 """
 

@@ -130,10 +130,12 @@ def register(subparsers: Any) -> None:
     common(tr)
     tr.add_argument(
         "--engine",
-        choices=("sb3", "rllib"),
+        choices=("sb3", "rllib", "benchmarl"),
         default="sb3",
         help="sb3: stable-baselines3, one centralized controller (default); rllib: Ray RLlib "
-        "multi-agent PPO with one policy shared by the drones (extra `rllib`, --algo ppo)",
+        "multi-agent PPO with one policy shared by the drones (extra `rllib`, --algo ppo); "
+        "benchmarl: BenchMARL on a registered --task (extra `marl`, --algo mappo, ippo, "
+        "masac, isac, maddpg or iddpg; docs/rl-benchmarl.md)",
     )
     tr.add_argument(
         "--num-env-runners",
@@ -159,9 +161,9 @@ def register(subparsers: Any) -> None:
     )
     tr.add_argument(
         "--algo",
-        choices=("ppo", "sac", "td3"),
+        choices=("ppo", "sac", "td3", "mappo", "ippo", "masac", "isac", "maddpg", "iddpg"),
         default="ppo",
-        help="stable-baselines3 algorithm (default ppo)",
+        help="stable-baselines3 algorithm (default ppo); with --engine benchmarl a BenchMARL one",
     )
     tr.add_argument(
         "--steps",
@@ -336,6 +338,10 @@ def _train(args: argparse.Namespace) -> int:
 
     if args.out is not None:
         check_output_folder(args.out, field="--out")
+    if args.engine == "benchmarl":
+        from secmarl.cli.rl_benchmarl import train_benchmarl_command
+
+        return train_benchmarl_command(args)
 
     config = _env_config(
         args, args.scenario, args.task, args.split, args.layout, shield=args.shield
