@@ -80,6 +80,8 @@ def run(name: str, laps: tuple[int, ...]) -> list[dict]:
                 "J_suffix": op.suffix_cost,
                 "period": op.period,
                 "laps": op.laps,
+                "split": len(op.observations.prefix),
+                "skipped": list(op.skipped),
                 "max_posterior": float(op.max_posterior),
                 "runs": len(op.runs),
                 "cpu_seconds": time.process_time() - t,

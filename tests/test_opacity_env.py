@@ -19,22 +19,24 @@ from secmarl.envs.recorder import RolloutRecorder, record_episode
 from secmarl.envs.reference import SecurePlannerPolicy
 from secmarl.errors import InputError
 from secmarl.geometry import partition_of
-from secmarl.plan.opacity import opacity_plan, run_plan
+from secmarl.plan.opacity import SearchClass, opacity_plan, run_plan
 from secmarl.scenario import load_scenario
 from secmarl.trajectory import plan_trajectory
 from secmarl.verify import verify
 
 DRONES = ("drone_1", "drone_2")
+FAST = SearchClass(laps=(1,), tuples=(2,), anchors=1, shifts=0)
 
 
 @pytest.fixture(scope="module")
 def case():
     sc = load_scenario("two_drones")
     wts = build_wts(sc)
-    # laps=(1,): the optimum of the default class here too (docs/opacity.md), in 1.4 s each
-    ops = {theta: opacity_plan(sc, theta, wts=wts, laps=(1,)) for theta in (0.5, 0.75)}
+    # O_plan and one alike pair, laps=(1,): fast, and the checks below do not depend on the
+    # class (the optimum of the default class is the same here, docs/opacity.md)
+    ops = {theta: opacity_plan(sc, theta, wts=wts, search=FAST) for theta in (0.5, 0.75)}
     for theta in (0.5, 0.75):  # against the intruder who also sees the step flag
-        ops["flag", theta] = opacity_plan(sc, theta, wts=wts, laps=(1,), observe_switches=True)
+        ops["flag", theta] = opacity_plan(sc, theta, wts=wts, search=FAST, observe_switches=True)
     return sc, wts, ops
 
 

@@ -342,9 +342,13 @@ def _run_demo_in(
         from secmarl.plots.partition import save_figure
         from secmarl.plots.timeline import timeline_figure
 
-        save_figure(
-            timeline_figure(sc, plan, title=plan_title(sc.name, plan)), out / "timeline.png"
-        )
+        if mixture is None:
+            fig = timeline_figure(sc, plan, title=plan_title(sc.name, plan))
+        else:  # the mixture: every run with its probability, the posterior over time
+            from secmarl.plots.timeline_mixture import mixture_timeline_figure
+
+            fig = mixture_timeline_figure(sc, mixture, flown=policy.run_index)
+        save_figure(fig, out / "timeline.png")
         seconds["png"] = time.perf_counter() - t
         files["trajectories"] = str(final / "trajectories.png")
         files["timeline"] = str(final / "timeline.png")

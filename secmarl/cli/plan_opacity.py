@@ -9,7 +9,9 @@ gets a secure satisfying run of the policy; the top-level ``cost``,
 ``prefix_cost`` and ``suffix_cost`` are the policy's expected ``J`` (what it minimises,
 docs/opacity.md), each run's own costs are in its record.  ``docs/formats.md`` documents the
 fields.  No policy of the class meeting ``THETA`` is a ``NoPlanError`` (exit 1) whose message
-names the smallest feasible theta.
+names the smallest feasible theta.  ``--timeline OUT.png`` draws the mixture
+(:func:`secmarl.plots.timeline_mixture.mixture_timeline_figure`); ``--plot``, ``--evaluate``
+and ``--compare-with`` read one deterministic plan and are refused.
 """
 
 from __future__ import annotations
@@ -24,8 +26,9 @@ from secmarl.errors import InputError
 __all__ = ["add_argument", "check_args", "opacity_document", "emit", "open_unit_interval"]
 
 #: Options of ``secmarl plan`` that draw or read one deterministic plan: refused with
-#: ``--opacity`` (``--rollout`` writes the policy's first run).
-_EXCLUSIVE = ("--evaluate", "--compare-with", "--plot", "--timeline")
+#: ``--opacity`` (``--rollout`` writes the policy's first run; ``--timeline`` draws the
+#: mixture, :mod:`secmarl.plots.timeline_mixture`).
+_EXCLUSIVE = ("--evaluate", "--compare-with", "--plot")
 
 
 def open_unit_interval(text: str) -> float:
@@ -134,7 +137,8 @@ def _print(op, name: str) -> None:
 
 
 def emit(args: argparse.Namespace, op, scenario, name: str, plan_document, write_rollout) -> int:
-    """Print ``op`` (``--json``: the document) and write ``--rollout`` (the first run)."""
+    """Print ``op`` (``--json``: the document), write ``--rollout`` (the first run) and
+    ``--timeline`` (the mixture: every run with its probability, the posterior over time)."""
     from secmarl.abstraction import build_wts
     from secmarl.plan.opacity import run_plan
 
@@ -145,4 +149,9 @@ def emit(args: argparse.Namespace, op, scenario, name: str, plan_document, write
         _print(op, scenario.name)
     if args.rollout:
         write_rollout(args.rollout, run_plan(op, 0, wts), scenario, name)
+    if getattr(args, "timeline", None):
+        from secmarl.plots.partition import save_figure
+        from secmarl.plots.timeline_mixture import mixture_timeline_figure
+
+        save_figure(mixture_timeline_figure(scenario, op), args.timeline)
     return 0

@@ -40,13 +40,24 @@ from fractions import Fraction
 import numpy as np
 from scipy.optimize import linprog
 
-from secmarl.abstraction.gwts import GlobalState, global_wts
+from secmarl.abstraction.gwts import global_wts
 from secmarl.abstraction.wts import WTS
-from secmarl.errors import InputError, NoPlanError, PlanFormatError, SolverError
+from secmarl.errors import (
+    BudgetExceededError,
+    InputError,
+    NoPlanError,
+    SolverError,
+)
 from secmarl.ltl.lasso import accepts_lasso, evaluate_lasso
 from secmarl.plan.deterministic import plan_or_raise
 from secmarl.plan.inputs import as_scenario_or_none, resolve
-from secmarl.plan.opacity_candidates import PairGraph, observation_lasso, pair_observations
+from secmarl.plan.opacity_candidates import (
+    TupleGraph,
+    all_observation_lassos,
+    observation_lasso,
+    shifted,
+    tuple_candidates,
+)
 from secmarl.plan.opacity_lp import (
     ObservationLasso,
     SecureModel,
@@ -54,8 +65,15 @@ from secmarl.plan.opacity_lp import (
     decompose,
     solve_flow,
 )
+from secmarl.plan.opacity_model import (
+    MixtureRun,
+    OpacityPlan,
+    mixture_document,
+    read_mixture,
+    run_plan,
+)
 from secmarl.plan.options import PlanOptions
-from secmarl.plan.result import Plan, PlanStats, lasso_costs, run_costs
+from secmarl.plan.result import Plan, lasso_costs
 from secmarl.security.posterior import posterior, posterior_nodes
 from secmarl.security.twin import SECURITY_KINDS, secure_system
 from secmarl.security.type_b import type_b_wts
@@ -69,172 +87,23 @@ __all__ = [
     "read_mixture",
     "run_plan",
     "DEFAULT_LAPS",
+    "SearchClass",
+    "DEFAULT_TUPLES",
+    "DEFAULT_ANCHORS",
+    "DEFAULT_SHIFTS",
 ]
 
 #: Numbers of laps ``c`` of the ring tried for every observation lasso.
 DEFAULT_LAPS = (1, 2, 3, 4)
+#: Sizes ``k`` of the alike tuples whose observations are candidates.
+DEFAULT_TUPLES = (2, 3)
+#: Distinct observation lassos taken per tuple search (its cheapest accepting anchors).
+DEFAULT_ANCHORS = 2
+#: Every candidate is also tried with its cycle entered up to this many steps later.
+DEFAULT_SHIFTS = 1
+#: Nodes of a tuple search (``k >= 3``) beyond which it is skipped (``OpacityPlan.skipped``).
+TUPLE_BUDGET = 20_000
 _MARGIN = 1e-6  # relative: the weights are re-solved with theta (1 - _MARGIN), then checked exactly
-
-
-@dataclass(frozen=True)
-class MixtureRun:
-    """One run of a mixture: probability, real and copy lassos (region indices), its cost."""
-
-    probability: Fraction
-    prefix: tuple[GlobalState, ...]
-    suffix: tuple[GlobalState, ...]
-    copy_prefix: tuple[GlobalState, ...] | None
-    copy_suffix: tuple[GlobalState, ...] | None
-    cost: float
-    prefix_cost: float
-    suffix_cost: float
-
-
-@dataclass(frozen=True)
-class OpacityPlan:
-    """A randomised secure plan: a mixture of lassos with posterior at most ``theta``.
-
-    Attributes
-    ----------
-    runs : tuple of MixtureRun
-        Probabilities (exact fractions) summing to 1.
-    theta : float
-        The bound asked for; ``max_posterior`` is the largest current-state posterior reached.
-    cost, prefix_cost, suffix_cost : float
-        Expected ``J``, ``J_prefix`` and ``J_suffix`` (module docstring).
-    period : int
-        ``c L``, the period of the policy (``J_suffix`` is per ``period`` steps).
-    laps : int
-        ``c``, the laps of the ring the optimum was found with.
-    observations : ObservationLasso
-        ``O``, what the intruder sees under every run.
-    deterministic_cost : float
-        ``Plan.cost`` of the deterministic optimal plan.
-    smallest_theta : float or None
-        The smallest ``theta`` the searched class admits (when computed).
-    observe_switches : bool
-        The intruder bounded also sees the step flag (``opacity_plan(..., observe_switches=
-        True)``): every run shows the same symbols *and* switches region at the same steps.
-    security, beta, agents, regions, seconds
-        As in :class:`~secmarl.plan.result.Plan`; ``seconds`` per stage (CPU).
-    """
-
-    runs: tuple[MixtureRun, ...]
-    theta: float
-    max_posterior: Fraction
-    cost: float
-    prefix_cost: float
-    suffix_cost: float
-    period: int
-    laps: int
-    observations: ObservationLasso
-    deterministic_cost: float
-    smallest_theta: float | None
-    security: str
-    beta: float
-    agents: tuple[str, ...]
-    regions: tuple[str, ...]
-    seconds: dict
-    observe_switches: bool = False
-
-    @property
-    def mixture(self) -> list[tuple[Fraction, tuple]]:
-        """``[(p_j, (prefix_j, suffix_j)), ...]``, as :mod:`secmarl.security.posterior` reads it."""
-        return [(r.probability, (r.prefix, r.suffix)) for r in self.runs]
-
-
-def mixture_document(op: OpacityPlan) -> list[dict]:
-    """The mixture as JSON-ready records with region *names* (the ``secmarl.plan/1`` style)."""
-
-    def names(seq):
-        return None if seq is None else [[op.regions[i] for i in q] for q in seq]
-
-    return [
-        {
-            "probability": float(r.probability),
-            "probability_exact": f"{r.probability.numerator}/{r.probability.denominator}",
-            "prefix": names(r.prefix),
-            "suffix": names(r.suffix),
-            "copy_prefix": names(r.copy_prefix),
-            "copy_suffix": names(r.copy_suffix),
-            "cost": r.cost,
-            "prefix_cost": r.prefix_cost,
-            "suffix_cost": r.suffix_cost,
-        }
-        for r in op.runs
-    ]
-
-
-def read_mixture(records, wts: Sequence[WTS], *, field: str = "policy") -> list[tuple]:
-    """``[(p, (prefix, suffix)), ...]`` (region indices) from :func:`mixture_document` records."""
-    if not isinstance(records, list) or not records:
-        raise PlanFormatError("must be a non-empty list of runs", field=field)
-    out = []
-    for j, rec in enumerate(records):
-        where = f"{field}[{j}]"
-        if not isinstance(rec, dict):
-            raise PlanFormatError("must be an object", field=where)
-        exact = rec.get("probability_exact")
-        try:
-            p = Fraction(exact) if isinstance(exact, str) else Fraction(rec["probability"])
-        except (KeyError, TypeError, ValueError, ZeroDivisionError):
-            raise PlanFormatError("needs a probability", field=where) from None
-        run = []
-        for key in ("prefix", "suffix"):
-            seq = rec.get(key)
-            if not isinstance(seq, list) or (key == "suffix" and not seq):
-                raise PlanFormatError("must be a list of global states", field=f"{where}.{key}")
-            states = []
-            for q in seq:
-                if not isinstance(q, list) or len(q) != len(wts):
-                    raise PlanFormatError(f"one region per agent ({len(wts)})", field=where)
-                try:
-                    states.append(tuple(w.index(n) for w, n in zip(wts, q, strict=True)))
-                except (KeyError, TypeError):
-                    raise PlanFormatError(f"unknown region in {q!r}", field=where) from None
-            run.append(tuple(states))
-        out.append((p, tuple(run)))
-    if sum(p for p, _ in out) != 1 and abs(float(sum(p for p, _ in out)) - 1.0) > 1e-9:
-        raise PlanFormatError("the probabilities do not sum to 1", field=field)
-    return out
-
-
-def run_plan(op: OpacityPlan, j: int, wts: Sequence[WTS] | None = None) -> Plan:
-    """Run ``j`` of ``op`` as a :class:`~secmarl.plan.result.Plan` (one deterministic lasso).
-
-    What :func:`secmarl.trajectory.plan_trajectory`, the rollout writers and the figures take.
-    ``cost``, ``prefix_cost``, ``suffix_cost`` are the lasso's own (``J_suffix`` one lap of
-    *its* suffix, as for every ``Plan``), from ``wts`` when given, else from the run's
-    policy-period costs; ``run_cost`` and the run's own split need ``wts`` (else NaN and the
-    lasso's split); ``stats`` is empty (``algorithm="opacity"``).
-    """
-    r = op.runs[j]
-    run_pc = run_sc = math.nan
-    run_k, run_n = len(r.prefix), len(r.suffix)
-    if wts is not None:
-        pc, sc = lasso_costs(wts, r.prefix, r.suffix)
-        run_pc, run_sc, run_k, run_n = run_costs(wts, r.prefix, r.suffix)
-    else:
-        pc, sc = r.prefix_cost, r.suffix_cost * len(r.suffix) / op.period
-    return Plan(
-        prefix=r.prefix,
-        suffix=r.suffix,
-        copy_prefix=r.copy_prefix,
-        copy_suffix=r.copy_suffix,
-        cost=op.beta * pc + (1.0 - op.beta) * sc,
-        prefix_cost=pc,
-        suffix_cost=sc,
-        security=op.security,
-        stats=PlanStats(0, 0, 0, {}, algorithm="opacity"),
-        agents=op.agents,
-        regions=op.regions,
-        beta=op.beta,
-        run_prefix=run_k,
-        run_period=run_n,
-        run_cost=op.beta * run_pc + (1.0 - op.beta) * run_sc,
-        run_prefix_cost=run_pc,
-        run_suffix_cost=run_sc,
-    )
 
 
 def _inputs(scenario, security, wts, automaton, beta):
@@ -251,14 +120,96 @@ def _inputs(scenario, security, wts, automaton, beta):
     return sc, problem, security, beta
 
 
+@dataclass(frozen=True)
+class SearchClass:
+    """Which observation lassos ``O`` the planner searches (docs/opacity.md, "the class").
+
+    Attributes
+    ----------
+    laps : tuple of int
+        The ring lengths ``c``, in periods of ``O``.
+    tuples : tuple of int
+        The sizes ``k`` of the alike tuples whose observations are candidates.
+    anchors : int
+        Distinct observation lassos taken per tuple search.
+    shifts : int
+        Every candidate is also tried entered ``1 .. shifts`` steps later (:func:`shifted`).
+    exhaustive : (int, int) or None
+        Instead of the candidates: *every* observation lasso with prefix ``<= M`` steps and
+        minimal cycle ``<= L`` steps (``(M, L)``), for small systems.
+    tuple_budget : int
+        Nodes beyond which a tuple search with ``k >= 3`` is skipped.
+    """
+
+    laps: tuple[int, ...] = DEFAULT_LAPS
+    tuples: tuple[int, ...] = DEFAULT_TUPLES
+    anchors: int = DEFAULT_ANCHORS
+    shifts: int = DEFAULT_SHIFTS
+    exhaustive: tuple[int, int] | None = None
+    tuple_budget: int = TUPLE_BUDGET
+
+    def __post_init__(self) -> None:
+        laps = tuple(self.laps)
+        if not laps or any(isinstance(c, bool) or not isinstance(c, int) or c < 1 for c in laps):
+            raise InputError("laps must be positive integers", field="laps")
+        object.__setattr__(self, "laps", laps)
+        tuples = tuple(self.tuples)
+        if any(isinstance(k, bool) or not isinstance(k, int) or k < 2 for k in tuples):
+            raise InputError("tuples must be integers >= 2", field="tuples")
+        object.__setattr__(self, "tuples", tuples)
+        for name in ("anchors", "shifts", "tuple_budget"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name != "shifts" else 0):
+                kind = "non-negative" if name == "shifts" else "positive"
+                raise InputError(f"{name} must be a {kind} integer", field=name)
+        if self.exhaustive is not None:
+            ex = tuple(self.exhaustive)
+            if (
+                len(ex) != 2
+                or any(isinstance(v, bool) or not isinstance(v, int) for v in ex)
+                or ex[0] < 0
+                or ex[1] < 1
+            ):
+                raise InputError(
+                    "exhaustive must be (max prefix >= 0, max cycle >= 1)", field="exhaustive"
+                )
+            object.__setattr__(self, "exhaustive", ex)
+
+
+def _tuple_weights(k: int, theta: float) -> tuple[tuple[float, ...], int]:
+    """The edge weights and the secret cap of the ``k``-tuple candidate at ``theta``."""
+    cap = max(1, min(k - 1, math.floor(theta * k + 1e-9)))
+    if k == 2:
+        w = max(theta, 0.5)
+        return (w, 1.0 - w), cap
+    return (1.0 / k,) * k, cap
+
+
 class _Search:
     """The models, the deterministic plan and the graphs ``G(O, c)``, built once per call."""
 
     def __init__(
-        self, scenario, security, wts, automaton, beta, laps, deterministic=None, switches=False
+        self,
+        scenario,
+        security,
+        wts,
+        automaton,
+        beta,
+        laps,
+        deterministic=None,
+        switches=False,
+        search: SearchClass | None = None,
     ) -> None:
         self.seconds = {}
         self.switches = bool(switches)
+        self.search = SearchClass(laps=tuple(laps)) if search is None else search
+        if search is not None and tuple(laps) != DEFAULT_LAPS and tuple(laps) != search.laps:
+            raise InputError("give laps in the SearchClass, not both", field="laps")
+        if self.search.exhaustive is not None and self.switches:
+            raise InputError(
+                "the exhaustive class enumerates symbols only: not with observe_switches",
+                field="exhaustive",
+            )
         t = time.process_time()
         self.scenario, problem, self.security, self.beta = _inputs(
             scenario, security, wts, automaton, beta
@@ -288,29 +239,55 @@ class _Search:
         g = global_wts(self.wts)
         real = type_b_wts(g) if self.security in ("B", "AB") else g
         self.real_model = SecureModel(self.wts, real, self.automaton, False)
-        self.pair_graph = None
         self.seconds["system"] = time.process_time() - t
-        self.laps = tuple(laps)
-        if not self.laps or any(not isinstance(c, int) or c < 1 for c in self.laps):
-            raise InputError("laps must be positive integers", field="laps")
+        self.laps = self.search.laps
         self.graphs: dict = {}
-        self.pairs: dict = {}
+        self.tuple_graphs: dict = {}
+        self.hits: dict = {}
+        self.skipped: list[str] = []
+        self._all: list | None = None
         for k in ("pair", "layers", "lp"):
             self.seconds[k] = 0.0
 
+    def _tuples(self, k: int, theta: float) -> list[ObservationLasso]:
+        weights, cap = _tuple_weights(k, theta)
+        key = (k, cap, weights)
+        if key not in self.hits:
+            t = time.process_time()
+            g = self.tuple_graphs.get((k, cap))
+            if g is None:
+                g = self.tuple_graphs[k, cap] = TupleGraph(self.real_model, k, cap, self.switches)
+            budget = 400_000 if k == 2 else self.search.tuple_budget
+            try:
+                hits = tuple_candidates(
+                    g, weights, self.beta, self.search.anchors, max_states=budget
+                )
+            except BudgetExceededError:
+                hits = []
+                self.skipped.append(f"{k}-tuples with at most {cap} secret (over {budget} nodes)")
+            self.hits[key] = [h[0] for h in hits]
+            self.seconds["pair"] += time.process_time() - t
+        return self.hits[key]
+
     def lassos(self, theta: float) -> list[ObservationLasso]:
-        out = [
+        """The observation lassos of the class at ``theta`` (docs/opacity.md)."""
+        if self.search.exhaustive is not None:
+            if self._all is None:
+                t = time.process_time()
+                self._all = all_observation_lassos(self.real_model, *self.search.exhaustive)
+                self.seconds["pair"] += time.process_time() - t
+            return self._all
+        base = [
             observation_lasso(self.real_model, self.plan.prefix, self.plan.suffix, self.switches)
         ]
-        w = max(theta, 0.5)
-        if w not in self.pairs:
-            t = time.process_time()
-            if self.pair_graph is None:
-                self.pair_graph = PairGraph(self.real_model, self.switches)
-            self.pairs[w] = pair_observations(self.pair_graph, w, self.beta)
-            self.seconds["pair"] += time.process_time() - t
-        if self.pairs[w] is not None and self.pairs[w][0] not in out:
-            out.append(self.pairs[w][0])
+        for k in self.search.tuples:
+            base += self._tuples(k, theta)
+        out: list[ObservationLasso] = []
+        for o in base:
+            for d in range(self.search.shifts + 1):
+                od = shifted(o, d)
+                if od not in out:
+                    out.append(od)
         return out
 
     def graph(self, o: ObservationLasso, c: int):
@@ -324,13 +301,14 @@ class _Search:
     def solve(self, o, c, theta):
         t = time.process_time()
         try:
-            return solve_flow(self.graph(o, c), self.beta, theta)
+            g = self.graph(o, c)
+            return solve_flow(g, self.beta, theta) if g.nodes else None
         finally:
             self.seconds["lp"] += time.process_time() - t
 
     def smallest(self, observations=None) -> float:
         best = 1.0
-        for o in self.lassos(0.5) if observations is None else observations:
+        for o in self.lassos(0.0) if observations is None else observations:
             for c in self.laps:
                 res = self.solve(o, c, None)
                 if res is not None:
@@ -347,6 +325,7 @@ def smallest_theta(
     beta=None,
     laps=DEFAULT_LAPS,
     observe_switches: bool = False,
+    search: SearchClass | None = None,
 ) -> float:
     """The smallest ``theta`` the searched class admits (``1.0`` when only posterior 1 is).
 
@@ -354,7 +333,9 @@ def smallest_theta(
     same ``observe_switches``); the value is the LP's, so :func:`opacity_plan` succeeds for
     every ``theta`` a little above it.
     """
-    s = _Search(scenario, security, wts, automaton, beta, laps, switches=observe_switches)
+    s = _Search(
+        scenario, security, wts, automaton, beta, laps, switches=observe_switches, search=search
+    )
     return s.smallest()
 
 
@@ -370,6 +351,7 @@ def opacity_plan(
     observations: Sequence[ObservationLasso] | None = None,
     deterministic: Plan | None = None,
     observe_switches: bool = False,
+    search: SearchClass | None = None,
 ) -> OpacityPlan:
     """The cheapest randomised secure plan of the searched class with posterior <= ``theta``.
 
@@ -390,6 +372,9 @@ def opacity_plan(
     deterministic : Plan, optional
         The deterministic optimal plan of the same inputs, if already computed (what
         :func:`secmarl.plan.plan` passes); default: planned here.
+    search : SearchClass, optional
+        The class searched (tuple sizes, anchors, shifts, or the exhaustive class of all
+        observation lassos up to a length); default ``SearchClass(laps=laps)``.
     observe_switches : bool
         The intruder also sees the step flag of the security game (some agent switched region
         at this step): every run of the mixture must then switch at the same steps too, and
@@ -412,7 +397,9 @@ def opacity_plan(
     if isinstance(theta, bool) or not isinstance(theta, (int, float)) or not 0.0 < theta < 1.0:
         raise InputError(f"theta must be in (0, 1), not {theta!r}", field="theta")
     theta = float(theta)
-    s = _Search(scenario, security, wts, automaton, beta, laps, deterministic, observe_switches)
+    s = _Search(
+        scenario, security, wts, automaton, beta, laps, deterministic, observe_switches, search
+    )
     if observations is not None and any(o.switches != s.switches for o in observations):
         raise InputError(
             "the observation lassos must carry step flags exactly when observe_switches is set",
@@ -426,9 +413,10 @@ def opacity_plan(
                 best = (res[0], o, c, res[1])
     if best is None:
         low = s.smallest(observations)
+        skipped = f" (not searched: {'; '.join(s.skipped)})" if s.skipped else ""
         raise NoPlanError(
             f"no randomised secure plan of the searched class has posterior <= {theta:g}; "
-            f"the smallest feasible theta within it is {low:.6g}",
+            f"the smallest feasible theta within it is {low:.6g}{skipped}",
             stage="opacity",
         )
     _, o, c, flow = best
@@ -580,4 +568,5 @@ def _finish(s: _Search, runs, probs, theta, o, c) -> OpacityPlan:
         regions=tuple(s.wts[0].states),
         seconds=dict(s.seconds),
         observe_switches=s.switches,
+        skipped=tuple(s.skipped),
     )

@@ -33,6 +33,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from secmarl.plots import style
+from secmarl.plots.cells import cell as _cell
 from secmarl.plots.partition import _symbols, observation_of, secret_of
 from secmarl.scenario import Scenario
 
@@ -54,44 +55,6 @@ def type_b_witnesses(scenario: Scenario, state: Sequence[int]) -> list[tuple[int
             partner = next((k for k in range(len(state)) if k != i and obs[k] == obs[i]), None)
             out.append((i, partner))
     return out
-
-
-def _cell(ax, x, y, text, fill, *, secret=False, frame=None, bold=False):
-    from matplotlib.patches import Rectangle
-
-    ax.add_patch(
-        Rectangle((x - 0.45, y - 0.4), 0.9, 0.8, facecolor=fill, edgecolor="#888888", lw=0.5)
-    )
-    if secret:
-        ax.add_patch(
-            Rectangle(
-                (x - 0.45, y - 0.4),
-                0.9,
-                0.8,
-                fill=False,
-                hatch=style.SECRET_HATCH,
-                edgecolor=style.SECRET_COLOUR,
-                lw=0.0,
-                alpha=0.6,
-            )
-        )
-    if frame is not None:
-        ax.add_patch(
-            Rectangle((x - 0.42, y - 0.37), 0.84, 0.74, fill=False, edgecolor=frame, lw=2.0)
-        )
-    import matplotlib.patheffects as pe
-
-    ax.text(
-        x,
-        y,
-        text,
-        ha="center",
-        va="center",
-        fontsize=style.FONT_SIZE - 1,
-        weight="bold" if bold else "normal",
-        path_effects=[pe.withStroke(linewidth=2.2, foreground="white")],
-        zorder=5,
-    )
 
 
 def _caption(dt: float | None, has_copy: bool, width_in: float) -> str:
@@ -119,11 +82,19 @@ def timeline_figure(scenario: Scenario, plan, *, title: str | None = None):
     ----------
     scenario : Scenario
         The plan's scenario (observations, secrets, region names).
-    plan : Plan
-        ``prefix``, ``suffix`` and, with Type-A, ``copy_prefix`` / ``copy_suffix``.
+    plan : Plan or OpacityPlan
+        ``prefix``, ``suffix`` and, with Type-A, ``copy_prefix`` / ``copy_suffix``; a
+        randomised plan (:class:`~secmarl.plan.opacity.OpacityPlan`) is drawn by
+        :func:`secmarl.plots.timeline_mixture.mixture_timeline_figure`.
     title : str, optional
         Figure title (default: scenario, security and cost).
     """
+    from secmarl.plan.opacity import OpacityPlan
+
+    if isinstance(plan, OpacityPlan):  # a randomised plan: the mixture's timeline
+        from secmarl.plots.timeline_mixture import mixture_timeline_figure
+
+        return mixture_timeline_figure(scenario, plan, title=title)
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 

@@ -88,7 +88,10 @@ class ReferencePolicy:
     security
         ``"none"``, ``"A"``, ``"B"`` or ``"AB"`` (default: the scenario's task).
     **kwargs
-        Passed on to ``SecurePlannerPolicy`` (``wts``, ``plan``, ``feedback``, ...).
+        Passed on to ``SecurePlannerPolicy`` (``wts``, ``plan``, ``feedback``, ``opacity``,
+        ``policy``, ...).  With a randomised plan every :meth:`reset` draws the run from the
+        episode's seed, so the evaluator's episodes fly the mixture's runs with their
+        probabilities.
     """
 
     name = "reference"
@@ -104,7 +107,9 @@ class ReferencePolicy:
         return self._inner
 
     def reset(self, seed: int | None = None) -> None:
-        self._inner.reset()
+        """Restart the plan; a randomised plan (``opacity=theta`` or ``policy=``) draws the
+        episode's run from ``seed`` (same seed, same run; :class:`SecurePlannerPolicy`)."""
+        self._inner.reset(seed)
 
     def __call__(
         self, observations: Mapping[str, Any], infos: Mapping[str, Any]
