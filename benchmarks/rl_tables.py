@@ -141,6 +141,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--machine", default="the 2-core development machine, shared and loaded")
     ap.add_argument("--date", required=True, help="date of the runs (YYYY-MM-DD)")
+    ap.add_argument(
+        "--target-date",
+        help="date of the --target runs when it is not --date (YYYY-MM-DD)",
+    )
+    ap.add_argument(
+        "--target-machine", help="machine of the --target runs when it is not --machine"
+    )
     ap.add_argument("--doc", default=str(DOC), help="the Markdown file to update")
     ap.add_argument("--check", action="store_true", help="exit 1 if the doc would change")
     args = ap.parse_args(argv)
@@ -162,7 +169,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.target:
         targets = [json.loads(Path(t).read_text()) for t in args.target]
         title = args.title or "Target benchmark (issue 15)"
-        lines += _target_section(targets, args.machine, args.date, title)
+        lines += _target_section(
+            targets, args.target_machine or args.machine, args.target_date or args.date, title
+        )
     doc = Path(args.doc)
     text = doc.read_text()
     if begin not in text or end not in text:
