@@ -19,6 +19,8 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+from _bench import add_progress_flag, progress, verdict
+
 from secmarl.abstraction import build_wts
 from secmarl.errors import NoPlanError
 from secmarl.plan import plan
@@ -29,7 +31,8 @@ from secmarl.security.posterior import posterior
 THETAS = (0.99, 0.9, 0.8, 0.7, 0.6, 0.55, 0.5, 0.45)
 
 
-def run(name: str, laps: tuple[int, ...]) -> list[dict]:
+def run(name: str, laps: tuple[int, ...], tick=lambda grow=0: None) -> list[dict]:
+    """The rows of one scenario; ``tick()`` after each case, ``tick(grow=k)``: ``k`` more."""
     scenario = load_scenario(name)
     wts = build_wts(scenario)
     rows = []
@@ -51,8 +54,12 @@ def run(name: str, laps: tuple[int, ...]) -> list[dict]:
         }
     )
     t = time.process_time()
+    tick()
     low = smallest_theta(scenario, wts=wts, laps=laps)
     low_cpu = time.process_time() - t
+    tick()
+    if 0 < low < 1 and low not in THETAS:
+        tick(grow=1)  # the smallest theta is tried too
     for theta in sorted({*THETAS, low}, reverse=True):
         if not 0 < theta < 1:
             continue
@@ -69,6 +76,7 @@ def run(name: str, laps: tuple[int, ...]) -> list[dict]:
                     "cpu_seconds": time.process_time() - t,
                 }
             )
+            tick()
             continue
         rows.append(
             {
@@ -87,6 +95,7 @@ def run(name: str, laps: tuple[int, ...]) -> list[dict]:
                 "cpu_seconds": time.process_time() - t,
             }
         )
+        tick()
     rows.append({"scenario": name, "smallest_theta": low, "cpu_seconds": low_cpu})
     return rows
 
@@ -97,14 +106,26 @@ def main() -> None:
     ap.add_argument("--out", default=str(Path(__file__).with_name("opacity.json")))
     ap.add_argument("--plot", default=None, help="also draw J against theta (the price of opacity)")
     ap.add_argument("--replot", default=None, metavar="JSON", help="only draw a recorded run")
+    add_progress_flag(ap)
     args = ap.parse_args()
     if args.replot:
         doc = json.loads(Path(args.replot).read_text())
         _plot(doc["rows"], doc["date"], args.plot or "opacity_price.png")
         return
     rows = []
-    for name in ("two_drones", "two_drones_open"):
-        rows += run(name, tuple(args.laps))
+    names = ("two_drones", "two_drones_open")
+    # per scenario: the deterministic plan, the smallest theta, then each theta tried
+    bar = progress("opacity", len(names) * (2 + len(THETAS)), args)
+
+    def tick(grow: int = 0) -> None:
+        if grow:
+            bar.update(bar.done, bar.total + grow)
+        else:
+            bar.advance(1)
+
+    for name in names:
+        rows += run(name, tuple(args.laps), tick)
+    bar.close()
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     print(
         f"`python benchmarks/opacity.py`, {stamp}, {platform.machine()}, "
@@ -131,6 +152,16 @@ def main() -> None:
     )
     if args.plot:
         _plot(rows, stamp, args.plot)
+    mixtures = [r for r in rows if r.get("policy") == "mixture"]
+    bad = [r for r in mixtures if r["max_posterior"] > r["theta"] + 1e-12]
+    lows = ", ".join(
+        f"{r['scenario']} {r['smallest_theta']:.4g}" for r in rows if "smallest_theta" in r
+    )
+    verdict(
+        not bad,
+        f"{len(mixtures) - len(bad)}/{len(mixtures)} mixtures have max posterior <= theta; "
+        f"smallest feasible theta: {lows}",
+    )
 
 
 def _plot(rows: list[dict], stamp: str, path: str) -> None:
