@@ -22,6 +22,8 @@ import sys
 import time
 from types import MappingProxyType
 
+from _bench import add_progress_flag, progress, verdict
+
 from secmarl.rl.intruder import IntruderTrainingEnv, evaluate_intruder, train_intruder
 from secmarl.scenario import load_scenario
 
@@ -52,6 +54,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
+    add_progress_flag(ap)
     args = ap.parse_args()
     base = load_scenario("two_drones")
     cases = [(base, "reference"), (base, "insecure"), (base, "random"), (leaky(base), "insecure")]
@@ -65,6 +68,8 @@ def main() -> None:
         "| det./ep. | f.a./ep. | PPO: detection rate | det./ep. | f.a./ep. | wall s |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
+    bar = progress("intruder", len(cases), args)
+    reference = None
     for sc, against in cases:
         t0 = time.perf_counter()
         env = IntruderTrainingEnv(sc, against)
@@ -77,6 +82,11 @@ def main() -> None:
             f"{_cell(builtin)} | {_cell(learned)} | {wall:.0f} |",
             flush=True,
         )
+        if against == "reference" and reference is None:
+            reference = learned
+        bar.advance(1)
+    bar.close()
+    verdict(None, f"learned intruder against the secure reference plan: {_cell(reference)}")
 
 
 if __name__ == "__main__":

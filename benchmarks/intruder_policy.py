@@ -35,6 +35,7 @@ import sys
 import time
 
 import numpy as np
+from _bench import add_progress_flag, progress, verdict
 
 from secmarl.abstraction import build_wts
 from secmarl.envs import secure_drones_v0
@@ -105,6 +106,7 @@ def main() -> None:
         action="store_true",
         help="plan the randomised plans against the step-flag-aware intruder",
     )
+    add_progress_flag(ap)
     args = ap.parse_args()
     steps = [s for s in args.steps if s > 0]
     sc = load_scenario("two_drones")
@@ -128,6 +130,8 @@ def main() -> None:
     print(head + " CPU s (plan + Bayes) |")
     print(rule + "---|")
     cases = [("deterministic plan", None)] + [(f"theta = {t:g}", t) for t in args.theta]
+    bar = progress("intruder_policy", len(cases), args)
+    within = []  # randomised plans whose Bayes posterior stays within theta
     for label, theta in cases:
         t0 = time.process_time()
         if theta is None:
@@ -160,6 +164,15 @@ def main() -> None:
         if theta is not None:
             row = row.replace(f"| {label} |", f"| {label} (J = {policy.cost:.4f}) |", 1)
         print(row + f" {cpu:.0f} |", flush=True)
+        if theta is not None:
+            within.append(bayes["max_posterior"] <= theta + 1e-12)
+        bar.advance(1)
+    bar.close()
+    verdict(
+        all(within),
+        f"{sum(within)}/{len(within)} randomised plans keep the Bayes intruder's posterior "
+        "within theta",
+    )
 
 
 def _runs(drawn, op) -> str:
