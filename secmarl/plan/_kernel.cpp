@@ -303,6 +303,31 @@ void load(Kernel& K, PyObject* spec) {
     flatten(PyTuple_GetItem(t.o, 0), K.bound.V.back(), as_double);
     flatten(PyTuple_GetItem(t.o, 1), K.bound.U.back(), as_double);
   }
+  PyObject* terms = item(spec, "terms");  // [(a, b or -1, G or None, GW or None), ...]
+  Py_ssize_t n_terms = PySequence_Size(terms);
+  if (n_terms < 0) throw PyFail();
+  for (Py_ssize_t t = 0; t < n_terms; ++t) {
+    Ref term(PySequence_GetItem(terms, t));
+    if (!term.o) throw PyFail();
+    int a = (int)as_ll(PyTuple_GetItem(term.o, 0)), b = (int)as_ll(PyTuple_GetItem(term.o, 1));
+    K.bound.ta.push_back(a);
+    K.bound.tb.push_back(b);
+    K.bound.G.emplace_back();
+    K.bound.GW.emplace_back();
+    PyObject* g = PyTuple_GetItem(term.o, 2);
+    PyObject* gw = PyTuple_GetItem(term.o, 3);
+    if (b >= 0) {
+      K.bound.pairs = true;
+      size_t N = (size_t)K.bound.nst[0] * K.p * K.p;
+      flatten(g, K.bound.G.back(), as_double);
+      if (gw != Py_None) flatten(gw, K.bound.GW.back(), as_double);
+      if (a < 0 || a >= K.M || b >= K.M || K.bound.product || K.bound.G.back().size() != 3 * N ||
+          (!K.bound.GW.back().empty() && K.bound.GW.back().size() != N)) {
+        PyErr_SetString(PyExc_ValueError, "kernel: pair bound tables of the wrong size");
+        throw PyFail();
+      }
+    }
+  }
   K.letter_cb = item(spec, "letter");
   K.delta_cb = item(spec, "delta");
   K.accepting_cb = item(spec, "accepting");
@@ -379,7 +404,7 @@ PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
 }  // namespace
 
 // Bump with every change of search()'s spec or result (secmarl/plan/kernel_compiled.py checks it).
-constexpr int ABI = 3;
+constexpr int ABI = 4;
 
 PyMODINIT_FUNC PyInit__kernel(void) {
   PyObject* m = PyModule_Create(&module);

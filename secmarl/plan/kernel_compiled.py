@@ -38,7 +38,7 @@ from secmarl.plan.product_model import _Model
 from secmarl.plan.task_automaton import ProductAutomaton
 from secmarl.util.budget import current as current_budget
 
-_ABI = 3  # the interface of secmarl/plan/_kernel.cpp this module speaks (its ABI constant)
+_ABI = 4  # the interface of secmarl/plan/_kernel.cpp this module speaks (its ABI constant)
 
 try:
     from secmarl.plan import _kernel
@@ -107,6 +107,23 @@ def _bound_tables(model: _Model) -> tuple:
             list(model.part_tables),
         )
     return (False, [1], [aut.n_states], [(model.V, model.U)])
+
+
+def _terms(model: _Model) -> list[tuple]:
+    """The bound's terms (``model.terms``) for the kernel: ``(a, -1, None, None)`` for agent
+    ``a`` alone (its rows of the ``bound`` tables), ``(a, b, G, GW)`` for a coupled pair
+    (:meth:`~secmarl.plan.product_model._Model._group_bounds`): ``G`` its three phase tables
+    concatenated, ``GW`` its closed walks or None.  Empty without pairs (the per-agent sum)."""
+    if not model.pairs:
+        return []
+    out = []
+    for term in model.terms:
+        if len(term) == 1:
+            out.append((term[0], -1, None, None))
+        else:
+            g = model.group[term]
+            out.append((term[0], term[1], g[0] + g[1] + g[2], model.group_walks.get(term)))
+    return out
 
 
 def _words(bits: int, aw: int) -> list[int]:
@@ -200,6 +217,7 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
         "class_radix": list(reversed(radix)),
         "dist": model.dist,
         "bound": _bound_tables(model),
+        "terms": _terms(model),
         "init": [(s, code, copies) for _, s, code, copies in init],
         "letter": model.letter_id,
         "delta": model.delta,

@@ -18,7 +18,16 @@ from collections.abc import Sequence
 
 from secmarl.abstraction.wts import WTS
 from secmarl.ltl.labels import global_letter, split_proposition
-from secmarl.plan.bounds import Relaxation, cheapest_closed_walk, cycle_shares
+from secmarl.plan.bounds import (
+    _GROUP_LIMIT,
+    GroupRelaxation,
+    Relaxation,
+    cheapest_closed_walk,
+    coupled_pairs,
+    cube_satisfiability,
+    cycle_shares,
+    group_tables,
+)
 from secmarl.util.budget import check_time
 
 __all__: list[str] = []  # private to secmarl.plan
@@ -91,6 +100,7 @@ class _Model:
         symbols: dict[str, int] = {}
         self.obs = [[symbols.setdefault(o, len(symbols)) for o in w.observations] for w in wts]
         self.succ = [[w.successors(r) for r in range(p)] for w in wts]
+        self.labels = [w.labels for w in wts]
         # admissible copies of each real region, copy successor masks, initial copies
         self.allowed = []
         self.csucc = []
@@ -176,14 +186,23 @@ class _Model:
             self._bound = automaton.relaxed_bound(relax)
             self._cycle_bound = automaton.cycle_bound(self.succ, wts)
         self.walks: list[dict[int, float] | None] = [None] * M
+        # coupled pairs (bounds.GroupRelaxation): the bound's terms, in order of first agent
+        self.pairs: list[tuple[int, int]] = []
+        self.group: dict[tuple[int, int], tuple[list, list, list]] = {}
+        self.group_walks: dict[tuple[int, int], list[float]] = {}
+        self.terms: list[tuple[int, ...]] = [(i,) for i in range(M)]
         terminal = [None] * M
         if self._bound is None:
             self.accepting = frozenset(automaton.accepting)
             # each agent's cheapest closed walk from an accepting node of its relaxation; with
             # 0 < beta < 1 the lasso's cycle share (1 - beta) / beta of it is the A* bound's
             # terminal cost (the objective over beta: see _relaxed_values)
+            # cubes another agent can satisfy nowhere are dropped (bounds.satisfiable_cubes;
+            # not for the plain bound, the baseline before issue 25)
+            others = None if beta is None else cube_satisfiability(automaton, self.labels)
+            self._cube_sat = others
             self._relaxation = [
-                Relaxation(automaton, i, w.labels, self.succ[i]) for i, w in enumerate(wts)
+                Relaxation(automaton, i, w.labels, self.succ[i], others) for i, w in enumerate(wts)
             ]
             self.walks = [rel.closed_walks() for rel in self._relaxation]
             k = _terminal_factor(beta, self.walks)
@@ -195,6 +214,8 @@ class _Model:
                     for c in self.walks
                 ]
             self.V, self.U = self._relaxed_values(wts, automaton, terminal, self._relaxation)
+            if beta is not None:  # not the plain bound
+                self._group_bounds(automaton, _terminal_factor(beta, self.walks))
         self._hd: dict[tuple[int, int, int], float] = {}
         self._cycle_tables: dict[tuple[int, int, int], tuple[list, list]] = {}
         # the prefix search stops once beta * (g + h) + (1 - beta) * stop_lb reaches the best
@@ -208,6 +229,59 @@ class _Model:
         self.stop_lb = sum(
             max(min(self.min_cycle[i]), shares[i]) for i in range(M) if terminal[i] is None
         )
+
+    def _group_bounds(self, automaton, k: float | None) -> None:
+        """The pair terms of the A* bound (issue 25 item 3): for each pair of agents tied by a
+        guard cube (:func:`~secmarl.plan.bounds.coupled_pairs`) whose relaxation has at most
+        ``_GROUP_LIMIT`` nodes per phase, the tables of
+        :func:`~secmarl.plan.bounds.group_tables` (terminal cost ``k`` times the pair's
+        cheapest closed walk, or none) and, when computed, the pair's closed walks (the cycle
+        bound).  The other agents keep their own tables."""
+        p = self.p
+        for pair in coupled_pairs(automaton, self.M):
+            if automaton.n_states * p * p > _GROUP_LIMIT:
+                continue
+            i, j = pair
+            rel = GroupRelaxation(
+                automaton,
+                pair,
+                (self.wts[i].labels, self.wts[j].labels),
+                (self.succ[i], self.succ[j]),
+                self._cube_sat,
+            )
+            walks = rel.closed_walks()
+            terminal = None
+            if k is not None and walks is not None:
+                # capped: a lower value stays a bound, and no product of k overflows to inf
+                terminal = {
+                    x: min(k * v, _TERMINAL_LIMIT) if v < _INF else 0.0 for x, v in walks.items()
+                }
+            elif k is not None:  # the two agents' own terminal costs (their closed walks)
+                terminal = {}
+                for x in rel.accepting_nodes():
+                    s, c = divmod(x, p * p)
+                    ri, rj = divmod(c, p)
+                    terminal[x] = sum(
+                        k * v if v < _INF else 0.0
+                        for v in (
+                            0.0 if w is None else w[s * p + r]
+                            for w, r in ((self.walks[i], ri), (self.walks[j], rj))
+                        )
+                    )
+            single = ((self.V[i], self.U[i]), (self.V[j], self.U[j]))
+            self.group[pair] = tuple(t.tolist() for t in group_tables(rel, terminal, single))
+            if walks is not None and self.walks[i] is not None and self.walks[j] is not None:
+                wi, wj = self.walks[i], self.walks[j]
+                size = automaton.n_states * p * p
+                dense = [_INF] * size
+                for x, v in walks.items():
+                    s, c = divmod(x, p * p)
+                    ri, rj = divmod(c, p)
+                    dense[x] = max(v, wi[s * p + ri] + wj[s * p + rj])
+                self.group_walks[pair] = dense
+            self.pairs.append(pair)
+        paired = {a for pr in self.pairs for a in pr}
+        self.terms = sorted([(i,) for i in range(self.M) if i not in paired] + self.pairs)
 
     def restrict_copies(self, masks: Sequence[int]) -> None:
         """Credible copies: agent ``i``'s copy only in the regions of ``masks[i]`` (before any
@@ -260,8 +334,16 @@ class _Model:
                 out = self._bound(lvl, s, self.real_of(code))
             else:
                 out = 0.0
-                for i, r in enumerate(self.real_of(code)):
-                    out += (self.U if i < lvl else self.V)[i][s][r]
+                real = self.real_of(code)
+                p = self.p
+                for term in self.terms:
+                    if len(term) == 1:
+                        i = term[0]
+                        out += (self.U if i < lvl else self.V)[i][s][real[i]]
+                    else:
+                        i, j = term
+                        table = self.group[term][(i < lvl) + (j < lvl)]
+                        out += table[(s * p + real[i]) * p + real[j]]
             self._hd[key] = out
         return out
 
@@ -272,7 +354,15 @@ class _Model:
             out = max(out, self._cycle_bound(s, real))
         elif all(c is not None for c in self.walks):
             p = self.p
-            out = max(out, sum(self.walks[i][s * p + r] for i, r in enumerate(real)))
+            w = 0.0
+            for term in self.terms:
+                if len(term) == 1 or term not in self.group_walks:
+                    for i in term:
+                        w += self.walks[i][s * p + real[i]]
+                else:
+                    i, j = term
+                    w += self.group_walks[term][(s * p + real[i]) * p + real[j]]
+            out = max(out, w)
         return out
 
     def cycle_tables(self, s: int, real: Sequence[int]) -> tuple[list, list] | None:

@@ -21,6 +21,13 @@ struct Bound {  // the prefix search's A* bound (_Model.to_accepting)
   int n_parts = 1;
   std::vector<long long> radix, nst;           // per class
   std::vector<std::vector<double>> V, U;       // per class: [agent][state][region]
+  // monolithic automata with coupled pairs (bounds.GroupRelaxation, _Model.terms): the terms
+  // of the sum in order; term t is agent ta[t] alone (tb[t] < 0: its V/U rows) or the pair
+  // (ta[t], tb[t]) with G[t] = [phase][state][region of ta][region of tb] and, when the pair's
+  // closed walks were computed, GW[t] = [state][region of ta][region of tb] (else empty)
+  bool pairs = false;
+  std::vector<int> ta, tb;
+  std::vector<std::vector<double>> G, GW;
 };
 
 struct Kernel {
@@ -179,6 +186,20 @@ struct Kernel {
       const std::vector<double>& Ut = bound.U[0];
       size_t n = (size_t)bound.nst[0];
       double out = 0.0;
+      if (bound.pairs) {
+        size_t N = n * (size_t)p * (size_t)p;
+        for (size_t t = 0; t < bound.ta.size(); ++t) {
+          int i = bound.ta[t], j = bound.tb[t];
+          if (j < 0) {
+            size_t at = ((size_t)i * n + s) * p + rs[i];
+            out += i < lvl ? Ut[at] : Vt[at];
+          } else {
+            size_t ph = (size_t)(i < lvl) + (size_t)(j < lvl);
+            out += bound.G[t][ph * N + ((size_t)s * p + rs[i]) * p + rs[j]];
+          }
+        }
+        return out;
+      }
       for (int i = 0; i < M; ++i) {
         size_t at = ((size_t)i * n + s) * p + rs[i];
         out += i < lvl ? Ut[at] : Vt[at];
@@ -247,10 +268,22 @@ struct Kernel {
   double cycle_lower(uint64_t s, long long code) {
     if (own_cycle_lower) {
       double out = 0.0, w = 0.0;
+      int rs[64];
       for (int i = 0; i < M; ++i) {
-        int r = region(code, i);
+        int r = rs[i] = region(code, i);
         out += min_cycle[(size_t)i * p + r];
-        if (have_walks) w += walks[((size_t)i * n_states + s) * p + r];
+        if (have_walks && !bound.pairs) w += walks[((size_t)i * n_states + s) * p + r];
+      }
+      if (have_walks && bound.pairs) {
+        for (size_t t = 0; t < bound.ta.size(); ++t) {
+          int i = bound.ta[t], j = bound.tb[t];
+          if (j >= 0 && !bound.GW[t].empty()) {
+            w += bound.GW[t][((size_t)s * p + rs[i]) * p + rs[j]];
+            continue;
+          }
+          w += walks[((size_t)i * n_states + s) * p + rs[i]];
+          if (j >= 0) w += walks[((size_t)j * n_states + s) * p + rs[j]];
+        }
       }
       return have_walks && w > out ? w : out;
     }
