@@ -118,8 +118,23 @@ def test_npz_declared_sizes_are_checked_before_allocation(tmp_path, monkeypatch)
         read_rollout(_npz_declaring(tmp_path / "b.npz", (2,)))
 
 
+@pytest.fixture
+def fork_workers():
+    """Worker processes forked from this one, so that they inherit the test's monkeypatches.
+
+    ``import torchrl`` (another test of the same xdist worker, extra ``marl``) sets the global
+    start method to "spawn", whose workers import the unpatched modules afresh.
+    """
+    import multiprocessing as mp
+
+    old = mp.get_start_method(allow_none=True)
+    mp.set_start_method("fork", force=True)
+    yield
+    mp.set_start_method(old, force=True)
+
+
 @pytest.mark.parametrize("jobs", ["1", "2"])
-def test_batch_reports_every_good_verdict(tmp_path, capsys, monkeypatch, jobs):
+def test_batch_reports_every_good_verdict(tmp_path, capsys, monkeypatch, jobs, fork_workers):
     import secmarl.verify as sv
     import secmarl.verify.rollout as ro
 
@@ -176,7 +191,7 @@ def test_packaged_name_is_not_resolved_against_the_working_folder(tmp_path, monk
     assert v2.scenario_sha256 == hashlib.sha256(text.encode()).hexdigest()
 
 
-def test_a_worker_that_dies_costs_only_its_own_log(tmp_path, capsys, monkeypatch):
+def test_a_worker_that_dies_costs_only_its_own_log(tmp_path, capsys, monkeypatch, fork_workers):
     import os
 
     import secmarl.verify as sv
