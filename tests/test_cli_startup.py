@@ -82,3 +82,13 @@ def test_unknown_command_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["plna"])
     assert exc.value.code == 2 and "invalid choice" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [("rl", "--help"), ("rl", "train", "--help")])
+def test_rl_help_imports_no_learning_stack(argv):
+    """``rl --help`` reads its defaults from light modules: no torch, SB3, scipy.stats or
+    matplotlib (scipy.stats alone costs about 1 s of start-up)."""
+    modules = _imported(*argv)
+    heavy = ("torch", "stable_baselines3", "scipy.stats", "matplotlib")
+    assert not [h for h in heavy if _loaded(modules, h)]
+    assert not _loaded(modules, "secmarl.rl.compare")

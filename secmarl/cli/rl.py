@@ -24,7 +24,12 @@ DEFAULT_MAX_CYCLES = 480
 
 def register(subparsers: Any) -> None:
     """Add ``rl`` with its ``train``, ``eval`` and ``compare`` sub-commands."""
-    from secmarl.rl.compare import DEFAULT_EPISODES, DEFAULT_PENALTY, DEFAULT_SEEDS, DEFAULT_STEPS
+    from secmarl.rl.compare_defaults import (
+        DEFAULT_EPISODES,
+        DEFAULT_PENALTY,
+        DEFAULT_SEEDS,
+        DEFAULT_STEPS,
+    )
     from secmarl.rl.factory import DEFAULT_INVALID_MOVE_PENALTY, DEFAULT_REWARD, REWARDS
 
     rl = subparsers.add_parser(

@@ -40,6 +40,12 @@ from pathlib import Path
 from typing import Any
 
 from secmarl.errors import InputError
+from secmarl.rl.compare_defaults import (
+    DEFAULT_EPISODES,
+    DEFAULT_PENALTY,
+    DEFAULT_SEEDS,
+    DEFAULT_STEPS,
+)
 from secmarl.rl.compare_figure import plot_comparison
 from secmarl.rl.compare_report import comparison_markdown, format_table
 from secmarl.rl.compare_scores import aggregate_seeds, evaluate_specs
@@ -62,10 +68,6 @@ __all__ = [
 ]
 
 COMPARISON_FORMAT = "secmarl.rl-comparison/1"
-DEFAULT_STEPS = 50_000
-DEFAULT_EPISODES = 10
-DEFAULT_PENALTY = 1.0
-DEFAULT_SEEDS = 3
 
 
 @dataclass(frozen=True)

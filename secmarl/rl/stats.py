@@ -34,7 +34,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats as _st
 
 __all__ = [
     "Interval",
@@ -46,7 +45,7 @@ __all__ = [
     "MEAN_METHOD",
 ]
 
-Z95 = float(_st.norm.ppf(0.975))
+Z95 = 1.959963984540054  # scipy.stats.norm.ppf(0.975); scipy.stats costs ~1 s to import
 #: Resamples of :func:`bootstrap_interval` (the quantiles move by well under 1% of the spread).
 BOOTSTRAP_RESAMPLES = 4000
 #: How the tables' means get their intervals (named in the tables and docs/rl.md).
@@ -98,6 +97,8 @@ def mean_interval(values: Sequence[float]) -> Interval:
     mean = float(v.mean())
     if n == 1:
         return Interval(mean, mean, mean, 1)
+    from scipy import stats as _st
+
     half = float(_st.t.ppf(0.975, n - 1)) * float(v.std(ddof=1)) / math.sqrt(n)
     return Interval(mean, mean - half, mean + half, n)
 
