@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 
 pytest.importorskip("benchmarl", reason="BenchMARL (extra marl) is not installed")
-# one xdist worker runs the whole module (`pytest -n 2 --dist loadgroup`, the README's test
-# command), so the module's training fixture is built once, not once per worker
-pytestmark = pytest.mark.xdist_group("benchmarl")
-
 from secmarl.rl.marl import ALGORITHMS, BenchMARLPolicy, evaluate_benchmarl, train_benchmarl
 from secmarl.rl.marl.env import make_env
 from secmarl.rl.marl.train import CURVE_KEYS
+
+# one xdist worker runs the whole module (`pytest -n 2 --dist loadgroup`, the README's test
+# command), so the module's training fixture is built once, not once per worker
+pytestmark = pytest.mark.xdist_group("benchmarl")
 
 TASK = "SecureDrones-L1-v0"
 MAX_CYCLES = 15
