@@ -95,6 +95,27 @@ def satisfiable_cubes(table: list[list[tuple[bool, ...]]], skip: Sequence[int]) 
     ]
 
 
+def _closed_walks(search, closing, sources: Sequence[int], size: int) -> dict[int, float]:
+    """Cheapest closed walk through each node of ``sources`` (inf: none).
+
+    ``dist = Dijkstra(search)`` from ``x``, closed by the edges of row ``x`` of ``closing``:
+    ``min_j dist[j] + closing[x, j]``.  With ``search`` the graph and ``closing`` its reverse
+    this is a path ``x -> y`` and the edge ``y -> x``; with the two swapped, a first step
+    ``x -> y`` and a path ``y -> x`` (the same walks).  One Dijkstra per source, in chunks that
+    keep the distance matrix small.
+    """
+    walks = dict.fromkeys(sources, _INF)
+    chunk = max(1, _MATRIX_LIMIT // max(size, 1))
+    for k in range(0, len(sources), chunk):
+        part = list(sources[k : k + chunk])
+        dist = dijkstra(search, directed=True, indices=part)
+        for row, x in zip(np.atleast_2d(dist), part, strict=True):
+            lo, hi = closing.indptr[x], closing.indptr[x + 1]
+            if hi > lo:
+                walks[x] = float(np.min(row[closing.indices[lo:hi]] + closing.data[lo:hi]))
+    return walks
+
+
 def relaxed_holds(
     automaton, i: int, labels: Sequence[frozenset[str]], others=None
 ) -> list[list[bool]]:
@@ -222,17 +243,8 @@ class Relaxation:
         sources = [f * p + r for f in sorted(self.automaton.accepting) for r in range(p)]
         if len(sources) * self.size > _WORK_LIMIT:
             return None
-        walks = dict.fromkeys(sources, _INF)
-        rev = self.reverse
-        chunk = max(1, _MATRIX_LIMIT // max(self.size, 1))
-        for k in range(0, len(sources), chunk):
-            part = sources[k : k + chunk]
-            dist = dijkstra(self.graph, directed=True, indices=part)
-            for row, x in zip(np.atleast_2d(dist), part, strict=True):
-                lo, hi = rev.indptr[x], rev.indptr[x + 1]
-                if hi > lo:
-                    walks[x] = float(np.min(row[rev.indices[lo:hi]] + rev.data[lo:hi]))
-        return walks
+        # distances from x, closed by an edge y -> x (row x of the reversed graph)
+        return _closed_walks(self.graph, self.reverse, sources, self.size)
 
 
 def cheapest_closed_walk(walks: dict[int, float] | None) -> float:
@@ -392,19 +404,9 @@ class GroupRelaxation:
         sources = self.accepting_nodes()
         if len(sources) * self.size > _GROUP_WALK_LIMIT:
             return None
-        walks = dict.fromkeys(sources, _INF)
-        fwd = self.graph
-        chunk = max(1, _MATRIX_LIMIT // max(self.size, 1))
-        for k in range(0, len(sources), chunk):
-            part = sources[k : k + chunk]
-            # distances *to* x (the reversed graph: few nodes lead into an accepting state),
-            # closed by a first step x -> y
-            dist = dijkstra(self.reverse, directed=True, indices=part)
-            for row, x in zip(np.atleast_2d(dist), part, strict=True):
-                lo, hi = fwd.indptr[x], fwd.indptr[x + 1]
-                if hi > lo:
-                    walks[x] = float(np.min(row[fwd.indices[lo:hi]] + fwd.data[lo:hi]))
-        return walks
+        # distances *to* x (the reversed graph: few nodes lead into an accepting state),
+        # closed by a first step x -> y
+        return _closed_walks(self.reverse, self.graph, sources, self.size)
 
 
 def group_tables(

@@ -48,6 +48,52 @@ def _fmt(x) -> str:
     return repr(float(x))
 
 
+_DYNAMICS = [
+    "",
+    "[dynamics]",
+    f"A = {PAPER_A}",
+    f"B = {PAPER_B}",
+    f"b = {PAPER_b}",
+    "u_min = [-3.0, -3.0]",
+    "u_max = [3.0, 3.0]",
+]
+"""The ``[dynamics]`` table of every generated grid: the paper's double integrator."""
+
+
+def _region_lines(r: int, c: int, cell: float, labels, band: int) -> list[str]:
+    """The ``[[regions]]`` table of cell ``(r, c)`` (side ``cell``) in observation band ``band``."""
+    x0, x1, y0, y1 = c * cell, (c + 1) * cell, r * cell, (r + 1) * cell
+    return [
+        "",
+        "[[regions]]",
+        f'name = "{cell_name(r, c)}"',
+        f"bounds = [[{_fmt(x0)}, {_fmt(x1)}], [{_fmt(y0)}, {_fmt(y1)}]]",
+        "labels = [" + ", ".join(f'"{lab}"' for lab in labels) + "]",
+        f'observation = "y{band + 1}"',
+    ]
+
+
+def _task_and_control(ltl: str, security: str, horizon, steps, extra=()) -> list[str]:
+    """The ``[task]`` (with the ``extra`` lines) and ``[control]`` tables of a generated grid."""
+    return [
+        "",
+        "[task]",
+        f'ltl = "{ltl}"',
+        f'security = "{security}"',
+        "beta = 0.5",
+        *extra,
+        "",
+        "[control]",
+        f"horizon = {_fmt(horizon)}",
+        f"steps = {int(steps)}",
+        "crossing = 0.5",
+        "gamma = 1.0",
+        "epsilon = 0.01",
+        'weight = "energy"',
+        "",
+    ]
+
+
 def grid_scenario_text(
     rows: int,
     cols: int,
@@ -116,7 +162,6 @@ def grid_scenario_text(
     ]
     for r in range(rows):
         for c in range(cols):
-            x0, x1, y0, y1 = c * cell, (c + 1) * cell, r * cell, (r + 1) * cell
             labels = []
             if (r, c) in goals:
                 labels.append("goal")
@@ -124,46 +169,16 @@ def grid_scenario_text(
                 labels.append("obs")
             if (r, c) in initial:
                 labels.append("home")
-            lines += [
-                "",
-                "[[regions]]",
-                f'name = "{cell_name(r, c)}"',
-                f"bounds = [[{_fmt(x0)}, {_fmt(x1)}], [{_fmt(y0)}, {_fmt(y1)}]]",
-                "labels = [" + ", ".join(f'"{lab}"' for lab in labels) + "]",
-                f'observation = "y{band_of[r] + 1}"',
-                f"secret = {'true' if (r, c) in secret else 'false'}",
-            ]
-    lines += [
-        "",
-        "[dynamics]",
-        f"A = {PAPER_A}",
-        f"B = {PAPER_B}",
-        f"b = {PAPER_b}",
-        "u_min = [-3.0, -3.0]",
-        "u_max = [3.0, 3.0]",
-    ]
+            lines += _region_lines(r, c, cell, labels, band_of[r])
+            lines.append(f"secret = {'true' if (r, c) in secret else 'false'}")
+    lines += _DYNAMICS
     for k in range(agents):
         lines += ["", "[[agents]]", f'name = "agent{k + 1}"', f'initial = ["{cell_name(0, k)}"]']
     ltl = " & ".join(f"G F goal_{k + 1}" for k in range(agents))
     if obstacles:
         ltl += " & G !obs"
-    lines += [
-        "",
-        "[task]",
-        f'ltl = "{ltl}"',
-        f'security = "{security}"',
-        "beta = 0.5",
-        *(() if goals else ("allow_unknown = true  # the grid has no room for a goal cell",)),
-        "",
-        "[control]",
-        f"horizon = {_fmt(horizon)}",
-        f"steps = {int(steps)}",
-        "crossing = 0.5",
-        "gamma = 1.0",
-        "epsilon = 0.01",
-        'weight = "energy"',
-        "",
-    ]
+    unknown = () if goals else ("allow_unknown = true  # the grid has no room for a goal cell",)
+    lines += _task_and_control(ltl, security, horizon, steps, unknown)
     return "\n".join(lines)
 
 
@@ -274,24 +289,8 @@ def task_grid_text(
         f"bounds = [[0.0, {_fmt(cols * cell)}], [0.0, {_fmt(rows * cell)}]]",
     ]
     for r, c in cells:
-        x0, x1, y0, y1 = c * cell, (c + 1) * cell, r * cell, (r + 1) * cell
-        lines += [
-            "",
-            "[[regions]]",
-            f'name = "{cell_name(r, c)}"',
-            f"bounds = [[{_fmt(x0)}, {_fmt(x1)}], [{_fmt(y0)}, {_fmt(y1)}]]",
-            "labels = [" + ", ".join(f'"{lab}"' for lab in cell_labels.get((r, c), [])) + "]",
-            f'observation = "y{band_of[r] + 1}"',
-        ]
-    lines += [
-        "",
-        "[dynamics]",
-        f"A = {PAPER_A}",
-        f"B = {PAPER_B}",
-        f"b = {PAPER_b}",
-        "u_min = [-3.0, -3.0]",
-        "u_max = [3.0, 3.0]",
-    ]
+        lines += _region_lines(r, c, cell, cell_labels.get((r, c), []), band_of[r])
+    lines += _DYNAMICS
     q0 = ", ".join(f'"{cell_name(*rc)}"' for rc in sorted(initial))
     for k in range(agents):
         own = sorted(cell_name(*label_cell[lab]) for lab in (secrets[k] if secrets else ()))
@@ -302,22 +301,7 @@ def task_grid_text(
             f"initial = [{q0}]",
             "secret = [" + ", ".join(f'"{q}"' for q in own) + "]",
         ]
-    lines += [
-        "",
-        "[task]",
-        f'ltl = "{ltl}"',
-        f'security = "{security}"',
-        "beta = 0.5",
-        "",
-        "[control]",
-        f"horizon = {_fmt(horizon)}",
-        f"steps = {int(steps)}",
-        "crossing = 0.5",
-        "gamma = 1.0",
-        "epsilon = 0.01",
-        'weight = "energy"',
-        "",
-    ]
+    lines += _task_and_control(ltl, security, horizon, steps)
     return "\n".join(lines)
 
 
