@@ -16,8 +16,10 @@ the figure from the record files only::
 
 Learners: ``ppo`` (centralized PPO on the continuous inputs), ``ppo-lag`` (PPO-Lagrangian on
 the cost, :mod:`secmarl.rl.lagrangian`), ``ppo-lag-acc`` (the same on the accepting-frontier
-reward ``reward="acceptance"``), ``options`` (option-level masked PPO with the secure-product
-mask, :mod:`secmarl.rl.options_train`) and, when ``secmarl.rl.marl`` provides
+reward ``reward="acceptance"``), ``ppo-lag-sec`` (PPO-Lagrangian on the secure potential
+``reward="secure-abstraction"``, trained in the level's own randomised environment, the
+hyperparameters :data:`SEC_HYPERPARAMETERS`), ``options`` (option-level masked PPO with the
+secure-product mask, :mod:`secmarl.rl.options_train`) and, when ``secmarl.rl.marl`` provides
 ``train_benchmarl``, ``mappo``, ``ippo``, ``masac`` (BenchMARL).
 
 Environments: learners train in the level's scenario through :class:`secmarl.rl.factory.EnvConfig`
@@ -41,8 +43,28 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "rl_results" / "levels"
 FORMAT = "secmarl.rl-levels/1"
-LEARNERS = ("ppo", "ppo-lag", "ppo-lag-acc", "options", "mappo", "ippo", "masac")
-CONTINUOUS = ("ppo", "ppo-lag", "ppo-lag-acc", "mappo", "ippo", "masac")
+LEARNERS = (
+    "ppo",
+    "ppo-lag",
+    "ppo-lag-acc",
+    "ppo-sec",
+    "ppo-lag-sec",
+    "options",
+    "mappo",
+    "ippo",
+    "masac",
+)
+CONTINUOUS = tuple(name for name in LEARNERS if name != "options")
+#: The learners trained in the level's own environment on the secure potential.
+SECURE = ("ppo-sec", "ppo-lag-sec")
+#: Dual step of ``ppo-lag-sec``: an episode of 900 control periods can cost hundreds (Type-B
+#: at every insecure sample), so the default step (0.05) drives ``lambda`` past any reward
+#: within a few rollouts and the policy learns to stand still (measured: lambda 45.6 after
+#: 10^5 steps of ``ppo-lag`` on L1, 0 laps).
+SEC_LAMBDA_LR = 0.001
+#: PPO of ``ppo-lag-sec``: longer rollouts and larger minibatches than the small-budget
+#: defaults (:func:`secmarl.rl.algos.default_hyperparameters`), for budgets of 10^5-10^6 steps.
+SEC_HYPERPARAMETERS = {"n_steps": 2048, "batch_size": 256, "n_epochs": 10}
 BASELINES = ("random", "random-masked", "greedy", "reference")
 #: Evaluation episodes use seeds ``EVAL_SEED + k`` (disjoint from training and curve seeds).
 EVAL_SEED = 20_000
@@ -159,23 +181,29 @@ def _train(
     ``(None, ...)`` with ``metrics`` already evaluated on the same starts)."""
     cfg = level_config(level)
     points = 20
-    if learner in ("ppo", "ppo-lag", "ppo-lag-acc"):
+    if learner in ("ppo", "ppo-lag", "ppo-lag-acc", *SECURE):
         from secmarl.rl.centralized import CentralizedEnv
-        from secmarl.rl.lagrangian import train_ppo_cost
+        from secmarl.rl.lagrangian import LAMBDA_LR, train_ppo_cost
         from secmarl.rl.policies import SB3Policy, load_model
 
         if learner == "ppo-lag-acc":
             cfg = cfg.with_(reward="acceptance")
+        if learner in SECURE:  # the level's own env: random starts, sensor noise, cost
+            from secmarl.rl.factory import task_config
+
+            cfg = task_config(task_id(level), reward="secure-abstraction")
         rec = train_ppo_cost(
             cfg,
             steps=steps,
             seed=seed,
             out=folder,
-            lagrangian=learner != "ppo",
+            lagrangian=learner not in ("ppo", "ppo-sec"),
+            lambda_lr=SEC_LAMBDA_LR if learner in SECURE else LAMBDA_LR,
             curve_points=points + 1,
             laps=LAPS[level],
             progress_bar=False,
             label=learner,
+            hyperparameters=SEC_HYPERPARAMETERS if learner in SECURE else None,
         )
         env = level_env(level, reward=cfg.reward)
         policy = SB3Policy(
@@ -189,6 +217,8 @@ def _train(
             "lagrangian": rec["lagrangian"],
             "dual_final_lambda": rec["dual"][-1]["lambda"] if rec["dual"] else 0.0,
             "reward": cfg.reward,
+            "hyperparameters": rec["hyperparameters"],
+            "train_env": cfg.to_dict(),
         }
         return policy, extra
     if learner == "options":

@@ -4,9 +4,10 @@ The section "Rewards" of :mod:`secmarl.envs.secure_drones`.  :func:`step_rewards
 and agent, the acceptance bonus plus the decrease of the automaton distance
 (``reward="progress"``) or of a potential in the product of the agents' abstraction with the
 task automaton (``"abstraction"``, :mod:`secmarl.envs.shaping`, built by
-:func:`abstraction_potential`) or neither (``"acceptance"``), less the obstacle and
-invalid-move penalties.  A callable ``reward`` gets the environment and returns each agent's
-reward (the invalid-move penalty still applies).
+:func:`abstraction_potential`; ``"secure-abstraction"``: the same product restricted to the
+Type-B secure global states, so the potential is ``d_max + 2`` outside them) or neither
+(``"acceptance"``), less the obstacle and invalid-move penalties.  A callable ``reward`` gets
+the environment and returns each agent's reward (the invalid-move penalty still applies).
 
 Examples
 --------
@@ -30,7 +31,7 @@ from secmarl.errors import InputError
 
 __all__ = ["REWARDS", "check_reward", "check_penalty", "abstraction_potential", "step_rewards"]
 
-REWARDS = ("progress", "acceptance", "abstraction")
+REWARDS = ("progress", "acceptance", "abstraction", "secure-abstraction")
 
 
 def check_reward(reward: str | Callable[..., Mapping[str, float]]) -> None:
@@ -83,6 +84,7 @@ def abstraction_potential(
     centroids: np.ndarray,
     wts: Sequence[Any] | None,
     *,
+    secure: bool = False,
     stacklevel: int = 3,
 ) -> tuple[Any, Sequence[Any] | None]:
     """The product potential of ``reward="abstraction"``, or ``None`` if the product is too large.
@@ -99,6 +101,9 @@ def abstraction_potential(
         The regions' centroids, shape ``(p, n)``.
     wts : sequence of WTS or None
         The agents' WTSs, or ``None`` to build them (one QP per candidate transition).
+    secure : bool
+        Restrict the product to the Type-B secure global states
+        (:func:`secmarl.envs.shaping.type_b_states`; ``reward="secure-abstraction"``).
     stacklevel : int
         Of the warning, counted from this function (3: the caller of the environment).
 
@@ -110,12 +115,13 @@ def abstraction_potential(
     wts : sequence of WTS or None
         ``wts``, or the WTSs built for the potential.
     """
-    from secmarl.envs.shaping import MAX_PRODUCT_STATES, AbstractionPotential
+    from secmarl.envs.shaping import MAX_PRODUCT_STATES, AbstractionPotential, type_b_states
 
     p, S, M = len(scenario.regions), task.n_states, len(scenario.agents)
     if p**M * S > MAX_PRODUCT_STATES:  # checked before building the WTSs (QPs)
         warnings.warn(
-            f"reward='abstraction': the product has {p}^{M} x {S} = {p**M * S} states "
+            f"reward='{'secure-' if secure else ''}abstraction': the product has "
+            f"{p}^{M} x {S} = {p**M * S} states "
             f"(more than {MAX_PRODUCT_STATES}); falling back to reward='progress'",
             stacklevel=stacklevel,
         )
@@ -129,6 +135,7 @@ def abstraction_potential(
         task.automaton,
         centroids=centroids,
         vertices=[np.asarray(r.vertices, dtype=float) for r in partition.regions],
+        keep=type_b_states(wts) if secure else None,
     )
     return potential, wts
 
@@ -139,9 +146,9 @@ def step_rewards(
     """Each agent's reward for one step, and the product potential after it.
 
     Per agent: ``acceptance_bonus * accepted``, plus ``progress`` (``reward="progress"``) or
-    ``phi_prev - phi_new`` (``"abstraction"``), less ``obstacle_penalty`` if it entered an
-    obstacle region; a callable ``reward`` gives these instead.  Either way less
-    ``invalid_move_penalty`` for an invalid move.
+    ``phi_prev - phi_new`` (``"abstraction"``, ``"secure-abstraction"``), less
+    ``obstacle_penalty`` if it entered an obstacle region; a callable ``reward`` gives these
+    instead.  Either way less ``invalid_move_penalty`` for an invalid move.
 
     Parameters
     ----------

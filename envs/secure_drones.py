@@ -90,7 +90,11 @@ drones still have to go to the centroids of the next regions on a shortest produ
 (relative to the farthest point of their current region).  It is
 dense (every move towards the next region pays) and potential-based (Ng et al. 1999), so it sums
 to `phi_0 - phi_T` over an episode.  Products with more than 2e6 states fall back to
-`"progress"` with a warning.  The WTSs can be passed as `wts` (default: built from the scenario).
+`"progress"` with a warning.  `reward="secure-abstraction"` measures `d` in the same product
+restricted to the Type-B secure global states (Definition 6: no drone in a secret region
+without another drone showing its observation), so shortest paths keep Type-B and `phi` is
+`d_max + 2` in an insecure global state.  The WTSs can be passed as `wts` (default: built
+from the scenario).
 
 ## Invalid moves
 
@@ -121,7 +125,7 @@ global); `truncations` at `max_cycles` steps.  `infos[agent]` holds:
 | `contacts`, `contacts_step` | contacts of this drone so far in the episode, and in this step |
 | `x`, `u`, `t` | state (list of floats), applied input (list, after clipping), time |
 | `path_step` | number of discrete steps (global region switches) so far |
-| `potential` | `phi` (only with `reward="abstraction"`) |
+| `potential` | `phi` (only with `reward="abstraction"` or `"secure-abstraction"`) |
 | `invalid_move` | this step's move of the agent is no move of its WTS (above) |
 | `invalid_moves` | invalid moves of this agent so far in the episode |
 | `termination_reason` | last step: `left_workspace`, `obstacle`, `invalid_move`, `max_cycles` |
@@ -295,10 +299,15 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.wts = wts = checked_wts(wts, self.n_agents, self.p)
         self._allowed: np.ndarray | None = None  # (M, p, p) moves of Definition 7, lazily
         self.potential = None
-        if self.reward_kind == "abstraction":
+        if self.reward_kind in ("abstraction", "secure-abstraction"):
             # stacklevel 3: the warning of a fallback names the caller of raw_env
             self.potential, self.wts = abstraction_potential(
-                sc, self.partition, self.task, self.centroids, wts
+                sc,
+                self.partition,
+                self.task,
+                self.centroids,
+                wts,
+                secure=self.reward_kind == "secure-abstraction",
             )
             if self.potential is None:
                 self.reward_kind = "progress"

@@ -67,7 +67,7 @@ from scipy.sparse import csgraph
 
 from secmarl.ltl.labels import global_letter
 
-__all__ = ["AbstractionPotential", "ProductTooLarge", "MAX_PRODUCT_STATES"]
+__all__ = ["AbstractionPotential", "ProductTooLarge", "MAX_PRODUCT_STATES", "type_b_states"]
 
 MAX_PRODUCT_STATES = 2_000_000
 
@@ -91,6 +91,49 @@ def _global_adjacency(wts: Sequence[Any]) -> sparse.csr_matrix:
     adj.sum_duplicates()
     adj.data[:] = 1
     return adj
+
+
+def type_b_states(wts: Sequence[Any]) -> np.ndarray:
+    """Which global states satisfy Type-B (Definition 6): a boolean mask over the gWTS.
+
+    A global state ``x`` (one region per agent) is Type-B secure iff every agent ``i`` in one
+    of its secret regions has another agent ``j != i`` whose region shows the same
+    observation symbol.  The mask is indexed like :func:`_global_adjacency` (mixed radix,
+    agent 0 most significant), the ``keep`` argument of :meth:`AbstractionPotential.build`.
+
+    Parameters
+    ----------
+    wts : sequence of WTS
+        One per agent (``secret`` and ``observations`` per region).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(prod(n_states),)``, boolean.
+
+    Examples
+    --------
+    >>> from secmarl.abstraction.wts import WTS, Transition
+    >>> def w(name, secret):
+    ...     return WTS(agent=name, states=("A", "B"), initial=(0,),
+    ...                transitions=(Transition(0, 1, 1.0),), labels=(frozenset(),) * 2,
+    ...                observations=("y1", "y2"), secret=secret)
+    >>> type_b_states([w("a", (False, True)), w("b", (False, False))]).tolist()
+    [True, True, False, True]
+    """
+    sizes = [int(w.n_states) for w in wts]
+    grids = np.indices(sizes).reshape(len(sizes), -1)  # (M, N): agent k's region per state
+    symbols: dict[str, int] = {}
+    obs = np.stack(
+        [
+            np.array([symbols.setdefault(o, len(symbols)) for o in w.observations])[grids[k]]
+            for k, w in enumerate(wts)
+        ]
+    )
+    secret = np.stack([np.asarray(w.secret, dtype=bool)[grids[k]] for k, w in enumerate(wts)])
+    same = obs[:, None, :] == obs[None, :, :]  # (M, M, N)
+    same[np.arange(len(wts)), np.arange(len(wts))] = False
+    return ~(secret & ~same.any(axis=1)).any(axis=0)
 
 
 def _unit(matrix: sparse.spmatrix) -> sparse.csr_matrix:

@@ -36,7 +36,7 @@ __all__ = [
     "DEFAULT_INVALID_MOVE_PENALTY",
 ]
 
-REWARDS = ("abstraction", "progress", "acceptance")
+REWARDS = ("abstraction", "progress", "acceptance", "secure-abstraction")
 DEFAULT_REWARD = "abstraction"
 #: Reward subtracted from a drone at a step where its region switch is not a move of its WTS
 #: (``invalid_move_penalty`` of the environment).  Cutting a corner through a vertex saves at
