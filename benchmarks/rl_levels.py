@@ -299,9 +299,12 @@ def _record(level: int, algorithm: str, seed: int | None, steps: int, **fields: 
 
 
 def _write(path: Path, record: dict) -> None:
+    """Write ``record`` atomically, undefined values (NaN) as ``null`` (strict JSON)."""
+    from secmarl.rl.evaluate import json_safe
+
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(record, indent=1, allow_nan=False) + "\n")
+    tmp.write_text(json.dumps(json_safe(record), indent=1, allow_nan=False) + "\n")
     tmp.replace(path)
 
 
