@@ -289,8 +289,9 @@ void load(Kernel& K, PyObject* spec) {
       for (size_t j = 0; j + 1 < flat.size(); j += 2)
         K.succ[i][r].emplace_back((int)flat[j], flat[j + 1]);
     }
-  PyObject* b = item(spec, "bound");  // (product, radix, nst, [(V, U), ...])
+  PyObject* b = item(spec, "bound");  // (product, radix, nst, [(V, U), ...], layered)
   K.bound.product = PyObject_IsTrue(PyTuple_GetItem(b, 0)) == 1;
+  K.bound.layered = PyObject_IsTrue(PyTuple_GetItem(b, 4)) == 1;
   flatten(PyTuple_GetItem(b, 1), K.bound.radix, as_ll);
   flatten(PyTuple_GetItem(b, 2), K.bound.nst, as_ll);
   PyObject* tabs = PyTuple_GetItem(b, 3);
@@ -302,6 +303,44 @@ void load(Kernel& K, PyObject* spec) {
     K.bound.U.emplace_back();
     flatten(PyTuple_GetItem(t.o, 0), K.bound.V.back(), as_double);
     flatten(PyTuple_GetItem(t.o, 1), K.bound.U.back(), as_double);
+    size_t want = (size_t)K.M * (K.bound.layered ? 2 : 1) * (size_t)K.bound.nst[j] * K.p;
+    if (K.bound.nst.size() != (size_t)K.bound.n_parts || K.bound.V.back().size() != want ||
+        K.bound.U.back().size() != want) {
+      PyErr_SetString(PyExc_ValueError, "kernel: bound tables of the wrong size");
+      throw PyFail();
+    }
+  }
+  PyObject* sync = PyTuple_GetItem(b, 5);  // (horizon, classes, E, U) or None
+  if (!sync) throw PyFail();
+  if (sync != Py_None) {
+    K.bound.sync_h = (int)as_ll(PyTuple_GetItem(sync, 0));
+    std::vector<long long> cls;
+    flatten(PyTuple_GetItem(sync, 1), cls, as_ll);
+    K.bound.sync_class.assign(cls.begin(), cls.end());
+    PyObject* se = PyTuple_GetItem(sync, 2);
+    PyObject* su = PyTuple_GetItem(sync, 3);
+    if (!K.bound.layered || K.bound.sync_h < 0 || (int)cls.size() != K.M) {
+      PyErr_SetString(PyExc_ValueError, "kernel: synchronous bound without its layers");
+      throw PyFail();
+    }
+    for (int i = 0; i < K.M; ++i) {
+      int j = K.bound.sync_class[i];
+      if (j < 0 || j >= K.bound.n_parts) {
+        PyErr_SetString(PyExc_ValueError, "kernel: synchronous bound class out of range");
+        throw PyFail();
+      }
+      Ref e(PySequence_GetItem(se, i));
+      Ref u(PySequence_GetItem(su, i));
+      K.bound.SE.emplace_back();
+      K.bound.SU.emplace_back();
+      flatten(e.o, K.bound.SE.back(), as_double);
+      flatten(u.o, K.bound.SU.back(), as_double);
+      size_t want = (size_t)(K.bound.sync_h + 1) * 2 * (size_t)K.bound.nst[j] * K.p;
+      if (K.bound.SE.back().size() != want || K.bound.SU.back().size() != want) {
+        PyErr_SetString(PyExc_ValueError, "kernel: synchronous bound tables of the wrong size");
+        throw PyFail();
+      }
+    }
   }
   PyObject* terms = item(spec, "terms");  // [(a, b or -1, G or None, GW or None), ...]
   Py_ssize_t n_terms = PySequence_Size(terms);
@@ -366,6 +405,22 @@ void load(Kernel& K, PyObject* spec) {
   }
   PyObject* ct = item(spec, "cycle_table");
   K.cycle_table_cb = ct == Py_None ? nullptr : ct;
+  PyObject* lt = item(spec, "layered_table");  // per-agent automata: (class, agent, s, r)
+  K.layered_cb = lt == Py_None ? nullptr : lt;
+  PyObject* ls = item(spec, "layered_sync");  // (horizon, classes, fn(agent, s, r)) or None
+  if (ls != Py_None) {
+    K.cyc_h = (int)as_ll(PyTuple_GetItem(ls, 0));
+    std::vector<long long> cls;
+    flatten(PyTuple_GetItem(ls, 1), cls, as_ll);
+    K.cyc_class.assign(cls.begin(), cls.end());
+    K.cyc_sync_cb = PyTuple_GetItem(ls, 2);
+    bool ok = K.cyc_h >= 0 && (int)cls.size() == K.M && K.bound.product;
+    for (long long j : cls) ok = ok && j >= 0 && j < K.bound.n_parts;
+    if (!ok) {
+      PyErr_SetString(PyExc_ValueError, "kernel: layered_sync of the wrong shape");
+      throw PyFail();
+    }
+  }
   K.n_states = as_ll(item(spec, "n_states"));
   PyObject* g = item(spec, "guard");
   K.guard = g == Py_None ? nullptr : g;
@@ -404,7 +459,7 @@ PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
 }  // namespace
 
 // Bump with every change of search()'s spec or result (secmarl/plan/kernel_compiled.py checks it).
-constexpr int ABI = 4;
+constexpr int ABI = 5;
 
 PyMODINIT_FUNC PyInit__kernel(void) {
   PyObject* m = PyModule_Create(&module);

@@ -33,7 +33,9 @@ initial states, ``cyc`` the cheapest product cycle through ``a``).  Three ideas 
    ``beta (g + h) + (1 - beta) c_min >= J`` (``c_min``: the cheapest closed walks of all agents).
    A settled subset node whose copy sets are contained in those of an earlier settled node with
    the same real state, NBA state and level is dominated (the copy post-image is monotone) and
-   is not expanded.
+   is not expanded.  (The bounds actually used are stronger, :mod:`secmarl.plan.bounds`:
+   terminal cycle costs, coupled pairs, and for a per-agent product automaton layered and
+   synchronous tables, :func:`_product_terminal_bound`; every one is consistent.)
 
 Every candidate lasso found is a real product lasso (so its ``J >= J*``), and for the optimal
 ``a*`` the first subset node containing its copy is settled at ``d(a*)`` and its cycle search
@@ -56,7 +58,7 @@ from secmarl.abstraction.wts import WTS
 from secmarl.plan import kernel_compiled
 from secmarl.plan.any_order import RobustModel
 from secmarl.plan.kernel_python import _INF, _Found, search_python
-from secmarl.plan.product_model import _bits, _Model
+from secmarl.plan.product_model import _bits, _Model, _terminal_factor
 from secmarl.security.twin import initial_problem
 
 __all__ = ["FastResult", "solve_fast"]
@@ -158,6 +160,8 @@ def _solve(
     )
     if bound == "plain":
         model.stop_lb = model.cycle_lb
+    elif model_cls is _Model and hasattr(automaton, "terminal_bound"):
+        _product_terminal_bound(model, beta)
     if copy_masks is not None and model.type_a:
         model.restrict_copies(copy_masks)
     init = model.initial_nodes()
@@ -198,6 +202,34 @@ def _solve(
     )
     res.seconds = {"product": t1 - t0, "search": t2 - t1}
     return res
+
+
+def _product_terminal_bound(model: _Model, beta: float) -> None:
+    """Give the prefix search of a per-agent product automaton the terminal cycle costs the
+    monolithic bound has, and its synchronous version
+    (:meth:`~secmarl.plan.task_automaton.ProductAutomaton.terminal_bound`, issue 25):
+    ``model``'s bound becomes it, its tables go to the compiled kernel
+    (``model.layered_tables``, ``model.sync_tables``) and the stop share ``stop_lb`` drops to
+    0 (every agent's cycle share is in the bound).  Nothing changes when ``beta`` is 0 or 1
+    or the factor ``(1 - beta) / beta`` would overflow
+    (:func:`~secmarl.plan.product_model._terminal_factor`).
+    """
+    aut = model.aut
+    layered = aut.layered(model.succ, model.labels)
+    walks = [
+        {x: float(v) for x, v in enumerate(layered(j, i).closed_walks())}
+        for j in range(aut.n_parts)
+        for i in range(model.M)
+    ]
+    factor = _terminal_factor(beta, walks)
+    if factor is None:
+        return
+    model._bound, model.layered_tables, model.sync_tables = aut.terminal_bound(
+        model.succ, model.labels, factor, layered=layered
+    )
+    model.layered_relaxations = layered  # shared with the cycle searches' tables
+    model._hd.clear()
+    model.stop_lb = 0.0
 
 
 def _search(model: _Model, init: list[tuple], beta: float, kernel: str) -> _Found:

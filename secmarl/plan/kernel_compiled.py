@@ -18,8 +18,11 @@ handed over once, and so is the task automaton: a :class:`~secmarl.ltl.BuchiAuto
 sets of propositions (:func:`_automaton_spec`, ``kernel/automaton.hpp``), so letters,
 successors and acceptance are evaluated in C++; other automata are called back in Python once
 per distinct argument.  The cycle searches' bound tables are fetched once per agent and target
-(:meth:`~secmarl.plan.product_model._Model.cycle_table`), and the cycle bound of a monolithic
-automaton is evaluated from its tables.
+(:meth:`~secmarl.plan.product_model._Model.cycle_table`; for a per-agent product automaton the
+layered and synchronous tables of
+:meth:`~secmarl.plan.task_automaton.ProductAutomaton.cycle_tables`, the prefix search's those
+of :meth:`~secmarl.plan.task_automaton.ProductAutomaton.terminal_bound` handed over at once),
+and the cycle bound of a monolithic automaton is evaluated from its tables.
 
 The kernel is built by ``pip install`` from ``secmarl/plan/_kernel.cpp`` (``setup.py``).  Without a
 C++ compiler the install skips it and the planner falls back to the Python kernel;
@@ -33,12 +36,12 @@ import warnings
 
 from secmarl.ltl import BuchiAutomaton
 from secmarl.ltl.labels import global_letter
-from secmarl.plan.kernel_python import _Found
+from secmarl.plan.kernel_python import _Found, product_cycle_tables
 from secmarl.plan.product_model import _Model
 from secmarl.plan.task_automaton import ProductAutomaton
 from secmarl.util.budget import current as current_budget
 
-_ABI = 4  # the interface of secmarl/plan/_kernel.cpp this module speaks (its ABI constant)
+_ABI = 5  # the interface of secmarl/plan/_kernel.cpp this module speaks (its ABI constant)
 
 try:
     from secmarl.plan import _kernel
@@ -98,15 +101,34 @@ def unsupported(model: _Model) -> str | None:
 
 
 def _bound_tables(model: _Model) -> tuple:
+    """The prefix search's bound for the kernel: ``(product, radix, n_states per class, [(V,
+    U) per class], layered, sync)``; ``layered``: the per-agent product's tables with terminal
+    costs (:meth:`~secmarl.plan.task_automaton.ProductAutomaton.terminal_bound`, set by
+    :func:`secmarl.plan.astar.solve_fast`: ``V[i][layer][s][r]``) and ``sync`` its
+    synchronous part ``(horizon, class per agent, E per agent, U per agent)``, else the
+    classes' distances to acceptance (``V[i][s][r]``) or the monolithic tables (sync None)."""
     aut = model.aut
+    layered = getattr(model, "layered_tables", None)
+    if layered is not None:
+        sync = model.sync_tables
+        return (
+            True,
+            list(aut.radix),
+            [a.n_states for a in aut.parts],
+            list(layered),
+            True,
+            sync,
+        )
     if model.part_tables:
         return (
             True,
             list(aut.radix),
             [a.n_states for a in aut.parts],
             list(model.part_tables),
+            False,
+            None,
         )
-    return (False, [1], [aut.n_states], [(model.V, model.U)])
+    return (False, [1], [aut.n_states], [(model.V, model.U)], False, None)
 
 
 def _terms(model: _Model) -> list[tuple]:
@@ -200,6 +222,9 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
         r *= len(classes)
     guard = current_budget()
     compiled = _automaton_spec(model)
+    layered = product_cycle_tables(model)
+    bound = _bound_tables(model)
+    product = bound[0]
     return {
         "M": model.M,
         "p": model.p,
@@ -216,7 +241,7 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
         "label_class": model.label_class,
         "class_radix": list(reversed(radix)),
         "dist": model.dist,
-        "bound": _bound_tables(model),
+        "bound": bound,
         "terms": _terms(model),
         "init": [(s, code, copies) for _, s, code, copies in init],
         "letter": model.letter_id,
@@ -227,6 +252,10 @@ def _spec(model: _Model, init: list[tuple], beta: float) -> dict:
         "ap_bits": [] if compiled is None else compiled[2],
         "cycle_lower": _cycle_lower_spec(model),
         "cycle_table": model.cycle_table if model.has_cycle_tables else None,
+        "layered_table": None if layered is None or not product else layered,
+        "layered_sync": None
+        if layered is None or not product
+        else (layered.horizon, layered.classes, layered.sync),
         "relation_id_bits": _RELATION_ID_BITS,
         "n_states": model.aut.n_states,
         "guard": guard,

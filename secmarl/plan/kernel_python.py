@@ -11,6 +11,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+import weakref
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
@@ -45,20 +46,7 @@ def _cycle(model: _Model, a: tuple, budget: float):
         start = (a[0], a[1], a[2], tuple(tuple(1 << c for c in st) for st in starts))
     else:
         starts, start = [], a
-    target = model.real_of(a[2])
-    dists = model.dist
-    stride, p, M = model.stride, model.p, model.M
-    tables = model.cycle_tables(a[1], target)
-
-    def h(node: tuple) -> float:  # consistent lower bound: every agent gets back (docstrings)
-        lvl, s, code = node[0], node[1], node[2]
-        if tables is None:
-            return sum(dists[i][(code // stride[i]) % p][target[i]] for i in range(M))
-        out = 0.0
-        for i in range(M):
-            out += (tables[1] if i < lvl else tables[0])[i][s][(code // stride[i]) % p]
-        return out
-
+    h = cycle_bound(model, a[1], a[2])
     found = cycle_astar(
         start,
         budget,
@@ -70,6 +58,80 @@ def _cycle(model: _Model, a: tuple, budget: float):
         return None
     d, u, chain = found
     return d, [n for n in chain[:-1] if n[0] == 0], _copy_of(model.type_a, u[3], starts)
+
+
+_PRODUCT_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def product_cycle_tables(model: _Model):
+    """The cycle searches' tables of a per-agent product automaton
+    (:meth:`~secmarl.plan.task_automaton.ProductAutomaton.cycle_tables` of ``model.aut`` over
+    the model's moves and labels, one cached instance per model; both kernels read it), or
+    None for other automata (monolithic ones have :meth:`_Model.cycle_tables`)."""
+    if model.has_cycle_tables or not hasattr(model.aut, "cycle_tables"):
+        return None
+    hit = _PRODUCT_TABLES.get(model)
+    if hit is None:
+        hit = _PRODUCT_TABLES[model] = model.aut.cycle_tables(
+            model.succ, model.labels, layered=getattr(model, "layered_relaxations", None)
+        )
+    return hit
+
+
+def cycle_bound(model: _Model, s_a: int, code_a: int) -> Callable[[tuple], float]:
+    """The cycle search's A* bound back to the level-0 node with automaton state ``s_a`` and
+    real code ``code_a``: a consistent lower bound on the cost from a node to it (every agent
+    gets back).  Monolithic automata: :meth:`_Model.cycle_tables`; per-agent product automata:
+    the larger of :meth:`~secmarl.plan.task_automaton.ProductAutomaton.cycle_tables`' two
+    bounds (per agent the largest class; by the number of letters left); other automata: the
+    agents' shortest distances back."""
+    target = model.real_of(code_a)
+    dists = model.dist
+    stride, p, M = model.stride, model.p, model.M
+    tables = model.cycle_tables(s_a, target)
+    layered = None if tables is not None else product_cycle_tables(model)
+    if layered is not None:  # per-agent automata: the larger of ProductAutomaton.cycle_tables'
+        # two bounds (per agent the largest class; by the number of letters left)
+        aut, n = model.aut, model.aut.n_parts
+        back, _ = aut.decode(s_a)
+        rows = [[layered(j, i, back[j], target[i]) for j in range(n)] for i in range(M)]
+        classes, steps = layered.classes, range(layered.horizon + 1)
+        sync = [layered.sync(i, back[classes[i]], target[i]) for i in range(M)]
+
+    def h(node: tuple) -> float:
+        lvl, s, code = node[0], node[1], node[2]
+        if layered is not None:
+            comps, k = aut.decode(s)
+            layers = aut.cycle_layers(lvl, k)
+            out = 0.0
+            for i in range(M):
+                r = (code // stride[i]) % p
+                best = 0.0
+                for j in range(n):
+                    v = rows[i][j][1 if i < lvl else 0][layers[j]][comps[j]][r]
+                    if v > best:
+                        best = v
+                out += best
+            cells = [
+                (sync[i][1 if i < lvl else 0], layers[j], comps[j], (code // stride[i]) % p)
+                for i, j in enumerate(classes)
+            ]
+            least = _INF
+            for c in steps:
+                total = 0.0
+                for t, layer, comp, r in cells:
+                    total += t[c][layer][comp][r]
+                if total < least:
+                    least = total
+            return out if out >= least else least
+        if tables is None:
+            return sum(dists[i][(code // stride[i]) % p][target[i]] for i in range(M))
+        out = 0.0
+        for i in range(M):
+            out += (tables[1] if i < lvl else tables[0])[i][s][(code // stride[i]) % p]
+        return out
+
+    return h
 
 
 def _copy_of(type_a: bool, rows_per_agent, starts) -> tuple[int, ...] | None:

@@ -47,6 +47,8 @@ import itertools
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 from secmarl.errors import TranslationBudgetError
 from secmarl.ltl import BuchiAutomaton, Cube, Edge, Formula, Guard, parse, translate
 from secmarl.ltl.formula import conjunction
@@ -135,6 +137,10 @@ def task_automaton(formula: Formula | str, *, split: bool | str = "auto"):
             pass
     return ProductAutomaton([prune(translate(c)) for c in classes], classes)
 
+
+SYNC_HORIZON = 24
+"""Prefix lengths the per-agent product's synchronous bound counts exactly
+(:meth:`ProductAutomaton.terminal_bound`; longer prefixes share one bucket)."""
 
 _PRUNE_APS = 8  # letters are enumerated: parts over more propositions are left as they are
 
@@ -390,6 +396,187 @@ class ProductAutomaton:
             return total
 
         return bound
+
+    def layered(self, succ, labels):
+        """``layered(j, i)``: agent ``i``'s :class:`~secmarl.plan.bounds.LayeredRelaxation` of
+        class ``j`` (cached).  ``succ[i][r]``: agent ``i``'s ``(target, weight)`` moves;
+        ``labels[i][r]``: its region labels."""
+        from secmarl.plan.bounds import LayeredRelaxation, Relaxation
+
+        cache: dict[tuple[int, int], LayeredRelaxation] = {}
+
+        def layered(j: int, i: int) -> LayeredRelaxation:
+            hit = cache.get((j, i))
+            if hit is None:
+                rel = Relaxation(self.parts[j], i, labels[i], succ[i])
+                hit = cache[(j, i)] = LayeredRelaxation(rel, self._acc[j])
+            return hit
+
+        return layered
+
+    def cycle_tables(self, succ, labels, horizon: int = SYNC_HORIZON, layered=None):
+        """The cycle searches' A* tables back to an accepting product state, per class.
+
+        Returns ``table(j, i, s, r) -> (D, U)``: agent ``i``'s tables of
+        :func:`secmarl.plan.bounds.layered_return_tables` in its relaxation of class ``j``
+        back to ``(s, r)`` (``s`` the class state of the target, ``r`` the agent's region in
+        it), nested lists ``[layer][class state][region]``, cached.  A node's bound is per
+        agent the largest class value in the layer :meth:`cycle_layers` names, summed over
+        agents (the pointwise maximum and the sum of consistent potentials are consistent).
+        ``layered``: :meth:`layered` of the same moves and labels, to share its cache.
+        ``table.sync(i, s, r) -> (E, U)``: agent ``i``'s tables by the number of letters left
+        (:func:`secmarl.plan.bounds.layered_sync_tables` to ``(1, s, r)`` in its class
+        ``table.classes[i]``, :meth:`agent_class`; ``[step][layer][class state][region]``,
+        steps ``0..table.horizon``): every agent of the cycle gets back after the same number
+        of letters, so ``min over c of sum_i E_i[c]`` is a bound too, and the node's bound is
+        the larger of the two (the argument of :meth:`terminal_bound`).
+        """
+        from secmarl.plan.bounds import layered_return_tables, layered_sync_tables
+
+        layered = self.layered(succ, labels) if layered is None else layered
+        cache: dict[tuple[int, int, int, int], tuple] = {}
+
+        def arrays(j: int, i: int, s: int, r: int) -> tuple:
+            key = (j, i, s, r)
+            hit = cache.get(key)
+            if hit is None:
+                lay = layered(j, i)
+                D, U = layered_return_tables(lay.rel, self._acc[j], s * lay.p + r)
+                hit = cache[key] = (D, U, [None, None])
+            return hit
+
+        def table(j: int, i: int, s: int, r: int) -> tuple[list, list]:
+            D, U, lists = arrays(j, i, s, r)
+            if lists[0] is None:
+                lists[0] = (D.tolist(), U.tolist())
+            return lists[0]
+
+        def sync(i: int, s: int, r: int) -> tuple[list, list]:
+            j = self.agent_class(i)
+            D, _, lists = arrays(j, i, s, r)
+            if lists[1] is None:
+                lay = layered(j, i)
+                costs = np.full(lay.size, math.inf)
+                costs[s * lay.p + r] = 0.0
+                E, U = layered_sync_tables(lay, costs, D, horizon)
+                lists[1] = (E.tolist(), U.tolist())
+            return lists[1]
+
+        table.sync = sync
+        table.horizon = horizon
+        table.classes = [self.agent_class(i) for i in range(len(succ))]
+        return table
+
+    def terminal_bound(
+        self, succ, labels, factor: float, horizon: int = SYNC_HORIZON, layered=None
+    ):
+        """The prefix search's A* bound with terminal cycle costs (the monolithic automaton's
+        bound, :meth:`secmarl.plan.product_model._Model._relaxed_values`, for this product),
+        and its version by the number of steps left.
+
+        *Free part.*  Per class ``j`` and agent ``i`` the tables of
+        :func:`secmarl.plan.bounds.layered_terminal_tables` (``factor = (1 - beta) / beta``
+        times the class's cheapest accepting closed walks as terminal costs); per agent the
+        largest class value in the layer :meth:`cycle_layers` names, summed over agents.  A
+        lasso through an accepting product state ``a`` needs, for each agent, a path to ``a``
+        and a closed walk back through every class's accepting states, and every class bounds
+        both parts of the same agent's walk, so the largest class does; costs add over agents,
+        so ``beta (g + bound)`` is at most the lasso's objective.
+
+        *Synchronous part.*  All agents reach ``a`` after the same number of letters, so per
+        agent one class (:meth:`agent_class`) gives the tables of
+        :func:`secmarl.plan.bounds.layered_sync_tables` (``horizon`` exact lengths, then one
+        bucket for every longer prefix), and ``min over c of sum_i E_i[c]`` bounds the same
+        objective: an agent that would reach its own optimum early must keep moving, at a cost.
+
+        The bound is the larger of the two.  Consistent: each table is a shortest-path potential
+        of its layered (and step-counting) graph, the layers only drop to 1 where the graph
+        does (:meth:`cycle_layers`), and maxima, minima and sums of consistent potentials over
+        the same steps are consistent.  The prefix search then needs no separate stop share
+        (``stop_lb`` 0): every agent's cycle share is in the bound.
+
+        ``layered``: :meth:`layered` of the same moves and labels, to share its cache.
+        Returns ``(bound(level, state, real) -> float, tables, sync)`` with ``tables[j] = (V,
+        U)``, ``V[i][L][s][r]``, and ``sync = (horizon, classes, E, U)``, ``E[i][c][L][s][r]``
+        of agent ``i``'s class ``classes[i]`` (nested lists, for the compiled kernel).
+        """
+        from secmarl.plan.bounds import layered_sync_tables, layered_terminal_tables
+
+        layered = self.layered(succ, labels) if layered is None else layered
+        M = len(succ)
+        tables, free = [], {}
+        for j in range(self.n_parts):
+            per = [layered_terminal_tables(layered(j, i), factor) for i in range(M)]
+            for i, t in enumerate(per):
+                free[(j, i)] = t
+            tables.append(([D.tolist() for D, _, _ in per], [U.tolist() for _, U, _ in per]))
+        classes = [self.agent_class(i) for i in range(M)]
+        sync_e, sync_u = [], []
+        for i, j in enumerate(classes):
+            D, _, costs = free[(j, i)]
+            E, U = layered_sync_tables(layered(j, i), costs, D, horizon)
+            sync_e.append(E.tolist())
+            sync_u.append(U.tolist())
+        n = self.n_parts
+        steps = range(horizon + 1)
+
+        def bound(level: int, state: int, real: Sequence[int]) -> float:
+            comps, k = self.decode(state)
+            layers = self.cycle_layers(level, k)
+            total = 0.0
+            for i, r in enumerate(real):
+                best = 0.0
+                for j in range(n):
+                    v = tables[j][1 if i < level else 0][i][layers[j]][comps[j]][r]
+                    if v > best:
+                        best = v
+                total += best
+            rows = [
+                ((sync_u if i < level else sync_e)[i], layers[j], comps[j], r)
+                for i, (j, r) in enumerate(zip(classes, real, strict=True))
+            ]
+            least = math.inf
+            for c in steps:
+                s = 0.0
+                for t, layer, comp, r in rows:
+                    s += t[c][layer][comp][r]
+                if s < least:
+                    least = s
+            return total if total >= least else least
+
+        return bound, tables, (horizon, classes, sync_e, sync_u)
+
+    def agent_class(self, i: int) -> int:
+        """The class of agent ``i``'s synchronous bound (:meth:`terminal_bound`): the first
+        whose propositions name agent ``i`` (``name_{i+1}``), else class 0 (any class bounds
+        every agent)."""
+        from secmarl.ltl.labels import split_proposition
+
+        for j, a in enumerate(self.parts):
+            if any(split_proposition(ap)[1] == i + 1 for ap in a.aps):
+                return j
+        return 0
+
+    def cycle_layers(self, level: int, k: int) -> list[int]:
+        """Per class, the layer of :meth:`cycle_tables` that a cycle-search node with counter
+        ``k`` at micro-move ``level`` reads: 1 where the class needs no further accepting
+        position before the cycle closes, else 0.
+
+        A cycle back to an accepting state (counter ``n``) restarts the counter after its
+        first letter and must bring it to ``n`` again, so every class the counter has not
+        passed (``j >= k``; all of them at ``level > 0`` with ``k = n``: the pending letter
+        restarts it) must still be accepting at a later position: layer 0.  A class the
+        counter has passed (``j < k``) needs nothing more: layer 1; so do all classes at
+        ``level = 0`` with ``k = n``.  Consistency: a letter that moves the counter past ``j``
+        (or to ``n``) puts class ``j`` in an accepting state at that position (the counter
+        only advances over accepting classes; from ``n`` it restarts and must cover every
+        class), and the tables' ``U`` rises to layer 1 on exactly such a letter, so every
+        node's layers are at least those the tables' edge into it reaches.
+        """
+        n = self.n_parts
+        if k == n:
+            return [1 if level == 0 else 0] * n
+        return [1 if j < k else 0 for j in range(n)]
 
     # -- explicit form ------------------------------------------------------------------------
     def to_buchi(self) -> BuchiAutomaton:

@@ -98,10 +98,54 @@ struct CycleSearch {
 
   bool tables = false;
   std::vector<const double*> tD, tU;  // per agent: bound tables back to the target
+  bool layered = false;               // per-agent automata: layered tables per class
+  std::vector<const double*> tL;      // [agent * n_parts + class]: D then U rows
+  std::vector<const double*> tS;      // per agent: synchronous E then U rows (or none)
+
+  // the bound at node v of a per-agent product automaton (kernel_python._cycle): per agent
+  // the largest class value in the layer ProductAutomaton.cycle_layers names, summed
+  double h_layered(const uint64_t* v, const int* rs) const {
+    const int n = K.bound.n_parts;
+    const int lvl = level_of(v);
+    const uint64_t s = state_of(v);
+    long long k = (long long)(s % (uint64_t)(n + 1));
+    uint64_t rest = s / (uint64_t)(n + 1);
+    long long comps[64];
+    int layer[64];
+    for (int j = 0; j < n; ++j) {
+      comps[j] = (long long)((rest / K.bound.radix[j]) % K.bound.nst[j]);
+      layer[j] = k == n ? (lvl == 0 ? 1 : 0) : (j < k ? 1 : 0);
+    }
+    double out = 0.0;
+    for (int i = 0; i < K.M; ++i) {
+      double best = 0.0;
+      for (int j = 0; j < n; ++j) {
+        size_t per = (size_t)K.bound.nst[j] * (size_t)K.p;  // one layer
+        const double* t = tL[(size_t)i * n + j] + (i < lvl ? 2 * per : 0);
+        double x = t[(size_t)layer[j] * per + (size_t)comps[j] * K.p + rs[i]];
+        if (x > best) best = x;
+      }
+      out += best;
+    }
+    if (tS.empty()) return out;
+    double least = INF;
+    for (int c = 0; c <= K.cyc_h; ++c) {
+      double sum = 0.0;
+      for (int i = 0; i < K.M; ++i) {
+        int j = K.cyc_class[i];
+        size_t per = 2 * (size_t)K.bound.nst[j] * (size_t)K.p;  // one step
+        const double* t = tS[i] + (i < lvl ? (size_t)(K.cyc_h + 1) * per : 0);
+        sum += t[(size_t)c * per + ((size_t)layer[j] * K.bound.nst[j] + comps[j]) * K.p + rs[i]];
+      }
+      if (sum < least) least = sum;
+    }
+    return out >= least ? out : least;
+  }
 
   // the bound at node v, whose code has the regions rs
   double h(const uint64_t* v, const int* rs, const int* target) const {
     double out = 0.0;
+    if (layered) return h_layered(v, rs);
     if (!tables) {
       for (int i = 0; i < K.M; ++i)
         out += K.dist[((size_t)i * K.p + rs[i]) * K.p + target[i]];
@@ -198,6 +242,25 @@ struct CycleSearch {
     tables = true;
     for (int i = 0; i < K.M && tables; ++i)
       tables = K.cycle_table(i, state_of(a), target[i], &tD[i], &tU[i]);
+    layered = false;
+    if (!tables && K.bound.product && K.layered_cb != nullptr) {
+      const int n = K.bound.n_parts;
+      uint64_t rest = state_of(a) / (uint64_t)(n + 1);
+      tL.resize((size_t)K.M * n);
+      layered = true;
+      for (int i = 0; i < K.M; ++i)
+        for (int j = 0; j < n; ++j) {
+          long long sj = (long long)((rest / K.bound.radix[j]) % K.bound.nst[j]);
+          K.layered_table(j, i, sj, target[i], &tL[(size_t)i * n + j]);
+        }
+      tS.clear();
+      if (K.cyc_sync_cb != nullptr)
+        for (int i = 0; i < K.M; ++i) {
+          int j = K.cyc_class[i];
+          long long sj = (long long)((rest / K.bound.radix[j]) % K.bound.nst[j]);
+          tS.push_back(K.sync_table(i, sj, target[i]));
+        }
+    }
     const uint32_t id_limit = rb >= 32 ? NONE : (1u << rb);
     auto move_copy = [this, id_limit](int i, const uint64_t* u, int r2, uint64_t* buf) {
       uint32_t y = rpost(i, get_rel(u, i), r2);

@@ -21,6 +21,14 @@ struct Bound {  // the prefix search's A* bound (_Model.to_accepting)
   int n_parts = 1;
   std::vector<long long> radix, nst;           // per class
   std::vector<std::vector<double>> V, U;       // per class: [agent][state][region]
+  // per-agent product with terminal costs (ProductAutomaton.terminal_bound): V, U per class
+  // are [agent][layer][state][region], the layer of class j by ProductAutomaton.cycle_layers
+  bool layered = false;
+  // its synchronous part (layered only): per agent the class sync_class[i] and the tables
+  // SE[i], SU[i] = [step][layer][state][region] for steps 0..sync_h (empty: none)
+  int sync_h = -1;
+  std::vector<int> sync_class;
+  std::vector<std::vector<double>> SE, SU;
   // monolithic automata with coupled pairs (bounds.GroupRelaxation, _Model.terms): the terms
   // of the sum in order; term t is agent ta[t] alone (tb[t] < 0: its V/U rows) or the pair
   // (ta[t], tb[t]) with G[t] = [phase][state][region of ta][region of tb] and, when the pair's
@@ -71,6 +79,20 @@ struct Kernel {
   std::vector<double> lower_val;
   Table ctab_tab{2};  // (state, agent * p + region) -> its (D, U) rows
   std::vector<std::vector<double>> ctab_rows;
+  // per-agent automata (bound.product): the cycle searches' layered tables
+  // (ProductAutomaton.cycle_tables), per (class, agent, class state, region) the rows
+  // D[layer][state][region] then U[layer][state][region], fetched once each
+  PyObject* layered_cb = nullptr;
+  Table ltab_tab{2};
+  std::vector<std::vector<double>> ltab_rows;
+  // and by the number of letters left (ProductAutomaton.cycle_tables' sync): per agent its
+  // class cyc_class[i], per (agent, class state, region) E[step][layer][state][region] then
+  // U, steps 0..cyc_h (cyc_h < 0: none)
+  PyObject* cyc_sync_cb = nullptr;
+  int cyc_h = -1;
+  std::vector<int> cyc_class;
+  Table stab_tab{2};
+  std::vector<std::vector<double>> stab_rows;
 
   // packing of the prefix search's copy masks
   int per_word = 1, mask_words = 0, rel_words = 0;
@@ -209,6 +231,40 @@ struct Kernel {
     const int n = bound.n_parts;
     long long k = (long long)(s % (uint64_t)(n + 1));
     uint64_t rest = s / (uint64_t)(n + 1);
+    if (bound.layered) {
+      long long comps[64];
+      size_t off[64];  // start of the layer this node reads, per class
+      for (int j = 0; j < n; ++j) {
+        comps[j] = (long long)((rest / bound.radix[j]) % bound.nst[j]);
+        int layer = k == n ? (lvl == 0 ? 1 : 0) : (j < k ? 1 : 0);
+        off[j] = ((size_t)layer * bound.nst[j] + comps[j]) * p;
+      }
+      double total = 0.0;
+      for (int i = 0; i < M; ++i) {
+        double best = 0.0;
+        for (int j = 0; j < n; ++j) {
+          size_t at = (size_t)i * 2 * bound.nst[j] * p + off[j] + rs[i];
+          double v = i < lvl ? bound.U[j][at] : bound.V[j][at];
+          if (v > best) best = v;
+        }
+        total += best;
+      }
+      if (bound.sync_h >= 0) {
+        double least = INF;
+        for (int c = 0; c <= bound.sync_h; ++c) {
+          double sum = 0.0;
+          for (int i = 0; i < M; ++i) {
+            int j = bound.sync_class[i];
+            size_t per = 2 * (size_t)bound.nst[j] * p;  // one step
+            const std::vector<double>& t = i < lvl ? bound.SU[i] : bound.SE[i];
+            sum += t[(size_t)c * per + off[j] + rs[i]];
+          }
+          if (sum < least) least = sum;
+        }
+        return total >= least ? total : least;
+      }
+      return total;
+    }
     if (k == n) {
       if (lvl == 0) return 0.0;
       k = 0;
@@ -236,6 +292,9 @@ struct Kernel {
                  (letter_val.capacity() + acc_val.capacity()) * 4 + lower_val.capacity() * 8 +
                  delta_val.capacity() * 8;
     for (const auto& r : ctab_rows) out += r.capacity() * sizeof(double);
+    out += ltab_tab.bytes() + stab_tab.bytes();
+    for (const auto& r : ltab_rows) out += r.capacity() * sizeof(double);
+    for (const auto& r : stab_rows) out += r.capacity() * sizeof(double);
     return out;
   }
 
@@ -261,6 +320,50 @@ struct Kernel {
     *D = ctab_rows[id].data();
     *U = *D + (size_t)n_states * (size_t)p;
     return true;
+  }
+
+  // class j's layered tables for agent i back to (class state s, region r): D rows of
+  // 2 * nst[j] * p values, then as many U rows; false without them (monolithic automata)
+  bool layered_table(int j, int i, long long s, int r, const double** D) {
+    if (layered_cb == nullptr) return false;
+    uint64_t key[2] = {(uint64_t)j * (uint64_t)M + (uint64_t)i,
+                       (uint64_t)s * (uint64_t)p + (uint64_t)r};
+    size_t slot = 0;
+    uint32_t id = ltab_tab.find(key, &slot);
+    if (id == NONE) {
+      Ref res(PyObject_CallFunction(layered_cb, "iiLi", j, i, s, r));
+      std::vector<double> rows;
+      flatten(PyTuple_GetItem(res.o, 0), rows, as_double);
+      flatten(PyTuple_GetItem(res.o, 1), rows, as_double);
+      if (rows.size() != 4 * (size_t)bound.nst[j] * (size_t)p) {
+        PyErr_SetString(PyExc_ValueError, "kernel: layered cycle tables of the wrong size");
+        throw PyFail();
+      }
+      id = ltab_tab.insert(key, slot);
+      ltab_rows.push_back(std::move(rows));  // its buffer never moves: pointers stay valid
+    }
+    *D = ltab_rows[id].data();
+    return true;
+  }
+
+  // agent i's synchronous cycle tables back to (state s of its class cyc_class[i], region r)
+  const double* sync_table(int i, long long s, int r) {
+    uint64_t key[2] = {(uint64_t)i, (uint64_t)s * (uint64_t)p + (uint64_t)r};
+    size_t slot = 0;
+    uint32_t id = stab_tab.find(key, &slot);
+    if (id == NONE) {
+      Ref res(PyObject_CallFunction(cyc_sync_cb, "iLi", i, s, r));
+      std::vector<double> rows;
+      flatten(PyTuple_GetItem(res.o, 0), rows, as_double);
+      flatten(PyTuple_GetItem(res.o, 1), rows, as_double);
+      if (rows.size() != 4 * (size_t)(cyc_h + 1) * (size_t)bound.nst[cyc_class[i]] * p) {
+        PyErr_SetString(PyExc_ValueError, "kernel: synchronous cycle tables of the wrong size");
+        throw PyFail();
+      }
+      id = stab_tab.insert(key, slot);
+      stab_rows.push_back(std::move(rows));
+    }
+    return stab_rows[id].data();
   }
 
   // lower bound on the cost of a cycle through the accepting level-0 node (s, code)
