@@ -29,7 +29,14 @@ import numpy as np
 from secmarl.envs.task import TaskTracker
 from secmarl.errors import InputError
 
-__all__ = ["REWARDS", "check_reward", "check_penalty", "abstraction_potential", "step_rewards"]
+__all__ = [
+    "REWARDS",
+    "check_reward",
+    "check_penalty",
+    "abstraction_potential",
+    "env_potential",
+    "step_rewards",
+]
 
 REWARDS = ("progress", "acceptance", "abstraction", "secure-abstraction")
 
@@ -140,6 +147,34 @@ def abstraction_potential(
     return potential, wts
 
 
+def env_potential(env: Any) -> float:
+    """The potential of the environment's state for ``"abstraction"`` / ``"secure-abstraction"``.
+
+    ``phi = d + c`` of :mod:`secmarl.envs.shaping` on the regions, the leading automaton runs
+    and the positions.  With ``"secure-abstraction"`` less ``L * laps`` as well, ``L`` the
+    product's ``unreachable`` value (``d_max + 2``) and ``laps`` the most accepting visits of
+    one run: after a lap ``d`` jumps back up to the way to the next lap (at most ``d_max``), so
+    without the term each lap after the first pays ``-d`` at its completion, earned back only
+    over the next lap, and a discounted learner stops after one lap (measured on L1: 1 lap in
+    every curve episode of three 5e5-step PPO-Lagrangian runs).  With it the completing step
+    pays at least ``2 - c``; the shaping stays potential-based (``laps`` is part of the state).
+
+    Parameters
+    ----------
+    env : raw_env
+        The environment (its ``potential``, ``regions``, ``leaders``, ``x``, ``laps`` and
+        ``reward_kind`` are read).
+
+    Returns
+    -------
+    float
+    """
+    phi = env.potential.potential(env.regions, env.leaders, env.x)
+    if env.reward_kind == "secure-abstraction":
+        phi -= env.potential.unreachable * env.laps
+    return float(phi)
+
+
 def step_rewards(
     env: Any, accepted: bool, progress: float, entered_obstacle: np.ndarray
 ) -> tuple[dict[str, float], float]:
@@ -177,7 +212,7 @@ def step_rewards(
         if env.reward_kind == "progress":
             shared += float(progress)
         elif env.potential is not None:
-            phi = env.potential.potential(env.regions, env.leaders, env.x)
+            phi = env_potential(env)
             shared += env._phi - phi
         pen = (shared - env.obstacle_penalty * entered_obstacle).tolist()
         rewards = dict(zip(env.possible_agents, pen, strict=True))

@@ -93,8 +93,10 @@ to `phi_0 - phi_T` over an episode.  Products with more than 2e6 states fall bac
 `"progress"` with a warning.  `reward="secure-abstraction"` measures `d` in the same product
 restricted to the Type-B secure global states (Definition 6: no drone in a secret region
 without another drone showing its observation), so shortest paths keep Type-B and `phi` is
-`d_max + 2` in an insecure global state.  The WTSs can be passed as `wts` (default: built
-from the scenario).
+`d_max + 2` in an insecure global state; it also subtracts `(d_max + 2) * laps`, so that
+completing a lap and moving on pays (with the plain potential `d` jumps from 0 back to the way
+to the next lap at the switch after a lap, a net loss that a discounted learner avoids).
+The WTSs can be passed as `wts` (default: built from the scenario).
 
 ## Invalid moves
 
@@ -194,7 +196,13 @@ from secmarl.envs.checks import check_seed, real_vector
 from secmarl.envs.infos import agent_infos, end_of_episode, termination_reasons
 from secmarl.envs.observations import ObservationModel
 from secmarl.envs.rewards import REWARDS as REWARDS  # importable from here as before the split
-from secmarl.envs.rewards import abstraction_potential, check_penalty, check_reward, step_rewards
+from secmarl.envs.rewards import (
+    abstraction_potential,
+    check_penalty,
+    check_reward,
+    env_potential,
+    step_rewards,
+)
 from secmarl.envs.task import TaskTracker
 from secmarl.envs.world import OBSTACLE_LABEL, DroneWorld, scenario_from_state, scenario_state
 from secmarl.envs.world import load_geometric_scenario as _load
@@ -390,7 +398,7 @@ class raw_env(ParallelEnv):  # noqa: N801 (PettingZoo naming convention)
         self.laps = max(self.nba_laps.values(), default=0)
         self.leaders = self.task.leaders(self.nba_laps)
         if self.potential is not None:
-            self._phi = self.potential.potential(self.regions, self.leaders, self.x)
+            self._phi = env_potential(self)
         self.trail = [self.x.copy()]
         contacts_step = np.zeros(self.n_agents, dtype=np.int64)
         return self._observations(), agent_infos(self, contacts_step, with_u=False)

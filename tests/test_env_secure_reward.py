@@ -116,3 +116,36 @@ def test_level_1_env_potential_is_unreachable_exactly_at_insecure_states():
     plain = envs.make("SecureDrones-L1-v0", random_start=False).unwrapped
     plain.reset(seed=0)
     assert np.isfinite(plain.potential.abstract_distance((q["r1c0"], q["r0c0"]), start))
+
+
+def test_every_lap_of_the_reference_pays_under_the_lap_aware_potential():
+    """At a lap ``d`` is 0; at the next region switch it jumps back to the way to the next lap.
+    ``- L * laps`` must outweigh that jump, so the lap step and the switch after it pay together
+    (the plain potential makes them a net loss after every lap)."""
+    import secmarl.envs as envs
+    from secmarl.envs.reference import SecurePlannerPolicy
+    from secmarl.envs.tasks import spec
+    from secmarl.rl.factory import scenario_and_wts
+
+    sc, wts = scenario_and_wts(spec("SecureDrones-L1-v0").scenario)
+    paid = {}
+    for reward in ("secure-abstraction", "abstraction"):
+        env = envs.make("SecureDrones-L1-v0", reward=reward, random_start=False)
+        obs, infos = env.reset(seed=0)
+        pol = SecurePlannerPolicy(sc, wts=wts)
+        pol.reset(seed=0)
+        laps, step, paid[reward], open_sum = 0, 0, [], None
+        while env.agents:
+            obs, rewards, _, _, infos = env.step(pol(obs, infos))
+            assert not any(i["invalid_move"] for i in infos.values())
+            if open_sum is not None:
+                open_sum += rewards["drone_1"]
+                if infos["drone_1"]["path_step"] > step:  # the switch after the lap
+                    paid[reward].append(open_sum)
+                    open_sum = None
+            if infos["drone_1"]["nba_laps"] > laps:
+                open_sum = rewards["drone_1"]
+            laps, step = infos["drone_1"]["nba_laps"], infos["drone_1"]["path_step"]
+    assert len(paid["secure-abstraction"]) >= 2  # the reference flies at least two laps
+    assert all(r > 0 for r in paid["secure-abstraction"])
+    assert all(r < 0 for r in paid["abstraction"])  # the flaw the lap term removes
