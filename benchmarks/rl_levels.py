@@ -434,7 +434,9 @@ def _groups(records: list[dict]) -> dict[int, dict[str, list[dict]]]:
 
 
 def _scores(runs: list[dict], key: str) -> list[float]:
-    return [float(r["metrics"][key]) for r in runs]
+    """The runs' values of ``key``; a run where it is undefined (``null``: ``laps`` of a run
+    whose every evaluation episode left the abstraction) is left out."""
+    return [float(r["metrics"][key]) for r in runs if r["metrics"][key] is not None]
 
 
 def _target(by: dict[int, dict[str, list[dict]]]) -> tuple[bool, str]:
@@ -483,7 +485,8 @@ def estimates(algs: dict[str, list[dict]], key: str) -> dict[str, Any]:
             low, high = m[f"{key}_ci95"]
             out[a] = Estimate(float(m[key]), float(low), float(high))
     if learners:
-        out.update(interval_estimates({a: _scores(algs[a], key) for a in learners}))
+        scores = {a: _scores(algs[a], key) for a in learners}
+        out.update(interval_estimates({a: v for a, v in scores.items() if v}))
     return out
 
 
