@@ -64,38 +64,22 @@ cast), in the AEC form too.  Out-of-box actions are clipped.  With
 
 ## Rewards
 
-`reward="progress"` (default), per step and agent, shared by all agents except the obstacle term:
+Per step and agent (:mod:`secmarl.envs.rewards`; docs/env.md, "Rewards"), shared by all agents
+except the obstacle term: a progress term, plus `acceptance_bonus` when one automaton run has
+just visited `F` once more than any run before (laps are counted per run,
+`TaskTracker.step_laps`, so a set of runs taking turns cannot farm it), less `obstacle_penalty`
+for the agent that just entered a region labelled `obs`.  The progress term:
 
-    (d_prev - d_new) + acceptance_bonus * [one automaton run just completed one more lap]
-    - obstacle_penalty * [this agent just entered a region labelled `obs`]
+* `reward="progress"` (default): `d_prev - d_new`, `d` the least automaton distance from a
+  tracked state to an accepting state on a cycle; `"acceptance"`: none;
+* `"abstraction"`: `phi_prev - phi_new`, `phi = d + c` in the product of the gWTS with the
+  automaton (:mod:`secmarl.envs.shaping`: `d` region switches to an accepting product state on
+  a cycle, `c` in `[0, 1]` the way left to the next regions' centroids); dense and
+  potential-based (Ng et al. 1999); products over 2e6 states fall back to `"progress"`;
+* `"secure-abstraction"`: the same in the product restricted to the Type-B secure global states
+  (`phi = d_max + 2` in an insecure one), less `(d_max + 2) * laps`, so that a lap and the switch
+  after it pay (the plain potential jumps from 0 back to the way to the next lap there).
 
-where `d` is the least distance (in automaton edges) from a tracked state to an accepting state
-that lies on a cycle (`S` when no such state is reachable or the set is empty).  Laps are
-counted per automaton run (`TaskTracker.step_laps`): the bonus is paid when the largest number
-of accepting visits of a single run grows beyond its previous maximum, so the bonus of an
-episode is the number of times one run has visited `F`.  (Paying whenever the tracked *set*
-meets `F` can be farmed: one run waits in a state one letter before `F` while another accepts,
-so re-entering that letter pays again without the task's other steps.)
-`reward="acceptance"` keeps only the last two terms.
-
-`reward="abstraction"` replaces the automaton distance by a potential in the product of the
-agents' abstraction (the gWTS of `secmarl.abstraction.build_wts`) with the automaton
-(:mod:`secmarl.envs.shaping`):
-
-    (phi_prev - phi_new) + acceptance_bonus * [...] - obstacle_penalty * [...]
-
-with `phi = d + c`: `d` the fewest global region switches from the current (regions, automaton
-set) to an accepting product state on a cycle, `c` in `[0, 1]` the fraction of the way the moving
-drones still have to go to the centroids of the next regions on a shortest product path
-(relative to the farthest point of their current region).  It is
-dense (every move towards the next region pays) and potential-based (Ng et al. 1999), so it sums
-to `phi_0 - phi_T` over an episode.  Products with more than 2e6 states fall back to
-`"progress"` with a warning.  `reward="secure-abstraction"` measures `d` in the same product
-restricted to the Type-B secure global states (Definition 6: no drone in a secret region
-without another drone showing its observation), so shortest paths keep Type-B and `phi` is
-`d_max + 2` in an insecure global state; it also subtracts `(d_max + 2) * laps`, so that
-completing a lap and moving on pays (with the plain potential `d` jumps from 0 back to the way
-to the next lap at the switch after a lap, a net loss that a discounted learner avoids).
 The WTSs can be passed as `wts` (default: built from the scenario).
 
 ## Invalid moves

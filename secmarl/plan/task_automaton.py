@@ -52,7 +52,7 @@ import numpy as np
 from secmarl.errors import TranslationBudgetError
 from secmarl.ltl import BuchiAutomaton, Cube, Edge, Formula, Guard, parse, translate
 from secmarl.ltl.formula import conjunction
-from secmarl.util.budget import check_time
+from secmarl.plan.automaton_prune import prune
 from secmarl.util.budget import current as current_budget
 
 __all__ = ["split_task", "task_automaton", "prune", "ProductAutomaton"]
@@ -141,62 +141,6 @@ def task_automaton(formula: Formula | str, *, split: bool | str = "auto"):
 SYNC_HORIZON = 24
 """Prefix lengths the per-agent product's synchronous bound counts exactly
 (:meth:`ProductAutomaton.terminal_bound`; longer prefixes share one bucket)."""
-
-_PRUNE_APS = 8  # letters are enumerated: parts over more propositions are left as they are
-
-
-def prune(aut: BuchiAutomaton) -> BuchiAutomaton:
-    """``aut`` without the successors that another successor directly simulates.
-
-    Direct simulation with acceptance: ``t <= t'`` if ``t' in F`` whenever ``t in F`` and every
-    move of ``t`` on a letter is matched by a move of ``t'`` on the same letter into a state that
-    simulates the target.  Dropping ``t`` from a successor set that contains such a ``t'`` keeps
-    the language (a standard result); the translations of ``G F a`` and ``F a`` become
-    deterministic this way, which keeps their product small.  Letters over the automaton's
-    propositions are enumerated, so only automata over at most 8 propositions are pruned; guards
-    of the result are unions of full minterms.
-    """
-    aps = sorted(aut.aps)
-    if len(aps) > _PRUNE_APS:
-        return aut
-    letters = [frozenset(c) for n in range(len(aps) + 1) for c in itertools.combinations(aps, n)]
-    states = range(aut.n_states)
-    succ = [[set(aut.successors(q, x)) for x in letters] for q in states]
-    acc = aut.accepting
-    sim = {(t, u) for t in states for u in states if t not in acc or u in acc}
-    changed = True
-    steps = 0
-    while changed:
-        changed = False
-        for t, u in sorted(sim):
-            if t == u:
-                continue
-            steps += 1
-            if steps & 1023 == 0:
-                check_time("task automaton (simulation pruning)", aut.n_states)
-            for k in range(len(letters)):
-                if any(all((v, w) not in sim for w in succ[u][k]) for v in succ[t][k]):
-                    sim.discard((t, u))
-                    changed = True
-                    break
-
-    def dominated(t: int, targets: set[int]) -> bool:
-        return any(u != t and (t, u) in sim and ((u, t) not in sim or u < t) for u in targets)
-
-    edges: dict[tuple[int, int], list[Cube]] = {}
-    for q in states:
-        for k, x in enumerate(letters):
-            keep = [t for t in succ[q][k] if not dominated(t, succ[q][k])]
-            cube = Cube(x, frozenset(aps) - x)
-            for t in keep:
-                edges.setdefault((q, t), []).append(cube)
-    return BuchiAutomaton(
-        n_states=aut.n_states,
-        initial=aut.initial,
-        accepting=acc,
-        edges=tuple(Edge(q, t, Guard(tuple(cs))) for (q, t), cs in sorted(edges.items())),
-        aps=aut.aps,
-    )
 
 
 class _Accepting:
@@ -398,10 +342,12 @@ class ProductAutomaton:
         return bound
 
     def layered(self, succ, labels):
-        """``layered(j, i)``: agent ``i``'s :class:`~secmarl.plan.bounds.LayeredRelaxation` of
+        """``layered(j, i)``: agent ``i``'s
+        :class:`~secmarl.plan.bounds_layered.LayeredRelaxation` of
         class ``j`` (cached).  ``succ[i][r]``: agent ``i``'s ``(target, weight)`` moves;
         ``labels[i][r]``: its region labels."""
-        from secmarl.plan.bounds import LayeredRelaxation, Relaxation
+        from secmarl.plan.bounds import Relaxation
+        from secmarl.plan.bounds_layered import LayeredRelaxation
 
         cache: dict[tuple[int, int], LayeredRelaxation] = {}
 
@@ -418,20 +364,20 @@ class ProductAutomaton:
         """The cycle searches' A* tables back to an accepting product state, per class.
 
         Returns ``table(j, i, s, r) -> (D, U)``: agent ``i``'s tables of
-        :func:`secmarl.plan.bounds.layered_return_tables` in its relaxation of class ``j``
+        :func:`secmarl.plan.bounds_layered.layered_return_tables` in its relaxation of class ``j``
         back to ``(s, r)`` (``s`` the class state of the target, ``r`` the agent's region in
         it), nested lists ``[layer][class state][region]``, cached.  A node's bound is per
         agent the largest class value in the layer :meth:`cycle_layers` names, summed over
         agents (the pointwise maximum and the sum of consistent potentials are consistent).
         ``layered``: :meth:`layered` of the same moves and labels, to share its cache.
         ``table.sync(i, s, r) -> (E, U)``: agent ``i``'s tables by the number of letters left
-        (:func:`secmarl.plan.bounds.layered_sync_tables` to ``(1, s, r)`` in its class
+        (:func:`secmarl.plan.bounds_layered.layered_sync_tables` to ``(1, s, r)`` in its class
         ``table.classes[i]``, :meth:`agent_class`; ``[step][layer][class state][region]``,
         steps ``0..table.horizon``): every agent of the cycle gets back after the same number
         of letters, so ``min over c of sum_i E_i[c]`` is a bound too, and the node's bound is
         the larger of the two (the argument of :meth:`terminal_bound`).
         """
-        from secmarl.plan.bounds import layered_return_tables, layered_sync_tables
+        from secmarl.plan.bounds_layered import layered_return_tables, layered_sync_tables
 
         layered = self.layered(succ, labels) if layered is None else layered
         cache: dict[tuple[int, int, int, int], tuple] = {}
@@ -475,7 +421,7 @@ class ProductAutomaton:
         and its version by the number of steps left.
 
         *Free part.*  Per class ``j`` and agent ``i`` the tables of
-        :func:`secmarl.plan.bounds.layered_terminal_tables` (``factor = (1 - beta) / beta``
+        :func:`secmarl.plan.bounds_layered.layered_terminal_tables` (``factor = (1 - beta) / beta``
         times the class's cheapest accepting closed walks as terminal costs); per agent the
         largest class value in the layer :meth:`cycle_layers` names, summed over agents.  A
         lasso through an accepting product state ``a`` needs, for each agent, a path to ``a``
@@ -485,7 +431,7 @@ class ProductAutomaton:
 
         *Synchronous part.*  All agents reach ``a`` after the same number of letters, so per
         agent one class (:meth:`agent_class`) gives the tables of
-        :func:`secmarl.plan.bounds.layered_sync_tables` (``horizon`` exact lengths, then one
+        :func:`secmarl.plan.bounds_layered.layered_sync_tables` (``horizon`` exact lengths, then one
         bucket for every longer prefix), and ``min over c of sum_i E_i[c]`` bounds the same
         objective: an agent that would reach its own optimum early must keep moving, at a cost.
 
@@ -500,7 +446,7 @@ class ProductAutomaton:
         U)``, ``V[i][L][s][r]``, and ``sync = (horizon, classes, E, U)``, ``E[i][c][L][s][r]``
         of agent ``i``'s class ``classes[i]`` (nested lists, for the compiled kernel).
         """
-        from secmarl.plan.bounds import layered_sync_tables, layered_terminal_tables
+        from secmarl.plan.bounds_layered import layered_sync_tables, layered_terminal_tables
 
         layered = self.layered(succ, labels) if layered is None else layered
         M = len(succ)
