@@ -95,6 +95,30 @@ def satisfiable_cubes(table: list[list[tuple[bool, ...]]], skip: Sequence[int]) 
     ]
 
 
+def reverse_to_targets(
+    rows: np.ndarray,
+    cols: np.ndarray,
+    weights: np.ndarray,
+    size: int,
+    targets: Sequence[int],
+    costs: Sequence[float],
+) -> np.ndarray:
+    """Cheapest ``path cost + costs[k]`` from every node of the graph ``rows -> cols`` (weights
+    ``weights``, ``size`` nodes) to some ``targets[k]`` (inf: none): one Dijkstra on the reversed
+    graph from a virtual source joined to each target."""
+    aug = csr_matrix(
+        (
+            np.concatenate([weights, np.asarray(costs, dtype=float)]),
+            (
+                np.concatenate([cols, np.full(len(targets), size)]),
+                np.concatenate([rows, np.asarray(targets, dtype=np.int64)]),
+            ),
+        ),
+        shape=(size + 1, size + 1),
+    )
+    return dijkstra(aug, directed=True, indices=size)[:size]
+
+
 def _closed_walks(search, closing, sources: Sequence[int], size: int) -> dict[int, float]:
     """Cheapest closed walk through each node of ``sources`` (inf: none).
 
@@ -210,18 +234,7 @@ class Relaxation:
     def to_targets(self, targets: Sequence[int], costs: Sequence[float]) -> np.ndarray:
         """Cheapest ``path cost + costs[k]`` from every node to some ``targets[k]`` (inf: none):
         one Dijkstra on the reversed graph from a virtual source joined to each target."""
-        size = self.size
-        aug = csr_matrix(
-            (
-                np.concatenate([self.weights, np.asarray(costs, dtype=float)]),
-                (
-                    np.concatenate([self.cols, np.full(len(targets), size)]),
-                    np.concatenate([self.rows, np.asarray(targets, dtype=np.int64)]),
-                ),
-            ),
-            shape=(size + 1, size + 1),
-        )
-        return dijkstra(aug, directed=True, indices=size)[:size]
+        return reverse_to_targets(self.rows, self.cols, self.weights, self.size, targets, costs)
 
     def tables(self, dist: np.ndarray) -> tuple[list, list]:
         """``(V, U)``: ``V[s][r] = dist[s * p + r]`` and ``U[s][r]`` the cheapest ``V[t][r]``

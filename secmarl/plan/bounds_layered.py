@@ -15,7 +15,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from secmarl.plan.bounds import _MATRIX_LIMIT, Relaxation
+from secmarl.plan.bounds import _MATRIX_LIMIT, Relaxation, reverse_to_targets
 
 __all__ = [
     "LayeredRelaxation",
@@ -26,6 +26,20 @@ __all__ = [
 ]
 
 _INF = math.inf
+
+
+def sync_minimum(cells: Sequence[tuple], steps: Sequence[int]) -> float:
+    """``min over c in steps of sum over cells (t, layer, comp, r) of t[c][layer][comp][r]``:
+    the synchronous bound's minimum over step counts of the agents' summed tables (the same
+    order of additions in every caller, so the kernels agree bit for bit)."""
+    least = _INF
+    for c in steps:
+        total = 0.0
+        for t, layer, comp, r in cells:
+            total += t[c][layer][comp][r]
+        if total < least:
+            least = total
+    return least
 
 
 class LayeredRelaxation:
@@ -78,19 +92,8 @@ class LayeredRelaxation:
 
     def to_targets(self, targets: Sequence[int], costs: Sequence[float]) -> np.ndarray:
         """Cheapest ``path cost + costs[k]`` from every layered node to ``targets[k]``."""
-        size = 2 * self.size
-        rev = self.reverse.tocoo()
-        aug = csr_matrix(
-            (
-                np.concatenate([rev.data, np.asarray(costs, dtype=float)]),
-                (
-                    np.concatenate([rev.row, np.full(len(targets), size)]),
-                    np.concatenate([rev.col, np.asarray(targets, dtype=np.int64)]),
-                ),
-            ),
-            shape=(size + 1, size + 1),
-        )
-        return dijkstra(aug, directed=True, indices=size)[:size]
+        rev = self.reverse.tocoo()  # graph edges col -> row
+        return reverse_to_targets(rev.col, rev.row, rev.data, 2 * self.size, targets, costs)
 
     def closed_walks(self) -> np.ndarray:
         """``W[x]``: the cheapest closed walk (one step or more) from ``x = t * p + r`` back to

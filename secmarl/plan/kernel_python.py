@@ -15,6 +15,7 @@ import weakref
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
+from secmarl.plan.bounds_layered import sync_minimum
 from secmarl.plan.product_model import _bits, _Model
 from secmarl.util.budget import current as current_budget
 
@@ -116,13 +117,7 @@ def cycle_bound(model: _Model, s_a: int, code_a: int) -> Callable[[tuple], float
                 (sync[i][1 if i < lvl else 0], layers[j], comps[j], (code // stride[i]) % p)
                 for i, j in enumerate(classes)
             ]
-            least = _INF
-            for c in steps:
-                total = 0.0
-                for t, layer, comp, r in cells:
-                    total += t[c][layer][comp][r]
-                if total < least:
-                    least = total
+            least = sync_minimum(cells, steps)
             return out if out >= least else least
         if tables is None:
             return sum(dists[i][(code // stride[i]) % p][target[i]] for i in range(M))

@@ -446,7 +446,11 @@ class ProductAutomaton:
         U)``, ``V[i][L][s][r]``, and ``sync = (horizon, classes, E, U)``, ``E[i][c][L][s][r]``
         of agent ``i``'s class ``classes[i]`` (nested lists, for the compiled kernel).
         """
-        from secmarl.plan.bounds_layered import layered_sync_tables, layered_terminal_tables
+        from secmarl.plan.bounds_layered import (
+            layered_sync_tables,
+            layered_terminal_tables,
+            sync_minimum,
+        )
 
         layered = self.layered(succ, labels) if layered is None else layered
         M = len(succ)
@@ -481,13 +485,7 @@ class ProductAutomaton:
                 ((sync_u if i < level else sync_e)[i], layers[j], comps[j], r)
                 for i, (j, r) in enumerate(zip(classes, real, strict=True))
             ]
-            least = math.inf
-            for c in steps:
-                s = 0.0
-                for t, layer, comp, r in rows:
-                    s += t[c][layer][comp][r]
-                if s < least:
-                    least = s
+            least = sync_minimum(rows, steps)
             return total if total >= least else least
 
         return bound, tables, (horizon, classes, sync_e, sync_u)
