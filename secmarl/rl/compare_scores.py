@@ -10,7 +10,6 @@ whose intervals are over the training seeds.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -44,7 +43,7 @@ def evaluate_specs(
     scenario, wts = scenario_and_wts(config.scenario)
     # rollout headers name the scenario by absolute path (the verifier resolves relative paths
     # against the log's folder) or by packaged name
-    ref = os.path.abspath(config.scenario) if os.path.isfile(config.scenario) else config.scenario
+    ref = config.absolute().scenario
     results: dict[str, dict[str, Any]] = {}
     for name, spec in specs:
         cfg = config

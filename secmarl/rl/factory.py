@@ -119,6 +119,15 @@ class EnvConfig:
             raise InputError(f"unknown keys {unknown}", file=file, field="env")
         return cls(**dict(data))
 
+    def absolute(self) -> EnvConfig:
+        """A copy whose ``scenario``, if it is a file, is an absolute path (so that records and
+        rollout headers still find it from another folder); a packaged name is kept."""
+        import os
+
+        if os.path.isfile(self.scenario):
+            return replace(self, scenario=os.path.abspath(self.scenario))
+        return self
+
     def with_(self, **changes: Any) -> EnvConfig:
         """A copy with some fields changed."""
         return replace(self, **changes)

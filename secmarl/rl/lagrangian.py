@@ -188,30 +188,27 @@ class CostLagrangianWrapper(gymnasium.Wrapper):
 
 def _curve_row(model: Any, config: Any, seed: int, episodes: int, laps: int) -> dict[str, float]:
     from secmarl.rl.centralized import CentralizedEnv
-    from secmarl.rl.evaluate import evaluate_policy, summarize
+    from secmarl.rl.evaluate import curve_point
     from secmarl.rl.factory import make_parallel_env, scenario_and_wts
     from secmarl.rl.policies import SB3Policy
-    from secmarl.rl.records import CURVE_FIELDS, CURVE_SEED_OFFSET
 
     scenario, wts = scenario_and_wts(config.scenario)
     env = make_parallel_env(config.with_(security_penalty=0.0))
     try:
-        scores = evaluate_policy(
+        return curve_point(
             env,
             SB3Policy(model, CentralizedEnv(env), name="curve"),
             scenario,
-            episodes=episodes,
-            seed=CURVE_SEED_OFFSET + seed,
-            security=scenario.task.security,
             wts=wts,
             scenario_ref=config.scenario,
+            seed=seed,
+            episodes=episodes,
+            steps=model.num_timesteps,
             lasso=False,
             laps=laps,
         )
     finally:
         env.close()
-    summary = summarize(scores)
-    return {"steps": int(model.num_timesteps), **{k: float(summary[k]) for k in CURVE_FIELDS[1:]}}
 
 
 def train_ppo_cost(
@@ -285,8 +282,7 @@ def train_ppo_cost(
     from stable_baselines3.common.utils import set_random_seed
 
     out_dir = output_folder(out)
-    if os.path.isfile(config.scenario):
-        config = config.with_(scenario=os.path.abspath(config.scenario))
+    config = config.absolute()
     set_random_seed(seed)
     dual = DualAscent(cost_limit=cost_limit, lr=lambda_lr)
     wrapper = CostLagrangianWrapper(make_centralized_env(config), dual)

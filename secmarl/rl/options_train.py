@@ -38,7 +38,6 @@ from secmarl.rl.factory import EnvConfig, make_parallel_env, scenario_and_wts
 from secmarl.rl.progress import progress_callback
 from secmarl.rl.records import (
     CURVE_FIELDS,
-    CURVE_SEED_OFFSET,
     TRAIN_FORMAT,
     TrainResult,
     output_folder,
@@ -63,27 +62,25 @@ OPTION_HYPERPARAMETERS: dict[str, Any] = {
 
 
 def _curve(model: Any, config: EnvConfig, seed: int, episodes: int, steps: int, live: bool) -> dict:
-    from secmarl.rl.evaluate import evaluate_policy, summarize
+    from secmarl.rl.evaluate import curve_point
     from secmarl.rl.options import OptionPolicy
 
     scenario, wts = scenario_and_wts(config.scenario)
     env = make_parallel_env(config.with_(security_penalty=0.0))
     try:
         policy = OptionPolicy(model, env, name="curve", live=live)
-        scores = evaluate_policy(
+        return curve_point(
             env,
             policy,
             scenario,
-            episodes=episodes,
-            seed=CURVE_SEED_OFFSET + seed,
-            security=scenario.task.security,
             wts=wts,
             scenario_ref=config.scenario,
+            seed=seed,
+            episodes=episodes,
+            steps=steps,
         )
     finally:
         env.close()
-    summary = summarize(scores)
-    return {"steps": int(steps), **{k: float(summary[k]) for k in CURVE_FIELDS[1:]}}
 
 
 def train_options(
@@ -141,8 +138,7 @@ def train_options(
     from stable_baselines3.common.utils import set_random_seed
 
     out_dir = output_folder(out)
-    if os.path.isfile(config.scenario):
-        config = config.with_(scenario=os.path.abspath(config.scenario))
+    config = config.absolute()
     set_random_seed(seed)
     # the secure distance shapes the shielded learner; an unshielded one gets the env's reward
     option_env = OptionEnv(config, live=live, shaping="secure" if config.shield else "env")

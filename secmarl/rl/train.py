@@ -45,7 +45,6 @@ from secmarl.rl.factory import EnvConfig, make_centralized_env, make_parallel_en
 from secmarl.rl.progress import progress_callback, training_total
 from secmarl.rl.records import (
     CURVE_FIELDS,
-    CURVE_SEED_OFFSET,
     TRAIN_FORMAT,
     TrainResult,
     output_folder,
@@ -67,11 +66,10 @@ def _learning_curve_callback(**kwargs: Any) -> Any:
     class VerifiedCurve(BaseCallback):
         """Every ``eval_freq`` steps: score the deterministic policy with the verifier."""
 
-        def __init__(self, config, scenario, security, wts, eval_freq, episodes, seed, path):
+        def __init__(self, config, scenario, wts, eval_freq, episodes, seed, path):
             super().__init__()
             self.config = config
             self.scenario = scenario
-            self.security = security
             self.wts = wts
             self.eval_freq = max(1, int(eval_freq))
             self.episodes = episodes
@@ -98,24 +96,20 @@ def _learning_curve_callback(**kwargs: Any) -> Any:
 
         def _evaluate(self) -> None:
             from secmarl.rl.centralized import CentralizedEnv
-            from secmarl.rl.evaluate import evaluate_policy, summarize
+            from secmarl.rl.evaluate import curve_point
             from secmarl.rl.policies import SB3Policy
 
-            policy = SB3Policy(self.model, CentralizedEnv(self._env), name="curve")
-            scores = evaluate_policy(
+            row = curve_point(
                 self._env,
-                policy,
+                SB3Policy(self.model, CentralizedEnv(self._env), name="curve"),
                 self.scenario,
-                episodes=self.episodes,
-                seed=CURVE_SEED_OFFSET + self.seed,
-                security=self.security,
                 wts=self.wts,
                 scenario_ref=self.config.scenario,
+                seed=self.seed,
+                episodes=self.episodes,
+                steps=self.num_timesteps,
             )
-            summary = summarize(scores)
-            row = {"steps": int(self.num_timesteps)}
             for key in CURVE_FIELDS[1:]:
-                row[key] = float(summary[key])
                 self.logger.record(f"verify/{key}", row[key])
             self.rows.append(row)
             self._next = self.num_timesteps + self.eval_freq
@@ -196,10 +190,8 @@ def train(
 
     out_dir = output_folder(out)
 
-    if os.path.isfile(config.scenario):  # train.json must still find it from another folder
-        config = config.with_(scenario=os.path.abspath(config.scenario))
+    config = config.absolute()  # train.json must still find it from another folder
     scenario, wts = scenario_and_wts(config.scenario)
-    security = scenario.task.security
     set_random_seed(seed)
     env = Monitor(make_centralized_env(config))
     env.reset(seed=seed)
@@ -228,7 +220,6 @@ def train(
             _learning_curve_callback(
                 config=config,
                 scenario=scenario,
-                security=security,
                 wts=wts,
                 eval_freq=curve_freq,
                 episodes=eval_episodes,
