@@ -550,42 +550,6 @@ def evaluate_policy(
     return scores
 
 
-def curve_point(
-    env: Any,
-    policy: Any,
-    scenario: Any,
-    *,
-    wts: Any,
-    scenario_ref: str,
-    seed: int,
-    episodes: int,
-    steps: int,
-    **options: Any,
-) -> dict[str, float]:
-    """One learning-curve row (:data:`secmarl.rl.records.CURVE_FIELDS`) after ``steps`` steps.
-
-    ``policy`` flies ``episodes`` verified episodes in ``env`` on the seeds
-    ``CURVE_SEED_OFFSET + seed + k`` (:func:`evaluate_policy`, the scenario's own security
-    kind; ``options`` are its further keywords, e.g. ``lasso`` and ``laps``), and the row
-    holds ``steps`` and the :func:`summarize` rates.
-    """
-    from secmarl.rl.records import CURVE_FIELDS, CURVE_SEED_OFFSET
-
-    scores = evaluate_policy(
-        env,
-        policy,
-        scenario,
-        episodes=episodes,
-        seed=CURVE_SEED_OFFSET + seed,
-        security=scenario.task.security,
-        wts=wts,
-        scenario_ref=scenario_ref,
-        **options,
-    )
-    summary = summarize(scores)
-    return {"steps": int(steps), **{k: float(summary[k]) for k in CURVE_FIELDS[1:]}}
-
-
 def summarize(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
     """The JSON record of one policy: rates and means, each with a ``<key>_ci95`` interval
     (rates: 95% Wilson; means: 95% bootstrap percentile over the episodes, inside the values'

@@ -188,7 +188,7 @@ class CostLagrangianWrapper(gymnasium.Wrapper):
 
 def _curve_row(model: Any, config: Any, seed: int, episodes: int, laps: int) -> dict[str, float]:
     from secmarl.rl.centralized import CentralizedEnv
-    from secmarl.rl.evaluate import curve_point
+    from secmarl.rl.curve import curve_point
     from secmarl.rl.factory import make_parallel_env, scenario_and_wts
     from secmarl.rl.policies import SB3Policy
 

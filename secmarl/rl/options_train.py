@@ -62,7 +62,7 @@ OPTION_HYPERPARAMETERS: dict[str, Any] = {
 
 
 def _curve(model: Any, config: EnvConfig, seed: int, episodes: int, steps: int, live: bool) -> dict:
-    from secmarl.rl.evaluate import curve_point
+    from secmarl.rl.curve import curve_point
     from secmarl.rl.options import OptionPolicy
 
     scenario, wts = scenario_and_wts(config.scenario)

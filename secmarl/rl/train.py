@@ -96,7 +96,7 @@ def _learning_curve_callback(**kwargs: Any) -> Any:
 
         def _evaluate(self) -> None:
             from secmarl.rl.centralized import CentralizedEnv
-            from secmarl.rl.evaluate import curve_point
+            from secmarl.rl.curve import curve_point
             from secmarl.rl.policies import SB3Policy
 
             row = curve_point(
